@@ -1,0 +1,236 @@
+// The `ellipsoids` program: `render` and `info`. Errors print one line on stderr; exit codes
+// are 0 ok, 1 failure (bad scene, unwritable output, ...), 2 usage.
+#include <chrono>
+#include <cstdio>
+#include <exception>
+#include <map>
+#include <memory>
+#include <stdexcept>
+#include <string>
+
+#include <CLI/CLI.hpp>
+#include <glm/geometric.hpp>
+#include <tbb/global_control.h>
+#include <tbb/info.h>
+
+#include "kernels/trace_tile.h"
+#include "src/cli/options.h"
+#include "src/image/image_sink.h"
+#include "src/plan/frame_plan.h"
+#include "src/render/progress.h"
+#include "src/render/render_frame.h"
+#include "src/scene/scene_json.h"
+
+#ifndef ELL_VERSION
+#define ELL_VERSION "0.0.0"
+#endif
+
+namespace ell {
+namespace {
+
+constexpr int kExitFailure = 1;
+constexpr int kExitUsage = 2;
+
+// Usage errors found after parsing (e.g. an unknown --simd name).
+class UsageError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+using Clock = std::chrono::steady_clock;
+double Seconds(Clock::time_point since) {
+  return std::chrono::duration<double>(Clock::now() - since).count();
+}
+
+Scene LoadAndWarn(const Options& o) {
+  Scene scene = LoadScene(o.scene);
+  for (const std::string& w : scene.warnings) std::fprintf(stderr, "%s\n", w.c_str());
+  return scene;
+}
+
+// Image size: the command line overrides the scene's "image", which overrides 512x512.
+void ImageSize(const Options& o, const Scene& scene, int& width, int& height) {
+  width = o.width.value_or(scene.width.value_or(kDefaultImageSize));
+  height = o.height.value_or(scene.height.value_or(kDefaultImageSize));
+  if (width > kMaxImageSide || height > kMaxImageSide)
+    throw ImageError(scene.source + ": image " + std::to_string(width) + "x" +
+                     std::to_string(height) + " exceeds the largest side, " +
+                     std::to_string(kMaxImageSide));
+}
+
+int Render(const Options& o) {
+  const auto t_load = Clock::now();
+  const Scene scene = LoadAndWarn(o);
+  const double load_s = Seconds(t_load);
+
+  int width, height;
+  ImageSize(o, scene, width, height);
+  const OutputSpec spec = ChooseOutputSpec(o.output, width, height, o.alpha, o.want_float);
+  CheckFrameFits(spec);
+  KernelChoice kernel;
+  try {
+    kernel = SelectKernel(o.simd);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  }
+
+  std::unique_ptr<tbb::global_control> limit;
+  if (o.threads > 0)
+    limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
+                                                  o.threads);
+  const int threads = static_cast<int>(
+      tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
+
+  const auto t_plan = Clock::now();
+  PlanOptions plan_options;
+  plan_options.width = width, plan_options.height = height;
+  plan_options.mode = o.mode;
+  plan_options.tile_size = o.tile;
+  plan_options.threads = threads;
+  const FramePlan plan = BuildFramePlan(scene, plan_options);
+  const double plan_s = Seconds(t_plan);
+
+  ImageSink sink(o.output, spec);  // opens OUT.tmp now: a bad path fails before rendering
+  Framebuffer frame(spec);
+  if (!o.quiet)
+    std::fprintf(stderr, "Rendering %dx%d, %zu ellipsoids, %d threads, target %s\n", width,
+                 height, scene.ellipsoids.size(), threads, kernel.name.c_str());
+  const auto t_render = Clock::now();
+  {
+    Progress progress(plan.tiles.size(), std::uint64_t(width) * height,
+                      !o.quiet && StderrIsTerminal());
+    RenderFrame(plan, kernel.kernel, frame.View(), &progress);
+  }
+  const double render_s = Seconds(t_render);
+
+  const auto t_write = Clock::now();
+  sink.Write(frame);
+  const double write_s = Seconds(t_write);
+
+  if (o.stats) {
+    const double mpix = double(width) * height * 1e-6;
+    std::fprintf(stderr,
+                 "stats: load %.2f ms, plan %.2f ms, render %.2f ms (%.1f Mpixel/s, %s, %d "
+                 "threads, %zu tiles of %d px), write %.2f ms\n",
+                 load_s * 1e3, plan_s * 1e3, render_s * 1e3, mpix / render_s,
+                 kernel.name.c_str(), threads, plan.tiles.size(), plan.tile_size,
+                 write_s * 1e3);
+  }
+  if (!o.quiet) std::fprintf(stderr, "Wrote %s\n", o.output.c_str());
+  return 0;
+}
+
+std::string Vec(const glm::dvec3& v) {
+  char buf[128];
+  std::snprintf(buf, sizeof buf, "(%g, %g, %g)", v.x, v.y, v.z);
+  return buf;
+}
+
+std::string IndexList(const Scene& scene, bool (*pred)(const Scene&, std::size_t)) {
+  std::string s;
+  for (std::size_t i = 0; i < scene.ellipsoids.size(); ++i)
+    if (pred(scene, i)) s += (s.empty() ? "" : ", ") + std::to_string(i);
+  return s.empty() ? "none" : s;
+}
+
+int Info(const Options& o) {
+  const Scene scene = LoadAndWarn(o);
+  int width, height;
+  ImageSize(o, scene, width, height);
+  const Ellipsoids& e = scene.ellipsoids;
+  std::printf("scene: %s\n", scene.source.c_str());
+  std::printf("ellipsoids: %zu\n", e.size());
+  if (e.size() > 0) {
+    glm::dvec3 lo(INFINITY), hi(-INFINITY);
+    for (std::size_t i = 0; i < e.size(); ++i) {
+      lo = glm::min(lo, e.Centre(i) - e.Axes(i));
+      hi = glm::max(hi, e.Centre(i) + e.Axes(i));
+    }
+    std::printf("bounding box: %s .. %s\n", Vec(lo).c_str(), Vec(hi).c_str());
+  }
+  std::printf("cut by the window plane: %s\n", IndexList(scene, &WindowPlaneCuts).c_str());
+  std::printf("containing the eye: %s\n", IndexList(scene, &ContainsEye).c_str());
+  std::printf("lights: %zu\n", scene.lights.size());
+  for (std::size_t i = 0; i < scene.lights.size(); ++i) {
+    const PointLight& l = scene.lights[i];
+    std::printf("  [%zu] at %s, ambient %s, diffuse %s, specular %s\n", i,
+                Vec(l.position).c_str(), Vec(l.ambient).c_str(), Vec(l.diffuse).c_str(),
+                Vec(l.specular).c_str());
+  }
+  const Camera& c = scene.camera;
+  const ViewBasis view = MakeViewBasis(c, width, height);
+  std::printf("camera: eye %s, look %s, up %s, window at distance %g, %g x %g\n",
+              Vec(c.eye).c_str(), Vec(view.look).c_str(), Vec(c.up).c_str(),
+              c.window_distance, view.window_width, view.window_height);
+  std::printf("image: %dx%d\n", width, height);
+  return 0;
+}
+
+void AddSceneOption(CLI::App& cmd, Options& o) {
+  cmd.add_option("scene", o.scene, "Scene file (JSON, class or extended format)")->required();
+  cmd.add_option("--width", o.width, "Image width in pixels (overrides the scene's image)")
+      ->check(CLI::Range(1, kMaxImageSide));
+  cmd.add_option("--height", o.height, "Image height in pixels (overrides the scene's image)")
+      ->check(CLI::Range(1, kMaxImageSide));
+}
+
+}  // namespace
+
+int Main(int argc, char** argv) {
+  Options o;
+  CLI::App app{"ellipsoids: a SIMD, multithreaded ray caster for axis-aligned ellipsoids.\n"
+               "Reads a JSON scene (SPEC.md formats) and writes an image through OpenImageIO."};
+  app.set_version_flag("--version", std::string("ellipsoids ") + ELL_VERSION);
+  app.require_subcommand(1);
+
+  CLI::App* render = app.add_subcommand("render", "Render a scene to an image file");
+  AddSceneOption(*render, o);
+  render->add_option("-o,--output", o.output,
+                     "Output image; the format follows the extension (png, jpg, tif, exr, "
+                     "ppm, ...). Written to OUT.tmp and renamed on success")
+      ->required();
+  const std::map<std::string, ShadeMode> modes{{"lit", ShadeMode::kLit},
+                                                {"unlit", ShadeMode::kUnlit}};
+  render->add_option("--mode", o.mode, "lit (Blinn-Phong, default) or unlit (diffuse colour)")
+      ->transform(CLI::CheckedTransformer(modes, CLI::ignore_case));
+  render->add_option("--threads", o.threads, "Worker threads (default: every core)")
+      ->check(CLI::Range(1, 1024));
+  render->add_option("--tile", o.tile, "Tile edge in pixels (default: 8..32 from the frame)")
+      ->check(CLI::Range(1, 4096));
+  render->add_flag("--alpha", o.alpha, "Add a coverage channel (1 on hits, 0 elsewhere)");
+  render->add_flag("--float", o.want_float,
+                   "Write float pixels (tif; exr is always float, other formats 8-bit)");
+  render->add_option("--simd", o.simd,
+                     "Kernel path: auto (best for this CPU), scalar (double-precision "
+                     "reference), scalar-float");
+  render->add_flag("--stats", o.stats, "Print load, plan, render and write times on stderr");
+  render->add_flag("-q,--quiet", o.quiet, "No start line, progress bar or summary");
+
+  CLI::App* info = app.add_subcommand("info", "Validate a scene and summarise it");
+  AddSceneOption(*info, o);
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help, --version
+    std::fprintf(stderr, "ellipsoids: %s (see --help)\n", e.what());
+    return kExitUsage;
+  }
+
+  try {
+    return render->parsed() ? Render(o) : Info(o);
+  } catch (const SceneError& e) {
+    std::fprintf(stderr, "%s\n", e.what());  // already "file: path: message"
+    return kExitFailure;
+  } catch (const UsageError& e) {
+    std::fprintf(stderr, "ellipsoids: %s\n", e.what());
+    return kExitUsage;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "ellipsoids: %s\n", e.what());
+    return kExitFailure;
+  }
+}
+
+}  // namespace ell
+
+int main(int argc, char** argv) { return ell::Main(argc, argv); }

@@ -1,0 +1,28 @@
+// The command line as one struct, filled by CLI11 in main.cpp and passed by const reference.
+#pragma once
+
+#include <optional>
+#include <string>
+
+#include "kernels/frame_constants.h"
+
+namespace ell {
+
+// Largest image side accepted on the command line or in a scene file.
+inline constexpr int kMaxImageSide = 1 << 20;
+
+struct Options {
+  std::string scene;
+  std::string output;
+  std::optional<int> width, height;  // override the scene's "image"
+  ShadeMode mode = ShadeMode::kLit;
+  int threads = 0;  // 0: every core
+  int tile = 0;     // 0: chosen from the frame size
+  bool alpha = false;
+  bool want_float = false;
+  bool stats = false;
+  bool quiet = false;
+  std::string simd = "auto";
+};
+
+}  // namespace ell

@@ -1,0 +1,138 @@
+#include "src/image/image_sink.h"
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <system_error>
+
+#include <OpenImageIO/imageio.h>
+
+namespace ell {
+namespace {
+
+std::string Extension(const std::string& path) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  if (!ext.empty()) ext.erase(0, 1);
+  for (char& ch : ext) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  return ext;
+}
+
+OIIO::TypeDesc TypeOf(PixelType t) {
+  return t == PixelType::kF32 ? OIIO::TypeDesc::FLOAT : OIIO::TypeDesc::UINT8;
+}
+
+OIIO::ImageSpec MakeSpec(const OutputSpec& s) {
+  OIIO::ImageSpec spec(s.width, s.height, s.channels, TypeOf(s.type));
+  if (s.channels == 4) spec.alpha_channel = 3;
+  // Linear values (SPEC: no gamma); 8-bit files still carry them as they are.
+  spec.attribute("oiio:ColorSpace", "Linear");
+  // Coverage alpha is straight (SPEC.md): colour is not premultiplied, so OIIO must not
+  // un-premultiply it on the way out.
+  spec.attribute("oiio:UnassociatedAlpha", 1);
+  return spec;
+}
+
+}  // namespace
+
+OutputSpec ChooseOutputSpec(const std::string& path, int width, int height, bool alpha,
+                            bool want_float) {
+  const std::string ext = Extension(path);
+  auto probe = OIIO::ImageOutput::create(path);
+  if (!probe) {
+    OIIO::geterror();  // clear OIIO's pending message; ours names the problem
+    throw ImageError("cannot write '" + path + "': unknown image format '" +
+                     (ext.empty() ? std::string("(no extension)") : "." + ext) +
+                     "' (use png, jpg, tif, exr, ppm, ...)");
+  }
+  OutputSpec spec{width, height, alpha ? 4 : 3, PixelType::kU8};
+  const bool float_native = ext == "exr" || ext == "hdr";
+  const bool float_ok = float_native || ext == "tif" || ext == "tiff";
+  if (want_float && !float_ok)
+    throw ImageError("cannot write '" + path + "': ." + ext +
+                     " holds 8-bit pixels only; --float needs tif or exr");
+  if (float_native || want_float) spec.type = PixelType::kF32;
+  if (alpha && !probe->supports("alpha"))
+    throw ImageError("cannot write '" + path + "': ." + ext +
+                     " cannot store an alpha channel (--alpha); use png, tif or exr");
+  if (ext == "hdr" && alpha)
+    throw ImageError("cannot write '" + path + "': .hdr cannot store an alpha channel");
+  return spec;
+}
+
+std::uint64_t FrameBytes(const OutputSpec& s) {
+  const std::uint64_t per_channel = s.type == PixelType::kF32 ? 4 : 1;
+  return std::uint64_t(s.width) * std::uint64_t(s.height) * std::uint64_t(s.channels) *
+         per_channel;
+}
+
+void CheckFrameFits(const OutputSpec& spec) {
+  const std::uint64_t bytes = FrameBytes(spec);
+  const long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGE_SIZE);
+  const std::uint64_t physical = pages > 0 && page > 0 ? std::uint64_t(pages) * page : 0;
+  // Leave a quarter of memory for everything else; a frame that would swap or be
+  // OOM-killed halfway is refused before any work.
+  if (physical && bytes > physical / 4 * 3) {
+    char msg[256];
+    std::snprintf(msg, sizeof msg,
+                  "a %dx%d %s frame needs %.1f GiB, more than this machine can hold "
+                  "(%.1f GiB of memory)",
+                  spec.width, spec.height, spec.type == PixelType::kF32 ? "float" : "8-bit",
+                  bytes / 1073741824.0, physical / 1073741824.0);
+    throw ImageError(msg);
+  }
+}
+
+Framebuffer::Framebuffer(const OutputSpec& spec)
+    : spec_(spec), bytes_(FrameBytes(spec)), data_(new std::byte[bytes_]) {}
+
+PixelBuffer Framebuffer::View() {
+  PixelBuffer b;
+  b.data = data_.get();
+  b.type = spec_.type;
+  b.channels = spec_.channels;
+  b.row_stride = std::ptrdiff_t(spec_.width) * spec_.channels;
+  b.y_origin = 0;
+  return b;
+}
+
+ImageSink::ImageSink(const std::string& path, const OutputSpec& spec)
+    : path_(path), temp_path_(path + ".tmp"), spec_(spec) {
+  out_ = OIIO::ImageOutput::create(path);
+  if (!out_) Fail("unknown image format");
+  OIIO::ImageSpec oiio_spec = MakeSpec(spec);
+  std::error_code ec;
+  const auto parent = std::filesystem::path(path).parent_path();
+  if (!parent.empty() && !std::filesystem::is_directory(parent, ec))
+    Fail("directory '" + parent.string() + "' does not exist");
+  if (!out_->open(temp_path_, oiio_spec)) Fail(out_->geterror());
+}
+
+ImageSink::~ImageSink() {
+  if (committed_) return;
+  if (out_) out_->close();
+  std::error_code ec;
+  std::filesystem::remove(temp_path_, ec);
+}
+
+void ImageSink::Fail(const std::string& what) {
+  if (out_) {
+    out_->close();
+    out_.reset();
+  }
+  std::error_code ec;
+  std::filesystem::remove(temp_path_, ec);
+  throw ImageError("cannot write '" + path_ + "': " + (what.empty() ? "unknown error" : what));
+}
+
+void ImageSink::Write(const Framebuffer& frame) {
+  if (!out_->write_image(TypeOf(spec_.type), frame.data())) Fail(out_->geterror());
+  if (!out_->close()) Fail(out_->geterror());
+  out_.reset();
+  std::error_code ec;
+  std::filesystem::rename(temp_path_, path_, ec);
+  if (ec) Fail(ec.message());
+  committed_ = true;
+}
+
+}  // namespace ell

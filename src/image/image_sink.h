@@ -1,0 +1,81 @@
+// Image output through OpenImageIO (DESIGN.md "ImageSink"): the format follows the file's
+// extension; pixels go to OUT.tmp beside the target, renamed onto OUT only when everything
+// was written, so a failure never leaves a partial or half-written file.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <stdexcept>
+#include <string>
+
+#include "kernels/frame_constants.h"
+
+#include <OpenImageIO/oiioversion.h>
+
+namespace OIIO_NAMESPACE { class ImageOutput; }
+
+namespace ell {
+
+class ImageError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct OutputSpec {
+  int width = 0, height = 0;
+  int channels = 3;  // 3 = RGB, 4 = RGB + coverage alpha
+  PixelType type = PixelType::kU8;
+};
+
+// Pixel type for `path`: float for formats that hold linear float pixels by nature (exr,
+// hdr), or when `want_float` asks for it and the format takes float (tif); 8-bit otherwise.
+// Throws ImageError for an unknown extension or a combination the format cannot store.
+OutputSpec ChooseOutputSpec(const std::string& path, int width, int height, bool alpha,
+                            bool want_float);
+
+// A frame's pixels in memory, interleaved, rows top to bottom. Not zero-filled: the
+// renderer writes every pixel.
+class Framebuffer {
+ public:
+  explicit Framebuffer(const OutputSpec& spec);
+  const OutputSpec& spec() const { return spec_; }
+  PixelBuffer View();
+  const void* data() const { return data_.get(); }
+  std::size_t bytes() const { return bytes_; }
+
+ private:
+  OutputSpec spec_;
+  std::size_t bytes_;
+  std::unique_ptr<std::byte[]> data_;
+};
+
+// Bytes a whole frame takes in memory.
+std::uint64_t FrameBytes(const OutputSpec& spec);
+
+// Refuses frames whose buffer this machine cannot hold (physical memory), before any work.
+void CheckFrameFits(const OutputSpec& spec);
+
+// Writes one image file. The constructor opens OUT.tmp (so a bad path fails before any
+// rendering); Write() writes all the pixels, closes and renames onto the target. Destroying
+// a sink that was not written removes the temporary.
+class ImageSink {
+ public:
+  ImageSink(const std::string& path, const OutputSpec& spec);
+  ~ImageSink();
+  ImageSink(const ImageSink&) = delete;
+  ImageSink& operator=(const ImageSink&) = delete;
+
+  void Write(const Framebuffer& frame);
+  const std::string& temp_path() const { return temp_path_; }
+
+ private:
+  [[noreturn]] void Fail(const std::string& what);
+
+  std::string path_, temp_path_;
+  OutputSpec spec_;
+  std::unique_ptr<OIIO::ImageOutput> out_;
+  bool committed_ = false;
+};
+
+}  // namespace ell

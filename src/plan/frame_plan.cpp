@@ -1,0 +1,115 @@
+#include "src/plan/frame_plan.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include <glm/geometric.hpp>
+
+#include "src/image/quantize.h"
+
+namespace ell {
+
+ViewBasis MakeViewBasis(const Camera& camera, int width, int height) {
+  ViewBasis v;
+  v.look = glm::normalize(camera.lookat);
+  v.right = glm::normalize(glm::cross(v.look, camera.up));
+  v.down = glm::cross(v.look, v.right);
+  // Window extent: as given; one side given -> the other from W/H (square pixels);
+  // none -> 1 unit along the shorter image side (SPEC.md "Default view").
+  const double aspect = double(width) / double(height);
+  if (camera.window_width && camera.window_height) {
+    v.window_width = *camera.window_width;
+    v.window_height = *camera.window_height;
+  } else if (camera.window_width) {
+    v.window_width = *camera.window_width;
+    v.window_height = v.window_width / aspect;
+  } else if (camera.window_height) {
+    v.window_height = *camera.window_height;
+    v.window_width = v.window_height * aspect;
+  } else {
+    v.window_width = width >= height ? aspect : 1.0;
+    v.window_height = width >= height ? 1.0 : 1.0 / aspect;
+  }
+  return v;
+}
+
+glm::dvec3 WindowPoint(const Camera& camera, const ViewBasis& view, int width, int height,
+                       double i, double j) {
+  const glm::dvec3 centre = camera.eye + camera.window_distance * view.look;
+  return centre + view.right * (view.window_width * ((i + 0.5) / width - 0.5)) +
+         view.down * (view.window_height * ((j + 0.5) / height - 0.5));
+}
+
+int ChooseTileSize(int width, int height, int threads) {
+  // pbrt's ParallelFor2D rule: enough tiles that every thread gets about 8.
+  const double pixels_per_tile = double(width) * height / (8.0 * std::max(threads, 1));
+  const int edge = static_cast<int>(std::sqrt(pixels_per_tile));
+  return std::clamp(edge, 8, 32);
+}
+
+std::vector<Tile> MakeTiles(int width, int height, int tile_size) {
+  std::vector<Tile> tiles;
+  for (int y = 0; y < height; y += tile_size)
+    for (int x = 0; x < width; x += tile_size)
+      tiles.push_back({x, y, std::min(x + tile_size, width), std::min(y + tile_size, height)});
+  return tiles;
+}
+
+FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
+  FramePlan plan;
+  FrameConstants& f = plan.frame;
+  f.width = options.width;
+  f.height = options.height;
+  f.mode = options.mode;
+
+  // Pixel -> ray: D(i, j) = P(i, j) - E is affine in (i, j).
+  const Camera& cam = scene.camera;
+  plan.view = MakeViewBasis(cam, f.width, f.height);
+  f.eye = cam.eye;
+  f.dir00 = WindowPoint(cam, plan.view, f.width, f.height, 0, 0) - cam.eye;
+  f.dir_dx = plan.view.right * (plan.view.window_width / f.width);
+  f.dir_dy = plan.view.down * (plan.view.window_height / f.height);
+
+  // Per-ellipsoid eye-space constants, in double from the scene's values.
+  const Ellipsoids& e = scene.ellipsoids;
+  const std::size_t n = e.size();
+  for (auto* v : {&f.ox, &f.oy, &f.oz, &f.ix, &f.iy, &f.iz, &f.c}) v->resize(n);
+  f.material.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const glm::dvec3 inv_axes = 1.0 / e.Axes(i);
+    const glm::dvec3 o_prime = (cam.eye - e.Centre(i)) * inv_axes;
+    f.ox[i] = o_prime.x, f.oy[i] = o_prime.y, f.oz[i] = o_prime.z;
+    f.ix[i] = inv_axes.x, f.iy[i] = inv_axes.y, f.iz[i] = inv_axes.z;
+    f.c[i] = glm::dot(o_prime, o_prime) - 1.0;
+    const Material& m = e.material[i];
+    f.material[i] = {m.ambient, m.diffuse, m.specular, m.n,
+                     {QuantizeUnorm8(m.diffuse.x), QuantizeUnorm8(m.diffuse.y),
+                      QuantizeUnorm8(m.diffuse.z)}};
+  }
+  for (const PointLight& l : scene.lights)
+    f.lights.push_back({l.position, l.ambient, l.diffuse, l.specular});
+
+  plan.tile_size = options.tile_size > 0
+                       ? options.tile_size
+                       : ChooseTileSize(f.width, f.height, options.threads);
+  plan.tiles = MakeTiles(f.width, f.height, plan.tile_size);
+  plan.candidates.resize(n);
+  std::iota(plan.candidates.begin(), plan.candidates.end(), 0u);
+  return plan;
+}
+
+bool ContainsEye(const Scene& scene, std::size_t i) {
+  const glm::dvec3 o = (scene.camera.eye - scene.ellipsoids.Centre(i)) / scene.ellipsoids.Axes(i);
+  return glm::dot(o, o) < 1.0;
+}
+
+bool WindowPlaneCuts(const Scene& scene, std::size_t i) {
+  // Support function of an axis-aligned ellipsoid along unit n: sqrt(sum (n_k a_k)^2).
+  const glm::dvec3 look = glm::normalize(scene.camera.lookat);
+  const glm::dvec3 plane_point = scene.camera.eye + scene.camera.window_distance * look;
+  const double dist = glm::dot(look, scene.ellipsoids.Centre(i) - plane_point);
+  return std::abs(dist) < glm::length(look * scene.ellipsoids.Axes(i));
+}
+
+}  // namespace ell

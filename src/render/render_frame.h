@@ -1,0 +1,24 @@
+// Renders a planned frame: tiles spread over oneTBB threads, one kernel call per tile.
+// The image does not depend on the thread count or the tile size: every pixel is computed
+// from its own ray alone.
+#pragma once
+
+#include "kernels/frame_constants.h"
+#include "kernels/trace_tile.h"
+#include "src/plan/frame_plan.h"
+
+namespace ell {
+
+class Progress;
+
+// Renders rows [y_begin, y_end) of the frame into `out` (whose y_origin is usually
+// y_begin, or 0 for a whole frame). `progress` may be null.
+void RenderRows(const FramePlan& plan, TileKernel kernel, const PixelBuffer& out, int y_begin,
+                int y_end, Progress* progress);
+
+inline void RenderFrame(const FramePlan& plan, TileKernel kernel, const PixelBuffer& out,
+                        Progress* progress) {
+  RenderRows(plan, kernel, out, 0, plan.frame.height, progress);
+}
+
+}  // namespace ell

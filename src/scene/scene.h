@@ -1,0 +1,67 @@
+// The validated contents of a scene file (SPEC.md "Scene file"), nothing derived.
+// Ellipsoid geometry is stored structure-of-arrays so the plan can stream it; materials
+// and lights are small records. Everything is double: the scene's values are exact inputs.
+#pragma once
+
+#include <cstddef>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <glm/vec3.hpp>
+
+namespace ell {
+
+struct Material {
+  glm::dvec3 ambient{0.0};
+  glm::dvec3 diffuse{0.0};
+  glm::dvec3 specular{0.0};
+  double n = 1.0;  // specular exponent
+};
+
+// Geometry in SoA form: centre (cx, cy, cz) and semi-axes (ra, rb, rc) along world x, y, z.
+struct Ellipsoids {
+  std::vector<double> cx, cy, cz;
+  std::vector<double> ra, rb, rc;
+  std::vector<Material> material;
+
+  std::size_t size() const { return cx.size(); }
+  glm::dvec3 Centre(std::size_t i) const { return {cx[i], cy[i], cz[i]}; }
+  glm::dvec3 Axes(std::size_t i) const { return {ra[i], rb[i], rc[i]}; }
+  void Add(const glm::dvec3& centre, const glm::dvec3& axes, const Material& m) {
+    cx.push_back(centre.x), cy.push_back(centre.y), cz.push_back(centre.z);
+    ra.push_back(axes.x), rb.push_back(axes.y), rc.push_back(axes.z);
+    material.push_back(m);
+  }
+};
+
+struct PointLight {
+  glm::dvec3 position{0.5, 0.5, -2.0};
+  glm::dvec3 ambient{1.0};
+  glm::dvec3 diffuse{1.0};
+  glm::dvec3 specular{1.0};
+};
+
+// SPEC.md "Default view". `lookat` is a direction, not a target point.
+struct Camera {
+  glm::dvec3 eye{0.5, 0.5, -0.5};
+  glm::dvec3 lookat{0.0, 0.0, 1.0};
+  glm::dvec3 up{0.0, -1.0, 0.0};
+  double window_distance = 0.5;
+  std::optional<double> window_width;   // absent: derived from the image aspect
+  std::optional<double> window_height;  // absent: derived from the image aspect
+};
+
+struct Scene {
+  std::string source;  // file name used in messages
+  Ellipsoids ellipsoids;
+  Camera camera;
+  std::vector<PointLight> lights{PointLight{}};  // SPEC: absent key = one default light
+  std::optional<int> width, height;              // the scene's "image", if given
+  std::vector<std::string> warnings;             // unknown keys, one line each
+};
+
+// SPEC.md default image size, used when neither the command line nor the scene gives one.
+inline constexpr int kDefaultImageSize = 512;
+
+}  // namespace ell

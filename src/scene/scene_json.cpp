@@ -1,0 +1,262 @@
+// Scene loader: nlohmann::json DOM, every check of SPEC.md "Validation", defaults from
+// SPEC.md "Default view". The loader only reads and checks; nothing is derived here.
+#include "src/scene/scene_json.h"
+
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <initializer_list>
+#include <sstream>
+
+#include <glm/geometric.hpp>
+#include <nlohmann/json.hpp>
+
+namespace ell {
+namespace {
+
+using nlohmann::json;
+
+std::string Join(const std::string& file, const std::string& path, const std::string& msg) {
+  return path.empty() ? file + ": " + msg : file + ": " + path + ": " + msg;
+}
+
+// A short rendering of a JSON value for "got ..." in messages.
+std::string Shown(const json& v) {
+  std::string s = v.dump();
+  constexpr std::size_t kMax = 40;
+  if (s.size() > kMax) s = s.substr(0, kMax) + "...";
+  return s;
+}
+
+std::string Number(double v) {
+  std::ostringstream os;
+  os.precision(17);
+  os << v;
+  return os.str();
+}
+
+class Reader {
+ public:
+  Reader(std::string file, Scene& scene) : file_(std::move(file)), scene_(scene) {}
+
+  [[noreturn]] void Fail(const std::string& path, const std::string& msg) const {
+    throw SceneError(file_, path, msg);
+  }
+
+  void Warn(const std::string& path, const std::string& msg) {
+    scene_.warnings.push_back(file_ + ": warning: " + path + ": " + msg);
+  }
+
+  // Warns about every key of `obj` not in `known`.
+  void WarnUnknown(const json& obj, const std::string& path,
+                   std::initializer_list<const char*> known) {
+    for (auto it = obj.begin(); it != obj.end(); ++it) {
+      bool found = false;
+      for (const char* k : known) found = found || it.key() == k;
+      if (!found) Warn(Child(path, it.key()), "unknown key ignored");
+    }
+  }
+
+  static std::string Child(const std::string& path, const std::string& key) {
+    return path.empty() ? key : path + "." + key;
+  }
+
+  const json& Require(const json& obj, const std::string& path, const char* key) const {
+    auto it = obj.find(key);
+    if (it == obj.end()) Fail(Child(path, key), "missing required field");
+    return *it;
+  }
+
+  void RequireObject(const json& v, const std::string& path) const {
+    if (!v.is_object()) Fail(path, "must be an object, got " + Shown(v));
+  }
+
+  double FiniteNumber(const json& v, const std::string& path) const {
+    // bool is not a number here even though nlohmann could convert it.
+    if (!v.is_number()) Fail(path, "must be a number, got " + Shown(v));
+    double x = v.get<double>();
+    if (!std::isfinite(x)) Fail(path, "must be a finite number, got " + Shown(v));
+    return x;
+  }
+
+  double Positive(const json& v, const std::string& path) const {
+    if (!v.is_number() || !std::isfinite(v.get<double>()) || !(v.get<double>() > 0.0))
+      Fail(path, "must be a positive finite number, got " + Shown(v));
+    return v.get<double>();
+  }
+
+  double NonNegative(const json& v, const std::string& path) const {
+    if (!v.is_number() || !std::isfinite(v.get<double>()) || !(v.get<double>() >= 0.0))
+      Fail(path, "must be a finite number >= 0, got " + Shown(v));
+    return v.get<double>();
+  }
+
+  glm::dvec3 Vec3(const json& v, const std::string& path) const {
+    if (!v.is_array() || v.size() != 3)
+      Fail(path, "must be an array of 3 numbers, got " + Shown(v));
+    glm::dvec3 r;
+    for (int k = 0; k < 3; ++k) r[k] = FiniteNumber(v[k], path + "[" + std::to_string(k) + "]");
+    return r;
+  }
+
+  // Reflectances: each component in [0,1].
+  glm::dvec3 Reflectance(const json& v, const std::string& path) const {
+    glm::dvec3 r = Vec3(v, path);
+    for (int k = 0; k < 3; ++k)
+      if (!(r[k] >= 0.0 && r[k] <= 1.0))
+        Fail(path + "[" + std::to_string(k) + "]", "must be in [0,1], got " + Number(r[k]));
+    return r;
+  }
+
+  // Light colours: each component >= 0 (they may exceed 1).
+  glm::dvec3 Emission(const json& v, const std::string& path) const {
+    glm::dvec3 r = Vec3(v, path);
+    for (int k = 0; k < 3; ++k)
+      if (!(r[k] >= 0.0))
+        Fail(path + "[" + std::to_string(k) + "]", "must be >= 0, got " + Number(r[k]));
+    return r;
+  }
+
+  glm::dvec3 NonZero(const json& v, const std::string& path) const {
+    glm::dvec3 r = Vec3(v, path);
+    if (r == glm::dvec3(0.0)) Fail(path, "must be a non-zero vector, got " + Shown(v));
+    return r;
+  }
+
+  void ReadEllipsoids(const json& list, const std::string& path) {
+    if (!list.is_array()) Fail(path, "must be an array of ellipsoids, got " + Shown(list));
+    Ellipsoids& out = scene_.ellipsoids;
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      const std::string p = path + "[" + std::to_string(i) + "]";
+      const json& e = list[i];
+      RequireObject(e, p);
+      const glm::dvec3 centre{FiniteNumber(Require(e, p, "x"), Child(p, "x")),
+                              FiniteNumber(Require(e, p, "y"), Child(p, "y")),
+                              FiniteNumber(Require(e, p, "z"), Child(p, "z"))};
+      const glm::dvec3 axes{Positive(Require(e, p, "a"), Child(p, "a")),
+                            Positive(Require(e, p, "b"), Child(p, "b")),
+                            Positive(Require(e, p, "c"), Child(p, "c"))};
+      Material m;
+      m.ambient = Reflectance(Require(e, p, "ambient"), Child(p, "ambient"));
+      m.diffuse = Reflectance(Require(e, p, "diffuse"), Child(p, "diffuse"));
+      m.specular = Reflectance(Require(e, p, "specular"), Child(p, "specular"));
+      m.n = NonNegative(Require(e, p, "n"), Child(p, "n"));
+      WarnUnknown(e, p, {"x", "y", "z", "a", "b", "c", "ambient", "diffuse", "specular", "n"});
+      out.Add(centre, axes, m);
+    }
+  }
+
+  void ReadLights(const json& list) {
+    if (!list.is_array()) Fail("lights", "must be an array of lights, got " + Shown(list));
+    scene_.lights.clear();
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      const std::string p = "lights[" + std::to_string(i) + "]";
+      const json& l = list[i];
+      RequireObject(l, p);
+      PointLight light;
+      light.position = {FiniteNumber(Require(l, p, "x"), Child(p, "x")),
+                        FiniteNumber(Require(l, p, "y"), Child(p, "y")),
+                        FiniteNumber(Require(l, p, "z"), Child(p, "z"))};
+      light.ambient = Emission(Require(l, p, "ambient"), Child(p, "ambient"));
+      light.diffuse = Emission(Require(l, p, "diffuse"), Child(p, "diffuse"));
+      light.specular = Emission(Require(l, p, "specular"), Child(p, "specular"));
+      WarnUnknown(l, p, {"x", "y", "z", "ambient", "diffuse", "specular"});
+      scene_.lights.push_back(light);
+    }
+  }
+
+  void ReadCamera(const json& c) {
+    RequireObject(c, "camera");
+    Camera& cam = scene_.camera;
+    if (c.contains("eye")) cam.eye = Vec3(c["eye"], "camera.eye");
+    if (c.contains("lookat")) cam.lookat = NonZero(c["lookat"], "camera.lookat");
+    if (c.contains("up")) cam.up = NonZero(c["up"], "camera.up");
+    if (c.contains("window_distance"))
+      cam.window_distance = Positive(c["window_distance"], "camera.window_distance");
+    if (c.contains("window_width"))
+      cam.window_width = Positive(c["window_width"], "camera.window_width");
+    if (c.contains("window_height"))
+      cam.window_height = Positive(c["window_height"], "camera.window_height");
+    // Parallel test relative to the vectors' lengths, so it does not depend on their scale.
+    const double cross = glm::length(glm::cross(cam.lookat, cam.up));
+    if (!(cross > 1e-12 * glm::length(cam.lookat) * glm::length(cam.up)))
+      Fail("camera.up", "must not be parallel to camera.lookat");
+    WarnUnknown(c, "camera",
+                {"eye", "lookat", "up", "window_distance", "window_width", "window_height"});
+  }
+
+  int ImageSize(const json& v, const std::string& path) const {
+    if (!v.is_number_integer() || v.get<long long>() <= 0 || v.get<long long>() > (1 << 30))
+      Fail(path, "must be a positive integer, got " + Shown(v));
+    return static_cast<int>(v.get<long long>());
+  }
+
+  void ReadImage(const json& im) {
+    RequireObject(im, "image");
+    if (im.contains("width")) scene_.width = ImageSize(im["width"], "image.width");
+    if (im.contains("height")) scene_.height = ImageSize(im["height"], "image.height");
+    WarnUnknown(im, "image", {"width", "height"});
+  }
+
+  void Read(const json& root) {
+    if (root.is_array()) {  // class format
+      ReadEllipsoids(root, "ellipsoids");
+      return;
+    }
+    if (!root.is_object())
+      Fail("", "top level must be an array of ellipsoids or an object with \"ellipsoids\", got " +
+                   Shown(root));
+    ReadEllipsoids(Require(root, "", "ellipsoids"), "ellipsoids");
+    if (root.contains("camera")) ReadCamera(root["camera"]);
+    if (root.contains("lights")) ReadLights(root["lights"]);
+    if (root.contains("image")) ReadImage(root["image"]);
+    WarnUnknown(root, "", {"ellipsoids", "camera", "lights", "image"});
+  }
+
+ private:
+  std::string file_;
+  Scene& scene_;
+};
+
+}  // namespace
+
+SceneError::SceneError(std::string file, std::string path, std::string message)
+    : std::runtime_error(Join(file, path, message)),
+      file_(std::move(file)),
+      path_(std::move(path)),
+      message_(std::move(message)) {}
+
+Scene ParseScene(std::string_view text, const std::string& source) {
+  json root;
+  try {
+    root = json::parse(text.begin(), text.end());
+  } catch (const json::parse_error& e) {
+    // nlohmann's message already says "parse error at line L, column C: ..."; drop its
+    // "[json.exception.parse_error.101] " prefix.
+    std::string msg = e.what();
+    if (auto pos = msg.find("] "); msg.rfind("[json.exception", 0) == 0 && pos != std::string::npos)
+      msg = msg.substr(pos + 2);
+    throw SceneError(source, "", msg);
+  } catch (const json::out_of_range& e) {
+    // 406: a number too large for a double ("1e999"); nlohmann gives no position for it.
+    std::string msg = e.what();
+    if (auto pos = msg.find("] "); pos != std::string::npos) msg = msg.substr(pos + 2);
+    throw SceneError(source, "", msg + " (numbers must be finite)");
+  }
+  Scene scene;
+  scene.source = source;
+  Reader(source, scene).Read(root);
+  return scene;
+}
+
+Scene LoadScene(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw SceneError(path, "", std::string("cannot read: ") + std::strerror(errno));
+  std::ostringstream buf;
+  buf << in.rdbuf();
+  if (in.bad()) throw SceneError(path, "", std::string("cannot read: ") + std::strerror(errno));
+  return ParseScene(buf.str(), path);
+}
+
+}  // namespace ell

@@ -1,0 +1,32 @@
+// Loading and validating scene files (SPEC.md "Scene file", "Validation").
+#pragma once
+
+#include <stdexcept>
+#include <string>
+#include <string_view>
+
+#include "src/scene/scene.h"
+
+namespace ell {
+
+// A bad scene: which file, where in it (a JSON path such as "ellipsoids[2].b", possibly
+// empty) and what is wrong. what() is the one line the CLI prints:
+//   scene.json: ellipsoids[2].b: must be a positive finite number, got -0.1
+class SceneError : public std::runtime_error {
+ public:
+  SceneError(std::string file, std::string path, std::string message);
+  const std::string& file() const { return file_; }
+  const std::string& path() const { return path_; }
+  const std::string& message() const { return message_; }
+
+ private:
+  std::string file_, path_, message_;
+};
+
+// Parses scene text; `source` names it in messages. Throws SceneError.
+Scene ParseScene(std::string_view text, const std::string& source);
+
+// Reads and parses a file. Throws SceneError (unreadable file, bad JSON, bad values).
+Scene LoadScene(const std::string& path);
+
+}  // namespace ell

@@ -1,0 +1,16 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+add_executable(ell_tests
+  scene_json_test.cpp
+  frame_plan_test.cpp
+  scalar_test.cpp
+  render_test.cpp
+  image_sink_test.cpp
+  cli_test.cpp)
+target_link_libraries(ell_tests PRIVATE ell_core GTest::gtest_main)
+target_compile_definitions(ell_tests PRIVATE
+  ELL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  ELL_BINARY="$<TARGET_FILE:ellipsoids>")
+add_dependencies(ell_tests ellipsoids)
+gtest_discover_tests(ell_tests DISCOVERY_TIMEOUT 60)

@@ -1,0 +1,190 @@
+// The `ellipsoids` program end to end: exit codes, the one-line errors, no file on failure.
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include "tests/test_util.h"
+
+namespace ell {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct RunResult {
+  int code;
+  std::string out;  // stdout and stderr together
+};
+
+RunResult Ellipsoids(const std::string& args) {
+  const std::string cmd = std::string(ELL_BINARY) + " " + args + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  std::string out;
+  char buf[4096];
+  while (std::size_t n = std::fread(buf, 1, sizeof buf, p)) out.append(buf, n);
+  const int status = pclose(p);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+class Cli : public testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("ell_cli_" + std::to_string(::getpid()) + "_" +
+            testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string Path(const std::string& name) const { return (dir_ / name).string(); }
+  std::string Write(const std::string& name, const std::string& text) const {
+    std::ofstream(Path(name)) << text;
+    return Path(name);
+  }
+  // Nothing at all was left in the directory but the inputs.
+  void ExpectNoOutput(const std::string& out) const {
+    EXPECT_FALSE(fs::exists(out)) << out;
+    EXPECT_FALSE(fs::exists(out + ".tmp")) << out;
+  }
+  static std::string Canonical() { return test::SourceDir() + "/scenes/ellipsoids.json"; }
+  fs::path dir_;
+};
+
+int Lines(const std::string& s) { return int(std::count(s.begin(), s.end(), '\n')); }
+
+TEST_F(Cli, RendersTheCanonicalScene) {
+  const std::string out = Path("c.png");
+  const RunResult r = Ellipsoids("render " + Canonical() + " -o " + out + " --stats");
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(fs::exists(out));
+  EXPECT_FALSE(fs::exists(out + ".tmp"));
+  EXPECT_NE(r.out.find("Rendering 512x512, 3 ellipsoids"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("stats: load"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("Mpixel/s"), std::string::npos) << r.out;
+}
+
+TEST_F(Cli, QuietPrintsNothing) {
+  const RunResult r = Ellipsoids("render " + Canonical() + " -o " + Path("q.png") + " --quiet");
+  EXPECT_EQ(r.code, 0);
+  EXPECT_EQ(r.out, "");
+}
+
+TEST_F(Cli, BadSceneIsOneLineExitOneAndNoFile) {
+  const std::string scene = Write("bad.json", R"([{"x":0,"y":0,"z":0,"a":1,"b":-0.1,"c":1,
+    "ambient":[0,0,0],"diffuse":[0,0,0],"specular":[0,0,0],"n":1}])");
+  const std::string out = Path("bad.png");
+  const RunResult r = Ellipsoids("render " + scene + " -o " + out);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.out, scene + ": ellipsoids[0].b: must be a positive finite number, got -0.1\n");
+  ExpectNoOutput(out);
+}
+
+TEST_F(Cli, MalformedJsonGivesLineAndColumn) {
+  const std::string scene = Write("broken.json", "[\n{\"x\":1,}\n]");
+  const RunResult r = Ellipsoids("render " + scene + " -o " + Path("b.png"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find(scene + ": parse error at line 2, column 8"), std::string::npos) << r.out;
+  EXPECT_EQ(Lines(r.out), 1);
+  ExpectNoOutput(Path("b.png"));
+}
+
+TEST_F(Cli, UnreadableSceneExitsOne) {
+  const RunResult r = Ellipsoids("render " + Path("missing.json") + " -o " + Path("m.png"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.out, Path("missing.json") + ": cannot read: No such file or directory\n");
+  ExpectNoOutput(Path("m.png"));
+}
+
+TEST_F(Cli, BadSizesAreUsageErrors) {
+  for (const char* size : {"--width 0", "--height -5", "--width 10000000 --height 10000000",
+                           "--width abc"}) {
+    const std::string out = Path("s.png");
+    const RunResult r = Ellipsoids("render " + Canonical() + " -o " + out + " " + size);
+    EXPECT_EQ(r.code, 2) << size << ": " << r.out;
+    EXPECT_EQ(Lines(r.out), 1) << r.out;
+    ExpectNoOutput(out);
+  }
+}
+
+TEST_F(Cli, FrameTooLargeForMemoryIsRefusedBeforeWork) {
+  const std::string out = Path("big.png");
+  const RunResult r =
+      Ellipsoids("render " + Canonical() + " -o " + out + " --width 1000000 --height 1000000");
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("needs"), std::string::npos) << r.out;
+  EXPECT_EQ(Lines(r.out), 1) << r.out;
+  ExpectNoOutput(out);
+}
+
+TEST_F(Cli, OutputProblemsExitOneAndLeaveNoFile) {
+  for (const std::string& out : {Path("x.unknownext"), Path("nodir/x.png")}) {
+    const RunResult r = Ellipsoids("render " + Canonical() + " -o " + out);
+    EXPECT_EQ(r.code, 1) << out << ": " << r.out;
+    EXPECT_EQ(Lines(r.out), 1) << r.out;
+    ExpectNoOutput(out);
+  }
+  const RunResult r = Ellipsoids("render " + Canonical() + " -o " + Path("a.jpg") + " --alpha");
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("alpha"), std::string::npos);
+  ExpectNoOutput(Path("a.jpg"));
+}
+
+TEST_F(Cli, UsageErrorsExitTwo) {
+  EXPECT_EQ(Ellipsoids("").code, 2);
+  EXPECT_EQ(Ellipsoids("render " + Canonical()).code, 2);  // no -o
+  EXPECT_EQ(Ellipsoids("render " + Canonical() + " -o x.png --mode shiny").code, 2);
+  EXPECT_EQ(Ellipsoids("render " + Canonical() + " -o x.png --bogus").code, 2);
+  const RunResult r = Ellipsoids("render " + Canonical() + " -o " + Path("x.png") + " --simd mmx");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find("mmx"), std::string::npos);
+  ExpectNoOutput(Path("x.png"));
+}
+
+TEST_F(Cli, HelpAndVersion) {
+  const RunResult help = Ellipsoids("--help");
+  EXPECT_EQ(help.code, 0);
+  EXPECT_NE(help.out.find("render"), std::string::npos);
+  const RunResult render_help = Ellipsoids("render --help");
+  EXPECT_EQ(render_help.code, 0);
+  for (const char* opt : {"--width", "--mode", "--threads", "--tile", "--alpha", "--stats",
+                          "--quiet", "--simd", "--float"})
+    EXPECT_NE(render_help.out.find(opt), std::string::npos) << opt;
+  const RunResult v = Ellipsoids("--version");
+  EXPECT_EQ(v.code, 0);
+  EXPECT_NE(v.out.find("ellipsoids "), std::string::npos);
+}
+
+TEST_F(Cli, InfoSummarisesTheScene) {
+  const RunResult r = Ellipsoids("info " + Canonical());
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("ellipsoids: 3"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("bounding box: (0.35, 0.1, 0.4) .. (0.95, 0.95, 0.6)"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("lights: 1"), std::string::npos);
+  const std::string scene = Write("cut.json", "[" + test::Element(0.5, 0.5, 0, 0.2, 0.2, 0.2) +
+                                                  "," + test::Element(0.5, 0.5, -0.5, 1, 1, 1) + "]");
+  const RunResult cut = Ellipsoids("info " + scene);
+  EXPECT_NE(cut.out.find("cut by the window plane: 0, 1"), std::string::npos) << cut.out;
+  EXPECT_NE(cut.out.find("containing the eye: 1"), std::string::npos) << cut.out;
+}
+
+TEST_F(Cli, SceneImageSizeAndCommandLineOverride) {
+  const std::string scene = Write("sized.json", R"({"ellipsoids":[],"image":{"width":40,"height":30}})");
+  const RunResult r = Ellipsoids("render " + scene + " -o " + Path("a.png"));
+  EXPECT_NE(r.out.find("Rendering 40x30"), std::string::npos) << r.out;
+  const RunResult o = Ellipsoids("render " + scene + " -o " + Path("b.png") + " --width 50");
+  EXPECT_NE(o.out.find("Rendering 50x30"), std::string::npos) << o.out;
+}
+
+TEST_F(Cli, UnknownKeysWarnButRender) {
+  const std::string scene = Write("w.json", R"({"ellipsoids":[],"fog":true})");
+  const RunResult r = Ellipsoids("render " + scene + " -o " + Path("w.png") + " -q");
+  EXPECT_EQ(r.code, 0);
+  EXPECT_EQ(r.out, scene + ": warning: fog: unknown key ignored\n");
+}
+
+}  // namespace
+}  // namespace ell

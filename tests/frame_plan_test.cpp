@@ -1,0 +1,124 @@
+#include "src/plan/frame_plan.h"
+
+#include <gtest/gtest.h>
+
+#include <glm/geometric.hpp>
+
+#include "tests/test_util.h"
+
+namespace ell {
+namespace {
+
+glm::dvec3 RayPoint(const FramePlan& p, int i, int j) {
+  return p.frame.eye + p.frame.dir00 + double(i) * p.frame.dir_dx + double(j) * p.frame.dir_dy;
+}
+
+void ExpectNear(const glm::dvec3& a, const glm::dvec3& b, double eps = 1e-14) {
+  EXPECT_NEAR(a.x, b.x, eps);
+  EXPECT_NEAR(a.y, b.y, eps);
+  EXPECT_NEAR(a.z, b.z, eps);
+}
+
+FramePlan Plan(const Scene& s, int w, int h) {
+  PlanOptions o;
+  o.width = w, o.height = h;
+  return BuildFramePlan(s, o);
+}
+
+// SPEC.md: with the default camera and W = H the pixel -> world mapping is the identity.
+TEST(FramePlan, DefaultSquareMappingIsIdentity) {
+  const FramePlan p = Plan(Scene{}, 512, 512);
+  EXPECT_EQ(p.view.right, glm::dvec3(1, 0, 0));
+  EXPECT_EQ(p.view.down, glm::dvec3(0, 1, 0));
+  for (int j : {0, 1, 255, 511})
+    for (int i : {0, 17, 256, 511})
+      ExpectNear(RayPoint(p, i, j), {(i + 0.5) / 512, (j + 0.5) / 512, 0.0});
+  // The window is at t = 1: D = P - E.
+  ExpectNear(p.frame.dir00, glm::dvec3(0.5 / 512, 0.5 / 512, 0) - p.frame.eye);
+}
+
+// Non-square frames keep square pixels and a window of 1 unit along the shorter side.
+TEST(FramePlan, WideFrameWindowIsAspectByOne) {
+  const FramePlan p = Plan(Scene{}, 200, 100);
+  EXPECT_DOUBLE_EQ(p.view.window_width, 2.0);
+  EXPECT_DOUBLE_EQ(p.view.window_height, 1.0);
+  EXPECT_DOUBLE_EQ(glm::length(p.frame.dir_dx), glm::length(p.frame.dir_dy));
+  ExpectNear(RayPoint(p, 0, 0), {0.5 - 1.0 + 0.5 / 100, 0.5 / 100, 0.0});
+  ExpectNear(RayPoint(p, 199, 99), {0.5 + 1.0 - 0.5 / 100, 1.0 - 0.5 / 100, 0.0});
+}
+
+TEST(FramePlan, TallFrameWindowIsOneByAspect) {
+  const FramePlan p = Plan(Scene{}, 100, 300);
+  EXPECT_DOUBLE_EQ(p.view.window_width, 1.0);
+  EXPECT_DOUBLE_EQ(p.view.window_height, 3.0);
+  ExpectNear(RayPoint(p, 0, 0), {0.5 / 100, 0.5 - 1.5 + 0.5 / 100, 0.0});
+}
+
+TEST(FramePlan, WindowSizesGivenAreUsedAsGiven) {
+  Scene s;
+  s.camera.window_width = 2.0;
+  s.camera.window_height = 0.5;
+  const FramePlan p = Plan(s, 100, 100);  // non-square pixels on purpose
+  EXPECT_DOUBLE_EQ(p.view.window_width, 2.0);
+  EXPECT_DOUBLE_EQ(p.view.window_height, 0.5);
+  Scene one;
+  one.camera.window_height = 2.0;
+  const FramePlan q = Plan(one, 300, 100);
+  EXPECT_DOUBLE_EQ(q.view.window_width, 6.0);
+}
+
+// A turned camera: basis as glm::lookAt builds it, lookat a direction.
+TEST(FramePlan, CustomCameraBasis) {
+  Scene s;
+  s.camera.eye = {3, 4, 5};
+  s.camera.lookat = {2, 0, 0};  // a direction, not a point
+  s.camera.up = {0, 0, 1};
+  s.camera.window_distance = 2;
+  const FramePlan p = Plan(s, 64, 64);
+  ExpectNear(p.view.right, {0, -1, 0});
+  ExpectNear(p.view.down, {0, 0, -1});
+  // Centre of the frame: eye + 2 * look.
+  const glm::dvec3 centre = 0.5 * (RayPoint(p, 31, 31) + RayPoint(p, 32, 32));
+  ExpectNear(centre, {5, 4, 5});
+}
+
+TEST(FramePlan, EyeSpaceConstants) {
+  const FramePlan p = Plan(test::Canonical(), 8, 8);
+  // Ellipsoid 0: centre (0.75, 0.75, 0.5), axes (0.2, 0.2, 0.1); eye (0.5, 0.5, -0.5).
+  EXPECT_DOUBLE_EQ(p.frame.ox[0], -0.25 / 0.2);
+  EXPECT_DOUBLE_EQ(p.frame.oz[0], -1.0 / 0.1);
+  EXPECT_DOUBLE_EQ(p.frame.iz[0], 1.0 / 0.1);
+  EXPECT_DOUBLE_EQ(p.frame.c[0], p.frame.ox[0] * p.frame.ox[0] + p.frame.oy[0] * p.frame.oy[0] +
+                                     p.frame.oz[0] * p.frame.oz[0] - 1.0);
+  EXPECT_EQ(p.frame.material[0].unlit8, (std::array<std::uint8_t, 3>{0, 0, 153}));
+}
+
+TEST(FramePlan, TilesCoverTheFrameOnce) {
+  for (auto [w, h, t] : {std::tuple{64, 64, 32}, {100, 37, 7}, {1, 1, 32}, {33, 65, 1}}) {
+    std::vector<int> covered(std::size_t(w) * h, 0);
+    for (const Tile& tile : MakeTiles(w, h, t))
+      for (int y = tile.y0; y < tile.y1; ++y)
+        for (int x = tile.x0; x < tile.x1; ++x) ++covered[std::size_t(y) * w + x];
+    for (int c : covered) ASSERT_EQ(c, 1) << w << "x" << h << " tile " << t;
+  }
+}
+
+TEST(FramePlan, TileSizeGivesEveryThreadWork) {
+  EXPECT_EQ(ChooseTileSize(4096, 4096, 2), 32);
+  EXPECT_EQ(ChooseTileSize(64, 64, 2), 16);
+  EXPECT_EQ(ChooseTileSize(4, 4, 16), 8);
+}
+
+TEST(FramePlan, SceneFactsForInfo) {
+  Scene s = test::Canonical();
+  EXPECT_FALSE(ContainsEye(s, 0));
+  EXPECT_FALSE(WindowPlaneCuts(s, 0));
+  s.ellipsoids.Add({0.5, 0.5, 0.05}, {0.1, 0.1, 0.1}, {});  // straddles z = 0
+  s.ellipsoids.Add({0.5, 0.5, -0.5}, {1, 1, 1}, {});       // around the eye
+  EXPECT_TRUE(WindowPlaneCuts(s, 3));
+  EXPECT_FALSE(ContainsEye(s, 3));
+  EXPECT_TRUE(ContainsEye(s, 4));
+}
+
+}  // namespace
+}  // namespace ell

@@ -1,0 +1,154 @@
+#include "src/image/image_sink.h"
+
+#include <gtest/gtest.h>
+
+#include <OpenImageIO/imageio.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "tests/test_util.h"
+
+namespace ell {
+namespace {
+
+namespace fs = std::filesystem;
+
+class ImageSinkTest : public testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("ell_sink_" + std::to_string(::getpid()) + "_" +
+            testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string Path(const std::string& name) const { return (dir_ / name).string(); }
+  fs::path dir_;
+};
+
+// A small frame with a recognisable pattern.
+Framebuffer Pattern(const OutputSpec& spec) {
+  Framebuffer f(spec);
+  PixelBuffer v = f.View();
+  for (int y = 0; y < spec.height; ++y)
+    for (int x = 0; x < spec.width; ++x)
+      for (int c = 0; c < spec.channels; ++c) {
+        const std::size_t at = std::size_t(y) * v.row_stride + x * spec.channels + c;
+        const int level = (x * 16 + y * 8 + c * 64) % 256;
+        if (spec.type == PixelType::kU8)
+          static_cast<std::uint8_t*>(v.data)[at] = std::uint8_t(level);
+        else
+          static_cast<float*>(v.data)[at] = level / 255.0f;
+      }
+  return f;
+}
+
+TEST_F(ImageSinkTest, EveryFormatWritesAndReadsBack) {
+  struct Case {
+    const char* name;
+    bool alpha, want_float;
+    PixelType type;
+    bool lossless;
+  };
+  for (const Case& c : {Case{"a.png", true, false, PixelType::kU8, true},
+                        Case{"a.tif", true, false, PixelType::kU8, true},
+                        Case{"f.tif", false, true, PixelType::kF32, true},
+                        Case{"a.exr", true, false, PixelType::kF32, true},
+                        Case{"a.ppm", false, false, PixelType::kU8, true},
+                        Case{"a.jpg", false, false, PixelType::kU8, false}}) {
+    const OutputSpec spec = ChooseOutputSpec(Path(c.name), 16, 8, c.alpha, c.want_float);
+    EXPECT_EQ(spec.type, c.type) << c.name;
+    EXPECT_EQ(spec.channels, c.alpha ? 4 : 3) << c.name;
+    const Framebuffer frame = Pattern(spec);
+    {
+      ImageSink sink(Path(c.name), spec);
+      EXPECT_TRUE(fs::exists(sink.temp_path()));
+      sink.Write(frame);
+    }
+    EXPECT_FALSE(fs::exists(Path(c.name) + ".tmp")) << c.name;
+    OIIO::ImageSpec config;
+    config.attribute("oiio:UnassociatedAlpha", 1);  // read the straight alpha back as is
+    auto in = OIIO::ImageInput::open(Path(c.name), &config);
+    ASSERT_TRUE(in) << c.name << ": " << OIIO::geterror();
+    EXPECT_EQ(in->spec().width, 16);
+    EXPECT_EQ(in->spec().height, 8);
+    EXPECT_EQ(in->spec().nchannels, spec.channels);
+    if (c.lossless) {
+      std::vector<float> got(16 * 8 * spec.channels);
+      ASSERT_TRUE(in->read_image(0, 0, 0, spec.channels, OIIO::TypeDesc::FLOAT, got.data()));
+      const Framebuffer want = Pattern(OutputSpec{16, 8, spec.channels, PixelType::kF32});
+      const float* w = static_cast<const float*>(want.data());
+      for (std::size_t k = 0; k < got.size(); ++k)
+        ASSERT_NEAR(got[k], w[k], 1e-6) << c.name << " element " << k;
+    }
+  }
+}
+
+TEST_F(ImageSinkTest, UnknownExtensionIsRefusedUpFront) {
+  try {
+    ChooseOutputSpec(Path("out.xyz"), 4, 4, false, false);
+    FAIL();
+  } catch (const ImageError& e) {
+    EXPECT_NE(std::string(e.what()).find("unknown image format '.xyz'"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_THROW(ChooseOutputSpec(Path("noext"), 4, 4, false, false), ImageError);
+}
+
+TEST_F(ImageSinkTest, FormatsThatCannotHoldTheRequestAreRefused) {
+  EXPECT_THROW(ChooseOutputSpec(Path("a.jpg"), 4, 4, true, false), ImageError);
+  EXPECT_THROW(ChooseOutputSpec(Path("a.ppm"), 4, 4, true, false), ImageError);
+  EXPECT_THROW(ChooseOutputSpec(Path("a.png"), 4, 4, false, true), ImageError);
+}
+
+TEST_F(ImageSinkTest, MissingDirectoryFailsBeforeWritingAnything) {
+  const std::string target = Path("no/such/dir/out.png");
+  const OutputSpec spec = ChooseOutputSpec(target, 4, 4, false, false);
+  try {
+    ImageSink sink(target, spec);
+    FAIL();
+  } catch (const ImageError& e) {
+    EXPECT_NE(std::string(e.what()).find("does not exist"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(fs::exists(target));
+  EXPECT_FALSE(fs::exists(target + ".tmp"));
+}
+
+// A sink abandoned before Write (an error while rendering) leaves the old target as it was.
+TEST_F(ImageSinkTest, AbandonedSinkLeavesExistingTargetUntouched) {
+  const std::string target = Path("keep.png");
+  { std::ofstream(target) << "old contents"; }
+  const OutputSpec spec = ChooseOutputSpec(target, 4, 4, false, false);
+  { ImageSink sink(target, spec); }
+  std::ifstream in(target);
+  std::string s((std::istreambuf_iterator<char>(in)), {});
+  EXPECT_EQ(s, "old contents");
+  EXPECT_FALSE(fs::exists(target + ".tmp"));
+}
+
+// A full disk: /dev/full takes the open but fails every write.
+TEST_F(ImageSinkTest, WriteFailureReportsAndLeavesNoFile) {
+  if (!fs::exists("/dev/full")) GTEST_SKIP() << "no /dev/full";
+  const std::string target = Path("full.ppm");
+  fs::create_symlink("/dev/full", target + ".tmp");
+  const OutputSpec spec = ChooseOutputSpec(target, 256, 256, false, false);
+  const Framebuffer frame = Pattern(spec);
+  ImageSink sink(target, spec);
+  EXPECT_THROW(sink.Write(frame), ImageError);
+  EXPECT_FALSE(fs::exists(target));
+}
+
+TEST(FrameLimits, HugeFramesAreRefusedBeforeAllocation) {
+  OutputSpec spec{10'000'000, 10'000'000, 3, PixelType::kU8};
+  try {
+    CheckFrameFits(spec);
+    FAIL();
+  } catch (const ImageError& e) {
+    EXPECT_NE(std::string(e.what()).find("needs"), std::string::npos) << e.what();
+  }
+  EXPECT_NO_THROW(CheckFrameFits(OutputSpec{4096, 4096, 4, PixelType::kU8}));
+}
+
+}  // namespace
+}  // namespace ell

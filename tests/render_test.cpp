@@ -1,0 +1,170 @@
+// Whole frames: the renderer against the independent long-double oracle (tests/oracle.h),
+// golden images, and invariance under thread count and tile size.
+#include <gtest/gtest.h>
+
+#include <OpenImageIO/imagebuf.h>
+#include <OpenImageIO/imagebufalgo.h>
+#include <tbb/task_arena.h>
+
+#include <cstdlib>
+
+#include "tests/oracle.h"
+#include "tests/test_util.h"
+
+namespace ell {
+namespace {
+
+// A ray this close (relative) to a decision may go either way in float/double arithmetic
+// (SPEC.md "Exactness"); the renderer's stated precision.
+constexpr long double kDecisionEps = 1e-6L;
+
+struct Agreement {
+  int pixels = 0, near_decision = 0, hit_mismatch = 0, colour_mismatch = 0, max_lsb = 0;
+};
+
+Agreement CompareWithOracle(const Scene& scene, const test::RenderSettings& rs) {
+  const auto px = test::Render8(scene, rs);
+  const int ch = rs.alpha ? 4 : 3;
+  Agreement a;
+  for (int j = 0; j < rs.height; ++j)
+    for (int i = 0; i < rs.width; ++i) {
+      const oracle::Sample o = oracle::Trace(scene, rs.width, rs.height, i, j);
+      const std::uint8_t* p = &px[(std::size_t(j) * rs.width + i) * ch];
+      ++a.pixels;
+      const bool near = o.tangency < kDecisionEps || o.window < kDecisionEps ||
+                        (o.id >= 0 && o.tie < kDecisionEps);
+      if (near) {
+        ++a.near_decision;
+        continue;
+      }
+      oracle::V3 want = o.colour;
+      if (o.id >= 0 && rs.mode == ShadeMode::kUnlit) {
+        const auto& d = scene.ellipsoids.material[o.id].diffuse;
+        want = {d.x, d.y, d.z};
+      }
+      const int expect[3] = {oracle::Level(want.x), oracle::Level(want.y),
+                             oracle::Level(want.z)};
+      int lsb = 0;
+      for (int k = 0; k < 3; ++k) lsb = std::max(lsb, std::abs(int(p[k]) - expect[k]));
+      a.max_lsb = std::max(a.max_lsb, lsb);
+      a.colour_mismatch += lsb > 1;
+      // Unlit 8-bit pixels must be exact (SPEC: computed in double from the diffuse colour).
+      if (rs.mode == ShadeMode::kUnlit) a.colour_mismatch += lsb > 0;
+      if (ch == 4) a.hit_mismatch += (p[3] == 255) != (o.id >= 0);
+    }
+  return a;
+}
+
+struct OracleCase {
+  const char* name;
+  int width, height;
+  ShadeMode mode;
+  const char* simd;
+};
+
+void PrintTo(const OracleCase& c, std::ostream* os) { *os << c.name; }
+
+class RenderVsOracle : public testing::TestWithParam<OracleCase> {};
+
+// Done-when of the renderer issue: within 1 LSB of an independent double-precision (here
+// long double) rendering of SPEC on every pixel not within kDecisionEps of a decision.
+TEST_P(RenderVsOracle, CanonicalWithinOneLsb) {
+  const OracleCase& c = GetParam();
+  test::RenderSettings rs;
+  rs.width = c.width, rs.height = c.height, rs.mode = c.mode, rs.simd = c.simd;
+  rs.alpha = true;
+  const Agreement a = CompareWithOracle(test::Canonical(), rs);
+  RecordProperty("near_decision", a.near_decision);
+  std::printf("  %s: %d pixels, %d near a decision, max %d LSB\n", c.name, a.pixels,
+              a.near_decision, a.max_lsb);
+  EXPECT_EQ(a.hit_mismatch, 0);
+  EXPECT_EQ(a.colour_mismatch, 0) << "max error " << a.max_lsb << " LSB";
+  EXPECT_LT(a.near_decision, a.pixels / 1000 + 1);
+}
+
+const OracleCase kOracleCases[] = {
+    {"Lit512", 512, 512, ShadeMode::kLit, "scalar"},
+    {"Unlit512", 512, 512, ShadeMode::kUnlit, "scalar"},
+    {"LitWide640x360", 640, 360, ShadeMode::kLit, "scalar"},
+    {"UnlitTall360x640", 360, 640, ShadeMode::kUnlit, "scalar"},
+    {"LitFloat512", 512, 512, ShadeMode::kLit, "scalar-float"},
+    {"UnlitFloatWide300x200", 300, 200, ShadeMode::kUnlit, "scalar-float"},
+};
+INSTANTIATE_TEST_SUITE_P(All, RenderVsOracle, testing::ValuesIn(kOracleCases),
+                         [](const auto& info) { return std::string(info.param.name); });
+
+// A busier scene with a custom camera and several lights, against the oracle too.
+TEST(Render, ManyEllipsoidsCustomCameraAndLightsMatchOracle) {
+  std::string json = R"({"camera":{"eye":[0.2,1.5,-1],"lookat":[0.3,-1,1],"up":[0,1,0],
+    "window_distance":0.7},"lights":[
+    {"x":2,"y":2,"z":-2,"ambient":[0.2,0.2,0.2],"diffuse":[0.8,0.7,0.6],"specular":[1,1,1]},
+    {"x":-1,"y":0,"z":0,"ambient":[0,0,0],"diffuse":[0.3,0.3,0.9],"specular":[0.5,0.5,0.5]}],
+    "ellipsoids":[)";
+  std::srand(7);
+  auto u = [] { return double(std::rand()) / RAND_MAX; };
+  for (int k = 0; k < 40; ++k) {
+    if (k) json += ",";
+    json += test::Element(u(), u(), u(), 0.02 + 0.2 * u(), 0.02 + 0.2 * u(), 0.02 + 0.2 * u(),
+                          "[" + std::to_string(u()) + "," + std::to_string(u()) + "," +
+                              std::to_string(u()) + "]",
+                          double(k % 12));
+  }
+  json += "]}";
+  const Scene s = ParseScene(json, "random.json");
+  for (const char* simd : {"scalar", "scalar-float"}) {
+    test::RenderSettings rs;
+    rs.width = 160, rs.height = 120, rs.alpha = true, rs.simd = simd;
+    const Agreement a = CompareWithOracle(s, rs);
+    EXPECT_EQ(a.hit_mismatch, 0) << simd;
+    EXPECT_EQ(a.colour_mismatch, 0) << simd << ": max error " << a.max_lsb << " LSB";
+  }
+}
+
+// Determinism (DESIGN.md): the same bytes for any thread count and tile size.
+TEST(Render, IdenticalForAnyThreadCountAndTileSize) {
+  const Scene s = test::Canonical();
+  test::RenderSettings rs;
+  rs.width = 203, rs.height = 157, rs.alpha = true;
+  const auto reference = test::Render8(s, rs);
+  for (int threads : {1, 2, 3})
+    for (int tile : {1, 7, 32, 500}) {
+      rs.tile = tile;
+      tbb::task_arena arena(threads);
+      std::vector<std::uint8_t> px;
+      arena.execute([&] { px = test::Render8(s, rs); });
+      ASSERT_EQ(px, reference) << threads << " threads, tile " << tile;
+    }
+}
+
+TEST(Render, EmptySceneIsBlackAndTransparent) {
+  test::RenderSettings rs;
+  rs.alpha = true;
+  for (std::uint8_t v : test::Render8(Scene{}, rs)) ASSERT_EQ(v, 0);
+}
+
+// Golden images (tests/golden/, made by this renderer once it matched the oracle above):
+// OIIO's comparison, failing on any channel more than 1 LSB away.
+class Golden : public testing::TestWithParam<ShadeMode> {};
+
+TEST_P(Golden, CanonicalMatchesGoldenPng) {
+  const ShadeMode mode = GetParam();
+  const std::string name = mode == ShadeMode::kLit ? "canonical_lit_512.png"
+                                                   : "canonical_unlit_512.png";
+  OIIO::ImageBuf golden(test::SourceDir() + "/tests/golden/" + name);
+  ASSERT_TRUE(golden.read()) << golden.geterror();
+  test::RenderSettings rs;
+  rs.width = rs.height = 512, rs.mode = mode;
+  auto px = test::Render8(test::Canonical(), rs);
+  OIIO::ImageBuf ours(OIIO::ImageSpec(512, 512, 3, OIIO::TypeDesc::UINT8), px.data());
+  const auto r = OIIO::ImageBufAlgo::compare(ours, golden, 1.5f / 255, 0.5f / 255);
+  EXPECT_FALSE(r.error);
+  EXPECT_EQ(r.nfail, 0u) << "max error " << r.maxerror * 255 << " LSB at " << r.maxx << ","
+                         << r.maxy;
+}
+INSTANTIATE_TEST_SUITE_P(Modes, Golden, testing::Values(ShadeMode::kLit, ShadeMode::kUnlit),
+                         [](const auto& info) {
+                           return info.param == ShadeMode::kLit ? "Lit" : "Unlit";
+                         });
+
+}  // namespace
+}  // namespace ell

@@ -1,0 +1,177 @@
+#include "src/scene/scene_json.h"
+
+#include <gtest/gtest.h>
+
+#include "tests/test_util.h"
+
+namespace ell {
+namespace {
+
+TEST(SceneJson, CanonicalSceneLoadsAsWritten) {
+  const Scene s = test::Canonical();
+  ASSERT_EQ(s.ellipsoids.size(), 3u);
+  EXPECT_EQ(s.ellipsoids.Centre(1), glm::dvec3(0.75, 0.25, 0.5));
+  EXPECT_EQ(s.ellipsoids.Axes(2), glm::dvec3(0.15, 0.25, 0.1));
+  EXPECT_EQ(s.ellipsoids.material[0].diffuse, glm::dvec3(0.0, 0.0, 0.6));
+  EXPECT_EQ(s.ellipsoids.material[2].n, 9.0);
+  // Defaults of SPEC.md "Default view".
+  ASSERT_EQ(s.lights.size(), 1u);
+  EXPECT_EQ(s.lights[0].position, glm::dvec3(0.5, 0.5, -2.0));
+  EXPECT_EQ(s.lights[0].specular, glm::dvec3(1.0));
+  EXPECT_EQ(s.camera.eye, glm::dvec3(0.5, 0.5, -0.5));
+  EXPECT_EQ(s.camera.up, glm::dvec3(0.0, -1.0, 0.0));
+  EXPECT_FALSE(s.width.has_value());
+  EXPECT_TRUE(s.warnings.empty());
+}
+
+TEST(SceneJson, ExtendedFormatReadsEveryKey) {
+  const Scene s = ParseScene(R"({
+    "ellipsoids": [)" + test::Element(0.5, 0.5, 0.5, 0.1, 0.2, 0.3) + R"(],
+    "camera": {"eye":[0,0,-1], "lookat":[0,0,2], "up":[0,1,0], "window_distance":2,
+               "window_width":3},
+    "lights": [{"x":1,"y":2,"z":3,"ambient":[2,2,2],"diffuse":[0,0,0],"specular":[1,0,1]},
+               {"x":0,"y":0,"z":0,"ambient":[0,0,0],"diffuse":[1,1,1],"specular":[1,1,1]}],
+    "image": {"width": 320, "height": 200}})",
+                             "x.json");
+  EXPECT_EQ(s.camera.eye, glm::dvec3(0, 0, -1));
+  EXPECT_EQ(s.camera.lookat, glm::dvec3(0, 0, 2));
+  EXPECT_EQ(s.camera.window_distance, 2.0);
+  EXPECT_EQ(s.camera.window_width, 3.0);
+  EXPECT_FALSE(s.camera.window_height.has_value());
+  ASSERT_EQ(s.lights.size(), 2u);
+  EXPECT_EQ(s.lights[0].position, glm::dvec3(1, 2, 3));
+  EXPECT_EQ(s.lights[0].ambient, glm::dvec3(2.0));  // lights may exceed 1
+  EXPECT_EQ(s.width, 320);
+  EXPECT_EQ(s.height, 200);
+}
+
+TEST(SceneJson, EmptyLightListMeansNoLightAbsentMeansDefault) {
+  EXPECT_TRUE(ParseScene(R"({"ellipsoids":[], "lights":[]})", "x.json").lights.empty());
+  EXPECT_EQ(ParseScene(R"({"ellipsoids":[]})", "x.json").lights.size(), 1u);
+}
+
+TEST(SceneJson, EmptySceneIsValid) {
+  EXPECT_EQ(ParseScene("[]", "x.json").ellipsoids.size(), 0u);
+}
+
+TEST(SceneJson, UnknownKeysWarnOnce) {
+  const Scene s = ParseScene(R"({"ellipsoids":[{"x":0,"y":0,"z":0,"a":1,"b":1,"c":1,
+    "ambient":[0,0,0],"diffuse":[0,0,0],"specular":[0,0,0],"n":1,"colour":3}],"fog":1})",
+                             "w.json");
+  ASSERT_EQ(s.warnings.size(), 2u);
+  EXPECT_EQ(s.warnings[0], "w.json: warning: ellipsoids[0].colour: unknown key ignored");
+  EXPECT_EQ(s.warnings[1], "w.json: warning: fog: unknown key ignored");
+}
+
+struct BadCase {
+  const char* name;
+  std::string json;
+  std::string message;  // the whole one-line error
+};
+
+std::string WithEllipsoid(const std::string& replace_from, const std::string& replace_to) {
+  std::string e = test::Element(0.5, 0.5, 0.5, 0.1, 0.1, 0.1);
+  const auto pos = e.find(replace_from);
+  e.replace(pos, replace_from.size(), replace_to);
+  return "[" + test::Element(0.1, 0.1, 0.1, 0.1, 0.1, 0.1) + "," + e + "]";
+}
+
+std::string WithCamera(const std::string& camera) {
+  return R"({"ellipsoids":[], "camera":)" + camera + "}";
+}
+
+void PrintTo(const BadCase& c, std::ostream* os) { *os << c.name; }
+
+class SceneJsonBad : public testing::TestWithParam<BadCase> {};
+
+TEST_P(SceneJsonBad, OneLineNamingFileElementAndField) {
+  const BadCase& c = GetParam();
+  try {
+    ParseScene(c.json, "scene.json");
+    FAIL() << "accepted: " << c.json;
+  } catch (const SceneError& e) {
+    EXPECT_EQ(std::string(e.what()), c.message);
+    EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos);
+  }
+}
+
+const BadCase kBadCases[] = {
+    {"NegativeRadius", WithEllipsoid("\"b\":0.100000", "\"b\":-0.1"),
+     "scene.json: ellipsoids[1].b: must be a positive finite number, got -0.1"},
+    {"ZeroRadius", WithEllipsoid("\"a\":0.100000", "\"a\":0"),
+     "scene.json: ellipsoids[1].a: must be a positive finite number, got 0"},
+    {"HugeNumberIsNotFinite", WithEllipsoid("\"x\":0.500000", "\"x\":1e999"),
+     "scene.json: number overflow parsing '1e999' (numbers must be finite)"},
+    {"MissingField", WithEllipsoid("\"c\":0.100000,", ""),
+     "scene.json: ellipsoids[1].c: missing required field"},
+    {"WrongType", WithEllipsoid("\"y\":0.500000", "\"y\":\"half\""),
+     "scene.json: ellipsoids[1].y: must be a number, got \"half\""},
+    {"BoolIsNotANumber", WithEllipsoid("\"y\":0.500000", "\"y\":true"),
+     "scene.json: ellipsoids[1].y: must be a number, got true"},
+    {"ShortArray", WithEllipsoid("\"diffuse\":[0.5,0.5,0.5]", "\"diffuse\":[0.5,0.5]"),
+     "scene.json: ellipsoids[1].diffuse: must be an array of 3 numbers, got [0.5,0.5]"},
+    {"ArrayOfStrings", WithEllipsoid("\"diffuse\":[0.5,0.5,0.5]", "\"diffuse\":[0.5,\"a\",1]"),
+     "scene.json: ellipsoids[1].diffuse[1]: must be a number, got \"a\""},
+    {"ColourAboveOne", WithEllipsoid("\"diffuse\":[0.5,0.5,0.5]", "\"diffuse\":[0.5,1.5,1]"),
+     "scene.json: ellipsoids[1].diffuse[1]: must be in [0,1], got 1.5"},
+    {"ColourBelowZero", WithEllipsoid("\"ambient\":[0.1,0.1,0.1]", "\"ambient\":[0,0,-0.25]"),
+     "scene.json: ellipsoids[1].ambient[2]: must be in [0,1], got -0.25"},
+    {"NegativeExponent", WithEllipsoid("\"n\":5.000000", "\"n\":-1"),
+     "scene.json: ellipsoids[1].n: must be a finite number >= 0, got -1"},
+    {"ElementNotObject", "[3]", "scene.json: ellipsoids[0]: must be an object, got 3"},
+    {"TopLevelScalar", "42",
+     "scene.json: top level must be an array of ellipsoids or an object with \"ellipsoids\", "
+     "got 42"},
+    {"ExtendedWithoutEllipsoids", R"({"lights":[]})",
+     "scene.json: ellipsoids: missing required field"},
+    {"EllipsoidsNotArray", R"({"ellipsoids":{}})",
+     "scene.json: ellipsoids: must be an array of ellipsoids, got {}"},
+    {"MalformedJson", "[{\"x\": 1,,}]",
+     "scene.json: parse error at line 1, column 10: syntax error while parsing object key - "
+     "unexpected ','; expected string literal"},
+    {"MalformedJsonLaterLine", "[\n\n  {\"x\": tru}]",
+     "scene.json: parse error at line 3, column 12: syntax error while parsing value - "
+     "invalid literal; last read: '\"x\": tru}'"},
+    {"UpParallelToLook", WithCamera(R"({"lookat":[0,0,1],"up":[0,0,-3]})"),
+     "scene.json: camera.up: must not be parallel to camera.lookat"},
+    {"ZeroLookat", WithCamera(R"({"lookat":[0,0,0]})"),
+     "scene.json: camera.lookat: must be a non-zero vector, got [0,0,0]"},
+    {"ZeroUp", WithCamera(R"({"up":[0,0,0]})"),
+     "scene.json: camera.up: must be a non-zero vector, got [0,0,0]"},
+    {"NegativeWindowDistance", WithCamera(R"({"window_distance":-1})"),
+     "scene.json: camera.window_distance: must be a positive finite number, got -1"},
+    {"ZeroWindowWidth", WithCamera(R"({"window_width":0})"),
+     "scene.json: camera.window_width: must be a positive finite number, got 0"},
+    {"NegativeLight", R"({"ellipsoids":[],"lights":[{"x":0,"y":0,"z":0,"ambient":[0,0,0],
+       "diffuse":[0,-1,0],"specular":[0,0,0]}]})",
+     "scene.json: lights[0].diffuse[1]: must be >= 0, got -1"},
+    {"LightMissingField", R"({"ellipsoids":[],"lights":[{"x":0,"y":0,"ambient":[0,0,0],
+       "diffuse":[0,0,0],"specular":[0,0,0]}]})",
+     "scene.json: lights[0].z: missing required field"},
+    {"ImageWidthZero", R"({"ellipsoids":[],"image":{"width":0}})",
+     "scene.json: image.width: must be a positive integer, got 0"},
+    {"ImageHeightFraction", R"({"ellipsoids":[],"image":{"height":1.5}})",
+     "scene.json: image.height: must be a positive integer, got 1.5"},
+};
+
+INSTANTIATE_TEST_SUITE_P(All, SceneJsonBad, testing::ValuesIn(kBadCases),
+                         [](const testing::TestParamInfo<BadCase>& info) {
+                           return std::string(info.param.name);
+                         });
+
+TEST(SceneJson, UnreadableFileNamesTheFile) {
+  try {
+    LoadScene("/nonexistent/scene.json");
+    FAIL();
+  } catch (const SceneError& e) {
+    EXPECT_EQ(std::string(e.what()),
+              "/nonexistent/scene.json: cannot read: No such file or directory");
+  }
+}
+
+TEST(SceneJson, DirectoryIsNotAScene) {
+  EXPECT_THROW(LoadScene(test::SourceDir() + "/scenes"), SceneError);
+}
+
+}  // namespace
+}  // namespace ell

@@ -1,0 +1,52 @@
+// Helpers shared by the tests: scenes from inline JSON and frames rendered in memory.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "kernels/trace_tile.h"
+#include "src/image/image_sink.h"
+#include "src/plan/frame_plan.h"
+#include "src/render/render_frame.h"
+#include "src/scene/scene_json.h"
+
+namespace ell::test {
+
+inline std::string SourceDir() { return ELL_SOURCE_DIR; }
+
+inline Scene Canonical() { return LoadScene(SourceDir() + "/scenes/ellipsoids.json"); }
+
+// One class-format ellipsoid element.
+inline std::string Element(double x, double y, double z, double a, double b, double c,
+                           const std::string& diffuse = "[0.5,0.5,0.5]", double n = 5) {
+  return "{\"x\":" + std::to_string(x) + ",\"y\":" + std::to_string(y) +
+         ",\"z\":" + std::to_string(z) + ",\"a\":" + std::to_string(a) +
+         ",\"b\":" + std::to_string(b) + ",\"c\":" + std::to_string(c) +
+         ",\"ambient\":[0.1,0.1,0.1],\"diffuse\":" + diffuse +
+         ",\"specular\":[0.3,0.3,0.3],\"n\":" + std::to_string(n) + "}";
+}
+
+struct RenderSettings {
+  int width = 64, height = 64;
+  ShadeMode mode = ShadeMode::kLit;
+  int tile = 0;
+  bool alpha = false;
+  PixelType type = PixelType::kU8;
+  std::string simd = "scalar";
+};
+
+// Renders in memory through the same plan -> kernel path as the CLI. Returns the pixels as
+// bytes (8-bit) or floats reinterpreted (float frames).
+inline std::vector<std::uint8_t> Render8(const Scene& scene, const RenderSettings& s) {
+  PlanOptions po;
+  po.width = s.width, po.height = s.height, po.mode = s.mode, po.tile_size = s.tile;
+  const FramePlan plan = BuildFramePlan(scene, po);
+  OutputSpec spec{s.width, s.height, s.alpha ? 4 : 3, PixelType::kU8};
+  Framebuffer frame(spec);
+  RenderFrame(plan, SelectKernel(s.simd).kernel, frame.View(), nullptr);
+  const auto* p = static_cast<const std::uint8_t*>(frame.data());
+  return std::vector<std::uint8_t>(p, p + frame.bytes());
+}
+
+}  // namespace ell::test
