@@ -49,6 +49,7 @@ target_compile_definitions(ell_kernels PUBLIC HWY_COMPILE_ALL_ATTAINABLE)
 # Everything but main: scene -> plan -> render -> image.
 add_library(ell_core STATIC
   src/scene/scene_json.cpp
+  src/scene/random_scene.cpp
   src/plan/frame_plan.cpp
   src/render/progress.cpp
   src/render/render_frame.cpp

@@ -25,6 +25,29 @@ struct LightRecord {
   glm::dvec3 position, ambient, diffuse, specular;
 };
 
+// Float records for the SIMD kernels, rounded once from the double values. Intersection
+// broadcasts one 32-byte record per candidate; shading gathers fields of 64-byte records by
+// the winning index (field k of ellipsoid i is float [16 i + k]).
+struct alignas(32) QuadricF {
+  float ox, oy, oz;  // o' = (E - C) / A
+  float ix, iy, iz;  // 1 / A
+  float c;           // |o'|^2 - 1
+  float pad;
+};
+struct alignas(64) ShadeF {
+  float ox, oy, oz, ix, iy, iz;
+  float ambient[3];  // Ka * (sum over lights of La): the ambient term, light-independent
+  float diffuse[3];
+  float specular[3];
+  float n;
+};
+static_assert(sizeof(ShadeF) == 16 * sizeof(float));
+enum ShadeField : int { kShadeOx = 0, kShadeIx = 3, kShadeAmbient = 6, kShadeDiffuse = 9,
+                        kShadeSpecular = 12, kShadeN = 15 };
+struct LightF {
+  float position[3], diffuse[3], specular[3];
+};
+
 struct FrameConstants {
   int width = 0, height = 0;
   ShadeMode mode = ShadeMode::kLit;
@@ -42,6 +65,12 @@ struct FrameConstants {
   std::vector<ShadeRecord> material;
   std::vector<LightRecord> lights;
 
+  // The same in float for the SIMD kernels.
+  std::vector<QuadricF> quadric_f;
+  std::vector<ShadeF> shade_f;
+  std::vector<std::int32_t> unlit_rgb8;  // r | g << 8 | b << 16, from ShadeRecord::unlit8
+  std::vector<LightF> lights_f;
+
   std::size_t count() const { return c.size(); }
 };
 
@@ -55,13 +84,23 @@ struct PixelBuffer {
   int y_origin = 0;
 };
 
-// One tile: pixels [x0, x1) x [y0, y1), the ellipsoids that may cover it (ascending index,
-// or any order: ties are resolved by index), and where its pixels go.
+// Optional per-pixel outputs for tests and tools: the winning index (-1 = miss) and its t.
+// Same row layout as the frame (row y at (y - y_origin) * row_stride); null = not wanted.
+struct AuxBuffer {
+  std::int32_t* id = nullptr;
+  float* t = nullptr;
+  std::ptrdiff_t row_stride = 0;
+  int y_origin = 0;
+};
+
+// One tile: pixels [x0, x1) x [y0, y1), the ellipsoids that may cover it in ascending index
+// order (equal t then goes to the lower index by keeping the first), and where pixels go.
 struct TileJob {
   int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
   const std::uint32_t* candidates = nullptr;
   std::size_t num_candidates = 0;
   PixelBuffer out;
+  AuxBuffer aux;
 };
 
 }  // namespace ell

@@ -148,6 +148,11 @@ void TraceTile(const FrameConstants& f, const TileJob& job) {
       const Vec3<T> dir = PixelDirection<T>(f, x, y);
       const RayHit<T> hit = TraceRay(f, dir, job.candidates, job.num_candidates);
       StorePixel(f, job.out, x, y, dir, hit);
+      if (job.aux.id) {
+        const std::ptrdiff_t at = (y - job.aux.y_origin) * job.aux.row_stride + x;
+        job.aux.id[at] = hit.id;
+        if (job.aux.t) job.aux.t[at] = float(hit.t);
+      }
     }
   }
 }

@@ -1,18 +1,206 @@
+// The only dispatching source (Highway's skeleton.cc order): this file is compiled once per
+// SIMD target by hwy/foreach_target.h; the HWY_ONCE part at the end holds the plain C++
+// interface of kernels/trace_tile.h, which picks a target at run time.
 #include "kernels/trace_tile.h"
 
+#include <algorithm>
+#include <cstring>
+#include <limits>
 #include <stdexcept>
 
+#undef HWY_TARGET_INCLUDE
+#define HWY_TARGET_INCLUDE "kernels/trace_tile.cpp"  // relative to the include path
+#include "hwy/foreach_target.h"  // IWYU pragma: keep
+// Must come after foreach_target.h, which re-includes this file once per target.
+#include "hwy/highway.h"
+#include "kernels/quadric-inl.h"
+#include "kernels/shade-inl.h"
+
+HWY_BEFORE_NAMESPACE();
+namespace ell::HWY_NAMESPACE {
+namespace hn = hwy::HWY_NAMESPACE;
+
+const char* TargetNameImpl() { return hwy::TargetName(HWY_TARGET); }
+
+// One tile, packets of Lanes(d) consecutive pixels of a row (SoA: one vector per direction
+// component). Per packet: closest visible hit over the candidates, then shading of the lanes
+// that hit, then interleaved stores.
+void TraceTileImpl(const FrameConstants& f, const TileJob& job) {
+  const hn::ScalableTag<float> d;
+  using V = hn::Vec<decltype(d)>;
+  const hn::RebindToSigned<decltype(d)> di;
+  using VI = hn::Vec<decltype(di)>;
+  const hn::Rebind<std::uint8_t, decltype(d)> d8;
+  const std::size_t lanes = hn::Lanes(d);
+  const PixelBuffer& out = job.out;
+  const V lane_index = hn::Iota(d, 0.0f);
+  const V inf = hn::Set(d, std::numeric_limits<float>::infinity());
+  const V step_x = hn::Set(d, float(f.dir_dx.x)), step_y = hn::Set(d, float(f.dir_dx.y)),
+          step_z = hn::Set(d, float(f.dir_dx.z));
+
+  for (int y = job.y0; y < job.y1; ++y) {
+    for (int x = job.x0; x < job.x1; x += int(lanes)) {
+      const std::size_t count = std::min<std::size_t>(lanes, std::size_t(job.x1 - x));
+      // D = dir00 + x dx + y dy: the packet's first direction in double, then one FMA a lane.
+      const glm::dvec3 first = f.dir00 + double(x) * f.dir_dx + double(y) * f.dir_dy;
+      const V dir_x = hn::MulAdd(lane_index, step_x, hn::Set(d, float(first.x)));
+      const V dir_y = hn::MulAdd(lane_index, step_y, hn::Set(d, float(first.y)));
+      const V dir_z = hn::MulAdd(lane_index, step_z, hn::Set(d, float(first.z)));
+
+      // Closest hit. Candidates come in ascending index order, so keeping the first of equal
+      // t values gives ties to the lower index.
+      V t_best = inf;
+      VI id_best = hn::Set(di, -1);
+      for (std::size_t k = 0; k < job.num_candidates; ++k) {
+        const std::uint32_t id = job.candidates[k];
+        const V t = VisibleRoot(d, dir_x, dir_y, dir_z, f.quadric_f[id]);
+        const auto closer = hn::Lt(t, t_best);
+        t_best = hn::IfThenElse(closer, t, t_best);
+        id_best = hn::IfThenElse(hn::RebindMask(di, closer), hn::Set(di, int(id)), id_best);
+      }
+      const auto hit_i = hn::Gt(id_best, hn::Set(di, -1));  // 1.0.3 has no integer Ge
+      const auto hit = hn::RebindMask(d, hit_i);
+
+      if (job.aux.id) {
+        const std::ptrdiff_t at = (y - job.aux.y_origin) * job.aux.row_stride + x;
+        HWY_ALIGN std::int32_t ids[hn::MaxLanes(di)];
+        HWY_ALIGN float ts[hn::MaxLanes(d)];
+        hn::Store(id_best, di, ids);
+        hn::Store(t_best, d, ts);
+        std::memcpy(job.aux.id + at, ids, count * sizeof(std::int32_t));
+        if (job.aux.t) std::memcpy(job.aux.t + at, ts, count * sizeof(float));
+      }
+
+      // Colour of the lanes that hit; black elsewhere.
+      V red = hn::Zero(d), green = hn::Zero(d), blue = hn::Zero(d);
+      VI level_r = hn::Zero(di), level_g = hn::Zero(di), level_b = hn::Zero(di);
+      const bool any_hit = !hn::AllFalse(d, hit);
+      const VI index = hn::Max(id_best, hn::Zero(di));  // valid for the gathers
+      if (any_hit && f.mode == ShadeMode::kLit) {
+        ShadeLit(d, f, dir_x, dir_y, dir_z, t_best, hn::ShiftLeft<4>(index), red, green, blue);
+        red = hn::IfThenElseZero(hit, red);
+        green = hn::IfThenElseZero(hit, green);
+        blue = hn::IfThenElseZero(hit, blue);
+        if (out.type == PixelType::kU8)
+          level_r = Quantize(d, red), level_g = Quantize(d, green), level_b = Quantize(d, blue);
+      } else if (any_hit && out.type == PixelType::kU8) {
+        // Unlit 8-bit: the plan's double-precision quantized diffuse (SPEC.md "Colour").
+        const VI rgb = hn::IfThenElseZero(hit_i, hn::GatherIndex(di, f.unlit_rgb8.data(), index));
+        const VI byte = hn::Set(di, 0xFF);
+        level_r = hn::And(rgb, byte);
+        level_g = hn::And(hn::ShiftRight<8>(rgb), byte);
+        level_b = hn::ShiftRight<16>(rgb);
+      } else if (any_hit) {
+        const float* base = &f.shade_f[0].ox;
+        const VI index16 = hn::ShiftLeft<4>(index);
+        red = hn::IfThenElseZero(hit, hn::GatherIndex(d, base + kShadeDiffuse, index16));
+        green = hn::IfThenElseZero(hit, hn::GatherIndex(d, base + kShadeDiffuse + 1, index16));
+        blue = hn::IfThenElseZero(hit, hn::GatherIndex(d, base + kShadeDiffuse + 2, index16));
+      }
+
+      // Interleaved stores, alpha = coverage.
+      const std::ptrdiff_t offset = (y - out.y_origin) * out.row_stride + x * out.channels;
+      if (out.type == PixelType::kU8) {
+        const VI alpha = hn::IfThenElseZero(hit_i, hn::Set(di, 255));
+        StorePixels(d8, out.channels, count, hn::DemoteTo(d8, level_r),
+                    hn::DemoteTo(d8, level_g), hn::DemoteTo(d8, level_b),
+                    hn::DemoteTo(d8, alpha), static_cast<std::uint8_t*>(out.data) + offset);
+      } else {
+        const V alpha = hn::IfThenElseZero(hit, hn::Set(d, 1.0f));
+        StorePixels(d, out.channels, count, red, green, blue, alpha,
+                    static_cast<float*>(out.data) + offset);
+      }
+    }
+  }
+}
+
+}  // namespace ell::HWY_NAMESPACE
+HWY_AFTER_NAMESPACE();
+
+#if HWY_ONCE
 #include "kernels/scalar.h"
 
 namespace ell {
 
-KernelChoice SelectKernel(const std::string& simd) {
-  if (simd == "auto" || simd == "scalar" || simd == "scalar-double")
-    return {&scalar::TraceTile<double>, "scalar-double"};
-  if (simd == "scalar-float") return {&scalar::TraceTile<float>, "scalar-float"};
-  throw std::invalid_argument("unknown --simd path '" + simd + "' (known: auto, scalar, scalar-float)");
+HWY_EXPORT(TraceTileImpl);
+HWY_EXPORT(TargetNameImpl);
+
+// Dispatch once per tile, never per ray or packet.
+void TraceTileSimd(const FrameConstants& f, const TileJob& job) {
+  HWY_DYNAMIC_DISPATCH(TraceTileImpl)(f, job);
 }
 
-std::vector<std::string> KernelNames() { return {"auto", "scalar", "scalar-float"}; }
+const char* ActiveTargetName() { return HWY_DYNAMIC_DISPATCH(TargetNameImpl)(); }
+
+namespace {
+
+// Lower-case target name; Highway's SCALAR target becomes "hwy-scalar", apart from our
+// "scalar" reference path.
+std::string Lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+std::string Label(const char* target_name) {
+  const std::string s = Lower(target_name);
+  return s == "scalar" ? "hwy-scalar" : s;
+}
+
+// Compiled targets (HWY_TARGETS), best first: Highway numbers better x86 targets lower.
+std::vector<std::int64_t> CompiledTargets() {
+  std::vector<std::int64_t> targets;
+  for (std::int64_t bits = HWY_TARGETS; bits != 0; bits &= bits - 1)
+    targets.push_back(bits & ~(bits - 1));
+  return targets;
+}
+
+}  // namespace
+
+std::vector<std::string> CompiledTargetNames() {
+  std::vector<std::string> names;
+  for (std::int64_t t : CompiledTargets()) names.push_back(Label(hwy::TargetName(t)));
+  return names;
+}
+
+std::vector<std::string> SupportedTargetNames() {
+  std::vector<std::string> names;
+  const std::int64_t supported = hwy::SupportedTargets();
+  for (std::int64_t t : CompiledTargets())
+    if (supported & t) names.push_back(Label(hwy::TargetName(t)));
+  return names;
+}
+
+KernelChoice SelectKernel(const std::string& simd) {
+  const std::string name = Lower(simd);
+  if (name == "scalar" || name == "scalar-double")
+    return {&scalar::TraceTile<double>, "scalar-double"};
+  if (name == "scalar-float") return {&scalar::TraceTile<float>, "scalar-float"};
+  if (name == "auto") {
+    hwy::DisableTargets(0);
+    return {&TraceTileSimd, Label(ActiveTargetName())};
+  }
+  const std::string wanted = name == "avx512" ? "avx3" : name;
+  for (std::int64_t t : CompiledTargets()) {
+    if (Label(hwy::TargetName(t)) != wanted) continue;
+    hwy::DisableTargets(0);
+    if (!(hwy::SupportedTargets() & t))
+      throw std::invalid_argument("--simd " + simd + ": this CPU does not support " +
+                                  hwy::TargetName(t));
+    hwy::DisableTargets(~t);  // every other target off: dynamic dispatch now picks t
+    return {&TraceTileSimd, Label(ActiveTargetName())};
+  }
+  throw std::invalid_argument("unknown --simd path '" + simd + "' (known: " + [] {
+    std::string s;
+    for (const std::string& n : KernelNames()) s += (s.empty() ? "" : ", ") + n;
+    return s;
+  }() + ")");
+}
+
+std::vector<std::string> KernelNames() {
+  std::vector<std::string> names{"auto", "scalar", "scalar-float"};
+  for (const std::string& n : CompiledTargetNames()) names.push_back(n);
+  return names;
+}
 
 }  // namespace ell
+#endif  // HWY_ONCE

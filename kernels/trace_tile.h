@@ -16,11 +16,24 @@ struct KernelChoice {
   std::string name;  // "scalar-double", "scalar-float", or a SIMD target name
 };
 
-// `simd`: "auto" (the best path on this machine), "scalar" (the double-precision reference
-// path), "scalar-float". Throws std::invalid_argument for a name it does not know.
+// `simd`: "auto" (the best SIMD target this CPU supports), "scalar" (the double-precision
+// reference path), "scalar-float", or a compiled Highway target ("avx3" alias "avx512",
+// "avx2", "sse4", "ssse3", "emu128"), which is then forced for the whole process. Throws
+// std::invalid_argument for an unknown name or a target this CPU lacks. Call at start-up.
 KernelChoice SelectKernel(const std::string& simd);
 
 // The names SelectKernel accepts, for --help and `info`.
 std::vector<std::string> KernelNames();
+
+// The SIMD tile kernel: dispatches once per call to the current Highway target.
+void TraceTileSimd(const FrameConstants& f, const TileJob& job);
+
+// Name of the Highway target TraceTileSimd runs now ("AVX3", "AVX2", ...).
+const char* ActiveTargetName();
+
+// Highway targets compiled into this binary, and those of them this CPU supports, best
+// first, lower case.
+std::vector<std::string> CompiledTargetNames();
+std::vector<std::string> SupportedTargetNames();
 
 }  // namespace ell

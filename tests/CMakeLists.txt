@@ -7,8 +7,9 @@ add_executable(ell_tests
   scalar_test.cpp
   render_test.cpp
   image_sink_test.cpp
-  cli_test.cpp)
-target_link_libraries(ell_tests PRIVATE ell_core GTest::gtest_main)
+  cli_test.cpp
+  trace_tile_test.cpp)
+target_link_libraries(ell_tests PRIVATE ell_core hwy::hwy_test GTest::gtest_main)
 target_compile_definitions(ell_tests PRIVATE
   ELL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   ELL_BINARY="$<TARGET_FILE:ellipsoids>")

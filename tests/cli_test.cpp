@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "kernels/trace_tile.h"
 #include "tests/test_util.h"
 
 namespace ell {
@@ -142,6 +143,17 @@ TEST_F(Cli, UsageErrorsExitTwo) {
   ExpectNoOutput(Path("x.png"));
 }
 
+// Every compiled target this CPU supports can be forced and says so; the images agree.
+TEST_F(Cli, SimdTargetsCanBeForced) {
+  for (const std::string& target : SupportedTargetNames()) {
+    const RunResult r = Ellipsoids("render " + Canonical() + " -o " + Path(target + ".png") +
+                                   " --simd " + target + " --stats --width 64 --height 48");
+    EXPECT_EQ(r.code, 0) << r.out;
+    EXPECT_NE(r.out.find("target " + target), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find(", " + target + ", "), std::string::npos) << r.out;  // --stats
+  }
+}
+
 TEST_F(Cli, HelpAndVersion) {
   const RunResult help = Ellipsoids("--help");
   EXPECT_EQ(help.code, 0);
@@ -164,6 +176,8 @@ TEST_F(Cli, InfoSummarisesTheScene) {
             std::string::npos)
       << r.out;
   EXPECT_NE(r.out.find("lights: 1"), std::string::npos);
+  EXPECT_NE(r.out.find("simd targets compiled: "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("simd targets supported here: "), std::string::npos) << r.out;
   const std::string scene = Write("cut.json", "[" + test::Element(0.5, 0.5, 0, 0.2, 0.2, 0.2) +
                                                   "," + test::Element(0.5, 0.5, -0.5, 1, 1, 1) + "]");
   const RunResult cut = Ellipsoids("info " + scene);

@@ -163,6 +163,14 @@ int Info(const Options& o) {
               Vec(c.eye).c_str(), Vec(view.look).c_str(), Vec(c.up).c_str(),
               c.window_distance, view.window_width, view.window_height);
   std::printf("image: %dx%d\n", width, height);
+  auto join = [](const std::vector<std::string>& names) {
+    std::string s;
+    for (const std::string& n : names) s += (s.empty() ? "" : ", ") + n;
+    return s;
+  };
+  std::printf("simd targets compiled: %s\n", join(CompiledTargetNames()).c_str());
+  std::printf("simd targets supported here: %s (auto picks %s)\n",
+              join(SupportedTargetNames()).c_str(), SelectKernel("auto").name.c_str());
   return 0;
 }
 
@@ -200,9 +208,12 @@ int Main(int argc, char** argv) {
   render->add_flag("--alpha", o.alpha, "Add a coverage channel (1 on hits, 0 elsewhere)");
   render->add_flag("--float", o.want_float,
                    "Write float pixels (tif; exr is always float, other formats 8-bit)");
-  render->add_option("--simd", o.simd,
-                     "Kernel path: auto (best for this CPU), scalar (double-precision "
-                     "reference), scalar-float");
+  std::string simd_help =
+      "Kernel path: auto (the best SIMD target this CPU supports), scalar (the "
+      "double-precision reference path), scalar-float, or a target to force:";
+  for (const std::string& n : CompiledTargetNames()) simd_help += " " + n;
+  simd_help += " (avx512 = avx3). `ellipsoids info` lists what this CPU supports";
+  render->add_option("--simd", o.simd, simd_help);
   render->add_flag("--stats", o.stats, "Print load, plan, render and write times on stderr");
   render->add_flag("-q,--quiet", o.quiet, "No start line, progress bar or summary");
 

@@ -87,8 +87,32 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
                      {QuantizeUnorm8(m.diffuse.x), QuantizeUnorm8(m.diffuse.y),
                       QuantizeUnorm8(m.diffuse.z)}};
   }
-  for (const PointLight& l : scene.lights)
+  glm::dvec3 ambient_light(0.0);
+  for (const PointLight& l : scene.lights) {
     f.lights.push_back({l.position, l.ambient, l.diffuse, l.specular});
+    f.lights_f.push_back({{float(l.position.x), float(l.position.y), float(l.position.z)},
+                          {float(l.diffuse.x), float(l.diffuse.y), float(l.diffuse.z)},
+                          {float(l.specular.x), float(l.specular.y), float(l.specular.z)}});
+    ambient_light += l.ambient;
+  }
+
+  // Float records for the SIMD kernels.
+  f.quadric_f.resize(n);
+  f.shade_f.resize(n);
+  f.unlit_rgb8.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const ShadeRecord& m = f.material[i];
+    f.quadric_f[i] = {float(f.ox[i]), float(f.oy[i]), float(f.oz[i]), float(f.ix[i]),
+                      float(f.iy[i]), float(f.iz[i]), float(f.c[i]), 0.0f};
+    const glm::dvec3 ambient = m.ambient * ambient_light;
+    f.shade_f[i] = {float(f.ox[i]), float(f.oy[i]), float(f.oz[i]),
+                    float(f.ix[i]), float(f.iy[i]), float(f.iz[i]),
+                    {float(ambient.x), float(ambient.y), float(ambient.z)},
+                    {float(m.diffuse.x), float(m.diffuse.y), float(m.diffuse.z)},
+                    {float(m.specular.x), float(m.specular.y), float(m.specular.z)},
+                    float(m.n)};
+    f.unlit_rgb8[i] = m.unlit8[0] | (m.unlit8[1] << 8) | (m.unlit8[2] << 16);
+  }
 
   plan.tile_size = options.tile_size > 0
                        ? options.tile_size

@@ -56,7 +56,7 @@ struct Scene {
   std::string source;  // file name used in messages
   Ellipsoids ellipsoids;
   Camera camera;
-  std::vector<PointLight> lights{PointLight{}};  // SPEC: absent key = one default light
+  std::vector<PointLight> lights = std::vector<PointLight>(1);  // absent key: one default light
   std::optional<int> width, height;              // the scene's "image", if given
   std::vector<std::string> warnings;             // unknown keys, one line each
 };

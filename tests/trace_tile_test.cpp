@@ -1,0 +1,174 @@
+// Every compiled SIMD target against the scalar reference path: one gtest instance per
+// target (HWY_EXPORT_AND_TEST_P), each first checking that the target it names is the one
+// that ran. This file is compiled once per target by hwy/foreach_target.h.
+#include <gtest/gtest.h>
+
+#include <cstring>
+
+#include "src/scene/random_scene.h"
+#include "tests/simd_compare.h"
+
+#undef HWY_TARGET_INCLUDE
+#define HWY_TARGET_INCLUDE "tests/trace_tile_test.cpp"
+#include "hwy/foreach_target.h"  // IWYU pragma: keep
+// Must come after foreach_target.h.
+#include "hwy/highway.h"
+#include "hwy/tests/hwy_gtest.h"
+
+HWY_BEFORE_NAMESPACE();
+namespace ell::HWY_NAMESPACE {
+namespace hn = hwy::HWY_NAMESPACE;
+
+// Without this guard a build whose kernels and tests compile different target sets would
+// run, say, SSSE3 code under a test named SCALAR and still pass.
+#define ELL_EXPECT_THIS_TARGET() \
+  ASSERT_STREQ(ActiveTargetName(), hwy::TargetName(HWY_TARGET)) << "dispatch mismatch"
+
+void ExpectAgreement(const Scene& scene, const test::RenderSettings& rs, const char* what) {
+  const test::PixelClasses c = test::CompareSimdWithScalar(scene, rs);
+  std::printf("  [%s] %s %dx%d %s: %s\n", hwy::TargetName(HWY_TARGET), what, rs.width,
+              rs.height, rs.mode == ShadeMode::kLit ? "lit" : "unlit", c.Summary().c_str());
+  EXPECT_EQ(c.wrong_hit, 0) << what << ": " << c.Summary();
+  EXPECT_EQ(c.wrong_colour, 0) << what << ": " << c.Summary();
+  // Excused pixels are rare: a thin band along silhouettes and intersections.
+  EXPECT_LE(c.near_tangent + c.near_tie + c.near_window, c.pixels / 100 + 2)
+      << what << ": " << c.Summary();
+}
+
+void TestCanonical() {
+  ELL_EXPECT_THIS_TARGET();
+  for (ShadeMode mode : {ShadeMode::kLit, ShadeMode::kUnlit})
+    for (auto [w, h] : {std::pair{512, 512}, {300, 200}, {200, 333}}) {
+      test::RenderSettings rs;
+      rs.width = w, rs.height = h, rs.mode = mode, rs.alpha = true;
+      ExpectAgreement(test::Canonical(), rs, "canonical");
+    }
+}
+
+void TestRandomScenes() {
+  ELL_EXPECT_THIS_TARGET();
+  for (std::size_t count : {1, 10, 1000}) {
+    RandomSceneOptions o;
+    o.min_radius = 1e-3, o.max_radius = count == 1000 ? 0.1 : 0.3;
+    for (std::uint32_t seed : {1u, 2u}) {
+      const Scene s = RandomScene(seed * 7919u + std::uint32_t(count), count, o);
+      for (ShadeMode mode : {ShadeMode::kLit, ShadeMode::kUnlit}) {
+        test::RenderSettings rs;
+        rs.width = count == 1000 ? 96 : 160, rs.height = count == 1000 ? 80 : 120;
+        rs.mode = mode, rs.alpha = seed == 1;
+        ExpectAgreement(s, rs, s.source.c_str());
+      }
+    }
+  }
+}
+
+// Row widths around the packet size: the tail packet must write exactly its pixels.
+void TestRowWidthsAroundLanes() {
+  ELL_EXPECT_THIS_TARGET();
+  const int lanes = int(hn::Lanes(hn::ScalableTag<float>()));
+  for (int w : {1, lanes - 1, lanes, lanes + 1, 2 * lanes + 3}) {
+    if (w < 1) continue;
+    for (int tile : {1, 5, 32}) {
+      test::RenderSettings rs;
+      rs.width = w, rs.height = 9, rs.tile = tile, rs.alpha = tile == 5;
+      ExpectAgreement(test::Canonical(), rs, "row width");
+    }
+  }
+}
+
+// Embree's inactive-rays idea: pixels outside the tile, and row padding, stay untouched.
+void TestWritesOnlyItsTile() {
+  ELL_EXPECT_THIS_TARGET();
+  const int lanes = int(hn::Lanes(hn::ScalableTag<float>()));
+  const Scene scene = test::Canonical();
+  PlanOptions po;
+  po.width = 3 * lanes + 5, po.height = 16;
+  const FramePlan plan = BuildFramePlan(scene, po);
+  for (PixelType type : {PixelType::kU8, PixelType::kF32})
+    for (int channels : {3, 4}) {
+      const std::size_t elem = type == PixelType::kU8 ? 1 : 4;
+      const std::ptrdiff_t stride = std::ptrdiff_t(po.width) * channels + 7;  // padded rows
+      std::vector<std::uint8_t> bytes(std::size_t(stride) * po.height * elem, 0xAB);
+      TileJob job;
+      job.x0 = lanes - 1, job.x1 = 2 * lanes + 2, job.y0 = 3, job.y1 = 11;
+      job.candidates = plan.candidates.data();
+      job.num_candidates = plan.candidates.size();
+      job.out = {bytes.data(), type, channels, stride, 0};
+      TraceTileSimd(plan.frame, job);
+      for (int y = 0; y < po.height; ++y)
+        for (std::ptrdiff_t e = 0; e < stride; ++e) {
+          const bool inside = y >= job.y0 && y < job.y1 && e >= job.x0 * channels &&
+                              e < job.x1 * channels;
+          if (inside) continue;
+          for (std::size_t b = 0; b < elem; ++b)
+            ASSERT_EQ(bytes[(std::size_t(y) * stride + e) * elem + b], 0xAB)
+                << "row " << y << " element " << e << " channels " << channels;
+        }
+    }
+}
+
+// The scalar tests' edge cases, pixel for pixel: tangent, window cut, eye inside, tie,
+// behind the eye, and a tiny and a huge ellipsoid.
+void TestEdgeCases() {
+  ELL_EXPECT_THIS_TARGET();
+  struct Case {
+    const char* name;
+    std::vector<std::pair<glm::dvec3, glm::dvec3>> ellipsoids;
+  };
+  const Case cases[] = {
+      {"tangent", {{{0.75, 0.5, 0.5}, {0.25, 0.25, 0.25}}}},
+      {"window cut", {{{0.5, 0.5, 0.0}, {0.25, 0.3, 0.25}}}},
+      {"eye inside", {{{0.5, 0.5, -0.5}, {2, 3, 2}}}},
+      {"tie", {{{0.5, 0.5, 0.5}, {0.1, 0.2, 0.1}}, {{0.5, 0.5, 0.5}, {0.2, 0.1, 0.1}}}},
+      {"behind eye", {{{0.5, 0.5, -2}, {0.3, 0.3, 0.3}}, {{0.5, 0.5, 0.5}, {0.1, 0.1, 0.1}}}},
+      {"straddles eye plane", {{{0.5, 0.5, -0.5}, {0.3, 0.3, 0.6}}}},
+      {"tiny", {{{0.5, 0.5, 0.5}, {1e-3, 1e-3, 1e-3}}}},
+      {"huge", {{{0.5, 0.5, 1e3 + 0.7}, {1e3, 1e3, 1e3}}}},
+  };
+  for (const Case& c : cases) {
+    Scene s;
+    for (const auto& [centre, axes] : c.ellipsoids)
+      s.ellipsoids.Add(centre, axes, Material{{0.1, 0.1, 0.1}, {0.7, 0.4, 0.2}, {0.3, 0.3, 0.3}, 7});
+    for (ShadeMode mode : {ShadeMode::kLit, ShadeMode::kUnlit}) {
+      test::RenderSettings rs;
+      rs.width = rs.height = 64, rs.mode = mode, rs.alpha = true;
+      ExpectAgreement(s, rs, c.name);
+    }
+  }
+}
+
+// Float output (exr, float tif): the same colours as the scalar path to float tolerance.
+void TestFloatOutputMatchesScalar() {
+  ELL_EXPECT_THIS_TARGET();
+  const Scene scene = test::Canonical();
+  for (ShadeMode mode : {ShadeMode::kLit, ShadeMode::kUnlit}) {
+    PlanOptions po;
+    po.width = 120, po.height = 90, po.mode = mode;
+    const FramePlan plan = BuildFramePlan(scene, po);
+    const OutputSpec spec{po.width, po.height, 4, PixelType::kF32};
+    Framebuffer a(spec), b(spec);
+    RenderFrame(plan, &TraceTileSimd, a.View(), nullptr);
+    RenderFrame(plan, SelectKernel("scalar").kernel, b.View(), nullptr);
+    const float* pa = static_cast<const float*>(a.data());
+    const float* pb = static_cast<const float*>(b.data());
+    int differ = 0;
+    for (std::size_t k = 0; k < a.bytes() / 4; ++k)
+      differ += std::abs(pa[k] - pb[k]) > (pb[k] == pa[k] ? 0.f : 1e-4f);
+    EXPECT_LE(differ, 8) << "float channels off by more than 1e-4";
+  }
+}
+
+}  // namespace ell::HWY_NAMESPACE
+HWY_AFTER_NAMESPACE();
+
+#if HWY_ONCE
+namespace ell {
+HWY_BEFORE_TEST(TraceTileTest);
+HWY_EXPORT_AND_TEST_P(TraceTileTest, TestCanonical);
+HWY_EXPORT_AND_TEST_P(TraceTileTest, TestRandomScenes);
+HWY_EXPORT_AND_TEST_P(TraceTileTest, TestRowWidthsAroundLanes);
+HWY_EXPORT_AND_TEST_P(TraceTileTest, TestWritesOnlyItsTile);
+HWY_EXPORT_AND_TEST_P(TraceTileTest, TestEdgeCases);
+HWY_EXPORT_AND_TEST_P(TraceTileTest, TestFloatOutputMatchesScalar);
+}  // namespace ell
+#endif
