@@ -1,1 +1,18 @@
+find_package(benchmark REQUIRED)
 
+add_library(ell_bench_util STATIC fma_peak.cpp)
+target_link_libraries(ell_bench_util PUBLIC ell_core benchmark::benchmark)
+target_compile_definitions(ell_bench_util PUBLIC ELL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+foreach(name kernels render)
+  add_executable(${name}_bench ${name}_bench.cpp)
+  target_link_libraries(${name}_bench PRIVATE ell_bench_util)
+endforeach()
+
+# CI smoke pass: every benchmark body runs once, on the small cases (no timing asserted).
+if(ELL_BUILD_TESTS)
+  add_test(NAME bench_smoke_kernels
+           COMMAND kernels_bench --benchmark_min_time=0.01)
+  add_test(NAME bench_smoke_render
+           COMMAND render_bench --benchmark_min_time=0.01 --benchmark_filter=/512/)
+endif()

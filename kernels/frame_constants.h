@@ -25,15 +25,22 @@ struct LightRecord {
   glm::dvec3 position, ambient, diffuse, specular;
 };
 
-// Float records for the SIMD kernels, rounded once from the double values. Intersection
-// broadcasts one 32-byte record per candidate; shading gathers fields of 64-byte records by
-// the winning index (field k of ellipsoid i is float [16 i + k]).
-struct alignas(32) QuadricF {
-  float ox, oy, oz;  // o' = (E - C) / A
-  float ix, iy, iz;  // 1 / A
-  float c;           // |o'|^2 - 1
-  float pad;
+// Float records for the SIMD kernels, rounded once from products formed in double.
+// Intersection broadcasts one 64-byte record per candidate; shading gathers fields of
+// 64-byte records by the winning index (field k of ellipsoid i is float [16 i + k]).
+//
+// With d' = D / A (component-wise, inv = 1/A) the quadratic's terms factor into per-ray
+// squares and per-ellipsoid products, so no per-candidate multiply forms d':
+//   a = |d'|^2 = sum D_k^2 inv_k^2,   -b = -d'.o' = sum D_k (-inv_k o'_k),
+//   d' x o' = (Dy (iy oz) - Dz (iz oy), Dz (iz ox) - Dx (ix oz), Dx (ix oy) - Dy (iy ox)).
+struct alignas(64) QuadricF {
+  float inv2[3];      // inv_k^2
+  float neg_io[3];    // -inv_k o'_k
+  float cross[6];     // iy oz, iz oy, iz ox, ix oz, ix oy, iy ox
+  float c;            // |o'|^2 - 1
+  float pad[3];
 };
+static_assert(sizeof(QuadricF) == 16 * sizeof(float));
 struct alignas(64) ShadeF {
   float ox, oy, oz, ix, iy, iz;
   float ambient[3];  // Ka * (sum over lights of La): the ambient term, light-independent

@@ -8,8 +8,6 @@
 #define ELL_KERNELS_QUADRIC_INL_H_
 #endif
 
-#include <limits>
-
 #include "hwy/highway.h"
 #include "kernels/frame_constants.h"
 
@@ -17,40 +15,40 @@ HWY_BEFORE_NAMESPACE();
 namespace ell::HWY_NAMESPACE {
 namespace hn = hwy::HWY_NAMESPACE;
 
-// Smallest root t >= 1 of |o' + t d'|^2 = 1 per lane, +inf where there is none. `dir_*` are
-// the packet's world directions D; q holds the ellipsoid's eye-space constants.
-// Per lane: 3 mul (d'), 3 mul + 6 FMA (a, b), 3 mul + 3 FMA (d' x o'), 1 mul + 2 FMA and
-// 1 sub (disc), then, unless every lane misses, sqrt, 2 div, and a handful of compares.
+// The candidate root of one ellipsoid per lane: the smallest root t >= 1 of
+// |o' + t d'|^2 = 1 where one exists, and otherwise a value that fails t >= 1 (a root below
+// 1, or NaN where the discriminant is negative). The caller keeps lanes with t >= 1.
+// `dir_*` are the packet's directions D and `dir2_*` their squares; q holds the
+// ellipsoid's factored constants (QuadricF). Per lane: a, -b: 2 mul + 4 FMA; d' x o':
+// 3 mul + 3 FMA; disc: 1 mul + 2 FMA + 1 sub; then, unless every lane misses, sqrt, 1 add,
+// 2 div, min, max and one select.
 template <class D, class V = hn::Vec<D>>
-HWY_INLINE V VisibleRoot(D d, V dir_x, V dir_y, V dir_z, const QuadricF& q) {
-  const V ox = hn::Set(d, q.ox), oy = hn::Set(d, q.oy), oz = hn::Set(d, q.oz);
-  // d' = D / A.
-  const V dx = hn::Mul(dir_x, hn::Set(d, q.ix));
-  const V dy = hn::Mul(dir_y, hn::Set(d, q.iy));
-  const V dz = hn::Mul(dir_z, hn::Set(d, q.iz));
-  const V a = hn::MulAdd(dx, dx, hn::MulAdd(dy, dy, hn::Mul(dz, dz)));
-  const V b = hn::MulAdd(dx, ox, hn::MulAdd(dy, oy, hn::Mul(dz, oz)));
+HWY_INLINE V CandidateRoot(D d, V dir_x, V dir_y, V dir_z, V dir2_x, V dir2_y, V dir2_z,
+                           const QuadricF& q) {
+  auto k = [d](float value) { return hn::Set(d, value); };
+  const V a = hn::MulAdd(dir2_x, k(q.inv2[0]), hn::MulAdd(dir2_y, k(q.inv2[1]),
+                                                           hn::Mul(dir2_z, k(q.inv2[2]))));
+  const V neg_b = hn::MulAdd(dir_x, k(q.neg_io[0]), hn::MulAdd(dir_y, k(q.neg_io[1]),
+                                                               hn::Mul(dir_z, k(q.neg_io[2]))));
   // Discriminant in Lagrange form (Ray Tracing Gems ch. 7): b^2 - a c = |d'|^2 - |d' x o'|^2,
-  // which does not cancel two huge terms when |o'| >> 1.
-  const V cx = hn::MulSub(dy, oz, hn::Mul(dz, oy));
-  const V cy = hn::MulSub(dz, ox, hn::Mul(dx, oz));
-  const V cz = hn::MulSub(dx, oy, hn::Mul(dy, ox));
+  // which does not cancel two huge terms when |o'| >> 1 (a small or far ellipsoid).
+  const V cx = hn::MulSub(dir_y, k(q.cross[0]), hn::Mul(dir_z, k(q.cross[1])));
+  const V cy = hn::MulSub(dir_z, k(q.cross[2]), hn::Mul(dir_x, k(q.cross[3])));
+  const V cz = hn::MulSub(dir_x, k(q.cross[4]), hn::Mul(dir_y, k(q.cross[5])));
   const V disc = hn::Sub(a, hn::MulAdd(cx, cx, hn::MulAdd(cy, cy, hn::Mul(cz, cz))));
-  const V inf = hn::Set(d, std::numeric_limits<float>::infinity());
-  const auto real = hn::Ge(disc, hn::Zero(d));  // NaN-aware: NaN lanes miss; tangent hits
-  if (hn::AllFalse(d, real)) return inf;        // no lane can hit: skip sqrt and division
-  // Stable roots: q = -(b + sign(b) sqrt(disc)); the roots are q / a and c / q.
-  const V root = hn::Sqrt(hn::ZeroIfNegative(disc));
-  const V qq = hn::Neg(hn::Add(b, hn::CopySign(root, b)));
+  // No lane can hit (NaN-aware: a NaN discriminant is no hit): skip sqrt and division.
+  if (hn::AllFalse(d, hn::Ge(disc, hn::Zero(d)))) return hn::Zero(d);
+  // Stable roots: q = -(b + sign(b) sqrt(disc)) = -b + sign(-b) sqrt(disc); the roots are
+  // q / a and c / q. A negative discriminant makes sqrt, q and both roots NaN, which fails
+  // every comparison below and in the caller: a miss without a mask. q = 0 (b = disc = 0,
+  // eye on the surface) gives roots 0 and +-inf or NaN: never a closer hit either.
+  const V root = hn::Sqrt(disc);
+  const V qq = hn::Add(neg_b, hn::CopySign(root, neg_b));
   const V r0 = hn::Div(qq, a);
-  const V r1 = hn::Div(hn::Set(d, q.c), qq);
+  const V r1 = hn::Div(k(q.c), qq);
   const V t_near = hn::Min(r0, r1), t_far = hn::Max(r0, r1);
-  const V one = hn::Set(d, 1.0f);
   // On or beyond the window; when the window cuts the ellipsoid the far root is seen.
-  const V t = hn::IfThenElse(hn::Ge(t_near, one), t_near,
-                             hn::IfThenElse(hn::Ge(t_far, one), t_far, inf));
-  // q = 0 only for b = disc = 0 (eye on the surface, double root t = 0): a miss.
-  return hn::IfThenElse(hn::And(real, hn::Ne(qq, hn::Zero(d))), t, inf);
+  return hn::IfThenElse(hn::Ge(t_near, k(1.0f)), t_near, t_far);
 }
 
 }  // namespace ell::HWY_NAMESPACE

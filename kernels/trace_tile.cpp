@@ -22,94 +22,122 @@ namespace hn = hwy::HWY_NAMESPACE;
 
 const char* TargetNameImpl() { return hwy::TargetName(HWY_TARGET); }
 
-// One tile, packets of Lanes(d) consecutive pixels of a row (SoA: one vector per direction
-// component). Per packet: closest visible hit over the candidates, then shading of the lanes
-// that hit, then interleaved stores.
+// Shades and stores one packet of `count` pixels starting at (x, y), given its closest hits.
+template <class D, class V = hn::Vec<D>, class VI = hn::Vec<hn::RebindToSigned<D>>>
+HWY_INLINE void FinishPacket(D d, const FrameConstants& f, const TileJob& job, int x, int y,
+                             std::size_t count, V dir_x, V dir_y, V dir_z, V t_best,
+                             VI id_best) {
+  const hn::RebindToSigned<D> di;
+  const hn::Rebind<std::uint8_t, D> d8;
+  const PixelBuffer& out = job.out;
+  const auto hit_i = hn::Gt(id_best, hn::Set(di, -1));  // 1.0.3 has no integer Ge
+  const auto hit = hn::RebindMask(d, hit_i);
+
+  if (job.aux.id) {
+    const std::ptrdiff_t at = (y - job.aux.y_origin) * job.aux.row_stride + x;
+    HWY_ALIGN std::int32_t ids[hn::MaxLanes(di)];
+    HWY_ALIGN float ts[hn::MaxLanes(d)];
+    hn::Store(id_best, di, ids);
+    hn::Store(t_best, d, ts);
+    std::memcpy(job.aux.id + at, ids, count * sizeof(std::int32_t));
+    if (job.aux.t) std::memcpy(job.aux.t + at, ts, count * sizeof(float));
+  }
+
+  // Colour of the lanes that hit; black elsewhere.
+  V red = hn::Zero(d), green = hn::Zero(d), blue = hn::Zero(d);
+  VI level_r = hn::Zero(di), level_g = hn::Zero(di), level_b = hn::Zero(di);
+  const bool any_hit = !hn::AllFalse(d, hit);
+  const VI index = hn::Max(id_best, hn::Zero(di));  // valid for the gathers
+  if (any_hit && f.mode == ShadeMode::kLit) {
+    ShadeLit(d, f, dir_x, dir_y, dir_z, t_best, hn::ShiftLeft<4>(index), red, green, blue);
+    red = hn::IfThenElseZero(hit, red);
+    green = hn::IfThenElseZero(hit, green);
+    blue = hn::IfThenElseZero(hit, blue);
+    if (out.type == PixelType::kU8)
+      level_r = Quantize(d, red), level_g = Quantize(d, green), level_b = Quantize(d, blue);
+  } else if (any_hit && out.type == PixelType::kU8) {
+    // Unlit 8-bit: the plan's double-precision quantized diffuse (SPEC.md "Colour").
+    const VI rgb = hn::IfThenElseZero(hit_i, hn::GatherIndex(di, f.unlit_rgb8.data(), index));
+    const VI byte = hn::Set(di, 0xFF);
+    level_r = hn::And(rgb, byte);
+    level_g = hn::And(hn::ShiftRight<8>(rgb), byte);
+    level_b = hn::ShiftRight<16>(rgb);
+  } else if (any_hit) {
+    const float* base = &f.shade_f[0].ox;
+    const VI index16 = hn::ShiftLeft<4>(index);
+    red = hn::IfThenElseZero(hit, hn::GatherIndex(d, base + kShadeDiffuse, index16));
+    green = hn::IfThenElseZero(hit, hn::GatherIndex(d, base + kShadeDiffuse + 1, index16));
+    blue = hn::IfThenElseZero(hit, hn::GatherIndex(d, base + kShadeDiffuse + 2, index16));
+  }
+
+  // Interleaved stores, alpha = coverage.
+  const std::ptrdiff_t offset = (y - out.y_origin) * out.row_stride + x * out.channels;
+  if (out.type == PixelType::kU8) {
+    const VI alpha = hn::IfThenElseZero(hit_i, hn::Set(di, 255));
+    StorePixels(d8, out.channels, count, hn::DemoteTo(d8, level_r), hn::DemoteTo(d8, level_g),
+                hn::DemoteTo(d8, level_b), hn::DemoteTo(d8, alpha),
+                static_cast<std::uint8_t*>(out.data) + offset);
+  } else {
+    const V alpha = hn::IfThenElseZero(hit, hn::Set(d, 1.0f));
+    StorePixels(d, out.channels, count, red, green, blue, alpha,
+                static_cast<float*>(out.data) + offset);
+  }
+}
+
+// One tile in packets of Lanes(d) consecutive pixels of a row (SoA: one vector per
+// direction component), two rows at a time: each candidate's constants are broadcast once
+// for both packets, and the two independent quadratics keep the FP pipes busy.
+// Per packet: closest visible hit over the candidates, shading of the lanes that hit,
+// interleaved stores.
 void TraceTileImpl(const FrameConstants& f, const TileJob& job) {
   const hn::ScalableTag<float> d;
   using V = hn::Vec<decltype(d)>;
   const hn::RebindToSigned<decltype(d)> di;
   using VI = hn::Vec<decltype(di)>;
-  const hn::Rebind<std::uint8_t, decltype(d)> d8;
   const std::size_t lanes = hn::Lanes(d);
-  const PixelBuffer& out = job.out;
   const V lane_index = hn::Iota(d, 0.0f);
   const V inf = hn::Set(d, std::numeric_limits<float>::infinity());
   const V step_x = hn::Set(d, float(f.dir_dx.x)), step_y = hn::Set(d, float(f.dir_dx.y)),
           step_z = hn::Set(d, float(f.dir_dx.z));
+  const QuadricF* quadrics = f.quadric_f.data();
+  const V one = hn::Set(d, 1.0f);
 
-  for (int y = job.y0; y < job.y1; ++y) {
+  for (int y = job.y0; y < job.y1; y += 2) {
+    const bool two_rows = y + 1 < job.y1;  // else packet B repeats A and is not stored
     for (int x = job.x0; x < job.x1; x += int(lanes)) {
       const std::size_t count = std::min<std::size_t>(lanes, std::size_t(job.x1 - x));
       // D = dir00 + x dx + y dy: the packet's first direction in double, then one FMA a lane.
-      const glm::dvec3 first = f.dir00 + double(x) * f.dir_dx + double(y) * f.dir_dy;
-      const V dir_x = hn::MulAdd(lane_index, step_x, hn::Set(d, float(first.x)));
-      const V dir_y = hn::MulAdd(lane_index, step_y, hn::Set(d, float(first.y)));
-      const V dir_z = hn::MulAdd(lane_index, step_z, hn::Set(d, float(first.z)));
+      const glm::dvec3 first_a = f.dir00 + double(x) * f.dir_dx + double(y) * f.dir_dy;
+      const glm::dvec3 first_b = two_rows ? first_a + f.dir_dy : first_a;
+      const V ax = hn::MulAdd(lane_index, step_x, hn::Set(d, float(first_a.x)));
+      const V ay = hn::MulAdd(lane_index, step_y, hn::Set(d, float(first_a.y)));
+      const V az = hn::MulAdd(lane_index, step_z, hn::Set(d, float(first_a.z)));
+      const V bx = hn::MulAdd(lane_index, step_x, hn::Set(d, float(first_b.x)));
+      const V by = hn::MulAdd(lane_index, step_y, hn::Set(d, float(first_b.y)));
+      const V bz = hn::MulAdd(lane_index, step_z, hn::Set(d, float(first_b.z)));
+      const V ax2 = hn::Mul(ax, ax), ay2 = hn::Mul(ay, ay), az2 = hn::Mul(az, az);
+      const V bx2 = hn::Mul(bx, bx), by2 = hn::Mul(by, by), bz2 = hn::Mul(bz, bz);
 
       // Closest hit. Candidates come in ascending index order, so keeping the first of equal
       // t values gives ties to the lower index.
-      V t_best = inf;
-      VI id_best = hn::Set(di, -1);
+      V t_a = inf, t_b = inf;
+      VI id_a = hn::Set(di, -1), id_b = id_a;
       for (std::size_t k = 0; k < job.num_candidates; ++k) {
         const std::uint32_t id = job.candidates[k];
-        const V t = VisibleRoot(d, dir_x, dir_y, dir_z, f.quadric_f[id]);
-        const auto closer = hn::Lt(t, t_best);
-        t_best = hn::IfThenElse(closer, t, t_best);
-        id_best = hn::IfThenElse(hn::RebindMask(di, closer), hn::Set(di, int(id)), id_best);
+        const QuadricF& q = quadrics[id];
+        const VI vid = hn::Set(di, int(id));
+        const V ta = CandidateRoot(d, ax, ay, az, ax2, ay2, az2, q);
+        const V tb = CandidateRoot(d, bx, by, bz, bx2, by2, bz2, q);
+        // Visible (t >= 1) and strictly closer; NaN lanes fail both.
+        const auto closer_a = hn::And(hn::Ge(ta, one), hn::Lt(ta, t_a));
+        const auto closer_b = hn::And(hn::Ge(tb, one), hn::Lt(tb, t_b));
+        t_a = hn::IfThenElse(closer_a, ta, t_a);
+        t_b = hn::IfThenElse(closer_b, tb, t_b);
+        id_a = hn::IfThenElse(hn::RebindMask(di, closer_a), vid, id_a);
+        id_b = hn::IfThenElse(hn::RebindMask(di, closer_b), vid, id_b);
       }
-      const auto hit_i = hn::Gt(id_best, hn::Set(di, -1));  // 1.0.3 has no integer Ge
-      const auto hit = hn::RebindMask(d, hit_i);
-
-      if (job.aux.id) {
-        const std::ptrdiff_t at = (y - job.aux.y_origin) * job.aux.row_stride + x;
-        HWY_ALIGN std::int32_t ids[hn::MaxLanes(di)];
-        HWY_ALIGN float ts[hn::MaxLanes(d)];
-        hn::Store(id_best, di, ids);
-        hn::Store(t_best, d, ts);
-        std::memcpy(job.aux.id + at, ids, count * sizeof(std::int32_t));
-        if (job.aux.t) std::memcpy(job.aux.t + at, ts, count * sizeof(float));
-      }
-
-      // Colour of the lanes that hit; black elsewhere.
-      V red = hn::Zero(d), green = hn::Zero(d), blue = hn::Zero(d);
-      VI level_r = hn::Zero(di), level_g = hn::Zero(di), level_b = hn::Zero(di);
-      const bool any_hit = !hn::AllFalse(d, hit);
-      const VI index = hn::Max(id_best, hn::Zero(di));  // valid for the gathers
-      if (any_hit && f.mode == ShadeMode::kLit) {
-        ShadeLit(d, f, dir_x, dir_y, dir_z, t_best, hn::ShiftLeft<4>(index), red, green, blue);
-        red = hn::IfThenElseZero(hit, red);
-        green = hn::IfThenElseZero(hit, green);
-        blue = hn::IfThenElseZero(hit, blue);
-        if (out.type == PixelType::kU8)
-          level_r = Quantize(d, red), level_g = Quantize(d, green), level_b = Quantize(d, blue);
-      } else if (any_hit && out.type == PixelType::kU8) {
-        // Unlit 8-bit: the plan's double-precision quantized diffuse (SPEC.md "Colour").
-        const VI rgb = hn::IfThenElseZero(hit_i, hn::GatherIndex(di, f.unlit_rgb8.data(), index));
-        const VI byte = hn::Set(di, 0xFF);
-        level_r = hn::And(rgb, byte);
-        level_g = hn::And(hn::ShiftRight<8>(rgb), byte);
-        level_b = hn::ShiftRight<16>(rgb);
-      } else if (any_hit) {
-        const float* base = &f.shade_f[0].ox;
-        const VI index16 = hn::ShiftLeft<4>(index);
-        red = hn::IfThenElseZero(hit, hn::GatherIndex(d, base + kShadeDiffuse, index16));
-        green = hn::IfThenElseZero(hit, hn::GatherIndex(d, base + kShadeDiffuse + 1, index16));
-        blue = hn::IfThenElseZero(hit, hn::GatherIndex(d, base + kShadeDiffuse + 2, index16));
-      }
-
-      // Interleaved stores, alpha = coverage.
-      const std::ptrdiff_t offset = (y - out.y_origin) * out.row_stride + x * out.channels;
-      if (out.type == PixelType::kU8) {
-        const VI alpha = hn::IfThenElseZero(hit_i, hn::Set(di, 255));
-        StorePixels(d8, out.channels, count, hn::DemoteTo(d8, level_r),
-                    hn::DemoteTo(d8, level_g), hn::DemoteTo(d8, level_b),
-                    hn::DemoteTo(d8, alpha), static_cast<std::uint8_t*>(out.data) + offset);
-      } else {
-        const V alpha = hn::IfThenElseZero(hit, hn::Set(d, 1.0f));
-        StorePixels(d, out.channels, count, red, green, blue, alpha,
-                    static_cast<float*>(out.data) + offset);
-      }
+      FinishPacket(d, f, job, x, y, count, ax, ay, az, t_a, id_a);
+      if (two_rows) FinishPacket(d, f, job, x, y + 1, count, bx, by, bz, t_b, id_b);
     }
   }
 }

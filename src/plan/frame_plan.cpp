@@ -102,8 +102,14 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   f.unlit_rgb8.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
     const ShadeRecord& m = f.material[i];
-    f.quadric_f[i] = {float(f.ox[i]), float(f.oy[i]), float(f.oz[i]), float(f.ix[i]),
-                      float(f.iy[i]), float(f.iz[i]), float(f.c[i]), 0.0f};
+    const double ox = f.ox[i], oy = f.oy[i], oz = f.oz[i];
+    const double ix = f.ix[i], iy = f.iy[i], iz = f.iz[i];
+    f.quadric_f[i] = {{float(ix * ix), float(iy * iy), float(iz * iz)},
+                      {float(-ix * ox), float(-iy * oy), float(-iz * oz)},
+                      {float(iy * oz), float(iz * oy), float(iz * ox), float(ix * oz),
+                       float(ix * oy), float(iy * ox)},
+                      float(f.c[i]),
+                      {0.0f, 0.0f, 0.0f}};
     const glm::dvec3 ambient = m.ambient * ambient_light;
     f.shade_f[i] = {float(f.ox[i]), float(f.oy[i]), float(f.oz[i]),
                     float(f.ix[i]), float(f.iy[i]), float(f.iz[i]),

@@ -1,0 +1,41 @@
+// Shared set-up for the benchmark programs: scenes built outside the timed loops, the list
+// of kernel paths (scalar baselines plus every SIMD target this CPU supports).
+#pragma once
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "kernels/trace_tile.h"
+#include "src/plan/frame_plan.h"
+#include "src/scene/random_scene.h"
+#include "src/scene/scene_json.h"
+
+namespace ell::bench {
+
+// Paths to measure: the scalar float path (the SIMD baseline), the double reference, and
+// each supported Highway target, best first.
+inline std::vector<std::string> Paths() {
+  std::vector<std::string> paths{"scalar-float", "scalar"};
+  for (const std::string& t : SupportedTargetNames()) paths.push_back(t);
+  return paths;
+}
+
+inline Scene Canonical() { return LoadScene(std::string(ELL_SOURCE_DIR) + "/scenes/ellipsoids.json"); }
+
+// DESIGN.md's random scene: N ellipsoids uniform in the unit box, mean radius ~0.6/sqrt(N).
+inline Scene RandomUnitBox(std::size_t n, std::uint32_t seed = 1) {
+  RandomSceneOptions o;
+  const double mean = 0.6 / std::sqrt(double(n));
+  o.min_radius = mean / 3, o.max_radius = mean * 2;
+  return RandomScene(seed, n, o);
+}
+
+inline FramePlan Plan(const Scene& s, int w, int h, ShadeMode mode = ShadeMode::kLit,
+                      int threads = 1) {
+  PlanOptions o;
+  o.width = w, o.height = h, o.mode = mode, o.threads = threads;
+  return BuildFramePlan(s, o);
+}
+
+}  // namespace ell::bench

@@ -1,0 +1,77 @@
+// Frame time, render only (no encode, no page faults: the frame buffer is allocated and
+// touched before timing), for the scalar paths and every SIMD target, 1 and 2 threads.
+#include <benchmark/benchmark.h>
+
+#include <cstring>
+#include <map>
+#include <memory>
+
+#include <tbb/task_arena.h>
+
+#include "bench/bench_util.h"
+#include "src/image/image_sink.h"
+#include "src/render/render_frame.h"
+
+namespace ell::bench {
+namespace {
+
+struct FrameCase {
+  std::string name;
+  int size;
+  bool random1000;
+};
+
+const Scene& SceneFor(bool random1000) {
+  static const Scene canonical = Canonical();
+  static const Scene random = RandomUnitBox(1000);
+  return random1000 ? random : canonical;
+}
+
+// One pre-touched buffer per frame size, reused by every benchmark of that size.
+Framebuffer& BufferFor(int size) {
+  static std::map<int, std::unique_ptr<Framebuffer>> buffers;
+  auto& b = buffers[size];
+  if (!b) {
+    b = std::make_unique<Framebuffer>(OutputSpec{size, size, 3, PixelType::kU8});
+    std::memset(b->View().data, 0, b->bytes());
+  }
+  return *b;
+}
+
+void BM_Frame(benchmark::State& state, const std::string& path, const FrameCase& c,
+              int threads) {
+  const KernelChoice kernel = SelectKernel(path);
+  const FramePlan plan = Plan(SceneFor(c.random1000), c.size, c.size, ShadeMode::kLit, threads);
+  Framebuffer& frame = BufferFor(c.size);
+  tbb::task_arena arena(threads);
+  for (auto _ : state) {
+    arena.execute([&] { RenderFrame(plan, kernel.kernel, frame.View(), nullptr); });
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(state.iterations() * std::int64_t(c.size) * c.size);
+  state.SetLabel(kernel.name);
+}
+
+}  // namespace
+}  // namespace ell::bench
+
+int main(int argc, char** argv) {
+  using namespace ell::bench;
+  benchmark::Initialize(&argc, argv);
+  const FrameCase cases[] = {{"canonical", 512, false},
+                             {"canonical", 4096, false},
+                             {"canonical", 16384, false},
+                             {"random1000", 1024, true}};
+  for (const FrameCase& c : cases)
+    for (const std::string& path : Paths())
+      for (int threads : {1, 2}) {
+        const std::string name = "BM_Frame/" + path + "/" + c.name + "/" +
+                                 std::to_string(c.size) + "/threads:" + std::to_string(threads);
+        auto* b = benchmark::RegisterBenchmark(name.c_str(), BM_Frame, path, c, threads);
+        b->UseRealTime()->Unit(benchmark::kMillisecond);
+        if (c.size >= 16384) b->Iterations(1);  // seconds per frame on the scalar paths
+      }
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -1,0 +1,105 @@
+#!/usr/bin/env python3
+"""Runs the standard benchmark set and prints markdown tables with medians and ratios.
+
+    tools/bench_table.py [--build build] [--repetitions 5] [--filter REGEX] [--json out.json]
+
+Kernel throughput (ray-ellipsoid tests/s, one thread, fixed candidates) per path with its
+ratio to the scalar float path; the FMA-rate bound of the intersection per target; frame
+times (render only) per path and thread count with SIMD/scalar ratios and 2-thread scaling.
+All figures of one table come from one run on one machine.
+"""
+import argparse
+import json
+import os
+import re
+import subprocess
+import sys
+
+# FMA-pipe operations (mul, add, sub, fma) per lane in one ray-ellipsoid test, counted in
+# kernels/quadric-inl.h CandidateRoot: a and -b (2 mul + 4 FMA), d' x o' (3 mul + 3 FMA),
+# disc (1 mul + 2 FMA + 1 sub), q (1 add). sqrt, the 2 divisions, min/max, compares and
+# selects are not counted: the bound is the FMA rate over arithmetic alone.
+FMA_OPS_PER_TEST = 17
+
+
+def run(binary, filt, reps):
+    cmd = [binary, f"--benchmark_repetitions={reps}", "--benchmark_report_aggregates_only=true",
+           "--benchmark_format=json"]
+    if filt:
+        cmd.append(f"--benchmark_filter={filt}")
+    print("$ " + " ".join(cmd), file=sys.stderr)
+    out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
+    return json.loads(out)
+
+
+def medians(report):
+    res = {}
+    for b in report["benchmarks"]:
+        if b.get("aggregate_name") == "median":
+            res[b["run_name"]] = b
+    return res
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--build", default="build")
+    ap.add_argument("--repetitions", type=int, default=5)
+    ap.add_argument("--filter", default="", help="regex passed to both programs")
+    ap.add_argument("--json", help="also save the raw reports here")
+    args = ap.parse_args()
+
+    kern = run(os.path.join(args.build, "bench", "kernels_bench"), args.filter, args.repetitions)
+    frames = run(os.path.join(args.build, "bench", "render_bench"), args.filter, args.repetitions)
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump({"kernels": kern, "frames": frames}, f, indent=1)
+    ctx = kern["context"]
+    print(f"Machine: {ctx.get('host_name', '?')}, {ctx['num_cpus']} CPUs; "
+          f"median of {args.repetitions} repetitions; one run.\n")
+
+    km = medians(kern)
+    base = km.get("BM_Intersect/scalar-float", {}).get("items_per_second")
+    print("| path | ray-ellipsoid tests/s (1 thread) | vs scalar-float |")
+    print("|---|---:|---:|")
+    for name, b in km.items():
+        if not name.startswith("BM_Intersect/"):
+            continue
+        rate = b["items_per_second"]
+        ratio = f"{rate / base:.1f}x" if base else "-"
+        print(f"| {name.split('/', 1)[1]} | {rate / 1e9:.3f} G | {ratio} |")
+
+    print(f"\nFMA-rate bound: {FMA_OPS_PER_TEST} FMA-pipe ops per test (kernels/quadric-inl.h).\n")
+    print("| target | FMA rate (Gflop/s, 1 thread) | bound (G tests/s) | measured | fraction |")
+    print("|---|---:|---:|---:|---:|")
+    for name, b in km.items():
+        if not name.startswith("BM_FmaPeak/"):
+            continue
+        target = name.split("/", 1)[1]
+        flops = b["flop/s"]
+        bound = flops / 2 / FMA_OPS_PER_TEST
+        meas = km.get(f"BM_Intersect/{target}", {}).get("items_per_second")
+        frac = f"{meas / bound:.0%}" if meas else "-"
+        print(f"| {target} | {flops / 1e9:.1f} | {bound / 1e9:.2f} | "
+              f"{meas / 1e9 if meas else 0:.3f} | {frac} |")
+
+    fm = medians(frames)
+    rows = {}
+    for name, b in fm.items():
+        m = re.match(r"BM_Frame/([^/]+)/([^/]+)/(\d+)/threads:(\d+)", name)
+        if not m:
+            continue
+        path, scene, size, threads = m.group(1), m.group(2), int(m.group(3)), int(m.group(4))
+        rows.setdefault((scene, size), {})[(path, threads)] = b["real_time"]
+    print("\n| frame | path | 1 thread ms | 2 threads ms | 2T/1T | vs scalar-float (2T) |")
+    print("|---|---|---:|---:|---:|---:|")
+    for (scene, size), by in rows.items():
+        base2 = by.get(("scalar-float", 2))
+        for path in dict.fromkeys(p for p, _ in by):
+            t1, t2 = by.get((path, 1)), by.get((path, 2))
+            scale = f"{t1 / t2:.2f}x" if t1 and t2 else "-"
+            ratio = f"{base2 / t2:.1f}x" if base2 and t2 else "-"
+            print(f"| {scene} {size}² | {path} | {t1 or 0:.2f} | {t2 or 0:.2f} | {scale} | {ratio} |")
+
+
+if __name__ == "__main__":
+    main()
