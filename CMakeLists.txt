@@ -51,6 +51,7 @@ add_library(ell_core STATIC
   src/scene/scene_json.cpp
   src/scene/random_scene.cpp
   src/plan/frame_plan.cpp
+  src/plan/screen_bounds.cpp
   src/render/progress.cpp
   src/render/render_frame.cpp
   src/image/image_sink.cpp)

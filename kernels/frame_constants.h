@@ -55,6 +55,24 @@ struct LightF {
   float position[3], diffuse[3], specular[3];
 };
 
+// Where each ellipsoid can be hit (src/plan/screen_bounds.h): the pixel rectangle its rays
+// may hit and a lower bound of their t, rounded down to float.
+struct CandidateBounds {
+  int x0, y0, x1, y1;  // [x0, x1) x [y0, y1)
+  float t_min;
+};
+
+// What a tile kernel reports: ray-ellipsoid tests made (lanes x packet tests for SIMD) and
+// pixels that hit something.
+struct TileCounts {
+  std::uint64_t tests = 0;
+  std::uint64_t hits = 0;
+  TileCounts& operator+=(const TileCounts& o) {
+    tests += o.tests, hits += o.hits;
+    return *this;
+  }
+};
+
 struct FrameConstants {
   int width = 0, height = 0;
   ShadeMode mode = ShadeMode::kLit;
@@ -77,6 +95,7 @@ struct FrameConstants {
   std::vector<ShadeF> shade_f;
   std::vector<std::int32_t> unlit_rgb8;  // r | g << 8 | b << 16, from ShadeRecord::unlit8
   std::vector<LightF> lights_f;
+  std::vector<CandidateBounds> bounds;  // per ellipsoid, for the early exits
 
   std::size_t count() const { return c.size(); }
 };
@@ -100,8 +119,10 @@ struct AuxBuffer {
   int y_origin = 0;
 };
 
-// One tile: pixels [x0, x1) x [y0, y1), the ellipsoids that may cover it in ascending index
-// order (equal t then goes to the lower index by keeping the first), and where pixels go.
+// One tile: pixels [x0, x1) x [y0, y1), the ellipsoids that may cover it sorted by
+// ascending bounds.t_min (kernels stop a packet once every lane's hit is nearer than the
+// next candidate's t_min and skip candidates whose rectangle misses the packet; equal t
+// goes to the lower index whatever the order), and where the pixels go.
 struct TileJob {
   int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
   const std::uint32_t* candidates = nullptr;

@@ -62,10 +62,13 @@ inline Vec3<T> InvAxes(const FrameConstants& f, std::uint32_t id) {
 }
 
 // Closest visible hit over the candidates; equal t goes to the lower index (SPEC.md).
+// Tests every candidate (the reference does not cull); `tests`, if given, counts them.
 template <class T>
 inline RayHit<T> TraceRay(const FrameConstants& f, const Vec3<T>& dir,
-                          const std::uint32_t* candidates, std::size_t num_candidates) {
+                          const std::uint32_t* candidates, std::size_t num_candidates,
+                          std::uint64_t* tests = nullptr) {
   RayHit<T> best;
+  if (tests) *tests += num_candidates;
   for (std::size_t k = 0; k < num_candidates; ++k) {
     const std::uint32_t id = candidates[k];
     const T t = VisibleRoot(dir * InvAxes<T>(f, id), OPrime<T>(f, id), T(f.c[id]));
@@ -142,11 +145,13 @@ inline void StorePixel(const FrameConstants& f, const PixelBuffer& out, int x, i
 
 // The reference tile kernel.
 template <class T>
-void TraceTile(const FrameConstants& f, const TileJob& job) {
+TileCounts TraceTile(const FrameConstants& f, const TileJob& job) {
+  TileCounts counts;
   for (int y = job.y0; y < job.y1; ++y) {
     for (int x = job.x0; x < job.x1; ++x) {
       const Vec3<T> dir = PixelDirection<T>(f, x, y);
-      const RayHit<T> hit = TraceRay(f, dir, job.candidates, job.num_candidates);
+      const RayHit<T> hit = TraceRay(f, dir, job.candidates, job.num_candidates, &counts.tests);
+      counts.hits += hit.hit();
       StorePixel(f, job.out, x, y, dir, hit);
       if (job.aux.id) {
         const std::ptrdiff_t at = (y - job.aux.y_origin) * job.aux.row_stride + x;
@@ -155,6 +160,7 @@ void TraceTile(const FrameConstants& f, const TileJob& job) {
       }
     }
   }
+  return counts;
 }
 
 }  // namespace ell::scalar

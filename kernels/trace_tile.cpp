@@ -23,10 +23,11 @@ namespace hn = hwy::HWY_NAMESPACE;
 const char* TargetNameImpl() { return hwy::TargetName(HWY_TARGET); }
 
 // Shades and stores one packet of `count` pixels starting at (x, y), given its closest hits.
+// Returns how many of its pixels hit.
 template <class D, class V = hn::Vec<D>, class VI = hn::Vec<hn::RebindToSigned<D>>>
-HWY_INLINE void FinishPacket(D d, const FrameConstants& f, const TileJob& job, int x, int y,
-                             std::size_t count, V dir_x, V dir_y, V dir_z, V t_best,
-                             VI id_best) {
+HWY_INLINE std::size_t FinishPacket(D d, const FrameConstants& f, const TileJob& job, int x,
+                                    int y, std::size_t count, V dir_x, V dir_y, V dir_z,
+                                    V t_best, VI id_best) {
   const hn::RebindToSigned<D> di;
   const hn::Rebind<std::uint8_t, D> d8;
   const PixelBuffer& out = job.out;
@@ -82,14 +83,16 @@ HWY_INLINE void FinishPacket(D d, const FrameConstants& f, const TileJob& job, i
     StorePixels(d, out.channels, count, red, green, blue, alpha,
                 static_cast<float*>(out.data) + offset);
   }
+  return any_hit ? hn::CountTrue(d, hn::And(hit, hn::FirstN(d, count))) : 0;
 }
 
 // One tile in packets of Lanes(d) consecutive pixels of a row (SoA: one vector per
 // direction component), two rows at a time: each candidate's constants are broadcast once
 // for both packets, and the two independent quadratics keep the FP pipes busy.
-// Per packet: closest visible hit over the candidates, shading of the lanes that hit,
-// interleaved stores.
-void TraceTileImpl(const FrameConstants& f, const TileJob& job) {
+// Per packet pair: closest visible hit over the candidates whose rectangle overlaps it,
+// stopping once every lane's hit is nearer than the next candidate can be; then shading
+// of the lanes that hit and interleaved stores.
+TileCounts TraceTileImpl(const FrameConstants& f, const TileJob& job) {
   const hn::ScalableTag<float> d;
   using V = hn::Vec<decltype(d)>;
   const hn::RebindToSigned<decltype(d)> di;
@@ -100,10 +103,13 @@ void TraceTileImpl(const FrameConstants& f, const TileJob& job) {
   const V step_x = hn::Set(d, float(f.dir_dx.x)), step_y = hn::Set(d, float(f.dir_dx.y)),
           step_z = hn::Set(d, float(f.dir_dx.z));
   const QuadricF* quadrics = f.quadric_f.data();
+  const CandidateBounds* bounds = f.bounds.data();
   const V one = hn::Set(d, 1.0f);
+  TileCounts counts;
 
   for (int y = job.y0; y < job.y1; y += 2) {
     const bool two_rows = y + 1 < job.y1;  // else packet B repeats A and is not stored
+    const int y_last = two_rows ? y + 1 : y;
     for (int x = job.x0; x < job.x1; x += int(lanes)) {
       const std::size_t count = std::min<std::size_t>(lanes, std::size_t(job.x1 - x));
       // D = dir00 + x dx + y dy: the packet's first direction in double, then one FMA a lane.
@@ -118,28 +124,44 @@ void TraceTileImpl(const FrameConstants& f, const TileJob& job) {
       const V ax2 = hn::Mul(ax, ax), ay2 = hn::Mul(ay, ay), az2 = hn::Mul(az, az);
       const V bx2 = hn::Mul(bx, bx), by2 = hn::Mul(by, by), bz2 = hn::Mul(bz, bz);
 
-      // Closest hit. Candidates come in ascending index order, so keeping the first of equal
-      // t values gives ties to the lower index.
+      // Closest hit over the candidates, in ascending t_min order.
       V t_a = inf, t_b = inf;
       VI id_a = hn::Set(di, -1), id_b = id_a;
+      const int x_end = x + int(count);
+      std::size_t tested = 0;
       for (std::size_t k = 0; k < job.num_candidates; ++k) {
         const std::uint32_t id = job.candidates[k];
+        const CandidateBounds& b = bounds[id];
+        if (b.x1 <= x || b.x0 >= x_end || b.y1 <= y || b.y0 > y_last) continue;
+        // Every lane already holds a hit nearer than this candidate (and all after it) can
+        // be: done. Strict, so a tie at t_min is still tested.
+        if (hn::AllTrue(d, hn::Lt(hn::Max(t_a, t_b), hn::Set(d, b.t_min)))) break;
+        ++tested;
         const QuadricF& q = quadrics[id];
         const VI vid = hn::Set(di, int(id));
         const V ta = CandidateRoot(d, ax, ay, az, ax2, ay2, az2, q);
         const V tb = CandidateRoot(d, bx, by, bz, bx2, by2, bz2, q);
-        // Visible (t >= 1) and strictly closer; NaN lanes fail both.
-        const auto closer_a = hn::And(hn::Ge(ta, one), hn::Lt(ta, t_a));
-        const auto closer_b = hn::And(hn::Ge(tb, one), hn::Lt(tb, t_b));
+        // Visible (t >= 1) and closer, equal t to the lower index (candidates are not in
+        // index order); NaN lanes fail every comparison.
+        const auto closer_a = hn::And(
+            hn::Ge(ta, one),
+            hn::Or(hn::Lt(ta, t_a),
+                   hn::And(hn::Eq(ta, t_a), hn::RebindMask(d, hn::Lt(vid, id_a)))));
+        const auto closer_b = hn::And(
+            hn::Ge(tb, one),
+            hn::Or(hn::Lt(tb, t_b),
+                   hn::And(hn::Eq(tb, t_b), hn::RebindMask(d, hn::Lt(vid, id_b)))));
         t_a = hn::IfThenElse(closer_a, ta, t_a);
         t_b = hn::IfThenElse(closer_b, tb, t_b);
         id_a = hn::IfThenElse(hn::RebindMask(di, closer_a), vid, id_a);
         id_b = hn::IfThenElse(hn::RebindMask(di, closer_b), vid, id_b);
       }
-      FinishPacket(d, f, job, x, y, count, ax, ay, az, t_a, id_a);
-      if (two_rows) FinishPacket(d, f, job, x, y + 1, count, bx, by, bz, t_b, id_b);
+      counts.tests += tested * count * (two_rows ? 2 : 1);
+      counts.hits += FinishPacket(d, f, job, x, y, count, ax, ay, az, t_a, id_a);
+      if (two_rows) counts.hits += FinishPacket(d, f, job, x, y + 1, count, bx, by, bz, t_b, id_b);
     }
   }
+  return counts;
 }
 
 }  // namespace ell::HWY_NAMESPACE
@@ -154,8 +176,8 @@ HWY_EXPORT(TraceTileImpl);
 HWY_EXPORT(TargetNameImpl);
 
 // Dispatch once per tile, never per ray or packet.
-void TraceTileSimd(const FrameConstants& f, const TileJob& job) {
-  HWY_DYNAMIC_DISPATCH(TraceTileImpl)(f, job);
+TileCounts TraceTileSimd(const FrameConstants& f, const TileJob& job) {
+  return HWY_DYNAMIC_DISPATCH(TraceTileImpl)(f, job);
 }
 
 const char* ActiveTargetName() { return HWY_DYNAMIC_DISPATCH(TargetNameImpl)(); }

@@ -9,7 +9,7 @@
 
 namespace ell {
 
-using TileKernel = void (*)(const FrameConstants&, const TileJob&);
+using TileKernel = TileCounts (*)(const FrameConstants&, const TileJob&);
 
 struct KernelChoice {
   TileKernel kernel;
@@ -26,7 +26,7 @@ KernelChoice SelectKernel(const std::string& simd);
 std::vector<std::string> KernelNames();
 
 // The SIMD tile kernel: dispatches once per call to the current Highway target.
-void TraceTileSimd(const FrameConstants& f, const TileJob& job);
+TileCounts TraceTileSimd(const FrameConstants& f, const TileJob& job);
 
 // Name of the Highway target TraceTileSimd runs now ("AVX3", "AVX2", ...).
 const char* ActiveTargetName();

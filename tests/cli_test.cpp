@@ -64,6 +64,22 @@ TEST_F(Cli, RendersTheCanonicalScene) {
   EXPECT_NE(r.out.find("Rendering 512x512, 3 ellipsoids"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("stats: load"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("Mpixel/s"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("stats: culled, "), std::string::npos) << r.out;
+}
+
+// --no-cull renders brute force: the same image, and --stats says so.
+TEST_F(Cli, NoCullGivesTheSameImage) {
+  const RunResult a = Ellipsoids("render " + Canonical() + " -o " + Path("a.ppm") + " -q");
+  const RunResult b =
+      Ellipsoids("render " + Canonical() + " -o " + Path("b.ppm") + " --no-cull --stats");
+  ASSERT_EQ(a.code, 0);
+  ASSERT_EQ(b.code, 0);
+  EXPECT_NE(b.out.find("brute force (--no-cull)"), std::string::npos) << b.out;
+  auto read = [](const std::string& p) {
+    std::ifstream in(p, std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(in)), {});
+  };
+  EXPECT_EQ(read(Path("a.ppm")), read(Path("b.ppm")));
 }
 
 TEST_F(Cli, QuietPrintsNothing) {
@@ -161,7 +177,7 @@ TEST_F(Cli, HelpAndVersion) {
   const RunResult render_help = Ellipsoids("render --help");
   EXPECT_EQ(render_help.code, 0);
   for (const char* opt : {"--width", "--mode", "--threads", "--tile", "--alpha", "--stats",
-                          "--quiet", "--simd", "--float"})
+                          "--quiet", "--simd", "--float", "--no-cull"})
     EXPECT_NE(render_help.out.find(opt), std::string::npos) << opt;
   const RunResult v = Ellipsoids("--version");
   EXPECT_EQ(v.code, 0);

@@ -47,12 +47,8 @@ inline FrameResult RenderWithIds(const FramePlan& plan, TileKernel kernel, bool 
   AuxBuffer aux;
   aux.id = r.ids.data();
   aux.row_stride = w;
-  for (const Tile& t : plan.tiles) {
-    TileJob job;
-    job.x0 = t.x0, job.y0 = t.y0, job.x1 = t.x1, job.y1 = t.y1;
-    job.candidates = plan.candidates.data();
-    job.num_candidates = plan.candidates.size();
-    job.out = frame.View();
+  for (std::size_t k = 0; k < plan.tiles.size(); ++k) {
+    TileJob job = MakeTileJob(plan, k, frame.View(), 0, h);
     job.aux = aux;
     kernel(plan.frame, job);
   }

@@ -158,6 +158,43 @@ void TestFloatOutputMatchesScalar() {
   }
 }
 
+// Culling (screen rectangles, tile lists, depth-ordered early exit) changes no pixel and no
+// winner: the same bytes as brute force, for scenes with every kind of special ellipsoid.
+void TestCulledEqualsBruteForce() {
+  ELL_EXPECT_THIS_TARGET();
+  for (std::uint32_t seed = 1; seed <= 4; ++seed) {
+    RandomSceneOptions o;
+    o.min_radius = 0.01, o.max_radius = 0.2;
+    Scene s = RandomScene(seed, 150, o);
+    const Material m{{0.1, 0.1, 0.1}, {0.3, 0.6, 0.9}, {0.4, 0.4, 0.4}, 11};
+    s.ellipsoids.Add({0.5, 0.5, -0.5}, {3, 2.5, 4}, m);         // contains the eye
+    s.ellipsoids.Add({0.3, 0.6, 0.0}, {0.2, 0.1, 0.15}, m);     // cut by the window
+    s.ellipsoids.Add({0.5, 0.5, 1e3 + 0.9}, {1e3, 1e3, 1e3}, m);  // huge
+    s.ellipsoids.Add({0.41, 0.62, 0.3}, {1e-5, 1e-5, 1e-5}, m);   // tiny
+    s.ellipsoids.Add({7, 0.5, 0.5}, {0.3, 0.3, 0.3}, m);        // off-screen
+    s.ellipsoids.Add({0.5, 0.5, -3}, {0.4, 0.4, 0.4}, m);       // behind the eye
+    s.ellipsoids.Add({0.2, 0.2, -0.5}, {0.3, 0.3, 1.0}, m);     // straddles the eye plane
+    if (seed % 2 == 0) {  // a turned camera
+      s.camera.eye = {0.4, 0.9, -0.9};
+      s.camera.lookat = {0.1, -0.4, 1};
+      s.camera.up = {0.1, 1, 0.2};
+      s.camera.window_distance = 0.6;
+    }
+    const int w = seed == 3 ? 150 : 100, h = seed == 4 ? 130 : 90;
+    for (ShadeMode mode : {ShadeMode::kLit, ShadeMode::kUnlit}) {
+      PlanOptions po;
+      po.width = w, po.height = h, po.mode = mode, po.tile_size = seed == 1 ? 8 : 0;
+      const FramePlan culled = BuildFramePlan(s, po);
+      po.cull = false;
+      const FramePlan brute = BuildFramePlan(s, po);
+      const test::FrameResult a = test::RenderWithIds(culled, &TraceTileSimd, true);
+      const test::FrameResult b = test::RenderWithIds(brute, &TraceTileSimd, true);
+      ASSERT_EQ(a.ids, b.ids) << "seed " << seed;
+      ASSERT_EQ(a.pixels, b.pixels) << "seed " << seed;
+    }
+  }
+}
+
 }  // namespace ell::HWY_NAMESPACE
 HWY_AFTER_NAMESPACE();
 
@@ -170,5 +207,6 @@ HWY_EXPORT_AND_TEST_P(TraceTileTest, TestRowWidthsAroundLanes);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestWritesOnlyItsTile);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestEdgeCases);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestFloatOutputMatchesScalar);
+HWY_EXPORT_AND_TEST_P(TraceTileTest, TestCulledEqualsBruteForce);
 }  // namespace ell
 #endif

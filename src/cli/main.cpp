@@ -87,6 +87,7 @@ int Render(const Options& o) {
   plan_options.mode = o.mode;
   plan_options.tile_size = o.tile;
   plan_options.threads = threads;
+  plan_options.cull = o.cull;
   const FramePlan plan = BuildFramePlan(scene, plan_options);
   const double plan_s = Seconds(t_plan);
 
@@ -96,10 +97,11 @@ int Render(const Options& o) {
     std::fprintf(stderr, "Rendering %dx%d, %zu ellipsoids, %d threads, target %s\n", width,
                  height, scene.ellipsoids.size(), threads, kernel.name.c_str());
   const auto t_render = Clock::now();
+  TileCounts counts;
   {
     Progress progress(plan.tiles.size(), std::uint64_t(width) * height,
                       !o.quiet && StderrIsTerminal());
-    RenderFrame(plan, kernel.kernel, frame.View(), &progress);
+    counts = RenderFrame(plan, kernel.kernel, frame.View(), &progress);
   }
   const double render_s = Seconds(t_render);
 
@@ -108,13 +110,19 @@ int Render(const Options& o) {
   const double write_s = Seconds(t_write);
 
   if (o.stats) {
-    const double mpix = double(width) * height * 1e-6;
+    const double pixels = double(width) * height;
     std::fprintf(stderr,
                  "stats: load %.2f ms, plan %.2f ms, render %.2f ms (%.1f Mpixel/s, %s, %d "
                  "threads, %zu tiles of %d px), write %.2f ms\n",
-                 load_s * 1e3, plan_s * 1e3, render_s * 1e3, mpix / render_s,
+                 load_s * 1e3, plan_s * 1e3, render_s * 1e3, pixels * 1e-6 / render_s,
                  kernel.name.c_str(), threads, plan.tiles.size(), plan.tile_size,
                  write_s * 1e3);
+    std::fprintf(stderr,
+                 "stats: %s, %.4g ray-ellipsoid tests (%.3g per pixel; brute force %.4g, "
+                 "%zu per pixel), %.1f%% of pixels hit\n",
+                 plan.culled ? "culled" : "brute force (--no-cull)", double(counts.tests),
+                 double(counts.tests) / pixels, plan.BruteForceTests(),
+                 scene.ellipsoids.size(), 100.0 * double(counts.hits) / pixels);
   }
   if (!o.quiet) std::fprintf(stderr, "Wrote %s\n", o.output.c_str());
   return 0;
@@ -214,7 +222,12 @@ int Main(int argc, char** argv) {
   for (const std::string& n : CompiledTargetNames()) simd_help += " " + n;
   simd_help += " (avx512 = avx3). `ellipsoids info` lists what this CPU supports";
   render->add_option("--simd", o.simd, simd_help);
-  render->add_flag("--stats", o.stats, "Print load, plan, render and write times on stderr");
+  render->add_flag("!--no-cull", o.cull,
+                   "Test every ellipsoid against every pixel (no screen bounds, tile lists or "
+                   "early exit), for comparison");
+  render->add_flag("--stats", o.stats,
+                   "Print load, plan, render and write times and the ray-ellipsoid tests "
+                   "made on stderr");
   render->add_flag("-q,--quiet", o.quiet, "No start line, progress bar or summary");
 
   CLI::App* info = app.add_subcommand("info", "Validate a scene and summarise it");

@@ -23,6 +23,7 @@ struct Options {
   bool stats = false;
   bool quiet = false;
   std::string simd = "auto";
+  bool cull = true;  // --no-cull: brute force, for comparison
 };
 
 }  // namespace ell

@@ -1,10 +1,13 @@
 #include "src/plan/frame_plan.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <numeric>
 
 #include <glm/geometric.hpp>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 
 #include "src/image/quantize.h"
 
@@ -55,6 +58,75 @@ std::vector<Tile> MakeTiles(int width, int height, int tile_size) {
       tiles.push_back({x, y, std::min(x + tile_size, width), std::min(y + tile_size, height)});
   return tiles;
 }
+
+namespace {
+
+// Rounds a double bound down to a float that is still a lower bound, with a relative
+// margin of 1e-6 for float t values that land slightly below their exact value.
+float LowerBoundF(double t) {
+  const double lowered = t * (1.0 - 1e-6);
+  float f = float(lowered);
+  if (double(f) > lowered) f = std::nextafter(f, 0.0f);
+  return f;
+}
+
+// Screen bounds per ellipsoid, then the tiles' candidate lists: count, prefix sum, fill,
+// in parallel; each list sorted by (t_min, index), which also makes the result independent
+// of the fill order.
+void BinIntoTiles(const Scene& scene, FramePlan& plan) {
+  FrameConstants& f = plan.frame;
+  const Ellipsoids& e = scene.ellipsoids;
+  const std::size_t n = e.size();
+  const int ts = plan.tile_size;
+  const int tiles_x = (f.width + ts - 1) / ts;
+  const std::size_t num_tiles = plan.tiles.size();
+  plan.screen.resize(n);
+  f.bounds.resize(n);
+  std::vector<std::atomic<std::uint32_t>> count(num_tiles);
+  auto for_each_tile = [&](const PixelRect& r, auto&& fn) {
+    for (int ty = r.y0 / ts; ty <= (r.y1 - 1) / ts; ++ty)
+      for (int tx = r.x0 / ts; tx <= (r.x1 - 1) / ts; ++tx) fn(std::size_t(ty) * tiles_x + tx);
+  };
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n), [&](const auto& range) {
+    for (std::size_t i = range.begin(); i != range.end(); ++i) {
+      const ScreenBounds b =
+          ComputeScreenBounds(scene.camera.eye, plan.view, scene.camera.window_distance,
+                              f.width, f.height, e.Centre(i), e.Axes(i));
+      plan.screen[i] = b;
+      f.bounds[i] = {b.rect.x0, b.rect.y0, b.rect.x1, b.rect.y1, LowerBoundF(b.t_min)};
+      if (b.kind == ScreenBounds::Kind::kHidden) continue;
+      for_each_tile(b.rect, [&](std::size_t t) { count[t].fetch_add(1, std::memory_order_relaxed); });
+    }
+  });
+  plan.tile_range.resize(num_tiles);
+  std::uint32_t total = 0;
+  for (std::size_t t = 0; t < num_tiles; ++t) {
+    const std::uint32_t c = count[t].load(std::memory_order_relaxed);
+    plan.tile_range[t] = {total, total + c};
+    count[t].store(total, std::memory_order_relaxed);  // now the fill cursor
+    total += c;
+  }
+  plan.candidates.resize(total);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n), [&](const auto& range) {
+    for (std::size_t i = range.begin(); i != range.end(); ++i) {
+      if (plan.screen[i].kind == ScreenBounds::Kind::kHidden) continue;
+      for_each_tile(plan.screen[i].rect, [&](std::size_t t) {
+        plan.candidates[count[t].fetch_add(1, std::memory_order_relaxed)] = std::uint32_t(i);
+      });
+    }
+  });
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, num_tiles), [&](const auto& range) {
+    for (std::size_t t = range.begin(); t != range.end(); ++t)
+      std::sort(plan.candidates.begin() + plan.tile_range[t].begin,
+                plan.candidates.begin() + plan.tile_range[t].end,
+                [&](std::uint32_t a, std::uint32_t b) {
+                  const float ta = f.bounds[a].t_min, tb = f.bounds[b].t_min;
+                  return ta < tb || (ta == tb && a < b);
+                });
+  });
+}
+
+}  // namespace
 
 FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   FramePlan plan;
@@ -124,8 +196,16 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
                        ? options.tile_size
                        : ChooseTileSize(f.width, f.height, options.threads);
   plan.tiles = MakeTiles(f.width, f.height, plan.tile_size);
-  plan.candidates.resize(n);
-  std::iota(plan.candidates.begin(), plan.candidates.end(), 0u);
+  plan.culled = options.cull;
+  if (options.cull) {
+    BinIntoTiles(scene, plan);
+  } else {
+    // Brute force: every ellipsoid everywhere, nothing skipped, no early exit.
+    f.bounds.assign(n, CandidateBounds{0, 0, f.width, f.height, 1.0f});
+    plan.candidates.resize(n);
+    std::iota(plan.candidates.begin(), plan.candidates.end(), 0u);
+    plan.tile_range.assign(plan.tiles.size(), {0, std::uint32_t(n)});
+  }
   return plan;
 }
 

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "kernels/frame_constants.h"
+#include "src/plan/screen_bounds.h"
 #include "src/scene/scene.h"
 
 namespace ell {
@@ -16,6 +17,7 @@ struct PlanOptions {
   ShadeMode mode = ShadeMode::kLit;
   int tile_size = 0;  // 0: chosen from the frame size and thread count (see ChooseTileSize)
   int threads = 1;    // only used to choose the tile size
+  bool cull = true;   // false: every ellipsoid is a candidate of every tile (brute force)
 };
 
 struct Tile {
@@ -33,10 +35,29 @@ struct ViewBasis {
 struct FramePlan {
   FrameConstants frame;
   ViewBasis view;
+  bool culled = true;
   int tile_size = 0;
   std::vector<Tile> tiles;
-  // Candidate ellipsoids for every tile: all of them, in index order (brute force).
+  // Tile k's candidates are candidates[tile_range[k].begin .. tile_range[k].end), sorted
+  // by ascending frame.bounds[id].t_min, then index. Brute force: every tile shares one
+  // list of every ellipsoid, by index.
+  struct Range {
+    std::uint32_t begin, end;
+  };
+  std::vector<Range> tile_range;
   std::vector<std::uint32_t> candidates;
+  std::vector<ScreenBounds> screen;  // per ellipsoid (culled plans only)
+
+  std::size_t NumCandidates(std::size_t tile) const {
+    return tile_range[tile].end - tile_range[tile].begin;
+  }
+  const std::uint32_t* Candidates(std::size_t tile) const {
+    return candidates.data() + tile_range[tile].begin;
+  }
+  // Ray-ellipsoid tests of brute force: every pixel against every ellipsoid.
+  double BruteForceTests() const {
+    return double(frame.width) * frame.height * double(frame.count());
+  }
 };
 
 ViewBasis MakeViewBasis(const Camera& camera, int width, int height);

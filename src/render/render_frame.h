@@ -11,14 +11,18 @@ namespace ell {
 
 class Progress;
 
-// Renders rows [y_begin, y_end) of the frame into `out` (whose y_origin is usually
-// y_begin, or 0 for a whole frame). `progress` may be null.
-void RenderRows(const FramePlan& plan, TileKernel kernel, const PixelBuffer& out, int y_begin,
-                int y_end, Progress* progress);
+// The job for tile k, clipped to rows [y_begin, y_end).
+TileJob MakeTileJob(const FramePlan& plan, std::size_t k, const PixelBuffer& out,
+                    int y_begin, int y_end);
 
-inline void RenderFrame(const FramePlan& plan, TileKernel kernel, const PixelBuffer& out,
-                        Progress* progress) {
-  RenderRows(plan, kernel, out, 0, plan.frame.height, progress);
+// Renders rows [y_begin, y_end) of the frame into `out` (whose y_origin is usually
+// y_begin, or 0 for a whole frame). `progress` may be null. Returns the kernels' counts.
+TileCounts RenderRows(const FramePlan& plan, TileKernel kernel, const PixelBuffer& out,
+                      int y_begin, int y_end, Progress* progress);
+
+inline TileCounts RenderFrame(const FramePlan& plan, TileKernel kernel, const PixelBuffer& out,
+                              Progress* progress) {
+  return RenderRows(plan, kernel, out, 0, plan.frame.height, progress);
 }
 
 }  // namespace ell

@@ -1,0 +1,132 @@
+// Screen bounds and tile binning (src/plan): closed-form rectangles, the special kinds, and
+// that no pixel a ray hits lies outside its ellipsoid's rectangle or before its t_min.
+#include "src/plan/screen_bounds.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numeric>
+
+#include "kernels/scalar.h"
+#include "src/scene/random_scene.h"
+#include "tests/test_util.h"
+
+namespace ell {
+namespace {
+
+ScreenBounds Bounds(const Scene& s, int w, int h, const glm::dvec3& c, const glm::dvec3& a,
+                    double margin = 1.0) {
+  const ViewBasis v = MakeViewBasis(s.camera, w, h);
+  return ComputeScreenBounds(s.camera.eye, v, s.camera.window_distance, w, h, c, a, margin);
+}
+
+// An on-axis sphere (radius r, distance L) projects to a disc of radius
+// 0.5 r / sqrt(L^2 - r^2) around the window centre.
+TEST(ScreenBounds, OnAxisSphereRectangleIsItsDisc) {
+  const double r = 0.2, L = 1.0, rho = 0.5 * r / std::sqrt(L * L - r * r);
+  const ScreenBounds b = Bounds(Scene{}, 1000, 1000, {0.5, 0.5, 0.5}, {r, r, r}, 0.0);
+  ASSERT_EQ(b.kind, ScreenBounds::Kind::kRect);
+  // Pixel k's centre is at (k + 0.5) / 1000; the disc spans 0.5 +- rho.
+  EXPECT_NEAR(b.rect.x0, (0.5 - rho) * 1000 - 0.5, 1.01);
+  EXPECT_NEAR(b.rect.x1, (0.5 + rho) * 1000 + 0.5, 1.51);
+  EXPECT_EQ(b.rect.x0, b.rect.y0);
+  EXPECT_EQ(b.rect.x1, b.rect.y1);
+  // Nearest point at depth L - r = 0.8 from the eye; the window at 0.5: t >= 1.6.
+  EXPECT_NEAR(b.t_min, 1.6, 1e-12);
+}
+
+TEST(ScreenBounds, SpecialKinds) {
+  const Scene s;
+  using K = ScreenBounds::Kind;
+  EXPECT_EQ(Bounds(s, 64, 64, {0.5, 0.5, -0.5}, {1, 1, 1}).kind, K::kFullScreen);  // eye inside
+  // Around the eye but nearer than the window everywhere: t < 1, never drawn.
+  EXPECT_EQ(Bounds(s, 64, 64, {0.5, 0.5, -0.5}, {0.1, 0.1, 0.1}).kind, K::kHidden);
+  EXPECT_EQ(Bounds(s, 64, 64, {0.5, 0.5, -0.4}, {1, 1, 0.6}).kind, K::kFullScreen);  // eye plane
+  EXPECT_EQ(Bounds(s, 64, 64, {0.5, 0.5, -3}, {0.5, 0.5, 0.5}).kind, K::kHidden);   // behind
+  EXPECT_EQ(Bounds(s, 64, 64, {0.5, 0.5, -0.25}, {0.1, 0.1, 0.1}).kind, K::kHidden);  // before window
+  EXPECT_EQ(Bounds(s, 64, 64, {5, 0.5, 0.5}, {0.1, 0.1, 0.1}).kind, K::kHidden);     // off-screen
+  const ScreenBounds cut = Bounds(s, 64, 64, {0.5, 0.5, 0.0}, {0.2, 0.2, 0.2});      // window cut
+  EXPECT_EQ(cut.kind, K::kRect);
+  EXPECT_EQ(cut.t_min, 1.0);
+  const ScreenBounds full = Bounds(s, 64, 48, {0.5, 0.5, -0.5}, {3, 3, 3});
+  EXPECT_EQ(full.rect.x1, 64);
+  EXPECT_EQ(full.rect.y1, 48);
+}
+
+// Every pixel the exact (double) reference hits lies inside the hit ellipsoid's rectangle,
+// at a t no smaller than its t_min: for random scenes, custom cameras and odd frames.
+TEST(ScreenBounds, RectanglesContainEveryHit) {
+  for (std::uint32_t seed = 1; seed <= 6; ++seed) {
+    RandomSceneOptions o;
+    o.min_radius = 1e-3, o.max_radius = 0.5;
+    o.box_min = glm::dvec3(-1.0), o.box_max = glm::dvec3(2.0);
+    Scene s = RandomScene(seed, 60, o);
+    if (seed % 2 == 0) {
+      s.camera.eye = {0.3, 1.2, -0.8};
+      s.camera.lookat = {0.1, -0.5, 1};
+      s.camera.up = {0.2, 1, 0};
+      s.camera.window_distance = 0.8;
+    }
+    const int w = seed % 3 == 0 ? 97 : 64, h = seed % 3 == 1 ? 41 : 64;
+    PlanOptions po;
+    po.width = w, po.height = h;
+    const FramePlan plan = BuildFramePlan(s, po);
+    std::vector<std::uint32_t> all(s.ellipsoids.size());
+    std::iota(all.begin(), all.end(), 0u);
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        const auto dir = scalar::PixelDirection<double>(plan.frame, x, y);
+        for (std::uint32_t id : all) {
+          const double t = scalar::VisibleRoot(dir * scalar::InvAxes<double>(plan.frame, id),
+                                               scalar::OPrime<double>(plan.frame, id),
+                                               plan.frame.c[id]);
+          if (!std::isfinite(t)) continue;
+          const ScreenBounds& b = plan.screen[id];
+          ASSERT_NE(b.kind, ScreenBounds::Kind::kHidden) << "seed " << seed << " id " << id;
+          ASSERT_TRUE(x >= b.rect.x0 && x < b.rect.x1 && y >= b.rect.y0 && y < b.rect.y1)
+              << "seed " << seed << " id " << id << " pixel " << x << "," << y;
+          ASSERT_GE(t, b.t_min * (1 - 1e-12)) << "seed " << seed << " id " << id;
+        }
+      }
+  }
+}
+
+TEST(TileBinning, ListsAreSortedAndHoldExactlyTheOverlappingEllipsoids) {
+  const Scene s = RandomScene(3, 200);
+  PlanOptions po;
+  po.width = 200, po.height = 150, po.tile_size = 16;
+  const FramePlan plan = BuildFramePlan(s, po);
+  for (std::size_t k = 0; k < plan.tiles.size(); ++k) {
+    const Tile& t = plan.tiles[k];
+    std::vector<std::uint32_t> want;
+    for (std::uint32_t i = 0; i < s.ellipsoids.size(); ++i) {
+      const PixelRect& r = plan.screen[i].rect;
+      if (plan.screen[i].kind != ScreenBounds::Kind::kHidden && r.x0 < t.x1 && r.x1 > t.x0 &&
+          r.y0 < t.y1 && r.y1 > t.y0)
+        want.push_back(i);
+    }
+    std::vector<std::uint32_t> got(plan.Candidates(k), plan.Candidates(k) + plan.NumCandidates(k));
+    for (std::size_t j = 1; j < got.size(); ++j) {
+      const float a = plan.frame.bounds[got[j - 1]].t_min, b = plan.frame.bounds[got[j]].t_min;
+      ASSERT_TRUE(a < b || (a == b && got[j - 1] < got[j])) << "tile " << k;
+    }
+    std::sort(got.begin(), got.end());
+    ASSERT_EQ(got, want) << "tile " << k;
+  }
+}
+
+TEST(TileBinning, CullingMakesFewerTests) {
+  const Scene s = RandomScene(5, 500, {0.005, 0.03});
+  test::RenderSettings rs;
+  rs.width = rs.height = 128;
+  PlanOptions po;
+  po.width = po.height = 128;
+  const FramePlan plan = BuildFramePlan(s, po);
+  Framebuffer frame(OutputSpec{128, 128, 3, PixelType::kU8});
+  const TileCounts c = RenderFrame(plan, SelectKernel("auto").kernel, frame.View(), nullptr);
+  EXPECT_LT(double(c.tests), 0.05 * plan.BruteForceTests());
+  EXPECT_GT(c.hits, 0u);
+}
+
+}  // namespace
+}  // namespace ell
