@@ -6,6 +6,8 @@
 #include <map>
 #include <memory>
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
 #include "bench/bench_util.h"
@@ -19,6 +21,7 @@ struct FrameCase {
   std::string name;
   int size;
   bool random1000;
+  ShadeMode mode = ShadeMode::kLit;
 };
 
 const Scene& SceneFor(bool random1000) {
@@ -41,7 +44,7 @@ Framebuffer& BufferFor(int size) {
 void BM_Frame(benchmark::State& state, const std::string& path, const FrameCase& c,
               int threads) {
   const KernelChoice kernel = SelectKernel(path);
-  const FramePlan plan = Plan(SceneFor(c.random1000), c.size, c.size, ShadeMode::kLit, threads);
+  const FramePlan plan = Plan(SceneFor(c.random1000), c.size, c.size, c.mode, threads);
   Framebuffer& frame = BufferFor(c.size);
   tbb::task_arena arena(threads);
   for (auto _ : state) {
@@ -50,6 +53,25 @@ void BM_Frame(benchmark::State& state, const std::string& path, const FrameCase&
   }
   state.SetItemsProcessed(state.iterations() * std::int64_t(c.size) * c.size);
   state.SetLabel(kernel.name);
+}
+
+// The memory-write floor: the same bytes into the same already-touched buffer, in row bands
+// over the same threads (DESIGN.md "Performance model").
+void BM_WriteFloor(benchmark::State& state, int size, int threads) {
+  Framebuffer& frame = BufferFor(size);
+  auto* bytes = static_cast<std::uint8_t*>(frame.View().data);
+  const std::size_t row = frame.bytes() / size;
+  tbb::task_arena arena(threads);
+  for (auto _ : state) {
+    arena.execute([&] {
+      tbb::parallel_for(tbb::blocked_range<int>(0, size, 32), [&](const auto& r) {
+        std::memset(bytes + row * r.begin(), 0, row * (r.end() - r.begin()));
+      });
+    });
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(state.iterations() * std::int64_t(size) * size);
+  state.SetBytesProcessed(state.iterations() * std::int64_t(frame.bytes()));
 }
 
 }  // namespace
@@ -61,6 +83,7 @@ int main(int argc, char** argv) {
   const FrameCase cases[] = {{"canonical", 512, false},
                              {"canonical", 4096, false},
                              {"canonical", 16384, false},
+                             {"canonical-unlit", 16384, false, ell::ShadeMode::kUnlit},
                              {"random1000", 1024, true}};
   for (const FrameCase& c : cases)
     for (const std::string& path : Paths())
@@ -71,6 +94,12 @@ int main(int argc, char** argv) {
         b->UseRealTime()->Unit(benchmark::kMillisecond);
         if (c.size >= 16384) b->Iterations(1);  // seconds per frame on the scalar paths
       }
+  for (int threads : {1, 2}) {
+    const std::string name = "BM_WriteFloor/16384/threads:" + std::to_string(threads);
+    benchmark::RegisterBenchmark(name.c_str(), BM_WriteFloor, 16384, threads)
+        ->UseRealTime()
+        ->Unit(benchmark::kMillisecond);
+  }
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
   return 0;

@@ -129,6 +129,9 @@ struct TileJob {
   std::size_t num_candidates = 0;
   PixelBuffer out;
   AuxBuffer aux;
+  // The caller has already written the background (zero bytes) over the tile: a kernel
+  // may skip writing pixels that hit nothing.
+  bool background_cleared = false;
 };
 
 }  // namespace ell

@@ -23,6 +23,13 @@ namespace hn = hwy::HWY_NAMESPACE;
 const char* TargetNameImpl() { return hwy::TargetName(HWY_TARGET); }
 
 // Shades and stores one packet of `count` pixels starting at (x, y), given its closest hits.
+// Background for `count` pixels from element `offset` of the frame.
+inline void ClearPixels(const PixelBuffer& out, std::ptrdiff_t offset, std::size_t count) {
+  const std::size_t elem = out.type == PixelType::kU8 ? 1 : sizeof(float);
+  std::memset(static_cast<std::uint8_t*>(out.data) + offset * elem, 0,
+              count * out.channels * elem);
+}
+
 // Returns how many of its pixels hit.
 template <class D, class V = hn::Vec<D>, class VI = hn::Vec<hn::RebindToSigned<D>>>
 HWY_INLINE std::size_t FinishPacket(D d, const FrameConstants& f, const TileJob& job, int x,
@@ -44,26 +51,32 @@ HWY_INLINE std::size_t FinishPacket(D d, const FrameConstants& f, const TileJob&
     if (job.aux.t) std::memcpy(job.aux.t + at, ts, count * sizeof(float));
   }
 
+  // No lane hit: background (all zero bits, in 8-bit and float alike) costs a store.
+  const std::ptrdiff_t offset = (y - out.y_origin) * out.row_stride + x * out.channels;
+  if (hn::AllFalse(d, hit)) {
+    if (!job.background_cleared) ClearPixels(out, offset, count);
+    return 0;
+  }
+
   // Colour of the lanes that hit; black elsewhere.
   V red = hn::Zero(d), green = hn::Zero(d), blue = hn::Zero(d);
   VI level_r = hn::Zero(di), level_g = hn::Zero(di), level_b = hn::Zero(di);
-  const bool any_hit = !hn::AllFalse(d, hit);
   const VI index = hn::Max(id_best, hn::Zero(di));  // valid for the gathers
-  if (any_hit && f.mode == ShadeMode::kLit) {
+  if (f.mode == ShadeMode::kLit) {
     ShadeLit(d, f, dir_x, dir_y, dir_z, t_best, hn::ShiftLeft<4>(index), red, green, blue);
     red = hn::IfThenElseZero(hit, red);
     green = hn::IfThenElseZero(hit, green);
     blue = hn::IfThenElseZero(hit, blue);
     if (out.type == PixelType::kU8)
       level_r = Quantize(d, red), level_g = Quantize(d, green), level_b = Quantize(d, blue);
-  } else if (any_hit && out.type == PixelType::kU8) {
+  } else if (out.type == PixelType::kU8) {
     // Unlit 8-bit: the plan's double-precision quantized diffuse (SPEC.md "Colour").
     const VI rgb = hn::IfThenElseZero(hit_i, hn::GatherIndex(di, f.unlit_rgb8.data(), index));
     const VI byte = hn::Set(di, 0xFF);
     level_r = hn::And(rgb, byte);
     level_g = hn::And(hn::ShiftRight<8>(rgb), byte);
     level_b = hn::ShiftRight<16>(rgb);
-  } else if (any_hit) {
+  } else {
     const float* base = &f.shade_f[0].ox;
     const VI index16 = hn::ShiftLeft<4>(index);
     red = hn::IfThenElseZero(hit, hn::GatherIndex(d, base + kShadeDiffuse, index16));
@@ -72,7 +85,6 @@ HWY_INLINE std::size_t FinishPacket(D d, const FrameConstants& f, const TileJob&
   }
 
   // Interleaved stores, alpha = coverage.
-  const std::ptrdiff_t offset = (y - out.y_origin) * out.row_stride + x * out.channels;
   if (out.type == PixelType::kU8) {
     const VI alpha = hn::IfThenElseZero(hit_i, hn::Set(di, 255));
     StorePixels(d8, out.channels, count, hn::DemoteTo(d8, level_r), hn::DemoteTo(d8, level_g),
@@ -83,7 +95,7 @@ HWY_INLINE std::size_t FinishPacket(D d, const FrameConstants& f, const TileJob&
     StorePixels(d, out.channels, count, red, green, blue, alpha,
                 static_cast<float*>(out.data) + offset);
   }
-  return any_hit ? hn::CountTrue(d, hn::And(hit, hn::FirstN(d, count))) : 0;
+  return hn::CountTrue(d, hn::And(hit, hn::FirstN(d, count)));
 }
 
 // One tile in packets of Lanes(d) consecutive pixels of a row (SoA: one vector per
@@ -106,12 +118,34 @@ TileCounts TraceTileImpl(const FrameConstants& f, const TileJob& job) {
   const CandidateBounds* bounds = f.bounds.data();
   const V one = hn::Set(d, 1.0f);
   TileCounts counts;
+  if (job.num_candidates == 0 && !job.aux.id) {  // nothing can cover the tile: no ray test
+    for (int y = job.y0; y < job.y1; ++y)
+      ClearPixels(job.out, (y - job.out.y_origin) * job.out.row_stride + job.x0 * job.out.channels,
+                  std::size_t(job.x1 - job.x0));
+    return counts;
+  }
 
   for (int y = job.y0; y < job.y1; y += 2) {
     const bool two_rows = y + 1 < job.y1;  // else packet B repeats A and is not stored
     const int y_last = two_rows ? y + 1 : y;
     for (int x = job.x0; x < job.x1; x += int(lanes)) {
       const std::size_t count = std::min<std::size_t>(lanes, std::size_t(job.x1 - x));
+      const int x_end = x + int(count);
+      // The candidates whose rectangle overlaps this packet pair; none: background.
+      std::size_t first = 0;
+      while (first < job.num_candidates) {
+        const CandidateBounds& b = bounds[job.candidates[first]];
+        if (!(b.x1 <= x || b.x0 >= x_end || b.y1 <= y || b.y0 > y_last)) break;
+        ++first;
+      }
+      if (first == job.num_candidates && !job.aux.id) {
+        if (!job.background_cleared) {
+          const PixelBuffer& out = job.out;
+          for (int row = y; row <= y_last; ++row)
+            ClearPixels(out, (row - out.y_origin) * out.row_stride + x * out.channels, count);
+        }
+        continue;
+      }
       // D = dir00 + x dx + y dy: the packet's first direction in double, then one FMA a lane.
       const glm::dvec3 first_a = f.dir00 + double(x) * f.dir_dx + double(y) * f.dir_dy;
       const glm::dvec3 first_b = two_rows ? first_a + f.dir_dy : first_a;
@@ -127,9 +161,8 @@ TileCounts TraceTileImpl(const FrameConstants& f, const TileJob& job) {
       // Closest hit over the candidates, in ascending t_min order.
       V t_a = inf, t_b = inf;
       VI id_a = hn::Set(di, -1), id_b = id_a;
-      const int x_end = x + int(count);
       std::size_t tested = 0;
-      for (std::size_t k = 0; k < job.num_candidates; ++k) {
+      for (std::size_t k = first; k < job.num_candidates; ++k) {
         const std::uint32_t id = job.candidates[k];
         const CandidateBounds& b = bounds[id];
         if (b.x1 <= x || b.x0 >= x_end || b.y1 <= y || b.y0 > y_last) continue;

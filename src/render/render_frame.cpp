@@ -1,8 +1,10 @@
 #include "src/render/render_frame.h"
 
 #include <algorithm>
+#include <cstring>
 
 #include <tbb/blocked_range.h>
+#include <tbb/combinable.h>
 #include <tbb/parallel_for.h>
 
 #include "src/render/progress.h"
@@ -21,26 +23,56 @@ TileJob MakeTileJob(const FramePlan& plan, std::size_t k, const PixelBuffer& out
   return job;
 }
 
+namespace {
+
+// Background (zero bytes, in 8-bit and float alike) for rows [y0, y1) of the whole width.
+// Full-width rows are contiguous: one memset for the band, at memory speed.
+void ClearRows(const PixelBuffer& out, int width, int y0, int y1) {
+  const std::size_t elem = out.type == PixelType::kU8 ? 1 : sizeof(float);
+  const std::size_t row_bytes = std::size_t(width) * out.channels * elem;
+  auto* base = static_cast<std::uint8_t*>(out.data);
+  const std::size_t stride = std::size_t(out.row_stride) * elem;
+  if (stride == row_bytes) {
+    std::memset(base + std::size_t(y0 - out.y_origin) * stride, 0, row_bytes * (y1 - y0));
+  } else {
+    for (int y = y0; y < y1; ++y)
+      std::memset(base + std::size_t(y - out.y_origin) * stride, 0, row_bytes);
+  }
+}
+
+}  // namespace
+
 TileCounts RenderRows(const FramePlan& plan, TileKernel kernel, const PixelBuffer& out,
                       int y_begin, int y_end, Progress* progress) {
-  // Tiles are row-major, so the tiles overlapping [y_begin, y_end) are contiguous.
-  const auto& tiles = plan.tiles;
-  const auto first = std::lower_bound(tiles.begin(), tiles.end(), y_begin,
-                                      [](const Tile& t, int y) { return t.y1 <= y; });
-  const auto last = std::lower_bound(first, tiles.end(), y_end,
-                                     [](const Tile& t, int y) { return t.y0 < y; });
-  const std::size_t begin = first - tiles.begin(), end = last - tiles.begin();
-  // Counts per tile, summed afterwards in tile order: no atomics, same totals every run.
-  std::vector<TileCounts> counts(end - begin);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(begin, end, 1),
-                    [&](const tbb::blocked_range<std::size_t>& range) {
-                      for (std::size_t k = range.begin(); k != range.end(); ++k)
-                        counts[k - begin] =
-                            kernel(plan.frame, MakeTileJob(plan, k, out, y_begin, y_end));
-                      if (progress) progress->Add(range.size());
-                    });
+  // Tiles are row-major; a band is one row of tiles. Each band is cleared with one memset
+  // and then only its tiles that have candidates run, told that the background is done.
+  const int ts = plan.tile_size, width = plan.frame.width;
+  const std::size_t tiles_x = std::size_t(width + ts - 1) / ts;
+  const int band_begin = y_begin / ts, band_end = (y_end + ts - 1) / ts;
+  // Counts per thread, summed at the end: integer sums, the same totals every run, and no
+  // per-frame allocation (a fresh buffer would page-fault every frame).
+  tbb::combinable<TileCounts> counts;
+  tbb::parallel_for(tbb::blocked_range<int>(band_begin, band_end, 1), [&](const auto& bands) {
+    for (int band = bands.begin(); band != bands.end(); ++band) {
+      const int y0 = std::max(band * ts, y_begin);
+      const int y1 = std::min(std::min((band + 1) * ts, plan.frame.height), y_end);
+      ClearRows(out, width, y0, y1);
+      const std::size_t row_first = std::size_t(band) * tiles_x;
+      // Nested: a frame only a band or two high still spreads over every thread.
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(row_first, row_first + tiles_x, 1),
+                        [&](const auto& range) {
+                          for (std::size_t k = range.begin(); k != range.end(); ++k) {
+                            if (plan.NumCandidates(k) == 0) continue;
+                            TileJob job = MakeTileJob(plan, k, out, y_begin, y_end);
+                            job.background_cleared = true;
+                            counts.local() += kernel(plan.frame, job);
+                          }
+                        });
+      if (progress) progress->Add(tiles_x);
+    }
+  });
   TileCounts total;
-  for (const TileCounts& c : counts) total += c;
+  counts.combine_each([&](const TileCounts& c) { total += c; });
   return total;
 }
 
