@@ -8,6 +8,7 @@
 #define ELL_KERNELS_SHADE_INL_H_
 #endif
 
+#include <cstdint>
 #include <cstring>
 
 #include "hwy/contrib/math/math-inl.h"
@@ -33,10 +34,32 @@ HWY_INLINE V PowUnit(D d, V x, V n) {
                         hn::IfThenElseZero(hn::Gt(x, hn::Zero(d)), positive));
 }
 
-// 1 / |v| per lane, exact division (no approximate rsqrt: see tests/tolerances.h).
+// x^n per lane for a scalar integer n >= 0, by repeated squaring: a few multiplies instead
+// of exp and log (DESIGN.md's measured notes). PERF: BM_Frame/*/canonical/16384
+template <class D, class V = hn::Vec<D>>
+HWY_INLINE V PowInteger(D d, V x, std::uint32_t n) {
+  V result = hn::Set(d, 1.0f);
+  for (V base = x; n != 0; n >>= 1) {
+    if (n & 1) result = hn::Mul(result, base);
+    if (n > 1) base = hn::Mul(base, base);
+  }
+  return result;
+}
+
+// 1 / sqrt(x) per lane: the approximate reciprocal square root refined by one Newton step,
+// r' = r (1.5 - 0.5 x r^2), which leaves a relative error near 1e-7 (float's own), inside
+// tests/tolerances.h's 1 LSB. x > 0. PERF: BM_Frame/*/canonical/16384
+template <class D, class V = hn::Vec<D>>
+HWY_INLINE V RsqrtRefined(D d, V x) {
+  const V r = hn::ApproximateReciprocalSqrt(x);
+  const V half_x_r2 = hn::Mul(hn::Mul(hn::Set(d, 0.5f), x), hn::Mul(r, r));
+  return hn::Mul(r, hn::Sub(hn::Set(d, 1.5f), half_x_r2));
+}
+
+// 1 / |v| per lane.
 template <class D, class V = hn::Vec<D>>
 HWY_INLINE V InvLength(D d, V x, V y, V z) {
-  return hn::Div(hn::Set(d, 1.0f), hn::Sqrt(hn::MulAdd(x, x, hn::MulAdd(y, y, hn::Mul(z, z)))));
+  return RsqrtRefined(d, hn::MulAdd(x, x, hn::MulAdd(y, y, hn::Mul(z, z))));
 }
 
 template <class D, class V = hn::Vec<D>>
@@ -45,12 +68,20 @@ HWY_INLINE V Dot(V ax, V ay, V az, V bx, V by, V bz) {
 }
 
 // Lit colour of the lanes in `hit` (other lanes: garbage, masked by the caller). `index16`
-// is 16 * winning index, clamped to a valid ellipsoid for missing lanes.
+// is 16 * winning index, clamped to a valid ellipsoid for missing lanes. `uniform` >= 0:
+// every hit lane has that winner, so its record is broadcast instead of gathered and an
+// integer exponent is raised by repeated squaring.
 template <class D, class V = hn::Vec<D>, class VI = hn::Vec<hn::RebindToSigned<D>>>
 HWY_INLINE void ShadeLit(D d, const FrameConstants& f, V dir_x, V dir_y, V dir_z, V t,
-                         VI index16, V& red, V& green, V& blue) {
+                         VI index16, int uniform, V& red, V& green, V& blue) {
   const float* base = &f.shade_f[0].ox;
-  auto field = [&](int k) { return hn::GatherIndex(d, base + k, index16); };
+  const float* record = uniform >= 0 ? base + 16 * std::size_t(uniform) : nullptr;
+  auto field = [&](int k) {
+    return record ? hn::Set(d, record[k]) : hn::GatherIndex(d, base + k, index16);
+  };
+  const float n_uniform = record ? record[kShadeN] : -1.0f;
+  const bool integer_n = n_uniform >= 0 && n_uniform <= 65535.0f &&
+                         n_uniform == float(std::uint32_t(n_uniform));
   // Hit point and normal: (S - C) / A^2 = (o' + t d') / A, with d' = D / A.
   const V eye_x = hn::Set(d, float(f.eye.x)), eye_y = hn::Set(d, float(f.eye.y)),
           eye_z = hn::Set(d, float(f.eye.z));
@@ -86,11 +117,12 @@ HWY_INLINE void ShadeLit(D d, const FrameConstants& f, V dir_x, V dir_y, V dir_z
     // H = normalize(L + V); SPEC: L + V = 0 gives no specular term.
     const V hx = hn::Add(lx, vx), hy = hn::Add(ly, vy), hz = hn::Add(lz, vz);
     const V h_len2 = Dot<D>(hx, hy, hz, hx, hy, hz);
-    const V n_dot_h_raw = hn::Div(Dot<D>(nx, ny, nz, hx, hy, hz), hn::Sqrt(h_len2));
-    const V n_dot_h = hn::IfThenElseZero(hn::Gt(h_len2, hn::Zero(d)),
-                                         hn::ZeroIfNegative(n_dot_h_raw));
-    V specular = PowUnit(d, n_dot_h, exponent);
-    specular = hn::IfThenElseZero(hn::Gt(h_len2, hn::Zero(d)), specular);
+    const auto h_nonzero = hn::Gt(h_len2, hn::Zero(d));
+    const V inv_h = RsqrtRefined(d, hn::IfThenElse(h_nonzero, h_len2, hn::Set(d, 1.0f)));
+    const V n_dot_h = hn::ZeroIfNegative(hn::Mul(Dot<D>(nx, ny, nz, hx, hy, hz), inv_h));
+    const V specular = hn::IfThenElseZero(
+        h_nonzero, integer_n ? PowInteger(d, n_dot_h, std::uint32_t(n_uniform))
+                             : PowUnit(d, n_dot_h, exponent));
     const V ld_r = hn::Set(d, light.diffuse[0]), ld_g = hn::Set(d, light.diffuse[1]),
             ld_b = hn::Set(d, light.diffuse[2]);
     const V ls_r = hn::Set(d, light.specular[0]), ls_g = hn::Set(d, light.specular[1]),

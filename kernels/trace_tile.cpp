@@ -63,7 +63,12 @@ HWY_INLINE std::size_t FinishPacket(D d, const FrameConstants& f, const TileJob&
   VI level_r = hn::Zero(di), level_g = hn::Zero(di), level_b = hn::Zero(di);
   const VI index = hn::Max(id_best, hn::Zero(di));  // valid for the gathers
   if (f.mode == ShadeMode::kLit) {
-    ShadeLit(d, f, dir_x, dir_y, dir_z, t_best, hn::ShiftLeft<4>(index), red, green, blue);
+    // One winner for every hit lane (the common case inside an ellipsoid's disc)?
+    const int first = int(hn::ExtractLane(id_best, std::size_t(hn::FindFirstTrue(d, hit))));
+    const bool uniform =
+        hn::AllTrue(d, hn::Or(hn::Not(hit), hn::RebindMask(d, hn::Eq(id_best, hn::Set(di, first)))));
+    ShadeLit(d, f, dir_x, dir_y, dir_z, t_best, hn::ShiftLeft<4>(index), uniform ? first : -1,
+             red, green, blue);
     red = hn::IfThenElseZero(hit, red);
     green = hn::IfThenElseZero(hit, green);
     blue = hn::IfThenElseZero(hit, blue);

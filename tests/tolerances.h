@@ -12,7 +12,9 @@ inline constexpr long double kTangency = 1e-4L;
 inline constexpr long double kTie = 1e-5L;
 // |t - 1| for some root: a surface on the window plane.
 inline constexpr long double kWindow = 1e-5L;
-// 8-bit levels between a SIMD and the scalar pixel with the same winner.
+// 8-bit levels between a SIMD and the scalar pixel with the same winner. The SIMD shading
+// may use the approximate reciprocal square root refined by one Newton step (relative
+// error about 1e-7) and exponents by repeated squaring: both stay inside this bound.
 inline constexpr int kMaxLsb = 1;
 
 }  // namespace ell::tolerance
