@@ -62,11 +62,12 @@ HWY_INLINE std::size_t FinishPacket(D d, const FrameConstants& f, const TileJob&
   V red = hn::Zero(d), green = hn::Zero(d), blue = hn::Zero(d);
   VI level_r = hn::Zero(di), level_g = hn::Zero(di), level_b = hn::Zero(di);
   const VI index = hn::Max(id_best, hn::Zero(di));  // valid for the gathers
+  // One winner for every hit lane (the common case inside an ellipsoid's disc)? Then its
+  // record is broadcast instead of gathered.
+  const int first = int(hn::ExtractLane(id_best, std::size_t(hn::FindFirstTrue(d, hit))));
+  const bool uniform = hn::AllTrue(
+      d, hn::Or(hn::Not(hit), hn::RebindMask(d, hn::Eq(id_best, hn::Set(di, first)))));
   if (f.mode == ShadeMode::kLit) {
-    // One winner for every hit lane (the common case inside an ellipsoid's disc)?
-    const int first = int(hn::ExtractLane(id_best, std::size_t(hn::FindFirstTrue(d, hit))));
-    const bool uniform =
-        hn::AllTrue(d, hn::Or(hn::Not(hit), hn::RebindMask(d, hn::Eq(id_best, hn::Set(di, first)))));
     ShadeLit(d, f, dir_x, dir_y, dir_z, t_best, hn::ShiftLeft<4>(index), uniform ? first : -1,
              red, green, blue);
     red = hn::IfThenElseZero(hit, red);
@@ -76,7 +77,9 @@ HWY_INLINE std::size_t FinishPacket(D d, const FrameConstants& f, const TileJob&
       level_r = Quantize(d, red), level_g = Quantize(d, green), level_b = Quantize(d, blue);
   } else if (out.type == PixelType::kU8) {
     // Unlit 8-bit: the plan's double-precision quantized diffuse (SPEC.md "Colour").
-    const VI rgb = hn::IfThenElseZero(hit_i, hn::GatherIndex(di, f.unlit_rgb8.data(), index));
+    const VI rgb = hn::IfThenElseZero(
+        hit_i, uniform ? hn::Set(di, f.unlit_rgb8[std::size_t(first)])
+                       : hn::GatherIndex(di, f.unlit_rgb8.data(), index));
     const VI byte = hn::Set(di, 0xFF);
     level_r = hn::And(rgb, byte);
     level_g = hn::And(hn::ShiftRight<8>(rgb), byte);
