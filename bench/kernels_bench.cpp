@@ -29,19 +29,24 @@ constexpr int kTileW = 64, kTileH = 16;
 
 void BM_Intersect(benchmark::State& state, const std::string& path) {
   const KernelChoice kernel = SelectKernel(path);
-  const FramePlan plan = Plan(Stack(kCandidates), kTileW, kTileH, ShadeMode::kUnlit);
+  // Brute force: every candidate tested by every ray (no rectangles, no early exit).
+  PlanOptions po;
+  po.width = kTileW, po.height = kTileH, po.mode = ShadeMode::kUnlit, po.cull = false;
+  const FramePlan plan = BuildFramePlan(Stack(kCandidates), po);
   Framebuffer frame(OutputSpec{kTileW, kTileH, 3, PixelType::kU8});
   TileJob job;
   job.x1 = kTileW, job.y1 = kTileH;
-  job.candidates = plan.candidates.data();
-  job.num_candidates = plan.candidates.size();
+  job.candidates = plan.Candidates(0);
+  job.num_candidates = plan.NumCandidates(0);
   job.out = frame.View();
+  TileCounts counts;
   for (auto _ : state) {
-    kernel.kernel(plan.frame, job);
+    counts = kernel.kernel(plan.frame, job);
     benchmark::DoNotOptimize(frame.data());
     benchmark::ClobberMemory();
   }
   const double tests = double(kTileW) * kTileH * kCandidates;
+  if (double(counts.tests) != tests) state.SkipWithError("the kernel skipped tests");
   state.SetItemsProcessed(std::int64_t(state.iterations() * tests));
   state.counters["tests/s"] = benchmark::Counter(tests, benchmark::Counter::kIsIterationInvariantRate);
   state.SetLabel(kernel.name);

@@ -12,6 +12,7 @@
 
 #include "bench/bench_util.h"
 #include "src/image/image_sink.h"
+#include "src/profile/tile_profile.h"
 #include "src/render/render_frame.h"
 
 namespace ell::bench {
@@ -74,6 +75,31 @@ void BM_WriteFloor(benchmark::State& state, int size, int threads) {
   state.SetBytesProcessed(state.iterations() * std::int64_t(frame.bytes()));
 }
 
+// Profiling overhead: the same frame with and without a TileProfiler recording every tile.
+void BM_Profile(benchmark::State& state, bool random1000, int w, int h, bool on) {
+  const KernelChoice kernel = SelectKernel("auto");
+  const FramePlan plan = Plan(SceneFor(random1000), w, h, ShadeMode::kLit, 2);
+  static std::map<std::pair<int, int>, std::unique_ptr<Framebuffer>> buffers;
+  auto& buffer = buffers[{w, h}];
+  if (!buffer) {
+    buffer = std::make_unique<Framebuffer>(OutputSpec{w, h, 3, PixelType::kU8});
+    std::memset(buffer->View().data, 0, buffer->bytes());
+  }
+  TileProfiler profile(plan, kernel.name);
+  tbb::task_arena arena(2);
+  for (auto _ : state) {
+    arena.execute(
+        [&] { RenderFrame(plan, kernel.kernel, buffer->View(), nullptr, on ? &profile : nullptr); });
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(state.iterations() * std::int64_t(w) * h);
+  state.SetLabel(kernel.name);
+  if (on) {
+    profile.Finish();
+    state.counters["imbalance"] = Summarize(profile).imbalance;
+  }
+}
+
 }  // namespace
 }  // namespace ell::bench
 
@@ -99,6 +125,15 @@ int main(int argc, char** argv) {
     benchmark::RegisterBenchmark(name.c_str(), BM_WriteFloor, 16384, threads)
         ->UseRealTime()
         ->Unit(benchmark::kMillisecond);
+  }
+  for (bool on : {false, true}) {
+    const char* suffix = on ? "on" : "off";
+    benchmark::RegisterBenchmark((std::string("BM_Profile/canonical/4096x4096/") + suffix).c_str(),
+                                 BM_Profile, false, 4096, 4096, on)
+        ->UseRealTime()->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark((std::string("BM_Profile/random1000/3840x2160/") + suffix).c_str(),
+                                 BM_Profile, true, 3840, 2160, on)
+        ->UseRealTime()->Unit(benchmark::kMillisecond);
   }
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();

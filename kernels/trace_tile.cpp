@@ -170,28 +170,33 @@ TileCounts TraceTileImpl(const FrameConstants& f, const TileJob& job) {
       V t_a = inf, t_b = inf;
       VI id_a = hn::Set(di, -1), id_b = id_a;
       std::size_t tested = 0;
+      std::uint32_t max_id_so_far = 0;
       for (std::size_t k = first; k < job.num_candidates; ++k) {
         const std::uint32_t id = job.candidates[k];
         const CandidateBounds& b = bounds[id];
         if (b.x1 <= x || b.x0 >= x_end || b.y1 <= y || b.y0 > y_last) continue;
         // Every lane already holds a hit nearer than this candidate (and all after it) can
-        // be: done. Strict, so a tie at t_min is still tested.
-        if (hn::AllTrue(d, hn::Lt(hn::Max(t_a, t_b), hn::Set(d, b.t_min)))) break;
+        // be: done. Strict, so a tie at t_min is still tested. Hits have t >= 1, so a
+        // candidate with t_min <= 1 can never end the loop: no vector test for it.
+        if (b.t_min > 1.0f && hn::AllTrue(d, hn::Lt(hn::Max(t_a, t_b), hn::Set(d, b.t_min))))
+          break;
         ++tested;
         const QuadricF& q = quadrics[id];
         const VI vid = hn::Set(di, int(id));
         const V ta = CandidateRoot(d, ax, ay, az, ax2, ay2, az2, q);
         const V tb = CandidateRoot(d, bx, by, bz, bx2, by2, bz2, q);
-        // Visible (t >= 1) and closer, equal t to the lower index (candidates are not in
-        // index order); NaN lanes fail every comparison.
-        const auto closer_a = hn::And(
-            hn::Ge(ta, one),
-            hn::Or(hn::Lt(ta, t_a),
-                   hn::And(hn::Eq(ta, t_a), hn::RebindMask(d, hn::Lt(vid, id_a)))));
-        const auto closer_b = hn::And(
-            hn::Ge(tb, one),
-            hn::Or(hn::Lt(tb, t_b),
-                   hn::And(hn::Eq(tb, t_b), hn::RebindMask(d, hn::Lt(vid, id_b)))));
+        // Visible (t >= 1) and closer; NaN lanes fail every comparison. Equal t goes to the
+        // lower index: a candidate with a higher index than every one before it loses every
+        // tie by keeping the strict comparison; only one that comes after a higher index
+        // (depth order is not index order) needs the tie test.
+        auto closer_a = hn::Lt(ta, t_a), closer_b = hn::Lt(tb, t_b);
+        if (id < max_id_so_far) {
+          closer_a = hn::Or(closer_a, hn::And(hn::Eq(ta, t_a), hn::RebindMask(d, hn::Lt(vid, id_a))));
+          closer_b = hn::Or(closer_b, hn::And(hn::Eq(tb, t_b), hn::RebindMask(d, hn::Lt(vid, id_b))));
+        }
+        max_id_so_far = std::max(max_id_so_far, id);
+        closer_a = hn::And(closer_a, hn::Ge(ta, one));
+        closer_b = hn::And(closer_b, hn::Ge(tb, one));
         t_a = hn::IfThenElse(closer_a, ta, t_a);
         t_b = hn::IfThenElse(closer_b, tb, t_b);
         id_a = hn::IfThenElse(hn::RebindMask(di, closer_a), vid, id_a);

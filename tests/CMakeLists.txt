@@ -9,7 +9,8 @@ add_executable(ell_tests
   image_sink_test.cpp
   cli_test.cpp
   trace_tile_test.cpp
-  screen_bounds_test.cpp)
+  screen_bounds_test.cpp
+  tile_profile_test.cpp)
 target_link_libraries(ell_tests PRIVATE ell_core hwy::hwy_test GTest::gtest_main)
 target_compile_definitions(ell_tests PRIVATE
   ELL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -170,6 +170,18 @@ TEST_F(Cli, SimdTargetsCanBeForced) {
   }
 }
 
+TEST_F(Cli, ProfileWritesCsvTraceHeatmapAndSummary) {
+  const std::string prefix = Path("prof");
+  const RunResult r = Ellipsoids("render " + Canonical() + " -o " + Path("p.png") +
+                                 " --width 200 --height 120 --profile " + prefix);
+  EXPECT_EQ(r.code, 0) << r.out;
+  for (const char* ext : {".tiles.csv", ".trace.json", ".heatmap.png"})
+    EXPECT_TRUE(fs::exists(prefix + ext)) << ext;
+  EXPECT_NE(r.out.find("profile: "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("load imbalance"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("slow tile"), std::string::npos) << r.out;
+}
+
 TEST_F(Cli, HelpAndVersion) {
   const RunResult help = Ellipsoids("--help");
   EXPECT_EQ(help.code, 0);
@@ -177,7 +189,7 @@ TEST_F(Cli, HelpAndVersion) {
   const RunResult render_help = Ellipsoids("render --help");
   EXPECT_EQ(render_help.code, 0);
   for (const char* opt : {"--width", "--mode", "--threads", "--tile", "--alpha", "--stats",
-                          "--quiet", "--simd", "--float", "--no-cull"})
+                          "--quiet", "--simd", "--float", "--no-cull", "--profile"})
     EXPECT_NE(render_help.out.find(opt), std::string::npos) << opt;
   const RunResult v = Ellipsoids("--version");
   EXPECT_EQ(v.code, 0);

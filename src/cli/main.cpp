@@ -17,6 +17,7 @@
 #include "src/cli/options.h"
 #include "src/image/image_sink.h"
 #include "src/plan/frame_plan.h"
+#include "src/profile/tile_profile.h"
 #include "src/render/progress.h"
 #include "src/render/render_frame.h"
 #include "src/scene/scene_json.h"
@@ -98,10 +99,13 @@ int Render(const Options& o) {
                  height, scene.ellipsoids.size(), threads, kernel.name.c_str());
   const auto t_render = Clock::now();
   TileCounts counts;
+  std::unique_ptr<TileProfiler> profile;
+  if (!o.profile.empty())
+    profile = std::make_unique<TileProfiler>(plan, kernel.name);
   {
     Progress progress(plan.tiles.size(), std::uint64_t(width) * height,
                       !o.quiet && StderrIsTerminal());
-    counts = RenderFrame(plan, kernel.kernel, frame.View(), &progress);
+    counts = RenderFrame(plan, kernel.kernel, frame.View(), &progress, profile.get());
   }
   const double render_s = Seconds(t_render);
 
@@ -125,6 +129,16 @@ int Render(const Options& o) {
                  scene.ellipsoids.size(), 100.0 * double(counts.hits) / pixels);
   }
   if (!o.quiet) std::fprintf(stderr, "Wrote %s\n", o.output.c_str());
+  if (profile) {
+    profile->Finish();
+    WriteTilesCsv(*profile, o.profile + ".tiles.csv");
+    WriteTrace(*profile, o.profile + ".trace.json");
+    WriteHeatmap(*profile, o.profile + ".heatmap.png");
+    std::fputs(FormatSummary(*profile, Summarize(*profile)).c_str(), stderr);
+    if (!o.quiet)
+      std::fprintf(stderr, "Wrote %s.tiles.csv, %s.trace.json, %s.heatmap.png\n",
+                   o.profile.c_str(), o.profile.c_str(), o.profile.c_str());
+  }
   return 0;
 }
 
@@ -225,6 +239,12 @@ int Main(int argc, char** argv) {
   render->add_flag("!--no-cull", o.cull,
                    "Test every ellipsoid against every pixel (no screen bounds, tile lists or "
                    "early exit), for comparison");
+  render->add_option("--profile", o.profile,
+                     "Per-tile profile: writes PREFIX.tiles.csv (one row a tile), "
+                     "PREFIX.trace.json (Chrome trace events: open in Perfetto or "
+                     "chrome://tracing) and PREFIX.heatmap.png (tile time), and prints a "
+                     "summary (slowest tiles, busy time per thread, load imbalance)")
+      ->type_name("PREFIX");
   render->add_flag("--stats", o.stats,
                    "Print load, plan, render and write times and the ray-ellipsoid tests "
                    "made on stderr");

@@ -24,6 +24,7 @@ struct Options {
   bool quiet = false;
   std::string simd = "auto";
   bool cull = true;  // --no-cull: brute force, for comparison
+  std::string profile;  // --profile PREFIX: per-tile CSV, trace and heatmap
 };
 
 }  // namespace ell

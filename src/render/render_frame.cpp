@@ -6,7 +6,9 @@
 #include <tbb/blocked_range.h>
 #include <tbb/combinable.h>
 #include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 
+#include "src/profile/tile_profile.h"
 #include "src/render/progress.h"
 
 namespace ell {
@@ -40,10 +42,23 @@ void ClearRows(const PixelBuffer& out, int width, int y0, int y1) {
   }
 }
 
+// One tile that has candidates, with its measurements: thread, interval, tests, hits (the
+// rest of its record was laid out from the plan).
+TileCounts RunProfiled(const FramePlan& plan, TileKernel kernel, const TileJob& job,
+                       std::size_t k, TileProfiler& profile) {
+  TileRecord& r = profile[k];
+  r.thread = tbb::this_task_arena::current_thread_index();
+  r.start_ns = profile.Now();
+  const TileCounts c = kernel(plan.frame, job);
+  r.end_ns = profile.Now();
+  r.tests = c.tests, r.hits = c.hits;
+  return c;
+}
+
 }  // namespace
 
 TileCounts RenderRows(const FramePlan& plan, TileKernel kernel, const PixelBuffer& out,
-                      int y_begin, int y_end, Progress* progress) {
+                      int y_begin, int y_end, Progress* progress, TileProfiler* profile) {
   // Tiles are row-major; a band is one row of tiles. Each band is cleared with one memset
   // and then only its tiles that have candidates run, told that the background is done.
   const int ts = plan.tile_size, width = plan.frame.width;
@@ -52,11 +67,17 @@ TileCounts RenderRows(const FramePlan& plan, TileKernel kernel, const PixelBuffe
   // Counts per thread, summed at the end: integer sums, the same totals every run, and no
   // per-frame allocation (a fresh buffer would page-fault every frame).
   tbb::combinable<TileCounts> counts;
+  if (profile) profile->StartFrame();
   tbb::parallel_for(tbb::blocked_range<int>(band_begin, band_end, 1), [&](const auto& bands) {
     for (int band = bands.begin(); band != bands.end(); ++band) {
       const int y0 = std::max(band * ts, y_begin);
       const int y1 = std::min(std::min((band + 1) * ts, plan.frame.height), y_end);
+      const std::int64_t clear_start = profile ? profile->Now() : 0;
       ClearRows(out, width, y0, y1);
+      if (profile) {
+        profile->SetBand(std::size_t(band), profile->Now() - clear_start, profile->Now(),
+                         tbb::this_task_arena::current_thread_index());
+      }
       const std::size_t row_first = std::size_t(band) * tiles_x;
       // Nested: a frame only a band or two high still spreads over every thread.
       tbb::parallel_for(tbb::blocked_range<std::size_t>(row_first, row_first + tiles_x, 1),
@@ -65,7 +86,8 @@ TileCounts RenderRows(const FramePlan& plan, TileKernel kernel, const PixelBuffe
                             if (plan.NumCandidates(k) == 0) continue;
                             TileJob job = MakeTileJob(plan, k, out, y_begin, y_end);
                             job.background_cleared = true;
-                            counts.local() += kernel(plan.frame, job);
+                            counts.local() += profile ? RunProfiled(plan, kernel, job, k, *profile)
+                                                      : kernel(plan.frame, job);
                           }
                         });
       if (progress) progress->Add(tiles_x);

@@ -10,19 +10,22 @@
 namespace ell {
 
 class Progress;
+class TileProfiler;
 
 // The job for tile k, clipped to rows [y_begin, y_end).
 TileJob MakeTileJob(const FramePlan& plan, std::size_t k, const PixelBuffer& out,
                     int y_begin, int y_end);
 
 // Renders rows [y_begin, y_end) of the frame into `out` (whose y_origin is usually
-// y_begin, or 0 for a whole frame). `progress` may be null. Returns the kernels' counts.
+// y_begin, or 0 for a whole frame). `progress` and `profile` may be null; without a
+// profiler no clock is read. Returns the kernels' counts.
 TileCounts RenderRows(const FramePlan& plan, TileKernel kernel, const PixelBuffer& out,
-                      int y_begin, int y_end, Progress* progress);
+                      int y_begin, int y_end, Progress* progress,
+                      TileProfiler* profile = nullptr);
 
 inline TileCounts RenderFrame(const FramePlan& plan, TileKernel kernel, const PixelBuffer& out,
-                              Progress* progress) {
-  return RenderRows(plan, kernel, out, 0, plan.frame.height, progress);
+                              Progress* progress, TileProfiler* profile = nullptr) {
+  return RenderRows(plan, kernel, out, 0, plan.frame.height, progress, profile);
 }
 
 }  // namespace ell
