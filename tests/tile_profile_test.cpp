@@ -120,7 +120,7 @@ TEST_F(ProfileFiles, TraceIsJsonWithOneCompleteEventATile) {
   const nlohmann::json j = nlohmann::json::parse(in);
   std::size_t complete = 0;
   for (const auto& e : j.at("traceEvents")) {
-    if (e.at("ph") == "X") {
+    if (e.at("ph") == "X" && e.at("cat") == "tile") {
       ++complete;
       EXPECT_GE(e.at("dur").get<double>(), 0.0);
       EXPECT_TRUE(e.at("args").contains("tests"));

@@ -30,7 +30,14 @@ def main():
     tests = [int(r["tests"]) for r in rows]
     target = rows[0]["target"] if rows else "?"
 
+    # Tiles that ran a kernel (the others are background, cleared with their band).
+    ran = [i for i, m in enumerate(ms) if m > 0]
+    ms = [ms[i] for i in ran]
+    cand = [cand[i] for i in ran]
+    tests = [tests[i] for i in ran]
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.2))
+    a.set_yscale("log")
+    b.set_yscale("log")
     a.scatter(cand, ms, s=6, alpha=0.5)
     a.set_xlabel("candidate ellipsoids in the tile")
     a.set_ylabel("tile time (ms)")
@@ -38,7 +45,7 @@ def main():
     b.scatter(tests, ms, s=6, alpha=0.5, color="tab:orange")
     b.set_xlabel("ray-ellipsoid tests made in the tile")
     b.set_title("time against tests")
-    fig.suptitle(f"{len(rows)} tiles, target {target}")
+    fig.suptitle(f"{len(ran)} of {len(rows)} tiles ran a kernel, target {target}")
     fig.tight_layout()
     fig.savefig(out + ".cost.png", dpi=110)
 
@@ -49,9 +56,10 @@ def main():
         dur = (int(r["end_ns"]) - int(r["start_ns"])) * 1e-6
         if dur > 0:
             ax.barh(int(r["thread"]), dur, left=start, height=0.8,
-                    color=plt.cm.viridis(min(1.0, int(r["tests"]) / max(1, max(tests)))))
+                    color=plt.cm.viridis(min(1.0, int(r["tests"]) / max(1, max(tests or [1])))))
     ax.set_yticks(threads, [f"worker {t}" for t in threads])
-    ax.set_xlabel("time from frame start (ms); colour: tests in the tile")
+    ax.set_xlabel("time from frame start (ms); colour: tests in the tile; gaps: band clears "
+                  "(in PREFIX.trace.json)")
     ax.set_title("per-thread timeline (the same events as PREFIX.trace.json)")
     fig.tight_layout()
     fig.savefig(out + ".timeline.png", dpi=110)

@@ -91,6 +91,18 @@ void WriteTrace(const TileProfiler& p, const std::string& path) {
                         {"rays", t.rays}, {"candidates", t.candidates}, {"tests", t.tests},
                         {"hits", t.hits}, {"target", p.target()}}}});
   }
+  // Background clears: one event a band, on the thread that cleared it.
+  for (std::size_t b = 0; b < p.bands().size(); ++b) {
+    const TileProfiler::Band& band = p.bands()[b];
+    if (band.thread < 0) continue;
+    events.push_back({{"name", "clear band " + std::to_string(b)},
+                      {"cat", "clear"},
+                      {"ph", "X"},
+                      {"pid", 1},
+                      {"tid", band.thread},
+                      {"ts", double(band.end_ns - band.clear_ns) * 1e-3},
+                      {"dur", double(band.clear_ns) * 1e-3}});
+  }
   for (int th = 0; th <= max_thread; ++th)
     events.push_back({{"name", "thread_name"}, {"ph", "M"}, {"pid", 1}, {"tid", th},
                       {"args", {{"name", "worker " + std::to_string(th)}}}});
