@@ -54,6 +54,7 @@ add_library(ell_core STATIC
   src/plan/screen_bounds.cpp
   src/render/progress.cpp
   src/render/render_frame.cpp
+  src/render/stream_frame.cpp
   src/profile/tile_profile.cpp
   src/image/image_sink.cpp)
 target_link_libraries(ell_core PUBLIC ell_kernels nlohmann_json::nlohmann_json TBB::tbb

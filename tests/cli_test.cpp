@@ -125,12 +125,13 @@ TEST_F(Cli, BadSizesAreUsageErrors) {
   }
 }
 
-TEST_F(Cli, FrameTooLargeForMemoryIsRefusedBeforeWork) {
+TEST_F(Cli, FrameBeyondTheLargestIsRefusedBeforeWork) {
   const std::string out = Path("big.png");
   const RunResult r =
       Ellipsoids("render " + Canonical() + " -o " + out + " --width 1000000 --height 1000000");
   EXPECT_EQ(r.code, 1) << r.out;
-  EXPECT_NE(r.out.find("needs"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("exceeds the largest frame, 17179869184 pixels"), std::string::npos)
+      << r.out;
   EXPECT_EQ(Lines(r.out), 1) << r.out;
   ExpectNoOutput(out);
 }

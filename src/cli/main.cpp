@@ -1,5 +1,8 @@
 // The `ellipsoids` program: `render` and `info`. Errors print one line on stderr; exit codes
 // are 0 ok, 1 failure (bad scene, unwritable output, ...), 2 usage.
+#include <signal.h>
+
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <exception>
@@ -20,6 +23,7 @@
 #include "src/profile/tile_profile.h"
 #include "src/render/progress.h"
 #include "src/render/render_frame.h"
+#include "src/render/stream_frame.h"
 #include "src/scene/scene_json.h"
 
 #ifndef ELL_VERSION
@@ -39,6 +43,21 @@ class UsageError : public std::runtime_error {
 };
 
 using Clock = std::chrono::steady_clock;
+
+// Set by SIGINT/SIGTERM; the renderer checks it between bands and unwinds, so the sink
+// removes its temporary and the target stays as it was. Lock-free: async-signal-safe.
+std::atomic<bool> g_cancel{false};
+extern "C" void OnSignal(int) { g_cancel.store(true, std::memory_order_relaxed); }
+
+void InstallSignalHandlers() {
+  struct sigaction sa {};
+  sa.sa_handler = OnSignal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+}
+
+constexpr int kExitInterrupted = 130;  // 128 + SIGINT, as shells report it
 double Seconds(Clock::time_point since) {
   return std::chrono::duration<double>(Clock::now() - since).count();
 }
@@ -57,6 +76,10 @@ void ImageSize(const Options& o, const Scene& scene, int& width, int& height) {
     throw ImageError(scene.source + ": image " + std::to_string(width) + "x" +
                      std::to_string(height) + " exceeds the largest side, " +
                      std::to_string(kMaxImageSide));
+  if (static_cast<long long>(width) * height > kMaxPixels)
+    throw ImageError("a " + std::to_string(width) + "x" + std::to_string(height) +
+                     " frame exceeds the largest frame, " + std::to_string(kMaxPixels) +
+                     " pixels (see --help)");
 }
 
 int Render(const Options& o) {
@@ -66,8 +89,10 @@ int Render(const Options& o) {
 
   int width, height;
   ImageSize(o, scene, width, height);
-  const OutputSpec spec = ChooseOutputSpec(o.output, width, height, o.alpha, o.want_float);
-  CheckFrameFits(spec);
+  if (o.output.empty() && !o.no_write) throw UsageError("render: -o OUT is required (or --no-write)");
+  const OutputSpec spec = o.no_write ? OutputSpec{width, height, o.alpha ? 4 : 3,
+                                            o.want_float ? PixelType::kF32 : PixelType::kU8}
+                               : ChooseOutputSpec(o.output, width, height, o.alpha, o.want_float);
   KernelChoice kernel;
   try {
     kernel = SelectKernel(o.simd);
@@ -92,35 +117,41 @@ int Render(const Options& o) {
   const FramePlan plan = BuildFramePlan(scene, plan_options);
   const double plan_s = Seconds(t_plan);
 
-  ImageSink sink(o.output, spec);  // opens OUT.tmp now: a bad path fails before rendering
-  Framebuffer frame(spec);
+  // Bands: a whole number of tiles (required for profiling, where a tile is one record).
+  int band_rows = o.band_rows > 0 ? o.band_rows : ChooseBandRows(spec, plan.tile_size);
+  if (!o.profile.empty())
+    band_rows = (band_rows + plan.tile_size - 1) / plan.tile_size * plan.tile_size;
+
+  // Opens OUT.tmp now: a bad path fails before rendering.
+  std::unique_ptr<ImageSink> sink;
+  if (!o.no_write) sink = std::make_unique<ImageSink>(o.output, spec, o.compression);
   if (!o.quiet)
     std::fprintf(stderr, "Rendering %dx%d, %zu ellipsoids, %d threads, target %s\n", width,
                  height, scene.ellipsoids.size(), threads, kernel.name.c_str());
-  const auto t_render = Clock::now();
-  TileCounts counts;
   std::unique_ptr<TileProfiler> profile;
-  if (!o.profile.empty())
-    profile = std::make_unique<TileProfiler>(plan, kernel.name);
+  if (!o.profile.empty()) profile = std::make_unique<TileProfiler>(plan, kernel.name);
+  const auto t_frame = Clock::now();
+  StreamStats streamed;
   {
-    Progress progress(plan.tiles.size(), std::uint64_t(width) * height,
-                      !o.quiet && StderrIsTerminal());
-    counts = RenderFrame(plan, kernel.kernel, frame.View(), &progress, profile.get());
+    Progress progress(std::uint64_t(height), std::uint64_t(width) * height,
+                      o.progress || (!o.quiet && StderrIsTerminal()));
+    streamed = StreamFrame(plan, kernel.kernel, sink.get(), spec, band_rows, &progress,
+                           profile.get(), &g_cancel);
   }
-  const double render_s = Seconds(t_render);
-
-  const auto t_write = Clock::now();
-  sink.Write(frame);
-  const double write_s = Seconds(t_write);
+  if (sink) sink->Commit();
+  const double frame_s = Seconds(t_frame);
+  const TileCounts& counts = streamed.counts;
 
   if (o.stats) {
     const double pixels = double(width) * height;
     std::fprintf(stderr,
                  "stats: load %.2f ms, plan %.2f ms, render %.2f ms (%.1f Mpixel/s, %s, %d "
-                 "threads, %zu tiles of %d px), write %.2f ms\n",
-                 load_s * 1e3, plan_s * 1e3, render_s * 1e3, pixels * 1e-6 / render_s,
-                 kernel.name.c_str(), threads, plan.tiles.size(), plan.tile_size,
-                 write_s * 1e3);
+                 "threads, %zu tiles of %d px, bands of %d rows), encode %.2f ms, render "
+                 "waited %.2f ms for the writer, frame %.2f ms end to end\n",
+                 load_s * 1e3, plan_s * 1e3, streamed.render_s * 1e3,
+                 pixels * 1e-6 / streamed.render_s, kernel.name.c_str(), threads,
+                 plan.tiles.size(), plan.tile_size, band_rows, streamed.encode_s * 1e3,
+                 streamed.wait_s * 1e3, frame_s * 1e3);
     std::fprintf(stderr,
                  "stats: %s, %.4g ray-ellipsoid tests (%.3g per pixel; brute force %.4g, "
                  "%zu per pixel), %.1f%% of pixels hit\n",
@@ -128,7 +159,7 @@ int Render(const Options& o) {
                  double(counts.tests) / pixels, plan.BruteForceTests(),
                  scene.ellipsoids.size(), 100.0 * double(counts.hits) / pixels);
   }
-  if (!o.quiet) std::fprintf(stderr, "Wrote %s\n", o.output.c_str());
+  if (!o.quiet && sink) std::fprintf(stderr, "Wrote %s\n", o.output.c_str());
   if (profile) {
     profile->Finish();
     WriteTilesCsv(*profile, o.profile + ".tiles.csv");
@@ -217,8 +248,9 @@ int Main(int argc, char** argv) {
   AddSceneOption(*render, o);
   render->add_option("-o,--output", o.output,
                      "Output image; the format follows the extension (png, jpg, tif, exr, "
-                     "ppm, ...). Written to OUT.tmp and renamed on success")
-      ->required();
+                     "ppm, ...). Streamed in bands of rows through OpenImageIO's scanline "
+                     "writes (formats whose writer cannot stream are buffered whole by "
+                     "OpenImageIO) to OUT.tmp, renamed onto OUT only on success");
   const std::map<std::string, ShadeMode> modes{{"lit", ShadeMode::kLit},
                                                 {"unlit", ShadeMode::kUnlit}};
   render->add_option("--mode", o.mode, "lit (Blinn-Phong, default) or unlit (diffuse colour)")
@@ -245,6 +277,18 @@ int Main(int argc, char** argv) {
                      "chrome://tracing) and PREFIX.heatmap.png (tile time), and prints a "
                      "summary (slowest tiles, busy time per thread, load imbalance)")
       ->type_name("PREFIX");
+  render->add_option("--compression", o.compression,
+                     "OpenImageIO compression for the output: png zip:0..zip:9 (default "
+                     "zip:1 with the fixed 'sub' filter: fast for big frames), tif none|lzw|"
+                     "zip|packbits, exr none|zip|zips|piz|rle|pxr24|b44|dwaa|dwab");
+  render->add_option("--band-rows", o.band_rows,
+                     "Rows rendered and written per band (default: a whole number of tiles, "
+                     "about 32 MiB of pixels); memory stays O(width x band) for any height")
+      ->check(CLI::Range(1, kMaxImageSide));
+  render->add_flag("--no-write", o.no_write, "Render without writing a file (for timing)");
+  render->add_flag("--progress", o.progress,
+                   "Draw the progress bar even when stderr is not a terminal (it appears "
+                   "after a second)");
   render->add_flag("--stats", o.stats,
                    "Print load, plan, render and write times and the ray-ellipsoid tests "
                    "made on stderr");
@@ -262,7 +306,11 @@ int Main(int argc, char** argv) {
   }
 
   try {
+    if (render->parsed()) InstallSignalHandlers();
     return render->parsed() ? Render(o) : Info(o);
+  } catch (const Interrupted&) {
+    std::fprintf(stderr, "ellipsoids: interrupted; no output written\n");
+    return kExitInterrupted;
   } catch (const SceneError& e) {
     std::fprintf(stderr, "%s\n", e.what());  // already "file: path: message"
     return kExitFailure;

@@ -8,8 +8,10 @@
 
 namespace ell {
 
-// Largest image side accepted on the command line or in a scene file.
+// Largest image side accepted on the command line or in a scene file, and the largest
+// frame (pixels): 2^34 pixels is 48 GiB of 8-bit RGB in the file, streamed in bands.
 inline constexpr int kMaxImageSide = 1 << 20;
+inline constexpr long long kMaxPixels = 1ll << 34;
 
 struct Options {
   std::string scene;
@@ -25,6 +27,10 @@ struct Options {
   std::string simd = "auto";
   bool cull = true;  // --no-cull: brute force, for comparison
   std::string profile;  // --profile PREFIX: per-tile CSV, trace and heatmap
+  std::string compression;  // OpenImageIO "compression" for the output
+  int band_rows = 0;        // 0: about 32 MiB a band
+  bool no_write = false;
+  bool progress = false;    // force the progress bar even when stderr is not a terminal
 };
 
 }  // namespace ell

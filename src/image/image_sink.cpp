@@ -22,8 +22,16 @@ OIIO::TypeDesc TypeOf(PixelType t) {
   return t == PixelType::kF32 ? OIIO::TypeDesc::FLOAT : OIIO::TypeDesc::UINT8;
 }
 
-OIIO::ImageSpec MakeSpec(const OutputSpec& s) {
+OIIO::ImageSpec MakeSpec(const OutputSpec& s, const std::string& ext,
+                         const std::string& compression) {
   OIIO::ImageSpec spec(s.width, s.height, s.channels, TypeOf(s.type));
+  if (!compression.empty()) {
+    spec.attribute("compression", compression);
+  } else if (ext == "png") {
+    // zlib level 1 and a fixed filter: 16384^2 in 1.7 s instead of 8 s (DESIGN.md).
+    spec.attribute("compression", "zip:1");
+    spec.attribute("png:filter", 16);  // PNG_FILTER_SUB only: no per-row filter search
+  }
   if (s.channels == 4) spec.alpha_channel = 3;
   // Linear values (SPEC: no gamma); 8-bit files still carry them as they are.
   spec.attribute("oiio:ColorSpace", "Linear");
@@ -96,11 +104,12 @@ PixelBuffer Framebuffer::View() {
   return b;
 }
 
-ImageSink::ImageSink(const std::string& path, const OutputSpec& spec)
+ImageSink::ImageSink(const std::string& path, const OutputSpec& spec,
+                     const std::string& compression)
     : path_(path), temp_path_(path + ".tmp"), spec_(spec) {
   out_ = OIIO::ImageOutput::create(path);
   if (!out_) Fail("unknown image format");
-  OIIO::ImageSpec oiio_spec = MakeSpec(spec);
+  OIIO::ImageSpec oiio_spec = MakeSpec(spec, Extension(path), compression);
   std::error_code ec;
   const auto parent = std::filesystem::path(path).parent_path();
   if (!parent.empty() && !std::filesystem::is_directory(parent, ec))
@@ -127,6 +136,14 @@ void ImageSink::Fail(const std::string& what) {
 
 void ImageSink::Write(const Framebuffer& frame) {
   if (!out_->write_image(TypeOf(spec_.type), frame.data())) Fail(out_->geterror());
+  Commit();
+}
+
+void ImageSink::WriteRows(int y0, int y1, const void* rows) {
+  if (!out_->write_scanlines(y0, y1, 0, TypeOf(spec_.type), rows)) Fail(out_->geterror());
+}
+
+void ImageSink::Commit() {
   if (!out_->close()) Fail(out_->geterror());
   out_.reset();
   std::error_code ec;

@@ -57,16 +57,24 @@ std::uint64_t FrameBytes(const OutputSpec& spec);
 void CheckFrameFits(const OutputSpec& spec);
 
 // Writes one image file. The constructor opens OUT.tmp (so a bad path fails before any
-// rendering); Write() writes all the pixels, closes and renames onto the target. Destroying
-// a sink that was not written removes the temporary.
+// rendering); WriteRows() streams rows in order, Commit() closes and renames onto the
+// target; Write() does both for a whole frame. Destroying a sink that was not committed
+// removes the temporary.
 class ImageSink {
  public:
-  ImageSink(const std::string& path, const OutputSpec& spec);
+  // `compression`: OpenImageIO's "compression" (png: zip:0..zip:9; tif: none, lzw, zip,
+  // packbits; exr: none, zip, zips, piz, rle, pxr24, b44, dwaa, dwab); empty: the format's
+  // default here (png zip:1 with the fixed "sub" filter, which is what big frames need).
+  ImageSink(const std::string& path, const OutputSpec& spec,
+            const std::string& compression = "");
   ~ImageSink();
   ImageSink(const ImageSink&) = delete;
   ImageSink& operator=(const ImageSink&) = delete;
 
   void Write(const Framebuffer& frame);
+  // Rows [y0, y1), contiguous, in order from the top. Throws ImageError.
+  void WriteRows(int y0, int y1, const void* rows);
+  void Commit();
   const std::string& temp_path() const { return temp_path_; }
 
  private:

@@ -13,7 +13,7 @@ namespace ell {
 
 class Progress {
  public:
-  // total: units of work (tiles). draw = false: counts but never prints.
+  // total: units of work (rows of the frame). draw = false: counts but never prints.
   Progress(std::uint64_t total, std::uint64_t pixels, bool draw);
   ~Progress();  // stops the reporter and finishes the bar's line
   Progress(const Progress&) = delete;

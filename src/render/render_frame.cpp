@@ -67,7 +67,6 @@ TileCounts RenderRows(const FramePlan& plan, TileKernel kernel, const PixelBuffe
   // Counts per thread, summed at the end: integer sums, the same totals every run, and no
   // per-frame allocation (a fresh buffer would page-fault every frame).
   tbb::combinable<TileCounts> counts;
-  if (profile) profile->StartFrame();
   tbb::parallel_for(tbb::blocked_range<int>(band_begin, band_end, 1), [&](const auto& bands) {
     for (int band = bands.begin(); band != bands.end(); ++band) {
       const int y0 = std::max(band * ts, y_begin);
@@ -90,12 +89,18 @@ TileCounts RenderRows(const FramePlan& plan, TileKernel kernel, const PixelBuffe
                                                       : kernel(plan.frame, job);
                           }
                         });
-      if (progress) progress->Add(tiles_x);
+      if (progress) progress->Add(std::uint64_t(y1 - y0));  // rows
     }
   });
   TileCounts total;
   counts.combine_each([&](const TileCounts& c) { total += c; });
   return total;
+}
+
+TileCounts RenderFrame(const FramePlan& plan, TileKernel kernel, const PixelBuffer& out,
+                       Progress* progress, TileProfiler* profile) {
+  if (profile) profile->StartFrame();
+  return RenderRows(plan, kernel, out, 0, plan.frame.height, progress, profile);
 }
 
 }  // namespace ell

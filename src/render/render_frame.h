@@ -18,14 +18,14 @@ TileJob MakeTileJob(const FramePlan& plan, std::size_t k, const PixelBuffer& out
 
 // Renders rows [y_begin, y_end) of the frame into `out` (whose y_origin is usually
 // y_begin, or 0 for a whole frame). `progress` and `profile` may be null; without a
-// profiler no clock is read. Returns the kernels' counts.
+// profiler no clock is read (with one, its clock must have been started: StartFrame).
+// Returns the kernels' counts.
 TileCounts RenderRows(const FramePlan& plan, TileKernel kernel, const PixelBuffer& out,
                       int y_begin, int y_end, Progress* progress,
                       TileProfiler* profile = nullptr);
 
-inline TileCounts RenderFrame(const FramePlan& plan, TileKernel kernel, const PixelBuffer& out,
-                              Progress* progress, TileProfiler* profile = nullptr) {
-  return RenderRows(plan, kernel, out, 0, plan.frame.height, progress, profile);
-}
+// The whole frame into `out`; starts the profiler's clock.
+TileCounts RenderFrame(const FramePlan& plan, TileKernel kernel, const PixelBuffer& out,
+                       Progress* progress, TileProfiler* profile = nullptr);
 
 }  // namespace ell

@@ -1,0 +1,128 @@
+#include "src/render/stream_frame.h"
+
+#include <algorithm>
+#include <chrono>
+#include <condition_variable>
+#include <exception>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "src/image/image_sink.h"
+#include "src/profile/tile_profile.h"
+#include "src/render/render_frame.h"
+
+namespace ell {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+// A band buffer and the rows it holds.
+struct Band {
+  std::unique_ptr<std::byte[]> data;
+  int y0 = 0, y1 = 0;
+  bool full = false;  // rendered, waiting for (or being written by) the writer
+};
+
+}  // namespace
+
+int ChooseBandRows(const OutputSpec& spec, int tile_size) {
+  const std::uint64_t row_bytes = FrameBytes(OutputSpec{spec.width, 1, spec.channels, spec.type});
+  const std::uint64_t target = 32ull << 20;
+  const std::uint64_t tiles = std::max<std::uint64_t>(1, target / (row_bytes * tile_size));
+  return int(std::min<std::uint64_t>(tiles * tile_size, std::uint64_t(spec.height)));
+}
+
+StreamStats StreamFrame(const FramePlan& plan, TileKernel kernel, ImageSink* sink,
+                        const OutputSpec& spec, int band_rows, Progress* progress,
+                        TileProfiler* profile, const std::atomic<bool>* cancel) {
+  StreamStats stats;
+  const int height = plan.frame.height;
+  band_rows = std::max(1, std::min(band_rows, height));
+  const std::size_t band_bytes = FrameBytes(OutputSpec{spec.width, band_rows, spec.channels, spec.type});
+  Band bands[2];
+  for (Band& b : bands) b.data.reset(new std::byte[band_bytes]);
+
+  std::mutex mutex;
+  std::condition_variable changed;
+  bool done = false;
+  std::exception_ptr writer_error;
+
+  // The writer: bands in order, each as one scanline write.
+  std::thread writer([&] {
+    for (int i = 0;; i ^= 1) {
+      std::unique_lock<std::mutex> lock(mutex);
+      changed.wait(lock, [&] { return bands[i].full || done || writer_error; });
+      if (!bands[i].full) return;  // done, or an error elsewhere
+      const Band& b = bands[i];
+      lock.unlock();
+      const auto t = Clock::now();
+      try {
+        if (sink) sink->WriteRows(b.y0, b.y1, b.data.get());
+      } catch (...) {
+        std::lock_guard<std::mutex> relock(mutex);
+        writer_error = std::current_exception();
+        changed.notify_all();
+        return;
+      }
+      lock.lock();
+      stats.encode_s += Since(t);
+      bands[i].full = false;
+      changed.notify_all();
+    }
+  });
+
+  auto finish = [&] {
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      done = true;
+    }
+    changed.notify_all();
+    writer.join();
+  };
+
+  try {
+    if (profile) profile->StartFrame();
+    int i = 0;
+    for (int y0 = 0; y0 < height; y0 += band_rows, i ^= 1) {
+      if (cancel && cancel->load(std::memory_order_relaxed)) throw Interrupted();
+      const int y1 = std::min(height, y0 + band_rows);
+      {
+        // Wait until the writer has finished with this buffer.
+        const auto t = Clock::now();
+        std::unique_lock<std::mutex> lock(mutex);
+        changed.wait(lock, [&] { return !bands[i].full || writer_error; });
+        if (writer_error) std::rethrow_exception(writer_error);
+        stats.wait_s += Since(t);
+      }
+      PixelBuffer view;
+      view.data = bands[i].data.get();
+      view.type = spec.type;
+      view.channels = spec.channels;
+      view.row_stride = std::ptrdiff_t(spec.width) * spec.channels;
+      view.y_origin = y0;
+      const auto t = Clock::now();
+      stats.counts += RenderRows(plan, kernel, view, y0, y1, progress, profile);
+      stats.render_s += Since(t);
+      {
+        std::lock_guard<std::mutex> lock(mutex);
+        bands[i].y0 = y0, bands[i].y1 = y1, bands[i].full = true;
+      }
+      changed.notify_all();
+    }
+    // Wait for the last bands to be written.
+    {
+      std::unique_lock<std::mutex> lock(mutex);
+      changed.wait(lock, [&] { return (!bands[0].full && !bands[1].full) || writer_error; });
+      if (writer_error) std::rethrow_exception(writer_error);
+    }
+  } catch (...) {
+    finish();
+    throw;
+  }
+  finish();
+  return stats;
+}
+
+}  // namespace ell
