@@ -4,7 +4,7 @@ add_library(ell_bench_util STATIC fma_peak.cpp)
 target_link_libraries(ell_bench_util PUBLIC ell_core benchmark::benchmark)
 target_compile_definitions(ell_bench_util PUBLIC ELL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
-foreach(name kernels render)
+foreach(name kernels render image)
   add_executable(${name}_bench ${name}_bench.cpp)
   target_link_libraries(${name}_bench PRIVATE ell_bench_util)
 endforeach()
@@ -15,4 +15,6 @@ if(ELL_BUILD_TESTS)
            COMMAND kernels_bench --benchmark_min_time=0.01)
   add_test(NAME bench_smoke_render
            COMMAND render_bench --benchmark_min_time=0.01 --benchmark_filter=/512/)
+  add_test(NAME bench_smoke_image
+           COMMAND image_bench --benchmark_min_time=0.01 --benchmark_filter=/1024)
 endif()

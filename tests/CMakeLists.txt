@@ -10,7 +10,8 @@ add_executable(ell_tests
   cli_test.cpp
   trace_tile_test.cpp
   screen_bounds_test.cpp
-  tile_profile_test.cpp)
+  tile_profile_test.cpp
+  stream_frame_test.cpp)
 target_link_libraries(ell_tests PRIVATE ell_core hwy::hwy_test GTest::gtest_main)
 target_compile_definitions(ell_tests PRIVATE
   ELL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
