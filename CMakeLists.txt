@@ -36,6 +36,7 @@ foreach(target OpenImageIO::OpenImageIO OpenImageIO::OpenImageIO_Util)
 endforeach()
 find_package(hwy REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(simdjson REQUIRED)
 
 add_compile_options(-Wall -Wextra)
 
@@ -50,6 +51,7 @@ target_compile_definitions(ell_kernels PUBLIC HWY_COMPILE_ALL_ATTAINABLE)
 add_library(ell_core STATIC
   src/scene/scene_json.cpp
   src/scene/random_scene.cpp
+  src/scene/fast_reader.cpp
   src/plan/frame_plan.cpp
   src/plan/screen_bounds.cpp
   src/render/progress.cpp
@@ -58,7 +60,7 @@ add_library(ell_core STATIC
   src/profile/tile_profile.cpp
   src/image/image_sink.cpp)
 target_link_libraries(ell_core PUBLIC ell_kernels nlohmann_json::nlohmann_json TBB::tbb
-                      OpenImageIO::OpenImageIO)
+                      OpenImageIO::OpenImageIO PRIVATE simdjson::simdjson)
 
 add_executable(ellipsoids src/cli/main.cpp)
 target_link_libraries(ellipsoids PRIVATE ell_core CLI11::CLI11)

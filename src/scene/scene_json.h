@@ -23,8 +23,13 @@ class SceneError : public std::runtime_error {
   std::string file_, path_, message_;
 };
 
-// Parses scene text; `source` names it in messages. Throws SceneError.
+// Parses scene text; `source` names it in messages. Throws SceneError. Valid scenes go
+// through a fast simdjson reader; anything it does not accept is parsed again by the
+// nlohmann reader (ParseSceneDom), which gives every message and warning.
 Scene ParseScene(std::string_view text, const std::string& source);
+
+// The nlohmann DOM reader alone (for tests comparing the two paths).
+Scene ParseSceneDom(std::string_view text, const std::string& source);
 
 // Reads and parses a file. Throws SceneError (unreadable file, bad JSON, bad values).
 Scene LoadScene(const std::string& path);
