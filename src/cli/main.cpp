@@ -240,7 +240,11 @@ void AddSceneOption(CLI::App& cmd, Options& o) {
 int Main(int argc, char** argv) {
   Options o;
   CLI::App app{"ellipsoids: a SIMD, multithreaded ray caster for axis-aligned ellipsoids.\n"
-               "Reads a JSON scene (SPEC.md formats) and writes an image through OpenImageIO."};
+               "Reads a JSON scene (SPEC.md formats) and writes an image through OpenImageIO.\n"
+               "Limits: image sides up to 1048576 px and frames up to 2^34 pixels (streamed in "
+               "bands: memory stays O(width x band)); scenes up to 2^24 ellipsoids.\n"
+               "Exit codes: 0 ok, 1 failure (scene, output, resources), 2 usage, 130 "
+               "interrupted (no file is left behind)."};
   app.set_version_flag("--version", std::string("ellipsoids ") + ELL_VERSION);
   app.require_subcommand(1);
 

@@ -4,6 +4,8 @@
 #include <atomic>
 #include <cmath>
 #include <numeric>
+#include <stdexcept>
+#include <string>
 
 #include <glm/geometric.hpp>
 #include <tbb/blocked_range.h>
@@ -99,12 +101,18 @@ void BinIntoTiles(const Scene& scene, FramePlan& plan) {
     }
   });
   plan.tile_range.resize(num_tiles);
-  std::uint32_t total = 0;
+  std::uint64_t total = 0;
   for (std::size_t t = 0; t < num_tiles; ++t) {
     const std::uint32_t c = count[t].load(std::memory_order_relaxed);
-    plan.tile_range[t] = {total, total + c};
-    count[t].store(total, std::memory_order_relaxed);  // now the fill cursor
+    plan.tile_range[t] = {std::uint32_t(total), std::uint32_t(total + c)};
+    count[t].store(std::uint32_t(total), std::memory_order_relaxed);  // now the fill cursor
     total += c;
+    // Indices are 32-bit: refuse before they wrap (a scene of huge, overlapping ellipsoids
+    // on a fine tile grid), rather than render garbage.
+    if (total > kMaxCandidateEntries)
+      throw std::length_error("the scene's tile lists would hold more than " +
+                              std::to_string(kMaxCandidateEntries) +
+                              " entries: use bigger tiles (--tile) or fewer large ellipsoids");
   }
   plan.candidates.resize(total);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n), [&](const auto& range) {

@@ -11,6 +11,9 @@
 
 namespace ell {
 
+// Tile lists hold 32-bit offsets; the plan refuses a frame whose lists would need more.
+inline constexpr std::uint64_t kMaxCandidateEntries = (1ull << 32) - 1;
+
 struct PlanOptions {
   int width = kDefaultImageSize;
   int height = kDefaultImageSize;

@@ -64,4 +64,8 @@ struct Scene {
 // SPEC.md default image size, used when neither the command line nor the scene gives one.
 inline constexpr int kDefaultImageSize = 512;
 
+// Largest scene accepted: ellipsoid indices travel as 32-bit integers through the kernels,
+// and 2^24 ellipsoids are 2.3 GB of class-format JSON.
+inline constexpr std::size_t kMaxEllipsoids = std::size_t(1) << 24;
+
 }  // namespace ell

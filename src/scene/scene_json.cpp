@@ -25,6 +25,7 @@
 namespace ell {
 
 Scene ParseSceneDom(std::string_view text, const std::string& source);
+void CheckSceneSize(std::size_t count, const std::string& source);
 
 namespace {
 
@@ -56,6 +57,8 @@ class Reader {
   [[noreturn]] void Fail(const std::string& path, const std::string& msg) const {
     throw SceneError(file_, path, msg);
   }
+
+  void CheckCount(std::size_t count) const { CheckSceneSize(count, file_); }
 
   void Warn(const std::string& path, const std::string& msg) {
     scene_.warnings.push_back(file_ + ": warning: " + path + ": " + msg);
@@ -139,6 +142,7 @@ class Reader {
 
   void ReadEllipsoids(const json& list, const std::string& path) {
     if (!list.is_array()) Fail(path, "must be an array of ellipsoids, got " + Shown(list));
+    CheckCount(list.size());
     Ellipsoids& out = scene_.ellipsoids;
     for (std::size_t i = 0; i < list.size(); ++i) {
       const std::string p = path + "[" + std::to_string(i) + "]";
@@ -331,6 +335,7 @@ bool TryParseFast(const simdjson::padded_string& text, const std::string& source
     others["ellipsoids"] = nlohmann::json::array();
     rest = others.dump();
   }
+  CheckSceneSize(list.size(), source);
   Ellipsoids ellipsoids;
   if (!FastEllipsoidReader().Read(list, ellipsoids)) return false;
   // Camera, lights and image are small: the one checking code reads them.
@@ -341,6 +346,13 @@ bool TryParseFast(const simdjson::padded_string& text, const std::string& source
 }
 
 }  // namespace
+
+void CheckSceneSize(std::size_t count, const std::string& source) {
+  if (count > kMaxEllipsoids)
+    throw SceneError(source, "ellipsoids",
+                     "holds " + std::to_string(count) + " ellipsoids, more than the largest "
+                     "scene, " + std::to_string(kMaxEllipsoids));
+}
 
 SceneError::SceneError(std::string file, std::string path, std::string message)
     : std::runtime_error(Join(file, path, message)),
@@ -425,8 +437,10 @@ Scene LoadScene(const std::string& path) {
   Scene scene;
   scene.source = path;
   const int threads = int(std::max(1u, std::thread::hardware_concurrency()));
-  if (ReadClassFormatFast(text.data(), text.data() + text.size(), scene.ellipsoids, threads))
+  if (ReadClassFormatFast(text.data(), text.data() + text.size(), scene.ellipsoids, threads)) {
+    CheckSceneSize(scene.ellipsoids.size(), path);
     return scene;
+  }
   return ParseScene(text, path);
 }
 
