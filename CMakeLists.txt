@@ -36,7 +36,6 @@ foreach(target OpenImageIO::OpenImageIO OpenImageIO::OpenImageIO_Util)
 endforeach()
 find_package(hwy REQUIRED)
 find_package(CLI11 REQUIRED)
-find_package(simdjson REQUIRED)
 
 add_compile_options(-Wall -Wextra)
 
@@ -60,7 +59,7 @@ add_library(ell_core STATIC
   src/profile/tile_profile.cpp
   src/image/image_sink.cpp)
 target_link_libraries(ell_core PUBLIC ell_kernels nlohmann_json::nlohmann_json TBB::tbb
-                      OpenImageIO::OpenImageIO PRIVATE simdjson::simdjson)
+                      OpenImageIO::OpenImageIO)
 
 add_executable(ellipsoids src/cli/main.cpp)
 target_link_libraries(ellipsoids PRIVATE ell_core CLI11::CLI11)

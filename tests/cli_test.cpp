@@ -30,16 +30,8 @@ RunResult Ellipsoids(const std::string& args) {
   return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
 }
 
-class Cli : public testing::Test {
+class Cli : public test::TempDirTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("ell_cli_" + std::to_string(::getpid()) + "_" +
-            testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string Path(const std::string& name) const { return (dir_ / name).string(); }
   std::string Write(const std::string& name, const std::string& text) const {
     std::ofstream(Path(name)) << text;
     return Path(name);
@@ -50,7 +42,6 @@ class Cli : public testing::Test {
     EXPECT_FALSE(fs::exists(out + ".tmp")) << out;
   }
   static std::string Canonical() { return test::SourceDir() + "/scenes/ellipsoids.json"; }
-  fs::path dir_;
 };
 
 int Lines(const std::string& s) { return int(std::count(s.begin(), s.end(), '\n')); }

@@ -14,18 +14,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-class ImageSinkTest : public testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("ell_sink_" + std::to_string(::getpid()) + "_" +
-            testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string Path(const std::string& name) const { return (dir_ / name).string(); }
-  fs::path dir_;
-};
+class ImageSinkTest : public test::TempDirTest {};
 
 // A small frame with a recognisable pattern.
 Framebuffer Pattern(const OutputSpec& spec) {

@@ -23,18 +23,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-class StreamFrameTest : public testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("ell_stream_" + std::to_string(::getpid()) + "_" +
-            testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string Path(const std::string& name) const { return (dir_ / name).string(); }
-  fs::path dir_;
-};
+class StreamFrameTest : public test::TempDirTest {};
 
 std::vector<float> ReadBack(const std::string& path) {
   auto in = OIIO::ImageInput::open(path);

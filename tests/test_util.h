@@ -1,7 +1,11 @@
 // Helpers shared by the tests: scenes from inline JSON and frames rendered in memory.
 #pragma once
 
+#include <gtest/gtest.h>
+#include <unistd.h>
+
 #include <cstdint>
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -14,6 +18,21 @@
 namespace ell::test {
 
 inline std::string SourceDir() { return ELL_SOURCE_DIR; }
+
+// A fixture with a fresh directory per test, removed afterwards.
+class TempDirTest : public testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() /
+           ("ell_" + std::to_string(::getpid()) + "_" +
+            testing::UnitTest::GetInstance()->current_test_info()->test_suite_name() + "_" +
+            testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::filesystem::create_directories(dir_);
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+  std::string Path(const std::string& name) const { return (dir_ / name).string(); }
+  std::filesystem::path dir_;
+};
 
 inline Scene Canonical() { return LoadScene(SourceDir() + "/scenes/ellipsoids.json"); }
 

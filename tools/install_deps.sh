@@ -6,7 +6,7 @@ packages=(
   build-essential cmake ninja-build pkg-config
   libglm-dev libtbb-dev nlohmann-json3-dev libopenimageio-dev openimageio-tools
   libgtest-dev libgmock-dev libbenchmark-dev libhwy-dev libcli11-dev
-  libsimdjson-dev fonts-dejavu-core python3-matplotlib
+  fonts-dejavu-core python3-matplotlib
 )
 missing=()
 for p in "${packages[@]}"; do

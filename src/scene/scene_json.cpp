@@ -20,7 +20,6 @@
 
 #include <glm/geometric.hpp>
 #include <nlohmann/json.hpp>
-#include <simdjson.h>
 
 namespace ell {
 
@@ -236,115 +235,6 @@ class Reader {
   Scene& scene_;
 };
 
-// Fast path for big scenes (simdjson, ~10x the nlohmann DOM on a million ellipsoids). It
-// reads the ellipsoid list only when every element is exactly what SPEC.md asks for: each
-// of the ten keys once, no other key, every value valid. Anything else -- a bad value, an
-// unknown or repeated key, a malformed file -- returns false and the nlohmann path runs
-// from the start, so every message and warning comes from one piece of code.
-class FastEllipsoidReader {
- public:
-  bool Read(simdjson::dom::array list, Ellipsoids& out) {
-    out.cx.reserve(list.size()), out.cy.reserve(list.size()), out.cz.reserve(list.size());
-    out.ra.reserve(list.size()), out.rb.reserve(list.size()), out.rc.reserve(list.size());
-    out.material.reserve(list.size());
-    for (simdjson::dom::element e : list) {
-      simdjson::dom::object obj;
-      if (e.get_object().get(obj)) return false;
-      double v[7];  // x y z a b c n
-      Material m;
-      unsigned seen = 0;
-      for (auto field : obj) {
-        const std::string_view key = field.key;
-        int slot = -1;
-        glm::dvec3* colour = nullptr;
-        if (key.size() == 1) {
-          static constexpr char kKeys[] = "xyzabcn";
-          const char* at = std::strchr(kKeys, key[0]);
-          if (at && *at) slot = int(at - kKeys);
-        } else if (key == "ambient") {
-          colour = &m.ambient, slot = 7;
-        } else if (key == "diffuse") {
-          colour = &m.diffuse, slot = 8;
-        } else if (key == "specular") {
-          colour = &m.specular, slot = 9;
-        }
-        if (slot < 0 || (seen & (1u << slot))) return false;  // unknown or repeated key
-        seen |= 1u << slot;
-        if (colour) {
-          if (!Reflectance(field.value, *colour)) return false;
-        } else if (!Number(field.value, v[slot])) {
-          return false;
-        }
-      }
-      if (seen != (1u << 10) - 1) return false;  // a missing key
-      if (!(v[3] > 0 && v[4] > 0 && v[5] > 0 && v[6] >= 0)) return false;
-      m.n = v[6];
-      out.Add({v[0], v[1], v[2]}, {v[3], v[4], v[5]}, m);
-    }
-    return true;
-  }
-
- private:
-  // A finite JSON number (not a bool), converted as nlohmann converts it.
-  static bool Number(simdjson::dom::element e, double& out) {
-    switch (e.type()) {
-      case simdjson::dom::element_type::DOUBLE: out = double(e.get_double().value()); break;
-      case simdjson::dom::element_type::INT64: out = double(e.get_int64().value()); break;
-      case simdjson::dom::element_type::UINT64: out = double(e.get_uint64().value()); break;
-      default: return false;
-    }
-    return std::isfinite(out);
-  }
-  static bool Reflectance(simdjson::dom::element e, glm::dvec3& out) {
-    simdjson::dom::array a;
-    if (e.get_array().get(a) || a.size() != 3) return false;
-    int k = 0;
-    for (simdjson::dom::element c : a) {
-      if (!Number(c, out[k]) || !(out[k] >= 0.0 && out[k] <= 1.0)) return false;
-      ++k;
-    }
-    return true;
-  }
-};
-
-// The fast path: true with `scene` filled, or false to use the nlohmann path instead.
-bool TryParseFast(const simdjson::padded_string& text, const std::string& source,
-                  Scene& scene) {
-  simdjson::dom::parser parser;
-  simdjson::dom::element root;
-  if (parser.parse(text).get(root)) return false;
-  simdjson::dom::array list;
-  std::string rest;  // the extended format's other keys, for the nlohmann path
-  if (root.is_array()) {
-    list = root.get_array().value();
-  } else {
-    simdjson::dom::object obj;
-    if (root.get_object().get(obj)) return false;
-    bool has_list = false;
-    nlohmann::json others = nlohmann::json::object();
-    for (auto field : obj) {
-      if (field.key == "ellipsoids") {
-        if (has_list || field.value.get_array().get(list)) return false;
-        has_list = true;
-      } else {
-        if (others.contains(std::string(field.key))) return false;  // repeated key
-        others[std::string(field.key)] = nlohmann::json::parse(simdjson::to_string(field.value));
-      }
-    }
-    if (!has_list) return false;
-    others["ellipsoids"] = nlohmann::json::array();
-    rest = others.dump();
-  }
-  CheckSceneSize(list.size(), source);
-  Ellipsoids ellipsoids;
-  if (!FastEllipsoidReader().Read(list, ellipsoids)) return false;
-  // Camera, lights and image are small: the one checking code reads them.
-  scene = rest.empty() ? Scene{} : ParseSceneDom(rest, source);
-  scene.source = source;
-  scene.ellipsoids = std::move(ellipsoids);
-  return true;
-}
-
 }  // namespace
 
 void CheckSceneSize(std::size_t count, const std::string& source) {
@@ -385,7 +275,12 @@ Scene ParseSceneDom(std::string_view text, const std::string& source) {
 
 Scene ParseScene(std::string_view text, const std::string& source) {
   Scene scene;
-  if (TryParseFast(simdjson::padded_string(text), source, scene)) return scene;
+  scene.source = source;
+  const int threads = int(std::max(1u, std::thread::hardware_concurrency()));
+  if (ReadClassFormatFast(text.data(), text.data() + text.size(), scene.ellipsoids, threads)) {
+    CheckSceneSize(scene.ellipsoids.size(), source);
+    return scene;
+  }
   return ParseSceneDom(text, source);
 }
 
@@ -431,17 +326,7 @@ class MappedFile {
 
 Scene LoadScene(const std::string& path) {
   const MappedFile file(path);
-  const std::string_view text = file.text();
-  // Class format: the hand-written reader on both cores; anything it does not accept goes
-  // through ParseScene (simdjson, then nlohmann for the exact message).
-  Scene scene;
-  scene.source = path;
-  const int threads = int(std::max(1u, std::thread::hardware_concurrency()));
-  if (ReadClassFormatFast(text.data(), text.data() + text.size(), scene.ellipsoids, threads)) {
-    CheckSceneSize(scene.ellipsoids.size(), path);
-    return scene;
-  }
-  return ParseScene(text, path);
+  return ParseScene(file.text(), path);
 }
 
 }  // namespace ell

@@ -23,9 +23,10 @@ class SceneError : public std::runtime_error {
   std::string file_, path_, message_;
 };
 
-// Parses scene text; `source` names it in messages. Throws SceneError. Valid scenes go
-// through a fast simdjson reader; anything it does not accept is parsed again by the
-// nlohmann reader (ParseSceneDom), which gives every message and warning.
+// Parses scene text; `source` names it in messages. Throws SceneError. A valid class-format
+// scene goes through the fast reader (src/scene/fast_reader.h); anything it does not accept
+// (the extended format, an error, an unknown key) is parsed by the nlohmann reader
+// (ParseSceneDom), which gives every message and warning.
 Scene ParseScene(std::string_view text, const std::string& source);
 
 // The nlohmann DOM reader alone (for tests comparing the two paths).
