@@ -46,11 +46,17 @@ def main():
     ap.add_argument("--repetitions", type=int, default=5)
     ap.add_argument("--filter", default="", help="regex passed to both programs")
     ap.add_argument("--json", help="also save the raw reports here")
+    ap.add_argument("--from-json", help="print the tables of a saved --json run, without running")
     args = ap.parse_args()
 
-    kern = run(os.path.join(args.build, "bench", "kernels_bench"), args.filter, args.repetitions)
-    frames = run(os.path.join(args.build, "bench", "render_bench"), args.filter, args.repetitions)
-    if args.json:
+    if args.from_json:
+        with open(args.from_json) as f:
+            saved = json.load(f)
+        kern, frames = saved["kernels"], saved["frames"]
+    else:
+        kern = run(os.path.join(args.build, "bench", "kernels_bench"), args.filter, args.repetitions)
+        frames = run(os.path.join(args.build, "bench", "render_bench"), args.filter, args.repetitions)
+    if args.json and not args.from_json:
         with open(args.json, "w") as f:
             json.dump({"kernels": kern, "frames": frames}, f, indent=1)
     ctx = kern["context"]
@@ -99,6 +105,38 @@ def main():
             scale = f"{t1 / t2:.2f}x" if t1 and t2 else "-"
             ratio = f"{base2 / t2:.1f}x" if base2 and t2 else "-"
             print(f"| {scene} {size}² | {path} | {t1 or 0:.2f} | {t2 or 0:.2f} | {scale} | {ratio} |")
+
+    floor = {int(m.group(1)): b["real_time"] for name, b in fm.items()
+             if (m := re.match(r"BM_WriteFloor/16384/threads:(\d+)", name))}
+    if floor:
+        print("\nThe 16384² frame against the time to write the same bytes (RGB8, already-touched "
+              "buffer, same threads):\n")
+        print("| frame | threads | render ms | write floor ms | ratio |")
+        print("|---|---:|---:|---:|---:|")
+        best = next((p for p in ("avx3", "avx2", "sse4") if ("canonical", 16384) in rows
+                     and (p, 2) in rows[("canonical", 16384)]), None)
+        for scene in ("canonical", "canonical-unlit"):
+            by = rows.get((scene, 16384), {})
+            for threads in (1, 2):
+                t = by.get((best, threads))
+                if t and threads in floor:
+                    print(f"| {scene} ({best}) | {threads} | {t:.2f} | {floor[threads]:.2f} | "
+                          f"{t / floor[threads]:.2f}x |")
+
+    prof = {}
+    for name, b in fm.items():
+        m = re.match(r"BM_Profile/([^/]+)/([^/]+)/(on|off)", name)
+        if m:
+            prof.setdefault((m.group(1), m.group(2)), {})[m.group(3)] = b
+    if prof:
+        print("\nProfiling overhead (`--profile` recording, 2 threads):\n")
+        print("| frame | off ms | on ms | overhead | load imbalance |")
+        print("|---|---:|---:|---:|---:|")
+        for (scene, size), by in prof.items():
+            off, on = by.get("off"), by.get("on")
+            if off and on:
+                print(f"| {scene} {size} | {off['real_time']:.2f} | {on['real_time']:.2f} | "
+                      f"{on['real_time'] / off['real_time'] - 1:+.1%} | {on.get('imbalance', 0):.3f} |")
 
 
 if __name__ == "__main__":

@@ -43,14 +43,16 @@ void ClearRows(const PixelBuffer& out, int width, int y0, int y1) {
 }
 
 // One tile that has candidates, with its measurements: thread, interval, tests, hits (the
-// rest of its record was laid out from the plan).
+// rest of its record was laid out from the plan). `clock` holds the time the previous tile
+// of this run of tiles ended, or -1 before the first (then one read more): one clock read
+// a tile, its end being the next one's start.
 TileCounts RunProfiled(const FramePlan& plan, TileKernel kernel, const TileJob& job,
-                       std::size_t k, TileProfiler& profile) {
+                       std::size_t k, int thread, std::int64_t& clock, TileProfiler& profile) {
   TileRecord& r = profile[k];
-  r.thread = tbb::this_task_arena::current_thread_index();
-  r.start_ns = profile.Now();
+  r.thread = thread;
+  r.start_ns = clock >= 0 ? clock : profile.Now();
   const TileCounts c = kernel(plan.frame, job);
-  r.end_ns = profile.Now();
+  r.end_ns = clock = profile.Now();
   r.tests = c.tests, r.hits = c.hits;
   return c;
 }
@@ -81,12 +83,15 @@ TileCounts RenderRows(const FramePlan& plan, TileKernel kernel, const PixelBuffe
       // Nested: a frame only a band or two high still spreads over every thread.
       tbb::parallel_for(tbb::blocked_range<std::size_t>(row_first, row_first + tiles_x, 1),
                         [&](const auto& range) {
+                          const int thread = profile ? tbb::this_task_arena::current_thread_index() : -1;
+                          std::int64_t clock = -1;
                           for (std::size_t k = range.begin(); k != range.end(); ++k) {
                             if (plan.NumCandidates(k) == 0) continue;
                             TileJob job = MakeTileJob(plan, k, out, y_begin, y_end);
                             job.background_cleared = true;
-                            counts.local() += profile ? RunProfiled(plan, kernel, job, k, *profile)
-                                                      : kernel(plan.frame, job);
+                            counts.local() +=
+                                profile ? RunProfiled(plan, kernel, job, k, thread, clock, *profile)
+                                        : kernel(plan.frame, job);
                           }
                         });
       if (progress) progress->Add(std::uint64_t(y1 - y0));  // rows
