@@ -18,3 +18,14 @@ if(ELL_BUILD_TESTS)
   add_test(NAME bench_smoke_image
            COMMAND image_bench --benchmark_min_time=0.01 --benchmark_filter=/1024)
 endif()
+
+# The Embree comparison, when Debian's libembree-dev is installed (apt-get install
+# libembree-dev; not part of tools/install_deps.sh, so CI does not need it).
+find_package(embree 3 QUIET)
+if(embree_FOUND)
+  add_executable(embree_bench embree_bench.cpp)
+  target_link_libraries(embree_bench PRIVATE ell_bench_util embree)
+  message(STATUS "embree ${embree_VERSION}: building bench/embree_bench")
+else()
+  message(STATUS "embree 3 not found: bench/embree_bench not built (apt-get install libembree-dev)")
+endif()
