@@ -22,7 +22,6 @@ namespace hn = hwy::HWY_NAMESPACE;
 
 const char* TargetNameImpl() { return hwy::TargetName(HWY_TARGET); }
 
-// Shades and stores one packet of `count` pixels starting at (x, y), given its closest hits.
 // Background for `count` pixels from element `offset` of the frame.
 inline void ClearPixels(const PixelBuffer& out, std::ptrdiff_t offset, std::size_t count) {
   const std::size_t elem = out.type == PixelType::kU8 ? 1 : sizeof(float);
@@ -30,6 +29,7 @@ inline void ClearPixels(const PixelBuffer& out, std::ptrdiff_t offset, std::size
               count * out.channels * elem);
 }
 
+// Shades and stores one packet of `count` pixels starting at (x, y), given its closest hits.
 // Returns how many of its pixels hit.
 template <class D, class V = hn::Vec<D>, class VI = hn::Vec<hn::RebindToSigned<D>>>
 HWY_INLINE std::size_t FinishPacket(D d, const FrameConstants& f, const TileJob& job, int x,
@@ -127,6 +127,7 @@ TileCounts TraceTileImpl(const FrameConstants& f, const TileJob& job) {
   const V one = hn::Set(d, 1.0f);
   TileCounts counts;
   if (job.num_candidates == 0 && !job.aux.id) {  // nothing can cover the tile: no ray test
+    if (job.background_cleared) return counts;
     for (int y = job.y0; y < job.y1; ++y)
       ClearPixels(job.out, (y - job.out.y_origin) * job.out.row_stride + job.x0 * job.out.channels,
                   std::size_t(job.x1 - job.x0));
