@@ -174,6 +174,25 @@ TEST_F(Cli, ProfileWritesCsvTraceHeatmapAndSummary) {
   EXPECT_NE(r.out.find("slow tile"), std::string::npos) << r.out;
 }
 
+// --progress draws the bar on a pipe too, once the frame has taken a second: percentage,
+// pixels per second and ETA, all on stderr (stdout stays empty).
+TEST_F(Cli, ProgressBarOnStderr) {
+  const std::string cmd = std::string(ELL_BINARY) + " render " + Canonical() + " -o " +
+                          Path("p.png") + " --width 16384 --height 16384 --progress 2>" +
+                          Path("err.txt");
+  FILE* p = popen(cmd.c_str(), "r");
+  std::string out;
+  char buf[256];
+  while (std::size_t n = std::fread(buf, 1, sizeof buf, p)) out.append(buf, n);
+  ASSERT_EQ(WEXITSTATUS(pclose(p)), 0);
+  EXPECT_EQ(out, "");
+  std::ifstream in(Path("err.txt"));
+  const std::string err((std::istreambuf_iterator<char>(in)), {});
+  EXPECT_NE(err.find("Mpixel/s"), std::string::npos) << err;
+  EXPECT_NE(err.find("ETA"), std::string::npos) << err;
+  EXPECT_NE(err.find("100.0%"), std::string::npos) << err;
+}
+
 TEST_F(Cli, HelpAndVersion) {
   const RunResult help = Ellipsoids("--help");
   EXPECT_EQ(help.code, 0);
