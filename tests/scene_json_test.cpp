@@ -159,6 +159,34 @@ INSTANTIATE_TEST_SUITE_P(All, SceneJsonBad, testing::ValuesIn(kBadCases),
                            return std::string(info.param.name);
                          });
 
+// Hostile inputs get a clear error in bounded time and memory.
+TEST(SceneJson, DeepNestingIsRefusedWithoutRecursing) {
+  const std::string deep = std::string(100000, '[') + std::string(100000, ']');
+  try {
+    ParseScene(deep, "deep.json");
+    FAIL();
+  } catch (const SceneError& e) {
+    EXPECT_EQ(std::string(e.what()),
+              "deep.json: line 1, column 65: JSON nested deeper than 64 levels");
+  }
+  // Brackets inside strings do not count.
+  EXPECT_NO_THROW(ParseScene(R"({"ellipsoids":[],"note":")" + std::string(1000, '[') + R"("})",
+                             "s.json"));
+}
+
+TEST(SceneJson, HugeValuesAreDescribedNotDumped) {
+  std::string big = "[[";
+  for (int i = 0; i < 200000; ++i) big += (i ? ",[1,2]" : "[1,2]");
+  big += "]]";
+  try {
+    ParseScene(big, "big.json");
+    FAIL();
+  } catch (const SceneError& e) {
+    EXPECT_EQ(std::string(e.what()),
+              "big.json: ellipsoids[0]: must be an object, got an array of 200000 elements");
+  }
+}
+
 TEST(SceneJson, UnreadableFileNamesTheFile) {
   try {
     LoadScene("/nonexistent/scene.json");

@@ -35,11 +35,54 @@ std::string Join(const std::string& file, const std::string& path, const std::st
 }
 
 // A short rendering of a JSON value for "got ..." in messages.
+// A short rendering of a value for "got ..." in messages, in bounded time and memory: small
+// flat containers are printed, big or nested ones described (dumping a gigabyte array, or
+// recursing through deep nesting, to print forty characters would be neither).
 std::string Shown(const json& v) {
+  if (v.is_structured()) {
+    bool flat = v.size() <= 8;
+    for (auto it = v.begin(); flat && it != v.end(); ++it) flat = !it->is_structured();
+    if (!flat)
+      return (v.is_array() ? "an array of " : "an object of ") + std::to_string(v.size()) +
+             (v.is_array() ? " elements" : " keys");
+  }
   std::string s = v.dump();
   constexpr std::size_t kMax = 40;
   if (s.size() > kMax) s = s.substr(0, kMax) + "...";
   return s;
+}
+
+// Scenes nest three levels (object, list, colour array). Deeper input is refused before
+// the DOM is built: nlohmann's parser is iterative, but printing or walking a 100000-level
+// value would recurse that deep. Strings are skipped so brackets inside them do not count.
+constexpr int kMaxNesting = 64;
+
+void CheckNesting(std::string_view text, const std::string& source) {
+  int depth = 0, line = 1;
+  std::size_t line_start = 0;
+  bool in_string = false, escaped = false;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (in_string) {
+      if (escaped) escaped = false;
+      else if (c == '\\') escaped = true;
+      else if (c == '"') in_string = false;
+      continue;
+    }
+    if (c == '"') {
+      in_string = true;
+    } else if (c == '\n') {
+      ++line, line_start = i + 1;
+    } else if (c == '[' || c == '{') {
+      if (++depth > kMaxNesting)
+        throw SceneError(source, "",
+                         "line " + std::to_string(line) + ", column " +
+                             std::to_string(i - line_start + 1) + ": JSON nested deeper than " +
+                             std::to_string(kMaxNesting) + " levels");
+    } else if (c == ']' || c == '}') {
+      --depth;
+    }
+  }
 }
 
 std::string Number(double v) {
@@ -251,6 +294,7 @@ SceneError::SceneError(std::string file, std::string path, std::string message)
       message_(std::move(message)) {}
 
 Scene ParseSceneDom(std::string_view text, const std::string& source) {
+  CheckNesting(text, source);
   json root;
   try {
     root = json::parse(text.begin(), text.end());
