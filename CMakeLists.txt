@@ -39,6 +39,20 @@ find_package(CLI11 REQUIRED)
 
 add_compile_options(-Wall -Wextra)
 
+# Sanitizer builds of the whole project and its tests: address (ASan + UBSan, UB fails the
+# test) or thread (TSan). Example: cmake -S . -B build-asan -DELLIPSOIDS_SANITIZER=address
+set(ELLIPSOIDS_SANITIZER "" CACHE STRING "address (ASan+UBSan) or thread (TSan); empty: none")
+if(ELLIPSOIDS_SANITIZER STREQUAL "address")
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+elseif(ELLIPSOIDS_SANITIZER STREQUAL "thread")
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+elseif(NOT ELLIPSOIDS_SANITIZER STREQUAL "")
+  message(FATAL_ERROR "ELLIPSOIDS_SANITIZER must be address, thread or empty")
+endif()
+
 # Kernels: pure functions on plain arrays; no I/O, threads or allocation.
 add_library(ell_kernels STATIC kernels/trace_tile.cpp)
 target_include_directories(ell_kernels PUBLIC ${PROJECT_SOURCE_DIR})
