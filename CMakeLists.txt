@@ -53,6 +53,14 @@ elseif(NOT ELLIPSOIDS_SANITIZER STREQUAL "")
   message(FATAL_ERROR "ELLIPSOIDS_SANITIZER must be address, thread or empty")
 endif()
 
+# The libFuzzer scene-loader target (clang): everything gets coverage and ASan + UBSan.
+option(ELLIPSOIDS_FUZZ "Build tests/fuzz/scene_fuzzer (needs clang; see tools/fuzz.sh)" OFF)
+if(ELLIPSOIDS_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 # Kernels: pure functions on plain arrays; no I/O, threads or allocation.
 add_library(ell_kernels STATIC kernels/trace_tile.cpp)
 target_include_directories(ell_kernels PUBLIC ${PROJECT_SOURCE_DIR})
@@ -78,6 +86,12 @@ target_link_libraries(ell_core PUBLIC ell_kernels nlohmann_json::nlohmann_json T
 add_executable(ellipsoids src/cli/main.cpp)
 target_link_libraries(ellipsoids PRIVATE ell_core CLI11::CLI11)
 target_compile_definitions(ellipsoids PRIVATE ELL_VERSION="${PROJECT_VERSION}")
+
+if(ELLIPSOIDS_FUZZ)
+  add_executable(scene_fuzzer tests/fuzz/scene_fuzzer.cpp)
+  target_link_libraries(scene_fuzzer PRIVATE ell_core)
+  target_link_options(scene_fuzzer PRIVATE -fsanitize=fuzzer)
+endif()
 
 if(ELL_BUILD_TESTS)
   enable_testing()

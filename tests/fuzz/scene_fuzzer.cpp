@@ -1,0 +1,81 @@
+// libFuzzer target (-DELLIPSOIDS_FUZZ=ON, clang): arbitrary bytes into the scene loader;
+// scenes that load are rendered at 16x16 with the scalar double reference and the SIMD
+// kernel. Any crash, hang or sanitizer report is a finding; so is a winner that differs
+// between the paths on a well-conditioned scene (coordinates and radii within a few decades
+// of the unit box), beyond the odd pixel that sits on a silhouette or a depth tie.
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <string_view>
+#include <vector>
+
+#include "kernels/trace_tile.h"
+#include "src/image/image_sink.h"
+#include "src/plan/frame_plan.h"
+#include "src/render/render_frame.h"
+#include "src/scene/scene_json.h"
+
+namespace {
+
+using namespace ell;
+
+constexpr int kSize = 16;
+
+std::vector<std::int32_t> Ids(const FramePlan& plan, TileKernel kernel) {
+  Framebuffer frame(OutputSpec{kSize, kSize, 4, PixelType::kU8});
+  std::vector<std::int32_t> ids(kSize * kSize, -2);
+  for (std::size_t k = 0; k < plan.tiles.size(); ++k) {
+    TileJob job = MakeTileJob(plan, k, frame.View(), 0, kSize);
+    job.aux.id = ids.data();
+    job.aux.row_stride = kSize;
+    kernel(plan.frame, job);
+  }
+  return ids;
+}
+
+bool WellConditioned(const Scene& s) {
+  auto ok = [](double v, double lo, double hi) { return std::abs(v) <= hi && std::abs(v) >= lo; };
+  const Ellipsoids& e = s.ellipsoids;
+  for (std::size_t i = 0; i < e.size(); ++i) {
+    for (double c : {e.cx[i], e.cy[i], e.cz[i]})
+      if (std::abs(c) > 10) return false;
+    for (double r : {e.ra[i], e.rb[i], e.rc[i]})
+      if (!ok(r, 1e-3, 10)) return false;
+  }
+  return s.camera.eye == Camera{}.eye && s.camera.lookat == Camera{}.lookat &&
+         s.camera.up == Camera{}.up && !s.camera.window_width && !s.camera.window_height;
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  Scene scene;
+  try {
+    scene = ParseScene(std::string_view(reinterpret_cast<const char*>(data), size), "fuzz.json");
+  } catch (const SceneError&) {
+    return 0;  // a clear error is the expected outcome for most inputs
+  }
+  if (scene.ellipsoids.size() > 64) return 0;  // keep each run small
+  for (ShadeMode mode : {ShadeMode::kLit, ShadeMode::kUnlit}) {
+    PlanOptions po;
+    po.width = po.height = kSize, po.mode = mode;
+    FramePlan plan;
+    try {
+      plan = BuildFramePlan(scene, po);
+    } catch (const std::length_error&) {
+      return 0;
+    }
+    static const TileKernel simd = SelectKernel("auto").kernel;
+    static const TileKernel reference = SelectKernel("scalar").kernel;
+    const std::vector<std::int32_t> a = Ids(plan, simd), b = Ids(plan, reference);
+    int differ = 0;
+    for (int k = 0; k < kSize * kSize; ++k) differ += a[k] != b[k];
+    if (WellConditioned(scene) && differ > 3) {
+      std::fprintf(stderr, "scalar and SIMD winners differ on %d of %d pixels\n", differ,
+                   kSize * kSize);
+      std::abort();
+    }
+  }
+  return 0;
+}
