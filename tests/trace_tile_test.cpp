@@ -158,6 +158,23 @@ void TestFloatOutputMatchesScalar() {
   }
 }
 
+// Found by the fuzzer (tests/fuzz/regression-coincident.json): two ellipsoids whose depths
+// differ by 6e-13 relative. Float cannot order them; every differing pixel must fall in the
+// excused near-tie class, none in "wrong".
+void TestNearlyCoincidentSurfaces() {
+  ELL_EXPECT_THIS_TARGET();
+  const Scene s = LoadScene(test::SourceDir() + "/tests/fuzz/regression-coincident.json");
+  for (int size : {16, 96}) {
+    test::RenderSettings rs;
+    rs.width = rs.height = size, rs.alpha = true;
+    const test::PixelClasses c = test::CompareSimdWithScalar(s, rs);
+    std::printf("  [%s] coincident %d: %s\n", hwy::TargetName(HWY_TARGET), size,
+                c.Summary().c_str());
+    EXPECT_EQ(c.wrong_hit, 0) << c.Summary();
+    EXPECT_EQ(c.wrong_colour, 0) << c.Summary();
+  }
+}
+
 // Culling (screen rectangles, tile lists, depth-ordered early exit) changes no pixel and no
 // winner: the same bytes as brute force, for scenes with every kind of special ellipsoid.
 void TestCulledEqualsBruteForce() {
@@ -208,5 +225,6 @@ HWY_EXPORT_AND_TEST_P(TraceTileTest, TestWritesOnlyItsTile);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestEdgeCases);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestFloatOutputMatchesScalar);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestCulledEqualsBruteForce);
+HWY_EXPORT_AND_TEST_P(TraceTileTest, TestNearlyCoincidentSurfaces);
 }  // namespace ell
 #endif

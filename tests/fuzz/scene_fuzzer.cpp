@@ -2,7 +2,8 @@
 // scenes that load are rendered at 16x16 with the scalar double reference and the SIMD
 // kernel. Any crash, hang or sanitizer report is a finding; so is a winner that differs
 // between the paths on a well-conditioned scene (coordinates and radii within a few decades
-// of the unit box), beyond the odd pixel that sits on a silhouette or a depth tie.
+// of the unit box) at a pixel the long-double oracle does not put within tests/tolerances.h
+// of a tangency, a depth tie or t = 1 (the classification the SIMD tests use).
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -15,6 +16,8 @@
 #include "src/plan/frame_plan.h"
 #include "src/render/render_frame.h"
 #include "src/scene/scene_json.h"
+#include "tests/oracle.h"
+#include "tests/tolerances.h"
 
 namespace {
 
@@ -69,12 +72,18 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     static const TileKernel simd = SelectKernel("auto").kernel;
     static const TileKernel reference = SelectKernel("scalar").kernel;
     const std::vector<std::int32_t> a = Ids(plan, simd), b = Ids(plan, reference);
-    int differ = 0;
-    for (int k = 0; k < kSize * kSize; ++k) differ += a[k] != b[k];
-    if (WellConditioned(scene) && differ > 3) {
-      std::fprintf(stderr, "scalar and SIMD winners differ on %d of %d pixels\n", differ,
-                   kSize * kSize);
-      std::abort();
+    if (!WellConditioned(scene)) continue;
+    for (int k = 0; k < kSize * kSize; ++k) {
+      if (a[k] == b[k]) continue;
+      const oracle::Sample o = oracle::Trace(scene, kSize, kSize, k % kSize, k / kSize);
+      const bool excused = o.tangency < tolerance::kTangency ||
+                           (o.id >= 0 && o.tie < tolerance::kTie) ||
+                           o.window < tolerance::kWindow;
+      if (!excused) {
+        std::fprintf(stderr, "pixel %d,%d: SIMD winner %d, scalar %d, oracle %d\n", k % kSize,
+                     k / kSize, a[k], b[k], o.id);
+        std::abort();
+      }
     }
   }
   return 0;
