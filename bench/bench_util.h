@@ -3,10 +3,15 @@
 #pragma once
 
 #include <cmath>
+#include <cstring>
+#include <map>
+#include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "kernels/trace_tile.h"
+#include "src/image/image_sink.h"
 #include "src/plan/frame_plan.h"
 #include "src/scene/random_scene.h"
 #include "src/scene/scene_json.h"
@@ -36,6 +41,18 @@ inline FramePlan Plan(const Scene& s, int w, int h, ShadeMode mode = ShadeMode::
   PlanOptions o;
   o.width = w, o.height = h, o.mode = mode, o.threads = threads;
   return BuildFramePlan(s, o);
+}
+
+// An RGB8 frame buffer of w x h, allocated and touched once, then shared by every benchmark
+// of that size: timed loops never page-fault a fresh frame (DESIGN.md's measured notes).
+inline Framebuffer& TouchedFrame(int w, int h) {
+  static std::map<std::pair<int, int>, std::unique_ptr<Framebuffer>> frames;
+  auto& f = frames[{w, h}];
+  if (!f) {
+    f = std::make_unique<Framebuffer>(OutputSpec{w, h, 3, PixelType::kU8});
+    std::memset(f->View().data, 0, f->bytes());
+  }
+  return *f;
 }
 
 }  // namespace ell::bench

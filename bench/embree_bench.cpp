@@ -147,15 +147,6 @@ const Scene& SceneFor(const Case& c) {
   return *s;
 }
 
-Framebuffer& Buffer(int size) {
-  static std::unique_ptr<Framebuffer> b;
-  if (!b) {
-    b = std::make_unique<Framebuffer>(OutputSpec{size, size, 3, PixelType::kU8});
-    std::memset(b->View().data, 0, b->bytes());
-  }
-  return *b;
-}
-
 constexpr int kSize = 4096;
 
 void BM_Ours(benchmark::State& state, const Case& c, ShadeMode mode, int threads) {
@@ -166,7 +157,7 @@ void BM_Ours(benchmark::State& state, const Case& c, ShadeMode mode, int threads
   FramePlan plan;
   arena.execute([&] { plan = Plan(s, kSize, kSize, mode, threads); });
   const double plan_ms = Ms(t);
-  Framebuffer& frame = Buffer(kSize);
+  Framebuffer& frame = TouchedFrame(kSize, kSize);
   TileCounts counts;
   for (auto _ : state) {
     arena.execute([&] { counts = RenderFrame(plan, kernel.kernel, frame.View(), nullptr); });
@@ -188,7 +179,7 @@ void BM_Embree(benchmark::State& state, const Case& c, ShadeMode mode, int threa
     plan = BuildFramePlan(s, po);
     e = Build(s, plan);
   });
-  Framebuffer& frame = Buffer(kSize);
+  Framebuffer& frame = TouchedFrame(kSize, kSize);
   for (auto _ : state) {
     arena.execute([&] { RenderEmbree(plan, e->scene, frame.View()); });
     benchmark::ClobberMemory();

@@ -31,22 +31,11 @@ const Scene& SceneFor(bool random1000) {
   return random1000 ? random : canonical;
 }
 
-// One pre-touched buffer per frame size, reused by every benchmark of that size.
-Framebuffer& BufferFor(int size) {
-  static std::map<int, std::unique_ptr<Framebuffer>> buffers;
-  auto& b = buffers[size];
-  if (!b) {
-    b = std::make_unique<Framebuffer>(OutputSpec{size, size, 3, PixelType::kU8});
-    std::memset(b->View().data, 0, b->bytes());
-  }
-  return *b;
-}
-
 void BM_Frame(benchmark::State& state, const std::string& path, const FrameCase& c,
               int threads) {
   const KernelChoice kernel = SelectKernel(path);
   const FramePlan plan = Plan(SceneFor(c.random1000), c.size, c.size, c.mode, threads);
-  Framebuffer& frame = BufferFor(c.size);
+  Framebuffer& frame = TouchedFrame(c.size, c.size);
   tbb::task_arena arena(threads);
   for (auto _ : state) {
     arena.execute([&] { RenderFrame(plan, kernel.kernel, frame.View(), nullptr); });
@@ -59,7 +48,7 @@ void BM_Frame(benchmark::State& state, const std::string& path, const FrameCase&
 // The memory-write floor: the same bytes into the same already-touched buffer, in row bands
 // over the same threads (DESIGN.md "Performance model").
 void BM_WriteFloor(benchmark::State& state, int size, int threads) {
-  Framebuffer& frame = BufferFor(size);
+  Framebuffer& frame = TouchedFrame(size, size);
   auto* bytes = static_cast<std::uint8_t*>(frame.View().data);
   const std::size_t row = frame.bytes() / size;
   tbb::task_arena arena(threads);
@@ -79,17 +68,12 @@ void BM_WriteFloor(benchmark::State& state, int size, int threads) {
 void BM_Profile(benchmark::State& state, bool random1000, int w, int h, bool on) {
   const KernelChoice kernel = SelectKernel("auto");
   const FramePlan plan = Plan(SceneFor(random1000), w, h, ShadeMode::kLit, 2);
-  static std::map<std::pair<int, int>, std::unique_ptr<Framebuffer>> buffers;
-  auto& buffer = buffers[{w, h}];
-  if (!buffer) {
-    buffer = std::make_unique<Framebuffer>(OutputSpec{w, h, 3, PixelType::kU8});
-    std::memset(buffer->View().data, 0, buffer->bytes());
-  }
+  Framebuffer& buffer = TouchedFrame(w, h);
   TileProfiler profile(plan, kernel.name);
   tbb::task_arena arena(2);
   for (auto _ : state) {
     arena.execute(
-        [&] { RenderFrame(plan, kernel.kernel, buffer->View(), nullptr, on ? &profile : nullptr); });
+        [&] { RenderFrame(plan, kernel.kernel, buffer.View(), nullptr, on ? &profile : nullptr); });
     benchmark::ClobberMemory();
   }
   state.SetItemsProcessed(state.iterations() * std::int64_t(w) * h);
