@@ -76,7 +76,8 @@ TileCounts RenderRows(const FramePlan& plan, TileKernel kernel, const PixelBuffe
       const std::int64_t clear_start = profile ? profile->Now() : 0;
       ClearRows(out, width, y0, y1);
       if (profile) {
-        profile->SetBand(std::size_t(band), profile->Now() - clear_start, profile->Now(),
+        const std::int64_t cleared = profile->Now();
+        profile->SetBand(std::size_t(band), cleared - clear_start, cleared,
                          tbb::this_task_arena::current_thread_index());
       }
       const std::size_t row_first = std::size_t(band) * tiles_x;

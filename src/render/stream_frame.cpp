@@ -20,7 +20,8 @@ double Since(Clock::time_point t) { return std::chrono::duration<double>(Clock::
 
 // A band buffer and the rows it holds.
 struct Band {
-  std::unique_ptr<std::byte[]> data;
+  explicit Band(const OutputSpec& spec) : frame(spec) {}
+  Framebuffer frame;
   int y0 = 0, y1 = 0;
   bool full = false;  // rendered, waiting for (or being written by) the writer
 };
@@ -40,9 +41,8 @@ StreamStats StreamFrame(const FramePlan& plan, TileKernel kernel, ImageSink* sin
   StreamStats stats;
   const int height = plan.frame.height;
   band_rows = std::max(1, std::min(band_rows, height));
-  const std::size_t band_bytes = FrameBytes(OutputSpec{spec.width, band_rows, spec.channels, spec.type});
-  Band bands[2];
-  for (Band& b : bands) b.data.reset(new std::byte[band_bytes]);
+  const OutputSpec band_spec{spec.width, band_rows, spec.channels, spec.type};
+  Band bands[2] = {Band(band_spec), Band(band_spec)};
 
   std::mutex mutex;
   std::condition_variable changed;
@@ -59,7 +59,7 @@ StreamStats StreamFrame(const FramePlan& plan, TileKernel kernel, ImageSink* sin
       lock.unlock();
       const auto t = Clock::now();
       try {
-        if (sink) sink->WriteRows(b.y0, b.y1, b.data.get());
+        if (sink) sink->WriteRows(b.y0, b.y1, b.frame.data());
       } catch (...) {
         std::lock_guard<std::mutex> relock(mutex);
         writer_error = std::current_exception();
@@ -96,12 +96,8 @@ StreamStats StreamFrame(const FramePlan& plan, TileKernel kernel, ImageSink* sin
         if (writer_error) std::rethrow_exception(writer_error);
         stats.wait_s += Since(t);
       }
-      PixelBuffer view;
-      view.data = bands[i].data.get();
-      view.type = spec.type;
-      view.channels = spec.channels;
-      view.row_stride = std::ptrdiff_t(spec.width) * spec.channels;
-      view.y_origin = y0;
+      PixelBuffer view = bands[i].frame.View();
+      view.y_origin = y0;  // the band holds frame rows [y0, y1)
       const auto t = Clock::now();
       stats.counts += RenderRows(plan, kernel, view, y0, y1, progress, profile);
       stats.render_s += Since(t);
