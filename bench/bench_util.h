@@ -37,9 +37,11 @@ inline Scene RandomUnitBox(std::size_t n, std::uint32_t seed = 1) {
 }
 
 inline FramePlan Plan(const Scene& s, int w, int h, ShadeMode mode = ShadeMode::kLit,
-                      int threads = 1) {
+                      int threads = 1, Formula formula = Formula::kPixel,
+                      bool refine_rsqrt = true) {
   PlanOptions o;
   o.width = w, o.height = h, o.mode = mode, o.threads = threads;
+  o.formula = formula, o.refine_rsqrt = refine_rsqrt;
   return BuildFramePlan(s, o);
 }
 

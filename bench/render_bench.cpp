@@ -45,6 +45,20 @@ void BM_Frame(benchmark::State& state, const std::string& path, const FrameCase&
   state.SetLabel(kernel.name);
 }
 
+// The SIMD formulas (ell::Formula) on the best target, 2 threads: what accuracy costs.
+void BM_Formula(benchmark::State& state, Formula formula, bool refine, const FrameCase& c) {
+  const KernelChoice kernel = SelectKernel("auto");
+  const FramePlan plan = Plan(SceneFor(c.random1000), c.size, c.size, c.mode, 2, formula, refine);
+  Framebuffer& frame = TouchedFrame(c.size, c.size);
+  tbb::task_arena arena(2);
+  for (auto _ : state) {
+    arena.execute([&] { RenderFrame(plan, kernel.kernel, frame.View(), nullptr); });
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(state.iterations() * std::int64_t(c.size) * c.size);
+  state.SetLabel(kernel.name);
+}
+
 // The memory-write floor: the same bytes into the same already-touched buffer, in row bands
 // over the same threads (DESIGN.md "Performance model").
 void BM_WriteFloor(benchmark::State& state, int size, int threads) {
@@ -104,6 +118,19 @@ int main(int argc, char** argv) {
         b->UseRealTime()->Unit(benchmark::kMillisecond);
         if (c.size >= 16384) b->Iterations(1);  // seconds per frame on the scalar paths
       }
+  const std::pair<const char*, std::pair<ell::Formula, bool>> formulas[] = {
+      {"pixel", {ell::Formula::kPixel, true}},
+      {"pixel-approx-rsqrt", {ell::Formula::kPixel, false}},
+      {"lagrange", {ell::Formula::kLagrange, true}},
+      {"textbook", {ell::Formula::kTextbook, true}}};
+  for (const FrameCase& c : {cases[1], cases[2], cases[3], cases[4]})
+    for (const auto& [label, formula] : formulas) {
+      const std::string name = std::string("BM_Formula/") + label + "/" + c.name + "/" +
+                               std::to_string(c.size) + "/threads:2";
+      auto* b = benchmark::RegisterBenchmark(name.c_str(), BM_Formula, formula.first,
+                                             formula.second, c);
+      b->UseRealTime()->Unit(benchmark::kMillisecond);
+    }
   for (int threads : {1, 2}) {
     const std::string name = "BM_WriteFloor/16384/threads:" + std::to_string(threads);
     benchmark::RegisterBenchmark(name.c_str(), BM_WriteFloor, 16384, threads)

@@ -14,6 +14,22 @@ namespace ell {
 enum class ShadeMode : std::uint8_t { kLit, kUnlit };
 enum class PixelType : std::uint8_t { kU8, kF32 };
 
+// How the SIMD kernels solve the ray-ellipsoid quadratic (the error-vs-run-time report,
+// tools/error_vs_time, measures each; docs/accuracy.md says what they cost and where they
+// fail). kPixel is the default: it is the fastest and the only one whose float decisions
+// do not degrade with |o'| (small, far or flat ellipsoids).
+enum class Formula : std::uint8_t {
+  kPixel,     // discriminant as a quadratic polynomial in pixel offsets from a per-ellipsoid
+              // expansion point, coefficients formed in double by the plan; stable roots;
+              // normal from the ray's offset, no o' + t d' cancellation
+  kLagrange,  // |d'|^2 - |d' x o'|^2 from the float direction; stable roots (Ray Tracing
+              // Gems ch. 7); normal o' + t d'
+  kTextbook,  // b^2 - a c from the float direction; roots (-b -+ sqrt(disc)) / a
+};
+inline const char* FormulaName(Formula f) {
+  return f == Formula::kPixel ? "pixel" : f == Formula::kLagrange ? "lagrange" : "textbook";
+}
+
 // Per-ellipsoid material as shading reads it.
 struct ShadeRecord {
   glm::dvec3 ambient, diffuse, specular;
@@ -51,6 +67,39 @@ struct alignas(64) ShadeF {
 static_assert(sizeof(ShadeF) == 16 * sizeof(float));
 enum ShadeField : int { kShadeOx = 0, kShadeIx = 3, kShadeAmbient = 6, kShadeDiffuse = 9,
                         kShadeSpecular = 12, kShadeN = 15 };
+// kPixel's records. With D(x, y) the direction of pixel (x, y), u = x - xe, v = y - ye the
+// offsets from the ellipsoid's expansion point (its centre's projection, clamped to the
+// frame, rounded to float; the screen centre when the centre is not in front of the eye),
+// d' = D / A and L = d' x o' (zero on the ray through the centre):
+//   disc(u, v) = |d'|^2 - |L|^2 = q0 + u qu + v qv + u^2 quu + u v quv + v^2 qvv,
+//   L(u, v) = le + u l1 + v l2.
+// Every coefficient is formed in double from the scene's values and rounded once, and each
+// term is of the size of the discriminant near the ellipsoid, so the float evaluation has a
+// relative error of a few ulps wherever the ellipsoid is, however small, far or flat.
+struct alignas(64) PixelQuadricF {
+  float xe, ye;
+  float q0, qu, qv, quu, quv, qvv;
+  float inv2[3];    // as QuadricF: a = sum D_k^2 inv2_k
+  float neg_io[3];  // -b = sum D_k neg_io_k
+  float c;
+  float pad;
+};
+static_assert(sizeof(PixelQuadricF) == 16 * sizeof(float));
+struct alignas(64) ShadeGeomF {
+  float ix, iy, iz;
+  float xe, ye;
+  float le[3], l1[3], l2[3];
+  float kappa;  // max_k |o'_k|: how much o' + t d' cancels (shading's choice of normal)
+  float pad;
+};
+static_assert(sizeof(ShadeGeomF) == 16 * sizeof(float));
+enum ShadeGeomField : int { kGeomIx = 0, kGeomXe = 3, kGeomYe = 4, kGeomLe = 5, kGeomL1 = 8,
+                            kGeomL2 = 11, kGeomKappa = 14 };
+// Below this kappa the normal o' + t d' loses at most kappa ulps (< 1e-5 relative, far
+// below 1 LSB), so kPixel shading takes that cheaper form for a packet with one winner.
+inline constexpr float kCheapNormalKappa = 128.0f;
+
+// Positions relative to the eye (a shifted origin: S - E = t D, no large coordinates).
 struct LightF {
   float position[3], diffuse[3], specular[3];
 };
@@ -91,7 +140,11 @@ struct FrameConstants {
   std::vector<LightRecord> lights;
 
   // The same in float for the SIMD kernels.
+  Formula formula = Formula::kPixel;
+  bool refine_rsqrt = true;  // false: shading's 1/sqrt without its Newton step (a variant)
   std::vector<QuadricF> quadric_f;
+  std::vector<PixelQuadricF> pixel_quadric_f;
+  std::vector<ShadeGeomF> shade_geom_f;
   std::vector<ShadeF> shade_f;
   std::vector<std::int32_t> unlit_rgb8;  // r | g << 8 | b << 16, from ShadeRecord::unlit8
   std::vector<LightF> lights_f;

@@ -1,6 +1,7 @@
-// Per-target helper: the visible root of one ellipsoid for a packet of rays (SPEC.md
-// "Visibility"), the SIMD twin of scalar::VisibleRoot. Included by trace_tile.cpp after
-// hwy/highway.h, once per target; the include guard flips with HWY_TARGET_TOGGLE.
+// Per-target helpers: the visible root of one ellipsoid for a packet of rays (SPEC.md
+// "Visibility"), the SIMD twins of scalar::VisibleRoot, in the three forms of
+// ell::Formula. Included by trace_tile.cpp after hwy/highway.h, once per target; the
+// include guard flips with HWY_TARGET_TOGGLE.
 #if defined(ELL_KERNELS_QUADRIC_INL_H_) == defined(HWY_TARGET_TOGGLE)
 #ifdef ELL_KERNELS_QUADRIC_INL_H_
 #undef ELL_KERNELS_QUADRIC_INL_H_
@@ -15,40 +16,65 @@ HWY_BEFORE_NAMESPACE();
 namespace ell::HWY_NAMESPACE {
 namespace hn = hwy::HWY_NAMESPACE;
 
-// The candidate root of one ellipsoid per lane: the smallest root t >= 1 of
-// |o' + t d'|^2 = 1 where one exists, and otherwise a value that fails t >= 1 (a root below
-// 1, or NaN where the discriminant is negative). The caller keeps lanes with t >= 1.
-// `dir_*` are the packet's directions D and `dir2_*` their squares; q holds the
-// ellipsoid's factored constants (QuadricF). Per lane: a, -b: 2 mul + 4 FMA; d' x o':
-// 3 mul + 3 FMA; disc: 1 mul + 2 FMA + 1 sub; then, unless every lane misses, sqrt, 1 add,
-// 2 div, min, max and one select.
+// a = |d'|^2 and -b = -d'.o' per lane from the packet's directions D and their squares,
+// with the ellipsoid's factored constants (QuadricF / PixelQuadricF): 2 mul + 4 FMA.
 template <class D, class V = hn::Vec<D>>
-HWY_INLINE V CandidateRoot(D d, V dir_x, V dir_y, V dir_z, V dir2_x, V dir2_y, V dir2_z,
-                           const QuadricF& q) {
+HWY_INLINE void QuadraticAB(D d, V dir_x, V dir_y, V dir_z, V dir2_x, V dir2_y, V dir2_z,
+                            const float* inv2, const float* neg_io, V& a, V& neg_b) {
+  a = hn::MulAdd(dir2_x, hn::Set(d, inv2[0]),
+                 hn::MulAdd(dir2_y, hn::Set(d, inv2[1]), hn::Mul(dir2_z, hn::Set(d, inv2[2]))));
+  neg_b = hn::MulAdd(dir_x, hn::Set(d, neg_io[0]),
+                     hn::MulAdd(dir_y, hn::Set(d, neg_io[1]), hn::Mul(dir_z, hn::Set(d, neg_io[2]))));
+}
+
+// The discriminant b^2 - a c from the float direction. kLagrange: |d'|^2 - |d' x o'|^2
+// (Ray Tracing Gems ch. 7), no cancellation of two huge terms when |o'| >> 1, but the
+// float direction's own rounding still moves the ray by ulp * |o'| radii. kTextbook:
+// b^2 - a c as written, which cancels as |o'|^2. 3 mul + 3 FMA + 1 mul + 2 FMA + 1 sub
+// (Lagrange) or 1 mul + 1 FMA (textbook).
+template <Formula kFormula, class D, class V = hn::Vec<D>>
+HWY_INLINE V DirectionDisc(D d, V dir_x, V dir_y, V dir_z, V a, V neg_b, const QuadricF& q) {
   auto k = [d](float value) { return hn::Set(d, value); };
-  const V a = hn::MulAdd(dir2_x, k(q.inv2[0]), hn::MulAdd(dir2_y, k(q.inv2[1]),
-                                                           hn::Mul(dir2_z, k(q.inv2[2]))));
-  const V neg_b = hn::MulAdd(dir_x, k(q.neg_io[0]), hn::MulAdd(dir_y, k(q.neg_io[1]),
-                                                               hn::Mul(dir_z, k(q.neg_io[2]))));
-  // Discriminant in Lagrange form (Ray Tracing Gems ch. 7): b^2 - a c = |d'|^2 - |d' x o'|^2,
-  // which does not cancel two huge terms when |o'| >> 1 (a small or far ellipsoid).
-  const V cx = hn::MulSub(dir_y, k(q.cross[0]), hn::Mul(dir_z, k(q.cross[1])));
-  const V cy = hn::MulSub(dir_z, k(q.cross[2]), hn::Mul(dir_x, k(q.cross[3])));
-  const V cz = hn::MulSub(dir_x, k(q.cross[4]), hn::Mul(dir_y, k(q.cross[5])));
-  const V disc = hn::Sub(a, hn::MulAdd(cx, cx, hn::MulAdd(cy, cy, hn::Mul(cz, cz))));
-  // No lane can hit (NaN-aware: a NaN discriminant is no hit): skip sqrt and division.
-  if (hn::AllFalse(d, hn::Ge(disc, hn::Zero(d)))) return hn::Zero(d);
-  // Stable roots: q = -(b + sign(b) sqrt(disc)) = -b + sign(-b) sqrt(disc); the roots are
-  // q / a and c / q. A negative discriminant makes sqrt, q and both roots NaN, which fails
-  // every comparison below and in the caller: a miss without a mask. q = 0 (b = disc = 0,
-  // eye on the surface) gives roots 0 and +-inf or NaN: never a closer hit either.
+  if constexpr (kFormula == Formula::kTextbook) {
+    return hn::MulSub(neg_b, neg_b, hn::Mul(a, k(q.c)));
+  } else {
+    const V cx = hn::MulSub(dir_y, k(q.cross[0]), hn::Mul(dir_z, k(q.cross[1])));
+    const V cy = hn::MulSub(dir_z, k(q.cross[2]), hn::Mul(dir_x, k(q.cross[3])));
+    const V cz = hn::MulSub(dir_x, k(q.cross[4]), hn::Mul(dir_y, k(q.cross[5])));
+    return hn::Sub(a, hn::MulAdd(cx, cx, hn::MulAdd(cy, cy, hn::Mul(cz, cz))));
+  }
+}
+
+// kPixel's discriminant for one row of the packet: u per lane, the row's terms folded
+// into s0 = q0 + v qv + v^2 qvv and s1 = qu + v quv by the caller: 2 FMA.
+template <class D, class V = hn::Vec<D>>
+HWY_INLINE V PixelDisc(D d, V u, float quu, float s1, float s0) {
+  return hn::MulAdd(u, hn::MulAdd(u, hn::Set(d, quu), hn::Set(d, s1)), hn::Set(d, s0));
+}
+
+// The candidate root per lane from a, -b and the discriminant: the smallest root t >= 1
+// where one exists, and otherwise a value that fails t >= 1 (a root below 1, or NaN where
+// the discriminant is negative: sqrt, q and both roots are NaN and fail every comparison
+// here and in the caller, a miss without a mask). The caller keeps lanes with t >= 1.
+// Stable roots (all formulas but kTextbook): q = -(b + sign(b) sqrt(disc)), roots q / a
+// and c / q; q = 0 (b = disc = 0, eye on the surface) gives 0 and +-inf or NaN, never a
+// closer hit. Textbook roots: (-b -+ sqrt(disc)) / a, which cancel when one root is near 0.
+// 1 sqrt, 1 add, 2 div, min, max, 1 select.
+template <Formula kFormula, class D, class V = hn::Vec<D>>
+HWY_INLINE V CandidateRoot(D d, V a, V neg_b, V disc, float c) {
   const V root = hn::Sqrt(disc);
-  const V qq = hn::Add(neg_b, hn::CopySign(root, neg_b));
-  const V r0 = hn::Div(qq, a);
-  const V r1 = hn::Div(k(q.c), qq);
-  const V t_near = hn::Min(r0, r1), t_far = hn::Max(r0, r1);
+  V t_near, t_far;
+  if constexpr (kFormula == Formula::kTextbook) {
+    t_near = hn::Div(hn::Sub(neg_b, root), a);
+    t_far = hn::Div(hn::Add(neg_b, root), a);
+  } else {
+    const V qq = hn::Add(neg_b, hn::CopySign(root, neg_b));
+    const V r0 = hn::Div(qq, a);
+    const V r1 = hn::Div(hn::Set(d, c), qq);
+    t_near = hn::Min(r0, r1), t_far = hn::Max(r0, r1);
+  }
   // On or beyond the window; when the window cuts the ellipsoid the far root is seen.
-  return hn::IfThenElse(hn::Ge(t_near, k(1.0f)), t_near, t_far);
+  return hn::IfThenElse(hn::Ge(t_near, hn::Set(d, 1.0f)), t_near, t_far);
 }
 
 }  // namespace ell::HWY_NAMESPACE

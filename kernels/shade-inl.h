@@ -48,18 +48,15 @@ HWY_INLINE V PowInteger(D d, V x, std::uint32_t n) {
 
 // 1 / sqrt(x) per lane: the approximate reciprocal square root refined by one Newton step,
 // r' = r (1.5 - 0.5 x r^2), which leaves a relative error near 1e-7 (float's own), inside
-// tests/tolerances.h's 1 LSB. x > 0. PERF: BM_Frame/*/canonical/16384
-template <class D, class V = hn::Vec<D>>
-HWY_INLINE V RsqrtRefined(D d, V x) {
+// tests/tolerances.h's 1 LSB. kRefine = false keeps the bare approximation (relative error
+// up to 2^-14 on AVX-512, 1.5 * 2^-12 on SSE/AVX2): a variant for the error-vs-time
+// report. x > 0. PERF: BM_Frame/*/canonical/16384
+template <bool kRefine, class D, class V = hn::Vec<D>>
+HWY_INLINE V Rsqrt(D d, V x) {
   const V r = hn::ApproximateReciprocalSqrt(x);
+  if constexpr (!kRefine) return r;
   const V half_x_r2 = hn::Mul(hn::Mul(hn::Set(d, 0.5f), x), hn::Mul(r, r));
   return hn::Mul(r, hn::Sub(hn::Set(d, 1.5f), half_x_r2));
-}
-
-// 1 / |v| per lane.
-template <class D, class V = hn::Vec<D>>
-HWY_INLINE V InvLength(D d, V x, V y, V z) {
-  return RsqrtRefined(d, hn::MulAdd(x, x, hn::MulAdd(y, y, hn::Mul(z, z))));
 }
 
 template <class D, class V = hn::Vec<D>>
@@ -67,13 +64,37 @@ HWY_INLINE V Dot(V ax, V ay, V az, V bx, V by, V bz) {
   return hn::MulAdd(ax, bx, hn::MulAdd(ay, by, hn::Mul(az, bz)));
 }
 
+// 1 / |v| per lane.
+template <bool kRefine, class D, class V = hn::Vec<D>>
+HWY_INLINE V InvLength(D d, V x, V y, V z) {
+  return Rsqrt<kRefine>(d, Dot<D>(x, y, z, x, y, z));
+}
+
+// Where a packet's lanes are: pixel column of each lane (exact small integers in float)
+// and the row, for kPixel's offsets from an ellipsoid's expansion point.
+template <class D, class V = hn::Vec<D>>
+struct PacketPixels {
+  V x;
+  float y;
+};
+
 // Lit colour of the lanes in `hit` (other lanes: garbage, masked by the caller). `index16`
 // is 16 * winning index, clamped to a valid ellipsoid for missing lanes. `uniform` >= 0:
-// every hit lane has that winner, so its record is broadcast instead of gathered and an
+// every hit lane has that winner, so its records are broadcast instead of gathered and an
 // integer exponent is raised by repeated squaring.
-template <class D, class V = hn::Vec<D>, class VI = hn::Vec<hn::RebindToSigned<D>>>
-HWY_INLINE void ShadeLit(D d, const FrameConstants& f, V dir_x, V dir_y, V dir_z, V t,
-                         VI index16, int uniform, V& red, V& green, V& blue) {
+//
+// The normal is the gradient (S - C) / A^2 = p' / A with p' = o' + t d' the hit in the
+// ellipsoid's unit space. kLagrange and kTextbook form p' so, which cancels when |o'_k| is
+// large (a flat or far ellipsoid: o'_k and t d'_k nearly opposite). kPixel splits p' into
+// the ray's offset from the centre and its depth: with L = d' x o' and a = |d'|^2,
+// p' a = L x d' + s d', s = -+sqrt(disc) (entering or leaving: the sign of t a + b), and
+// takes L from the pixel polynomial (ShadeGeomF), so no term is larger than the result;
+// a packet whose one winner has a small kappa (ShadeGeomF) keeps the cheaper o' + t d'.
+template <Formula kFormula, bool kRefine, class D, class V = hn::Vec<D>,
+          class VI = hn::Vec<hn::RebindToSigned<D>>>
+HWY_INLINE void ShadeLit(D d, const FrameConstants& f, const PacketPixels<D>& pixels, V dir_x,
+                         V dir_y, V dir_z, V t, VI index16, int uniform, V& red, V& green,
+                         V& blue) {
   const float* base = &f.shade_f[0].ox;
   const float* record = uniform >= 0 ? base + 16 * std::size_t(uniform) : nullptr;
   auto field = [&](int k) {
@@ -82,18 +103,37 @@ HWY_INLINE void ShadeLit(D d, const FrameConstants& f, V dir_x, V dir_y, V dir_z
   const float n_uniform = record ? record[kShadeN] : -1.0f;
   const bool integer_n = n_uniform >= 0 && n_uniform <= 65535.0f &&
                          n_uniform == float(std::uint32_t(n_uniform));
-  // Hit point and normal: (S - C) / A^2 = (o' + t d') / A, with d' = D / A.
-  const V eye_x = hn::Set(d, float(f.eye.x)), eye_y = hn::Set(d, float(f.eye.y)),
-          eye_z = hn::Set(d, float(f.eye.z));
-  const V sx = hn::MulAdd(t, dir_x, eye_x), sy = hn::MulAdd(t, dir_y, eye_y),
-          sz = hn::MulAdd(t, dir_z, eye_z);
-  const V ix = field(kShadeIx), iy = field(kShadeIx + 1), iz = field(kShadeIx + 2);
-  V nx = hn::Mul(hn::MulAdd(t, hn::Mul(dir_x, ix), field(kShadeOx)), ix);
-  V ny = hn::Mul(hn::MulAdd(t, hn::Mul(dir_y, iy), field(kShadeOx + 1)), iy);
-  V nz = hn::Mul(hn::MulAdd(t, hn::Mul(dir_z, iz), field(kShadeOx + 2)), iz);
-  const V inv_n = InvLength(d, nx, ny, nz);
+  V nx, ny, nz;
+  const float* gbase = &f.shade_geom_f[0].ix;
+  const float* grecord = uniform >= 0 ? gbase + 16 * std::size_t(uniform) : nullptr;
+  if (kFormula == Formula::kPixel && !(grecord && grecord[kGeomKappa] < kCheapNormalKappa)) {
+    auto geom = [&](int k) {
+      return grecord ? hn::Set(d, grecord[k]) : hn::GatherIndex(d, gbase + k, index16);
+    };
+    const V ix = geom(kGeomIx), iy = geom(kGeomIx + 1), iz = geom(kGeomIx + 2);
+    const V px = hn::Mul(dir_x, ix), py = hn::Mul(dir_y, iy), pz = hn::Mul(dir_z, iz);  // d'
+    const V u = hn::Sub(pixels.x, geom(kGeomXe));
+    const V v = hn::Sub(hn::Set(d, pixels.y), geom(kGeomYe));
+    auto offset = [&](int k) {
+      return hn::MulAdd(u, geom(kGeomL1 + k), hn::MulAdd(v, geom(kGeomL2 + k), geom(kGeomLe + k)));
+    };
+    const V lx = offset(0), ly = offset(1), lz = offset(2);  // L = d' x o'
+    const V a = Dot<D>(px, py, pz, px, py, pz);
+    const V disc = hn::ZeroIfNegative(hn::Sub(a, Dot<D>(lx, ly, lz, lx, ly, lz)));
+    const V b = Dot<D>(px, py, pz, field(kShadeOx), field(kShadeOx + 1), field(kShadeOx + 2));
+    const V s = hn::CopySign(hn::Sqrt(disc), hn::MulAdd(t, a, b));
+    nx = hn::Mul(hn::MulAdd(s, px, hn::MulSub(ly, pz, hn::Mul(lz, py))), ix);
+    ny = hn::Mul(hn::MulAdd(s, py, hn::MulSub(lz, px, hn::Mul(lx, pz))), iy);
+    nz = hn::Mul(hn::MulAdd(s, pz, hn::MulSub(lx, py, hn::Mul(ly, px))), iz);
+  } else {
+    const V ix = field(kShadeIx), iy = field(kShadeIx + 1), iz = field(kShadeIx + 2);
+    nx = hn::Mul(hn::MulAdd(t, hn::Mul(dir_x, ix), field(kShadeOx)), ix);
+    ny = hn::Mul(hn::MulAdd(t, hn::Mul(dir_y, iy), field(kShadeOx + 1)), iy);
+    nz = hn::Mul(hn::MulAdd(t, hn::Mul(dir_z, iz), field(kShadeOx + 2)), iz);
+  }
+  const V inv_n = InvLength<kRefine>(d, nx, ny, nz);
   // V = normalize(E - S) = normalize(-D).
-  const V inv_d = hn::Neg(InvLength(d, dir_x, dir_y, dir_z));
+  const V inv_d = hn::Neg(InvLength<kRefine>(d, dir_x, dir_y, dir_z));
   const V vx = hn::Mul(dir_x, inv_d), vy = hn::Mul(dir_y, inv_d), vz = hn::Mul(dir_z, inv_d);
   // Normalise N and flip it toward the viewer (the inside surface of a cut ellipsoid).
   const V n_dot_v_sign = Dot<D>(nx, ny, nz, vx, vy, vz);
@@ -108,17 +148,18 @@ HWY_INLINE void ShadeLit(D d, const FrameConstants& f, V dir_x, V dir_y, V dir_z
           ks_b = field(kShadeSpecular + 2);
   const V exponent = field(kShadeN);
   for (const LightF& light : f.lights_f) {
-    V lx = hn::Sub(hn::Set(d, light.position[0]), sx);
-    V ly = hn::Sub(hn::Set(d, light.position[1]), sy);
-    V lz = hn::Sub(hn::Set(d, light.position[2]), sz);
-    const V inv_l = InvLength(d, lx, ly, lz);
+    // Light position relative to the eye minus S - E = t D.
+    V lx = hn::NegMulAdd(t, dir_x, hn::Set(d, light.position[0]));
+    V ly = hn::NegMulAdd(t, dir_y, hn::Set(d, light.position[1]));
+    V lz = hn::NegMulAdd(t, dir_z, hn::Set(d, light.position[2]));
+    const V inv_l = InvLength<kRefine>(d, lx, ly, lz);
     lx = hn::Mul(lx, inv_l), ly = hn::Mul(ly, inv_l), lz = hn::Mul(lz, inv_l);
     const V n_dot_l = hn::ZeroIfNegative(Dot<D>(nx, ny, nz, lx, ly, lz));
     // H = normalize(L + V); SPEC: L + V = 0 gives no specular term.
     const V hx = hn::Add(lx, vx), hy = hn::Add(ly, vy), hz = hn::Add(lz, vz);
     const V h_len2 = Dot<D>(hx, hy, hz, hx, hy, hz);
     const auto h_nonzero = hn::Gt(h_len2, hn::Zero(d));
-    const V inv_h = RsqrtRefined(d, hn::IfThenElse(h_nonzero, h_len2, hn::Set(d, 1.0f)));
+    const V inv_h = Rsqrt<kRefine>(d, hn::IfThenElse(h_nonzero, h_len2, hn::Set(d, 1.0f)));
     const V n_dot_h = hn::ZeroIfNegative(hn::Mul(Dot<D>(nx, ny, nz, hx, hy, hz), inv_h));
     const V specular = hn::IfThenElseZero(
         h_nonzero, integer_n ? PowInteger(d, n_dot_h, std::uint32_t(n_uniform))

@@ -31,10 +31,11 @@ inline void ClearPixels(const PixelBuffer& out, std::ptrdiff_t offset, std::size
 
 // Shades and stores one packet of `count` pixels starting at (x, y), given its closest hits.
 // Returns how many of its pixels hit.
-template <class D, class V = hn::Vec<D>, class VI = hn::Vec<hn::RebindToSigned<D>>>
+template <Formula kFormula, bool kRefine, class D, class V = hn::Vec<D>,
+          class VI = hn::Vec<hn::RebindToSigned<D>>>
 HWY_INLINE std::size_t FinishPacket(D d, const FrameConstants& f, const TileJob& job, int x,
-                                    int y, std::size_t count, V dir_x, V dir_y, V dir_z,
-                                    V t_best, VI id_best) {
+                                    int y, V lane_x, std::size_t count, V dir_x, V dir_y,
+                                    V dir_z, V t_best, VI id_best) {
   const hn::RebindToSigned<D> di;
   const hn::Rebind<std::uint8_t, D> d8;
   const PixelBuffer& out = job.out;
@@ -68,8 +69,9 @@ HWY_INLINE std::size_t FinishPacket(D d, const FrameConstants& f, const TileJob&
   const bool uniform = hn::AllTrue(
       d, hn::Or(hn::Not(hit), hn::RebindMask(d, hn::Eq(id_best, hn::Set(di, first)))));
   if (f.mode == ShadeMode::kLit) {
-    ShadeLit(d, f, dir_x, dir_y, dir_z, t_best, hn::ShiftLeft<4>(index), uniform ? first : -1,
-             red, green, blue);
+    ShadeLit<kFormula, kRefine>(d, f, PacketPixels<D>{lane_x, float(y)}, dir_x, dir_y, dir_z,
+                                t_best, hn::ShiftLeft<4>(index), uniform ? first : -1, red,
+                                green, blue);
     red = hn::IfThenElseZero(hit, red);
     green = hn::IfThenElseZero(hit, green);
     blue = hn::IfThenElseZero(hit, blue);
@@ -112,7 +114,8 @@ HWY_INLINE std::size_t FinishPacket(D d, const FrameConstants& f, const TileJob&
 // Per packet pair: closest visible hit over the candidates whose rectangle overlaps it,
 // stopping once every lane's hit is nearer than the next candidate can be; then shading
 // of the lanes that hit and interleaved stores.
-TileCounts TraceTileImpl(const FrameConstants& f, const TileJob& job) {
+template <Formula kFormula, bool kRefine>
+TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
   const hn::ScalableTag<float> d;
   using V = hn::Vec<decltype(d)>;
   const hn::RebindToSigned<decltype(d)> di;
@@ -123,6 +126,7 @@ TileCounts TraceTileImpl(const FrameConstants& f, const TileJob& job) {
   const V step_x = hn::Set(d, float(f.dir_dx.x)), step_y = hn::Set(d, float(f.dir_dx.y)),
           step_z = hn::Set(d, float(f.dir_dx.z));
   const QuadricF* quadrics = f.quadric_f.data();
+  const PixelQuadricF* pixel_quadrics = f.pixel_quadric_f.data();
   const CandidateBounds* bounds = f.bounds.data();
   const V one = hn::Set(d, 1.0f);
   TileCounts counts;
@@ -166,6 +170,8 @@ TileCounts TraceTileImpl(const FrameConstants& f, const TileJob& job) {
       const V bz = hn::MulAdd(lane_index, step_z, hn::Set(d, float(first_b.z)));
       const V ax2 = hn::Mul(ax, ax), ay2 = hn::Mul(ay, ay), az2 = hn::Mul(az, az);
       const V bx2 = hn::Mul(bx, bx), by2 = hn::Mul(by, by), bz2 = hn::Mul(bz, bz);
+      const V lane_x = hn::Add(lane_index, hn::Set(d, float(x)));  // exact: x < 2^24
+      const float row_a = float(y), row_b = float(y_last);
 
       // Closest hit over the candidates, in ascending t_min order.
       V t_a = inf, t_b = inf;
@@ -182,10 +188,36 @@ TileCounts TraceTileImpl(const FrameConstants& f, const TileJob& job) {
         if (b.t_min > 1.0f && hn::AllTrue(d, hn::Lt(hn::Max(t_a, t_b), hn::Set(d, b.t_min))))
           break;
         ++tested;
-        const QuadricF& q = quadrics[id];
         const VI vid = hn::Set(di, int(id));
-        const V ta = CandidateRoot(d, ax, ay, az, ax2, ay2, az2, q);
-        const V tb = CandidateRoot(d, bx, by, bz, bx2, by2, bz2, q);
+        V ta, tb;
+        if constexpr (kFormula == Formula::kPixel) {
+          // Discriminant from the pixel polynomial: 1 sub + 2 x 2 FMA for the pair; a
+          // pair whose every lane misses costs no more (the common case in a tile list).
+          const PixelQuadricF& p = pixel_quadrics[id];
+          const V u = hn::Sub(lane_x, hn::Set(d, p.xe));
+          const float va = row_a - p.ye, vb = row_b - p.ye;
+          const V disc_a = PixelDisc(d, u, p.quu, p.qu + va * p.quv, p.q0 + va * (p.qv + va * p.qvv));
+          const V disc_b = PixelDisc(d, u, p.quu, p.qu + vb * p.quv, p.q0 + vb * (p.qv + vb * p.qvv));
+          const V zero = hn::Zero(d);
+          if (hn::AllFalse(d, hn::Or(hn::Ge(disc_a, zero), hn::Ge(disc_b, zero)))) continue;
+          V a_a, nb_a, a_b, nb_b;
+          QuadraticAB(d, ax, ay, az, ax2, ay2, az2, p.inv2, p.neg_io, a_a, nb_a);
+          QuadraticAB(d, bx, by, bz, bx2, by2, bz2, p.inv2, p.neg_io, a_b, nb_b);
+          ta = CandidateRoot<kFormula>(d, a_a, nb_a, disc_a, p.c);
+          tb = CandidateRoot<kFormula>(d, a_b, nb_b, disc_b, p.c);
+        } else {
+          const QuadricF& q = quadrics[id];
+          V a_a, nb_a, a_b, nb_b;
+          QuadraticAB(d, ax, ay, az, ax2, ay2, az2, q.inv2, q.neg_io, a_a, nb_a);
+          QuadraticAB(d, bx, by, bz, bx2, by2, bz2, q.inv2, q.neg_io, a_b, nb_b);
+          const V disc_a = DirectionDisc<kFormula>(d, ax, ay, az, a_a, nb_a, q);
+          const V disc_b = DirectionDisc<kFormula>(d, bx, by, bz, a_b, nb_b, q);
+          // No lane can hit (NaN-aware): skip sqrt and division.
+          const V zero = hn::Zero(d);
+          if (hn::AllFalse(d, hn::Or(hn::Ge(disc_a, zero), hn::Ge(disc_b, zero)))) continue;
+          ta = CandidateRoot<kFormula>(d, a_a, nb_a, disc_a, q.c);
+          tb = CandidateRoot<kFormula>(d, a_b, nb_b, disc_b, q.c);
+        }
         // Visible (t >= 1) and closer; NaN lanes fail every comparison. Equal t goes to the
         // lower index: a candidate with a higher index than every one before it loses every
         // tie by keeping the strict comparison; only one that comes after a higher index
@@ -204,11 +236,28 @@ TileCounts TraceTileImpl(const FrameConstants& f, const TileJob& job) {
         id_b = hn::IfThenElse(hn::RebindMask(di, closer_b), vid, id_b);
       }
       counts.tests += tested * count * (two_rows ? 2 : 1);
-      counts.hits += FinishPacket(d, f, job, x, y, count, ax, ay, az, t_a, id_a);
-      if (two_rows) counts.hits += FinishPacket(d, f, job, x, y + 1, count, bx, by, bz, t_b, id_b);
+      counts.hits +=
+          FinishPacket<kFormula, kRefine>(d, f, job, x, y, lane_x, count, ax, ay, az, t_a, id_a);
+      if (two_rows)
+        counts.hits += FinishPacket<kFormula, kRefine>(d, f, job, x, y + 1, lane_x, count, bx,
+                                                       by, bz, t_b, id_b);
     }
   }
   return counts;
+}
+
+// One instantiation per formula and shading variant, picked once per tile.
+TileCounts TraceTileImpl(const FrameConstants& f, const TileJob& job) {
+  switch (f.formula) {
+    case Formula::kLagrange:
+      return TraceTileT<Formula::kLagrange, true>(f, job);
+    case Formula::kTextbook:
+      return TraceTileT<Formula::kTextbook, true>(f, job);
+    case Formula::kPixel:
+      break;
+  }
+  return f.refine_rsqrt ? TraceTileT<Formula::kPixel, true>(f, job)
+                        : TraceTileT<Formula::kPixel, false>(f, job);
 }
 
 }  // namespace ell::HWY_NAMESPACE

@@ -99,6 +99,14 @@ int Render(const Options& o) {
   } catch (const std::invalid_argument& e) {
     throw UsageError(e.what());
   }
+  if (o.approx_rsqrt && o.formula != Formula::kPixel)
+    throw UsageError("--approx-rsqrt goes with --formula pixel only");
+  // The scalar paths have one formula of their own (kernels/scalar.h); SIMD paths name theirs.
+  const bool simd_path = kernel.name.rfind("scalar", 0) != 0;
+  const std::string path_name =
+      simd_path ? kernel.name + ", formula " + FormulaName(o.formula) +
+                      (o.approx_rsqrt ? " with approximate rsqrt" : "")
+                : kernel.name;
 
   std::unique_ptr<tbb::global_control> limit;
   if (o.threads > 0)
@@ -114,6 +122,8 @@ int Render(const Options& o) {
   plan_options.tile_size = o.tile;
   plan_options.threads = threads;
   plan_options.cull = o.cull;
+  plan_options.formula = o.formula;
+  plan_options.refine_rsqrt = !o.approx_rsqrt;
   const FramePlan plan = BuildFramePlan(scene, plan_options);
   const double plan_s = Seconds(t_plan);
 
@@ -149,7 +159,7 @@ int Render(const Options& o) {
                  "threads, %zu tiles of %d px, bands of %d rows), encode %.2f ms, render "
                  "waited %.2f ms for the writer, frame %.2f ms end to end\n",
                  load_s * 1e3, plan_s * 1e3, streamed.render_s * 1e3,
-                 pixels * 1e-6 / streamed.render_s, kernel.name.c_str(), threads,
+                 pixels * 1e-6 / streamed.render_s, path_name.c_str(), threads,
                  plan.tiles.size(), plan.tile_size, band_rows, streamed.encode_s * 1e3,
                  streamed.wait_s * 1e3, frame_s * 1e3);
     std::fprintf(stderr,
@@ -272,6 +282,18 @@ int Main(int argc, char** argv) {
   for (const std::string& n : CompiledTargetNames()) simd_help += " " + n;
   simd_help += " (avx512 = avx3). `ellipsoids info` lists what this CPU supports";
   render->add_option("--simd", o.simd, simd_help);
+  const std::map<std::string, Formula> formulas{{"pixel", Formula::kPixel},
+                                                {"lagrange", Formula::kLagrange},
+                                                {"textbook", Formula::kTextbook}};
+  render->add_option("--formula", o.formula,
+                     "How the SIMD kernels solve the quadratic: pixel (default: the "
+                     "discriminant as a polynomial in pixel offsets, exact to a few ulps for "
+                     "any size, distance or flatness), lagrange (|d'|^2 - |d' x o'|^2 from the "
+                     "float ray) or textbook (b^2 - ac); docs/accuracy.md compares them")
+      ->transform(CLI::CheckedTransformer(formulas, CLI::ignore_case));
+  render->add_flag("--approx-rsqrt", o.approx_rsqrt,
+                   "Shade with the bare approximate 1/sqrt (no Newton step): faster, up to "
+                   "a few LSB off (pixel formula only)");
   render->add_flag("!--no-cull", o.cull,
                    "Test every ellipsoid against every pixel (no screen bounds, tile lists or "
                    "early exit), for comparison");

@@ -134,7 +134,55 @@ void BinIntoTiles(const Scene& scene, FramePlan& plan) {
   });
 }
 
+// kPixel's records for ellipsoid i (kernels/frame_constants.h PixelQuadricF, ShadeGeomF),
+// in double from the scene's values. With d'(u, v) = de + u h + v k (de the expansion
+// point's d', h = dx / A, k = dy / A) and L = d' x o' = le + u (h x o') + v (k x o'),
+// disc = |d'|^2 - |L|^2 expands into the polynomial's six coefficients.
+void PixelRecords(const FrameConstants& f, const ViewBasis& view, const glm::dvec3& centre,
+                  std::size_t i, PixelQuadricF& pq, ShadeGeomF& geom) {
+  const glm::dvec2 e = ExpansionPoint(f, view, centre);
+  const float xe = float(e.x), ye = float(e.y);
+  const glm::dvec3 inv(f.ix[i], f.iy[i], f.iz[i]), o(f.ox[i], f.oy[i], f.oz[i]);
+  const glm::dvec3 de = (f.dir00 + double(xe) * f.dir_dx + double(ye) * f.dir_dy) * inv;
+  const glm::dvec3 h = f.dir_dx * inv, k = f.dir_dy * inv;
+  const glm::dvec3 le = glm::cross(de, o), l1 = glm::cross(h, o), l2 = glm::cross(k, o);
+  using glm::dot;
+  pq.xe = xe, pq.ye = ye;
+  pq.q0 = float(dot(de, de) - dot(le, le));
+  pq.qu = float(2.0 * (dot(de, h) - dot(le, l1)));
+  pq.qv = float(2.0 * (dot(de, k) - dot(le, l2)));
+  pq.quu = float(dot(h, h) - dot(l1, l1));
+  pq.quv = float(2.0 * (dot(h, k) - dot(l1, l2)));
+  pq.qvv = float(dot(k, k) - dot(l2, l2));
+  for (int a = 0; a < 3; ++a) {
+    pq.inv2[a] = float(inv[a] * inv[a]);
+    pq.neg_io[a] = float(-inv[a] * o[a]);
+    geom.le[a] = float(le[a]), geom.l1[a] = float(l1[a]), geom.l2[a] = float(l2[a]);
+  }
+  pq.c = float(f.c[i]);
+  pq.pad = 0.0f;
+  geom.ix = float(inv.x), geom.iy = float(inv.y), geom.iz = float(inv.z);
+  geom.xe = xe, geom.ye = ye;
+  geom.kappa = float(std::max({std::abs(o.x), std::abs(o.y), std::abs(o.z)}));
+  geom.pad = 0.0f;
+}
+
 }  // namespace
+
+glm::dvec2 ExpansionPoint(const FrameConstants& f, const ViewBasis& view,
+                          const glm::dvec3& centre) {
+  const glm::dvec2 middle(0.5 * (f.width - 1), 0.5 * (f.height - 1));
+  const glm::dvec3 to_centre = centre - f.eye;
+  const double depth = glm::dot(to_centre, view.look);
+  const double window_distance = glm::dot(f.dir00, view.look);  // every D has this depth
+  if (!(depth > 1e-9 * glm::length(to_centre))) return middle;
+  // The direction through the centre, scaled onto the window: D = dir00 + x dx + y dy.
+  const glm::dvec3 off = to_centre * (window_distance / depth) - f.dir00;
+  const double x = glm::dot(off, f.dir_dx) / glm::dot(f.dir_dx, f.dir_dx);
+  const double y = glm::dot(off, f.dir_dy) / glm::dot(f.dir_dy, f.dir_dy);
+  if (!std::isfinite(x) || !std::isfinite(y)) return middle;
+  return {std::clamp(x, 0.0, double(f.width - 1)), std::clamp(y, 0.0, double(f.height - 1))};
+}
 
 FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   FramePlan plan;
@@ -142,6 +190,8 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   f.width = options.width;
   f.height = options.height;
   f.mode = options.mode;
+  f.formula = options.formula;
+  f.refine_rsqrt = options.refine_rsqrt;
 
   // Pixel -> ray: D(i, j) = P(i, j) - E is affine in (i, j).
   const Camera& cam = scene.camera;
@@ -170,7 +220,8 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   glm::dvec3 ambient_light(0.0);
   for (const PointLight& l : scene.lights) {
     f.lights.push_back({l.position, l.ambient, l.diffuse, l.specular});
-    f.lights_f.push_back({{float(l.position.x), float(l.position.y), float(l.position.z)},
+    const glm::dvec3 rel = l.position - cam.eye;  // kernels shade relative to the eye
+    f.lights_f.push_back({{float(rel.x), float(rel.y), float(rel.z)},
                           {float(l.diffuse.x), float(l.diffuse.y), float(l.diffuse.z)},
                           {float(l.specular.x), float(l.specular.y), float(l.specular.z)}});
     ambient_light += l.ambient;
@@ -180,7 +231,10 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   f.quadric_f.resize(n);
   f.shade_f.resize(n);
   f.unlit_rgb8.resize(n);
+  f.pixel_quadric_f.resize(n);
+  f.shade_geom_f.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
+    PixelRecords(f, plan.view, e.Centre(i), i, f.pixel_quadric_f[i], f.shade_geom_f[i]);
     const ShadeRecord& m = f.material[i];
     const double ox = f.ox[i], oy = f.oy[i], oz = f.oz[i];
     const double ix = f.ix[i], iy = f.iy[i], iz = f.iz[i];

@@ -5,6 +5,8 @@
 #include <cstdint>
 #include <vector>
 
+#include <glm/vec2.hpp>
+
 #include "kernels/frame_constants.h"
 #include "src/plan/screen_bounds.h"
 #include "src/scene/scene.h"
@@ -21,6 +23,8 @@ struct PlanOptions {
   int tile_size = 0;  // 0: chosen from the frame size and thread count (see ChooseTileSize)
   int threads = 1;    // only used to choose the tile size
   bool cull = true;   // false: every ellipsoid is a candidate of every tile (brute force)
+  Formula formula = Formula::kPixel;  // the SIMD kernels' quadratic (kernels/frame_constants.h)
+  bool refine_rsqrt = true;
 };
 
 struct Tile {
@@ -75,6 +79,12 @@ int ChooseTileSize(int width, int height, int threads);
 std::vector<Tile> MakeTiles(int width, int height, int tile_size);
 
 FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options);
+
+// kPixel's expansion point for an ellipsoid centred at `centre`: the pixel coordinates
+// (column, row; pixel centres at integers) of the centre's projection clamped to the frame,
+// or the frame's middle when the centre is not in front of the eye.
+glm::dvec2 ExpansionPoint(const FrameConstants& f, const ViewBasis& view,
+                          const glm::dvec3& centre);
 
 // Scene facts the `info` command reports.
 bool ContainsEye(const Scene& scene, std::size_t i);
