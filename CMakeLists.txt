@@ -96,6 +96,7 @@ endif()
 if(ELL_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+  add_subdirectory(tools)  # error_vs_time shares the tests' oracle
 endif()
 if(ELL_BUILD_BENCH)
   add_subdirectory(bench)

@@ -90,11 +90,12 @@ struct alignas(64) ShadeGeomF {
   float xe, ye;
   float le[3], l1[3], l2[3];
   float kappa;  // max_k |o'_k|: how much o' + t d' cancels (shading's choice of normal)
-  float pad;
+  float far_root;  // 1: part of it lies before the window, so a hit may be the far root
+                   // (SPEC "Visibility"); 0: every hit is the near root
 };
 static_assert(sizeof(ShadeGeomF) == 16 * sizeof(float));
 enum ShadeGeomField : int { kGeomIx = 0, kGeomXe = 3, kGeomYe = 4, kGeomLe = 5, kGeomL1 = 8,
-                            kGeomL2 = 11, kGeomKappa = 14 };
+                            kGeomL2 = 11, kGeomKappa = 14, kGeomFarRoot = 15 };
 // Below this kappa the normal o' + t d' loses at most kappa ulps (< 1e-5 relative, far
 // below 1 LSB), so kPixel shading takes that cheaper form for a packet with one winner.
 inline constexpr float kCheapNormalKappa = 128.0f;

@@ -87,9 +87,10 @@ struct PacketPixels {
 // ellipsoid's unit space. kLagrange and kTextbook form p' so, which cancels when |o'_k| is
 // large (a flat or far ellipsoid: o'_k and t d'_k nearly opposite). kPixel splits p' into
 // the ray's offset from the centre and its depth: with L = d' x o' and a = |d'|^2,
-// p' a = L x d' + s d', s = -+sqrt(disc) (entering or leaving: the sign of t a + b), and
+// p' a = L x d' + s d', s = -+sqrt(disc) (entering or leaving: the near root unless the
+// window cuts the ellipsoid, then the sign of t a + b), and
 // takes L from the pixel polynomial (ShadeGeomF), so no term is larger than the result;
-// a packet whose one winner has a small kappa (ShadeGeomF) keeps the cheaper o' + t d'.
+// a packet whose winners all have a small kappa (ShadeGeomF) keeps the cheaper o' + t d'.
 template <Formula kFormula, bool kRefine, class D, class V = hn::Vec<D>,
           class VI = hn::Vec<hn::RebindToSigned<D>>>
 HWY_INLINE void ShadeLit(D d, const FrameConstants& f, const PacketPixels<D>& pixels, V dir_x,
@@ -106,10 +107,15 @@ HWY_INLINE void ShadeLit(D d, const FrameConstants& f, const PacketPixels<D>& pi
   V nx, ny, nz;
   const float* gbase = &f.shade_geom_f[0].ix;
   const float* grecord = uniform >= 0 ? gbase + 16 * std::size_t(uniform) : nullptr;
-  if (kFormula == Formula::kPixel && !(grecord && grecord[kGeomKappa] < kCheapNormalKappa)) {
-    auto geom = [&](int k) {
-      return grecord ? hn::Set(d, grecord[k]) : hn::GatherIndex(d, gbase + k, index16);
-    };
+  auto geom = [&](int k) {
+    return grecord ? hn::Set(d, grecord[k]) : hn::GatherIndex(d, gbase + k, index16);
+  };
+  // Every lane's winner well conditioned (one scalar test when there is one winner)?
+  const bool cheap_normal =
+      kFormula != Formula::kPixel ||
+      (grecord ? grecord[kGeomKappa] < kCheapNormalKappa
+               : hn::AllTrue(d, hn::Lt(geom(kGeomKappa), hn::Set(d, kCheapNormalKappa))));
+  if (!cheap_normal) {
     const V ix = geom(kGeomIx), iy = geom(kGeomIx + 1), iz = geom(kGeomIx + 2);
     const V px = hn::Mul(dir_x, ix), py = hn::Mul(dir_y, iy), pz = hn::Mul(dir_z, iz);  // d'
     const V u = hn::Sub(pixels.x, geom(kGeomXe));
@@ -121,7 +127,11 @@ HWY_INLINE void ShadeLit(D d, const FrameConstants& f, const PacketPixels<D>& pi
     const V a = Dot<D>(px, py, pz, px, py, pz);
     const V disc = hn::ZeroIfNegative(hn::Sub(a, Dot<D>(lx, ly, lz, lx, ly, lz)));
     const V b = Dot<D>(px, py, pz, field(kShadeOx), field(kShadeOx + 1), field(kShadeOx + 2));
-    const V s = hn::CopySign(hn::Sqrt(disc), hn::MulAdd(t, a, b));
+    // t a + b = -+sqrt(disc) says which root t is, but t's rounding swamps it when the roots
+    // are close (a small, far ellipsoid): only an ellipsoid the window may cut asks.
+    const V root = hn::Sqrt(disc);
+    const V s = hn::IfThenElse(hn::Gt(geom(kGeomFarRoot), hn::Zero(d)),
+                               hn::CopySign(root, hn::MulAdd(t, a, b)), hn::Neg(root));
     nx = hn::Mul(hn::MulAdd(s, px, hn::MulSub(ly, pz, hn::Mul(lz, py))), ix);
     ny = hn::Mul(hn::MulAdd(s, py, hn::MulSub(lz, px, hn::Mul(lx, pz))), iy);
     nz = hn::Mul(hn::MulAdd(s, pz, hn::MulSub(lx, py, hn::Mul(ly, px))), iz);

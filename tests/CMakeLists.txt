@@ -12,7 +12,8 @@ add_executable(ell_tests
   screen_bounds_test.cpp
   tile_profile_test.cpp
   stream_frame_test.cpp
-  fast_reader_test.cpp)
+  fast_reader_test.cpp
+  accuracy_test.cpp)
 target_link_libraries(ell_tests PRIVATE ell_core hwy::hwy_test GTest::gtest_main)
 target_compile_definitions(ell_tests PRIVATE
   ELL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -1,8 +1,10 @@
-// An independent rendering of SPEC.md for tests: long double, the textbook formulas exactly
-// as SPEC writes them (window point from the camera basis, b^2 - 4ac, S - C for the normal),
-// sharing no code with kernels/. It also says how close each ray is to a decision
-// (tangency, t = 1, a depth tie), so tests can tell a real disagreement from a ray that sits
-// within the stated precision of one.
+// An independent rendering of SPEC.md for tests and tools/error_vs_time: long double, the
+// formulas as SPEC writes them (window point from the camera basis, roots (-b +- sqrt)/2a,
+// S - C for the normal), sharing no code with kernels/. The discriminant is taken in
+// Lagrange form, b^2 - 4ac = 4 (|d'|^2 - |d' x o'|^2), so that even
+// at |o'| = 1e7 (a 1e-6 ellipsoid 10 units away) long double keeps 12 digits of it. It also
+// says how close each ray is to a decision (tangency, t = 1, a depth tie), so tests can tell
+// a real disagreement from a ray that sits within the stated precision of one.
 #pragma once
 
 #include <cmath>
@@ -35,7 +37,9 @@ struct Sample {
   Real t = std::numeric_limits<Real>::infinity();
   V3 colour{0, 0, 0};  // lit, clamped
   // Distance to a decision, relative to the quantities involved (0 = exactly on it):
-  Real tangency = std::numeric_limits<Real>::infinity();  // min over ellipsoids of |disc|/b^2-scale
+  // min over ellipsoids of |1 - r^2|, r the ray's closest distance to the centre in the
+  // ellipsoid's unit space: how far (relative to the ellipsoid's size) it is from grazing.
+  Real tangency = std::numeric_limits<Real>::infinity();
   Real window = std::numeric_limits<Real>::infinity();    // min |t - 1| over all roots
   Real tie = std::numeric_limits<Real>::infinity();       // |t_best - t_second| / t_best
 };
@@ -74,9 +78,10 @@ inline Sample Trace(const Scene& s, int width, int height, int i, int j) {
   for (std::size_t k = 0; k < el.size(); ++k) {
     const V3 cen = FromGlm(el.Centre(k)), axes = FromGlm(el.Axes(k));
     const V3 da = d / axes, oa = (e - cen) / axes;
-    const Real a = Dot(da, da), b = 2 * Dot(da, oa), c = Dot(oa, oa) - 1;
-    const Real disc = b * b - 4 * a * c;
-    out.tangency = std::fmin(out.tangency, std::fabs(disc) / (b * b + std::fabs(4 * a * c) + 1e-300L));
+    const Real a = Dot(da, da), b = 2 * Dot(da, oa);
+    const V3 cross = Cross(da, oa);
+    const Real disc = 4 * (a - Dot(cross, cross));  // = b^2 - 4ac, c = |o'|^2 - 1
+    out.tangency = std::fmin(out.tangency, std::fabs(disc) / (4 * a));
     if (disc < 0) continue;
     const Real r0 = (-b - std::sqrt(disc)) / (2 * a), r1 = (-b + std::sqrt(disc)) / (2 * a);
     out.window = std::fmin(out.window, std::fmin(std::fabs(r0 - 1), std::fabs(r1 - 1)));

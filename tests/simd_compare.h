@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "tests/accuracy.h"
 #include "tests/oracle.h"
 #include "tests/test_util.h"
 #include "tests/tolerances.h"
@@ -34,28 +35,8 @@ struct PixelClasses {
   }
 };
 
-struct FrameResult {
-  std::vector<std::uint8_t> pixels;
-  std::vector<std::int32_t> ids;
-};
-
-inline FrameResult RenderWithIds(const FramePlan& plan, TileKernel kernel, bool alpha) {
-  const int w = plan.frame.width, h = plan.frame.height;
-  FrameResult r;
-  Framebuffer frame(OutputSpec{w, h, alpha ? 4 : 3, PixelType::kU8});
-  r.ids.assign(std::size_t(w) * h, -2);
-  AuxBuffer aux;
-  aux.id = r.ids.data();
-  aux.row_stride = w;
-  for (std::size_t k = 0; k < plan.tiles.size(); ++k) {
-    TileJob job = MakeTileJob(plan, k, frame.View(), 0, h);
-    job.aux = aux;
-    kernel(plan.frame, job);
-  }
-  const auto* p = static_cast<const std::uint8_t*>(frame.data());
-  r.pixels.assign(p, p + frame.bytes());
-  return r;
-}
+using accuracy::FrameResult;
+using accuracy::RenderWithIds;
 
 inline PixelClasses CompareSimdWithScalar(const Scene& scene, const RenderSettings& rs) {
   PlanOptions po;

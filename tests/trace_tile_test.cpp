@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cstring>
+#include <filesystem>
 
 #include "src/scene/random_scene.h"
 #include "tests/simd_compare.h"
@@ -212,6 +213,35 @@ void TestCulledEqualsBruteForce() {
   }
 }
 
+// Issue 6: the default formula on every stiff scene (scenes/stiff) against the long-double
+// oracle: no hit flip outside the stated precision (near-tangent, near-tie or near-window,
+// tests/tolerances.h) and at most 1 LSB wherever the winner agrees.
+void TestStiffScenes() {
+  ELL_EXPECT_THIS_TARGET();
+  int scenes = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(test::SourceDir() + "/scenes/stiff")) {
+    if (entry.path().extension() != ".json") continue;
+    ++scenes;
+    const Scene scene = LoadScene(entry.path().string());
+    const accuracy::OracleFrame& oracle = accuracy::CachedOracle(entry.path().string(), scene);
+    PlanOptions po;
+    po.width = oracle.width, po.height = oracle.height;
+    const FramePlan plan = BuildFramePlan(scene, po);
+    const accuracy::ErrorStats e =
+        accuracy::CompareWithOracle(accuracy::RenderWithIds(plan, &TraceTileSimd, false), oracle, 3);
+    std::printf("  [%s] %s: %lld hit px, flips %lld near-tangent / %lld tie or window / %lld "
+                "other, max %d LSB, max rel t error %.2g\n",
+                hwy::TargetName(HWY_TARGET), entry.path().filename().c_str(), (long long)e.hits,
+                (long long)e.flips_near_tangent, (long long)e.flips_near_tie_or_window,
+                (long long)e.flips_other, e.max_lsb, e.max_rel_t);
+    EXPECT_EQ(e.flips_other, 0) << entry.path() << " pixel " << e.worst_x << "," << e.worst_y;
+    EXPECT_LE(e.max_lsb, tolerance::kMaxLsb) << entry.path() << " pixel " << e.worst_x << ","
+                                             << e.worst_y;
+    EXPECT_GT(e.hits, 0) << entry.path();
+  }
+  EXPECT_GE(scenes, 11);
+}
+
 }  // namespace ell::HWY_NAMESPACE
 HWY_AFTER_NAMESPACE();
 
@@ -226,5 +256,6 @@ HWY_EXPORT_AND_TEST_P(TraceTileTest, TestEdgeCases);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestFloatOutputMatchesScalar);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestCulledEqualsBruteForce);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestNearlyCoincidentSurfaces);
+HWY_EXPORT_AND_TEST_P(TraceTileTest, TestStiffScenes);
 }  // namespace ell
 #endif

@@ -139,7 +139,7 @@ void BinIntoTiles(const Scene& scene, FramePlan& plan) {
 // point's d', h = dx / A, k = dy / A) and L = d' x o' = le + u (h x o') + v (k x o'),
 // disc = |d'|^2 - |L|^2 expands into the polynomial's six coefficients.
 void PixelRecords(const FrameConstants& f, const ViewBasis& view, const glm::dvec3& centre,
-                  std::size_t i, PixelQuadricF& pq, ShadeGeomF& geom) {
+                  const glm::dvec3& axes, std::size_t i, PixelQuadricF& pq, ShadeGeomF& geom) {
   const glm::dvec2 e = ExpansionPoint(f, view, centre);
   const float xe = float(e.x), ye = float(e.y);
   const glm::dvec3 inv(f.ix[i], f.iy[i], f.iz[i]), o(f.ox[i], f.oy[i], f.oz[i]);
@@ -164,7 +164,10 @@ void PixelRecords(const FrameConstants& f, const ViewBasis& view, const glm::dve
   geom.ix = float(inv.x), geom.iy = float(inv.y), geom.iz = float(inv.z);
   geom.xe = xe, geom.ye = ye;
   geom.kappa = float(std::max({std::abs(o.x), std::abs(o.y), std::abs(o.z)}));
-  geom.pad = 0.0f;
+  // Nearest depth along the look direction (support function of an axis-aligned ellipsoid)
+  // against the window's: wholly beyond the window, every visible hit is the near root.
+  const double nearest = glm::dot(centre - f.eye, view.look) - glm::length(view.look * axes);
+  geom.far_root = nearest > glm::dot(f.dir00, view.look) ? 0.0f : 1.0f;
 }
 
 }  // namespace
@@ -234,7 +237,8 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   f.pixel_quadric_f.resize(n);
   f.shade_geom_f.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
-    PixelRecords(f, plan.view, e.Centre(i), i, f.pixel_quadric_f[i], f.shade_geom_f[i]);
+    PixelRecords(f, plan.view, e.Centre(i), e.Axes(i), i, f.pixel_quadric_f[i],
+                 f.shade_geom_f[i]);
     const ShadeRecord& m = f.material[i];
     const double ox = f.ox[i], oy = f.oy[i], oz = f.oz[i];
     const double ix = f.ix[i], iy = f.iy[i], iz = f.iz[i];
