@@ -76,11 +76,13 @@ enum ShadeField : int { kShadeOx = 0, kShadeIx = 3, kShadeAmbient = 6, kShadeDif
 // Every coefficient is formed in double from the scene's values and rounded once, and each
 // term is of the size of the discriminant near the ellipsoid, so the float evaluation has a
 // relative error of a few ulps wherever the ellipsoid is, however small, far or flat.
+//   -b(u, v) = -d'.o' = nb0 + u nbu + v nbv (no cancellation between the direction's
+//   components, unlike sum D_k (-inv_k o'_k), and consistent with the discriminant).
 struct alignas(64) PixelQuadricF {
   float xe, ye;
   float q0, qu, qv, quu, quv, qvv;
-  float inv2[3];    // as QuadricF: a = sum D_k^2 inv2_k
-  float neg_io[3];  // -b = sum D_k neg_io_k
+  float inv2[3];  // as QuadricF: a = sum D_k^2 inv2_k (a sum of squares: no cancellation)
+  float nb0, nbu, nbv;
   float c;
   float pad;
 };

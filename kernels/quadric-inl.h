@@ -16,13 +16,19 @@ HWY_BEFORE_NAMESPACE();
 namespace ell::HWY_NAMESPACE {
 namespace hn = hwy::HWY_NAMESPACE;
 
+// a = |d'|^2 per lane from the packet's squared directions: 1 mul + 2 FMA.
+template <class D, class V = hn::Vec<D>>
+HWY_INLINE V QuadraticA(D d, V dir2_x, V dir2_y, V dir2_z, const float* inv2) {
+  return hn::MulAdd(dir2_x, hn::Set(d, inv2[0]),
+                    hn::MulAdd(dir2_y, hn::Set(d, inv2[1]), hn::Mul(dir2_z, hn::Set(d, inv2[2]))));
+}
+
 // a = |d'|^2 and -b = -d'.o' per lane from the packet's directions D and their squares,
-// with the ellipsoid's factored constants (QuadricF / PixelQuadricF): 2 mul + 4 FMA.
+// with the ellipsoid's factored constants (QuadricF): 2 mul + 4 FMA.
 template <class D, class V = hn::Vec<D>>
 HWY_INLINE void QuadraticAB(D d, V dir_x, V dir_y, V dir_z, V dir2_x, V dir2_y, V dir2_z,
                             const float* inv2, const float* neg_io, V& a, V& neg_b) {
-  a = hn::MulAdd(dir2_x, hn::Set(d, inv2[0]),
-                 hn::MulAdd(dir2_y, hn::Set(d, inv2[1]), hn::Mul(dir2_z, hn::Set(d, inv2[2]))));
+  a = QuadraticA(d, dir2_x, dir2_y, dir2_z, inv2);
   neg_b = hn::MulAdd(dir_x, hn::Set(d, neg_io[0]),
                      hn::MulAdd(dir_y, hn::Set(d, neg_io[1]), hn::Mul(dir_z, hn::Set(d, neg_io[2]))));
 }

@@ -200,9 +200,10 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
           const V disc_b = PixelDisc(d, u, p.quu, p.qu + vb * p.quv, p.q0 + vb * (p.qv + vb * p.qvv));
           const V zero = hn::Zero(d);
           if (hn::AllFalse(d, hn::Or(hn::Ge(disc_a, zero), hn::Ge(disc_b, zero)))) continue;
-          V a_a, nb_a, a_b, nb_b;
-          QuadraticAB(d, ax, ay, az, ax2, ay2, az2, p.inv2, p.neg_io, a_a, nb_a);
-          QuadraticAB(d, bx, by, bz, bx2, by2, bz2, p.inv2, p.neg_io, a_b, nb_b);
+          const V a_a = QuadraticA(d, ax2, ay2, az2, p.inv2);
+          const V a_b = QuadraticA(d, bx2, by2, bz2, p.inv2);
+          const V nb_a = hn::MulAdd(u, hn::Set(d, p.nbu), hn::Set(d, p.nb0 + va * p.nbv));
+          const V nb_b = hn::MulAdd(u, hn::Set(d, p.nbu), hn::Set(d, p.nb0 + vb * p.nbv));
           ta = CandidateRoot<kFormula>(d, a_a, nb_a, disc_a, p.c);
           tb = CandidateRoot<kFormula>(d, a_b, nb_b, disc_b, p.c);
         } else {

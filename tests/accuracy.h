@@ -94,6 +94,7 @@ struct ErrorStats {
   std::int64_t same_winner = 0;
   double max_rel_t = 0;
   int worst_x = -1, worst_y = -1;  // a pixel with max_lsb (or the first "other" flip)
+  int worst_t_x = -1, worst_t_y = -1;  // a pixel with max_rel_t
   double mean_lsb() const { return same_winner ? sum_lsb / double(same_winner) : 0.0; }
   std::int64_t flips() const {
     return flips_near_tangent + flips_near_tie_or_window + flips_other;
@@ -124,8 +125,8 @@ inline ErrorStats CompareWithOracle(const FrameResult& r, const OracleFrame& o, 
         lsb = std::max(lsb, std::abs(int(r.pixels[i * channels + k]) - int(oracle::Level(want[k]))));
       if (lsb > s.max_lsb) s.max_lsb = lsb, s.worst_x = x, s.worst_y = y;
       s.sum_lsb += lsb;
-      if (ref.id >= 0)
-        s.max_rel_t = std::max(s.max_rel_t, double(std::fabs((r.ts[i] - ref.t) / ref.t)));
+      const double rel_t = ref.id >= 0 ? double(std::fabs((r.ts[i] - ref.t) / ref.t)) : 0.0;
+      if (rel_t > s.max_rel_t) s.max_rel_t = rel_t, s.worst_t_x = x, s.worst_t_y = y;
     }
   return s;
 }

@@ -134,6 +134,12 @@ int Main(int argc, char** argv) {
         std::fprintf(stderr, "  ours rgb %d %d %d\n", r.pixels[3 * i], r.pixels[3 * i + 1],
                      r.pixels[3 * i + 2]);
       }
+      if (verbose && e.worst_t_x >= 0) {
+        const std::size_t i = std::size_t(e.worst_t_y) * w + e.worst_t_x;
+        const oracle::Sample& ref = oracle.at(e.worst_t_x, e.worst_t_y);
+        std::fprintf(stderr, "  worst t (%d, %d): id %d, t %.9g vs %.12Lg, tangency %.3Lg, window %.3Lg\n",
+                     e.worst_t_x, e.worst_t_y, r.ids[i], r.ts[i], ref.t, ref.tangency, ref.window);
+      }
       std::fflush(stdout);
     }
   }

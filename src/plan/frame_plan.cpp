@@ -137,7 +137,8 @@ void BinIntoTiles(const Scene& scene, FramePlan& plan) {
 // kPixel's records for ellipsoid i (kernels/frame_constants.h PixelQuadricF, ShadeGeomF),
 // in double from the scene's values. With d'(u, v) = de + u h + v k (de the expansion
 // point's d', h = dx / A, k = dy / A) and L = d' x o' = le + u (h x o') + v (k x o'),
-// disc = |d'|^2 - |L|^2 expands into the polynomial's six coefficients.
+// disc = |d'|^2 - |L|^2 expands into the polynomial's six coefficients and -b = -d'.o'
+// into three.
 void PixelRecords(const FrameConstants& f, const ViewBasis& view, const glm::dvec3& centre,
                   const glm::dvec3& axes, std::size_t i, PixelQuadricF& pq, ShadeGeomF& geom) {
   const glm::dvec2 e = ExpansionPoint(f, view, centre);
@@ -154,9 +155,11 @@ void PixelRecords(const FrameConstants& f, const ViewBasis& view, const glm::dve
   pq.quu = float(dot(h, h) - dot(l1, l1));
   pq.quv = float(2.0 * (dot(h, k) - dot(l1, l2)));
   pq.qvv = float(dot(k, k) - dot(l2, l2));
+  pq.nb0 = float(-dot(de, o));
+  pq.nbu = float(-dot(h, o));
+  pq.nbv = float(-dot(k, o));
   for (int a = 0; a < 3; ++a) {
     pq.inv2[a] = float(inv[a] * inv[a]);
-    pq.neg_io[a] = float(-inv[a] * o[a]);
     geom.le[a] = float(le[a]), geom.l1[a] = float(l1[a]), geom.l2[a] = float(l2[a]);
   }
   pq.c = float(f.c[i]);
