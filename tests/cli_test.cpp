@@ -1,6 +1,8 @@
 // The `ellipsoids` program end to end: exit codes, the one-line errors, no file on failure.
 #include <gtest/gtest.h>
 
+#include <cctype>
+
 #include <sys/wait.h>
 
 #include <cstdio>
@@ -144,6 +146,8 @@ TEST_F(Cli, UsageErrorsExitTwo) {
   EXPECT_EQ(Ellipsoids("").code, 2);
   EXPECT_EQ(Ellipsoids("render " + Canonical()).code, 2);  // no -o
   EXPECT_EQ(Ellipsoids("render " + Canonical() + " -o x.png --mode shiny").code, 2);
+  EXPECT_EQ(Ellipsoids("render " + Canonical() + " -o x.png --formula exact").code, 2);
+  EXPECT_EQ(Ellipsoids("render " + Canonical() + " -o x.png --formula lagrange --approx-rsqrt").code, 2);
   EXPECT_EQ(Ellipsoids("render " + Canonical() + " -o x.png --bogus").code, 2);
   const RunResult r = Ellipsoids("render " + Canonical() + " -o " + Path("x.png") + " --simd mmx");
   EXPECT_EQ(r.code, 2);
@@ -193,6 +197,20 @@ TEST_F(Cli, ProgressBarOnStderr) {
   EXPECT_NE(err.find("100.0%"), std::string::npos) << err;
 }
 
+// --formula picks the SIMD kernels' quadratic, case-insensitively, and --stats names it.
+TEST_F(Cli, FormulaIsChosenAndReported) {
+  for (const char* f : {"pixel", "Lagrange", "TEXTBOOK"}) {
+    const RunResult r = Ellipsoids("render " + Canonical() + " --no-write --stats --formula " + f);
+    ASSERT_EQ(r.code, 0) << r.out;
+    std::string lower = f;
+    for (char& c : lower) c = char(std::tolower(static_cast<unsigned char>(c)));
+    EXPECT_NE(r.out.find("formula " + lower), std::string::npos) << r.out;
+  }
+  const RunResult approx =
+      Ellipsoids("render " + Canonical() + " --no-write --stats --approx-rsqrt");
+  EXPECT_NE(approx.out.find("formula pixel with approximate rsqrt"), std::string::npos) << approx.out;
+}
+
 TEST_F(Cli, HelpAndVersion) {
   const RunResult help = Ellipsoids("--help");
   EXPECT_EQ(help.code, 0);
@@ -200,7 +218,8 @@ TEST_F(Cli, HelpAndVersion) {
   const RunResult render_help = Ellipsoids("render --help");
   EXPECT_EQ(render_help.code, 0);
   for (const char* opt : {"--width", "--mode", "--threads", "--tile", "--alpha", "--stats",
-                          "--quiet", "--simd", "--float", "--no-cull", "--profile"})
+                          "--quiet", "--simd", "--float", "--no-cull", "--profile", "--formula",
+                          "--approx-rsqrt"})
     EXPECT_NE(render_help.out.find(opt), std::string::npos) << opt;
   const RunResult v = Ellipsoids("--version");
   EXPECT_EQ(v.code, 0);

@@ -3,6 +3,7 @@
 #include <signal.h>
 
 #include <atomic>
+#include <cctype>
 #include <chrono>
 #include <cstdio>
 #include <exception>
@@ -10,6 +11,7 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 #include <glm/geometric.hpp>
@@ -237,6 +239,25 @@ int Info(const Options& o) {
   return 0;
 }
 
+// An option taking one of a few names (case-insensitive), stored as the enum value.
+template <class E>
+void AddEnumOption(CLI::App& app, const std::string& name, E& target,
+                   const std::map<std::string, E>& values, const std::string& help) {
+  std::vector<std::string> names;
+  std::string type;
+  for (const auto& [n, v] : values) names.push_back(n), type += (type.empty() ? "" : "|") + n;
+  app.add_option_function<std::string>(
+         name,
+         [&target, values](const std::string& s) {
+           std::string lower = s;
+           for (char& c : lower) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+           target = values.at(lower);
+         },
+         help)
+      ->check(CLI::IsMember(names, CLI::ignore_case).description(""))
+      ->type_name(type);
+}
+
 void AddSceneOption(CLI::App& cmd, Options& o) {
   cmd.add_option("scene", o.scene, "Scene file (JSON, class or extended format)")->required();
   cmd.add_option("--width", o.width, "Image width in pixels (overrides the scene's image)")
@@ -265,10 +286,9 @@ int Main(int argc, char** argv) {
                      "ppm, ...). Streamed in bands of rows through OpenImageIO's scanline "
                      "writes (formats whose writer cannot stream are buffered whole by "
                      "OpenImageIO) to OUT.tmp, renamed onto OUT only on success");
-  const std::map<std::string, ShadeMode> modes{{"lit", ShadeMode::kLit},
-                                                {"unlit", ShadeMode::kUnlit}};
-  render->add_option("--mode", o.mode, "lit (Blinn-Phong, default) or unlit (diffuse colour)")
-      ->transform(CLI::CheckedTransformer(modes, CLI::ignore_case));
+  AddEnumOption<ShadeMode>(*render, "--mode", o.mode,
+                           {{"lit", ShadeMode::kLit}, {"unlit", ShadeMode::kUnlit}},
+                           "lit (Blinn-Phong, default) or unlit (diffuse colour)");
   render->add_option("--threads", o.threads, "Worker threads (default: every core)")
       ->check(CLI::Range(1, 1024));
   render->add_option("--tile", o.tile, "Tile edge in pixels (default: 8..32 from the frame)")
@@ -282,15 +302,14 @@ int Main(int argc, char** argv) {
   for (const std::string& n : CompiledTargetNames()) simd_help += " " + n;
   simd_help += " (avx512 = avx3). `ellipsoids info` lists what this CPU supports";
   render->add_option("--simd", o.simd, simd_help);
-  const std::map<std::string, Formula> formulas{{"pixel", Formula::kPixel},
-                                                {"lagrange", Formula::kLagrange},
-                                                {"textbook", Formula::kTextbook}};
-  render->add_option("--formula", o.formula,
-                     "How the SIMD kernels solve the quadratic: pixel (default: the "
-                     "discriminant as a polynomial in pixel offsets, exact to a few ulps for "
-                     "any size, distance or flatness), lagrange (|d'|^2 - |d' x o'|^2 from the "
-                     "float ray) or textbook (b^2 - ac); docs/accuracy.md compares them")
-      ->transform(CLI::CheckedTransformer(formulas, CLI::ignore_case));
+  AddEnumOption<Formula>(*render, "--formula", o.formula,
+                         {{"pixel", Formula::kPixel},
+                          {"lagrange", Formula::kLagrange},
+                          {"textbook", Formula::kTextbook}},
+                         "How the SIMD kernels solve the quadratic: pixel (default: the "
+                         "discriminant as a polynomial in pixel offsets, exact to a few ulps for "
+                         "any size, distance or flatness), lagrange (|d'|^2 - |d' x o'|^2 from "
+                         "the float ray) or textbook (b^2 - ac); docs/accuracy.md compares them");
   render->add_flag("--approx-rsqrt", o.approx_rsqrt,
                    "Shade with the bare approximate 1/sqrt (no Newton step): faster, up to "
                    "a few LSB off (pixel formula only)");
