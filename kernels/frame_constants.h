@@ -107,6 +107,10 @@ struct LightF {
   float position[3], diffuse[3], specular[3];
 };
 
+// Largest magnitude of a float record value: kernels multiply coefficients by pixel offsets
+// squared (up to 2^40) and still stay below float's 3.4e38.
+inline constexpr float kFloatRecordLimit = 1e24f;
+
 // Where each ellipsoid can be hit (src/plan/screen_bounds.h): the pixel rectangle its rays
 // may hit and a lower bound of their t, rounded down to float.
 struct CandidateBounds {
@@ -152,6 +156,10 @@ struct FrameConstants {
   std::vector<std::int32_t> unlit_rgb8;  // r | g << 8 | b << 16, from ShadeRecord::unlit8
   std::vector<LightF> lights_f;
   std::vector<CandidateBounds> bounds;  // per ellipsoid, for the early exits
+  // The first ellipsoid whose float records leave the range the float kernels can square
+  // and multiply without overflow (|value| <= kFloatRecordLimit), or -1: then only the
+  // double path (scalar) renders the scene right. The plan checks; callers choose.
+  std::int64_t first_float_overflow = -1;
 
   std::size_t count() const { return c.size(); }
 };

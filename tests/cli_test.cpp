@@ -211,6 +211,20 @@ TEST_F(Cli, FormulaIsChosenAndReported) {
   EXPECT_NE(approx.out.find("formula pixel with approximate rsqrt"), std::string::npos) << approx.out;
 }
 
+// A scene beyond float's range renders with the double path under --simd auto, and says so.
+TEST_F(Cli, FloatOverflowFallsBackToDoubleWithAWarning) {
+  const std::string scene = Write("tiny.json", R"([{"x":0.5,"y":0.5,"z":0.5,"a":1e-25,"b":0.2,)"
+                                   R"("c":0.2,"ambient":[0,0,0],"diffuse":[1,1,1],)"
+                                   R"("specular":[0,0,0],"n":1}])");
+  const RunResult r = Ellipsoids("render " + scene + " --no-write");
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("ellipsoids[0]'s size or distance is beyond the float kernels' range; "
+                       "rendering with the double-precision path"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("target scalar-double"), std::string::npos) << r.out;
+}
+
 TEST_F(Cli, HelpAndVersion) {
   const RunResult help = Ellipsoids("--help");
   EXPECT_EQ(help.code, 0);

@@ -120,5 +120,16 @@ TEST(FramePlan, SceneFactsForInfo) {
   EXPECT_TRUE(ContainsEye(s, 4));
 }
 
+// Radii the loader accepts but float cannot square (1e-25: 1 / a^2 = 1e50) are flagged, so
+// callers can take the double path instead of rendering NaN.
+TEST(FramePlan, FloatOverflowIsFlagged) {
+  PlanOptions po;
+  po.width = po.height = 64;
+  EXPECT_EQ(BuildFramePlan(test::Canonical(), po).frame.first_float_overflow, -1);
+  Scene s = test::Canonical();
+  s.ellipsoids.Add({0.5, 0.5, 0.5}, {0.2, 1e-25, 0.2}, Material{});
+  EXPECT_EQ(BuildFramePlan(s, po).frame.first_float_overflow, 3);
+}
+
 }  // namespace
 }  // namespace ell

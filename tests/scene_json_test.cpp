@@ -152,6 +152,33 @@ const BadCase kBadCases[] = {
      "scene.json: image.width: must be a positive integer, got 0"},
     {"ImageHeightFraction", R"({"ellipsoids":[],"image":{"height":1.5}})",
      "scene.json: image.height: must be a positive integer, got 1.5"},
+    // Hostile inputs (issue 8): values whose squares overflow, repeated keys, raw bytes.
+    {"RadiusWhoseSquareOverflows", WithEllipsoid("\"a\":0.100000", "\"a\":1e308"),
+     "scene.json: ellipsoids[1].a: must be between 1e-30 and 1e+30, got 1e+308"},
+    {"RadiusJustAboveTheLargest", WithEllipsoid("\"c\":0.100000", "\"c\":1.0000000000000002e30"),
+     "scene.json: ellipsoids[1].c: must be between 1e-30 and 1e+30, got 1.0000000000000002e+30"},
+    {"RadiusJustBelowTheSmallest", WithEllipsoid("\"b\":0.100000", "\"b\":9.999999999999999e-31"),
+     "scene.json: ellipsoids[1].b: must be between 1e-30 and 1e+30, got 9.999999999999999e-31"},
+    {"CentreBeyondTheLargest", WithEllipsoid("\"z\":0.500000", "\"z\":-1.0000000000000002e30"),
+     "scene.json: ellipsoids[1].z: must be at most 1e+30 in magnitude, got -1.0000000000000002e+30"},
+    {"EyeBeyondTheLargest", WithCamera(R"({"eye":[0,1e31,0]})"),
+     "scene.json: camera.eye[1]: must be at most 1e+30 in magnitude, got 1e+31"},
+    {"LookatBeyondTheLargest", WithCamera(R"({"lookat":[0,0,1e300]})"),
+     "scene.json: camera.lookat[2]: must be at most 1e+30 in magnitude, got 1e+300"},
+    {"TinyWindow", WithCamera(R"({"window_width":1e-40})"),
+     "scene.json: camera.window_width: must be between 1e-30 and 1e+30, got 1e-40"},
+    {"LightBeyondTheLargest", R"({"ellipsoids":[],"lights":[{"x":0,"y":0,"z":-1e200,
+       "ambient":[0,0,0],"diffuse":[0,0,0],"specular":[0,0,0]}]})",
+     "scene.json: lights[0].z: must be at most 1e+30 in magnitude, got -1e+200"},
+    {"DuplicateKeyInAnEllipsoid", WithEllipsoid("\"y\":0.500000", "\"x\":0.2,\"y\":0.5"),
+     "scene.json: line 1, column 182: duplicate key \"x\" (each key may appear once in an object)"},
+    {"DuplicateTopLevelKey", R"({"ellipsoids":[],"lights":[],
+  "lights":[]})",
+     "scene.json: line 2, column 3: duplicate key \"lights\" (each key may appear once in an object)"},
+    {"NonUtf8Key", "[{\"x\xff\xfe\":1}]",
+     "scene.json: parse error at line 1, column 5: syntax error while parsing object key - "
+     "invalid string: ill-formed UTF-8 byte; last read: '\"x\\xff'; expected string literal"},
+    {"OnlyWhitespace", " \n\t \r\n ", "scene.json: the file is empty (no JSON value in it)"},
 };
 
 INSTANTIATE_TEST_SUITE_P(All, SceneJsonBad, testing::ValuesIn(kBadCases),
@@ -185,6 +212,61 @@ TEST(SceneJson, HugeValuesAreDescribedNotDumped) {
     EXPECT_EQ(std::string(e.what()),
               "big.json: ellipsoids[0]: must be an object, got an array of 200000 elements");
   }
+}
+
+// The same key in different objects, or inside a string, is not a duplicate.
+TEST(SceneJson, KeysRepeatOnlyAcrossObjects) {
+  const std::string e = test::Element(0.5, 0.5, 0.5, 0.1, 0.1, 0.1);
+  EXPECT_NO_THROW(ParseScene("[" + e + "," + e + "]", "s.json"));
+  EXPECT_NO_THROW(ParseScene(R"({"ellipsoids":[],"note":"\"x\":1,\"x\":2"})", "s.json"));
+}
+
+// The range limits hold at their boundaries, in both readers.
+TEST(SceneJson, RangeLimitsAreInclusive) {
+  const std::string e = R"({"x":1e30,"y":-1e30,"z":0.5,"a":1e30,"b":1e-30,"c":0.1,)"
+                        R"("ambient":[0,0,0],"diffuse":[1,1,1],"specular":[0,0,0],"n":0})";
+  for (auto parse : {&ParseScene, &ParseSceneDom}) {
+    const Scene s = parse("[" + e + "]", "s.json");
+    ASSERT_EQ(s.ellipsoids.size(), 1u);
+    EXPECT_EQ(s.ellipsoids.Centre(0).x, 1e30);
+    EXPECT_EQ(s.ellipsoids.Axes(0).y, 1e-30);
+  }
+}
+
+// An array longer than any scene is refused by the pre-scan, before nlohmann builds a DOM
+// of it (16 million numbers would be a quarter of a gigabyte).
+TEST(SceneJson, ArrayLongerThanTheLargestSceneIsRefusedBeforeTheDom) {
+  std::string text = "[";
+  text.reserve(2 * kMaxEllipsoids + 8);
+  for (std::size_t i = 0; i <= kMaxEllipsoids; ++i) text += i ? ",0" : "0";
+  text += "]";
+  try {
+    ParseScene(text, "long.json");
+    FAIL();
+  } catch (const SceneError& e) {
+    EXPECT_EQ(std::string(e.what()),
+              "long.json: line 1, column 33554433: array of more than 16777216 elements (the "
+              "largest scene has 16777216 ellipsoids)");
+  }
+}
+
+// Past kMaxDomBytes the general reader refuses at once, instead of building a DOM ten
+// times the file; trailing whitespace does not count.
+TEST(SceneJson, GeneralReaderRefusesFilesBeyondItsLimit) {
+  std::string text = R"({"ellipsoids":[],"pad":")";
+  text.resize(kMaxDomBytes + 16, ' ');
+  text += "\"}";
+  try {
+    ParseScene(text, "big.json");
+    FAIL();
+  } catch (const SceneError& e) {
+    EXPECT_NE(std::string(e.what()).find("256 MiB is more than the general JSON reader takes"),
+              std::string::npos)
+        << e.what();
+  }
+  std::string padded = R"({"ellipsoids":[]})";
+  padded.resize(kMaxDomBytes + 16, ' ');
+  EXPECT_NO_THROW(ParseScene(padded, "padded.json"));
 }
 
 TEST(SceneJson, UnreadableFileNamesTheFile) {

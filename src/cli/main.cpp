@@ -105,7 +105,7 @@ int Render(const Options& o) {
     throw UsageError("--approx-rsqrt goes with --formula pixel only");
   // The scalar paths have one formula of their own (kernels/scalar.h); SIMD paths name theirs.
   const bool simd_path = kernel.name.rfind("scalar", 0) != 0;
-  const std::string path_name =
+  std::string path_name =
       simd_path ? kernel.name + ", formula " + FormulaName(o.formula) +
                       (o.approx_rsqrt ? " with approximate rsqrt" : "")
                 : kernel.name;
@@ -128,6 +128,22 @@ int Render(const Options& o) {
   plan_options.refine_rsqrt = !o.approx_rsqrt;
   const FramePlan plan = BuildFramePlan(scene, plan_options);
   const double plan_s = Seconds(t_plan);
+  // Magnitudes beyond float's reach (radii near 1e-30, or a tiny ellipsoid very far away):
+  // the float kernels would overflow, so `auto` takes the double path, and a float path
+  // asked for by name is warned about.
+  if (const std::int64_t bad = plan.frame.first_float_overflow;
+      bad >= 0 && kernel.name != "scalar-double") {
+    if (o.simd == "auto") {
+      kernel = SelectKernel("scalar");
+      path_name = kernel.name;
+    }
+    std::fprintf(stderr,
+                 "%s: warning: ellipsoids[%lld]'s size or distance is beyond the float "
+                 "kernels' range; %s\n",
+                 o.scene.c_str(), static_cast<long long>(bad),
+                 o.simd == "auto" ? "rendering with the double-precision path (--simd scalar)"
+                                  : "the image may be wrong (use --simd auto or scalar)");
+  }
 
   // Bands: a whole number of tiles (required for profiling, where a tile is one record).
   int band_rows = o.band_rows > 0 ? o.band_rows : ChooseBandRows(spec, plan.tile_size);

@@ -173,6 +173,13 @@ void PixelRecords(const FrameConstants& f, const ViewBasis& view, const glm::dve
   geom.far_root = nearest > glm::dot(f.dir00, view.look) ? 0.0f : 1.0f;
 }
 
+// Whether the 16 floats of a record are all within kFloatRecordLimit (NaN fails).
+bool InFloatRange(const float* record) {
+  bool ok = true;
+  for (int k = 0; k < 16; ++k) ok &= std::abs(record[k]) <= kFloatRecordLimit;
+  return ok;
+}
+
 }  // namespace
 
 glm::dvec2 ExpansionPoint(const FrameConstants& f, const ViewBasis& view,
@@ -259,6 +266,10 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
                     {float(m.specular.x), float(m.specular.y), float(m.specular.z)},
                     float(m.n)};
     f.unlit_rgb8[i] = m.unlit8[0] | (m.unlit8[1] << 8) | (m.unlit8[2] << 16);
+    if (f.first_float_overflow < 0 &&
+        !(InFloatRange(&f.quadric_f[i].inv2[0]) && InFloatRange(&f.pixel_quadric_f[i].xe) &&
+          InFloatRange(&f.shade_f[i].ox) && InFloatRange(&f.shade_geom_f[i].ix)))
+      f.first_float_overflow = std::int64_t(i);
   }
 
   plan.tile_size = options.tile_size > 0

@@ -120,7 +120,11 @@ class Cursor {
     }
     ++p_;  // '}'
     if (seen != (1u << 10) - 1) return false;
-    if (!(v[3] > 0 && v[4] > 0 && v[5] > 0 && v[6] >= 0)) return false;
+    // The loader's ranges (src/scene/scene.h); anything outside gets the DOM reader's message.
+    for (int k = 0; k < 3; ++k)
+      if (!(std::abs(v[k]) <= kMaxCoordinate && v[3 + k] >= kMinLength && v[3 + k] <= kMaxLength))
+        return false;
+    if (!(v[6] >= 0)) return false;
     m.n = v[6];
     out.Add({v[0], v[1], v[2]}, {v[3], v[4], v[5]}, m);
     return true;

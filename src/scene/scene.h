@@ -64,6 +64,20 @@ struct Scene {
 // SPEC.md default image size, used when neither the command line nor the scene gives one.
 inline constexpr int kDefaultImageSize = 512;
 
+// Magnitudes the renderer accepts (SPEC.md asks only for finite values): coordinates
+// (centres, eye, lights, lookat, up) at most 1e30 in magnitude, lengths (radii, window
+// sizes and distance) within [1e-30, 1e30]. Within them every product the plan forms in
+// double (|o'|^2 with o' = (E - C) / A, |d' x o'|^2, ...) stays finite; beyond them a
+// scene would render as silent NaN. Out of range is a loader error, like a negative radius.
+inline constexpr double kMaxCoordinate = 1e30;
+inline constexpr double kMinLength = 1e-30;
+inline constexpr double kMaxLength = 1e30;
+
+// Largest file the general JSON reader (extended format, or any file with an error)
+// parses: its DOM takes about ten times the file. Class-format scenes of any size up to
+// kMaxEllipsoids go through the fast reader, which keeps no DOM.
+inline constexpr std::size_t kMaxDomBytes = std::size_t(256) << 20;
+
 // Largest scene accepted: ellipsoid indices travel as 32-bit integers through the kernels,
 // and 2^24 ellipsoids are 2.3 GB of class-format JSON.
 inline constexpr std::size_t kMaxEllipsoids = std::size_t(1) << 24;

@@ -17,6 +17,8 @@
 #include <fstream>
 #include <initializer_list>
 #include <sstream>
+#include <unordered_set>
+#include <vector>
 
 #include <glm/geometric.hpp>
 #include <nlohmann/json.hpp>
@@ -52,35 +54,82 @@ std::string Shown(const json& v) {
   return s;
 }
 
-// Scenes nest three levels (object, list, colour array). Deeper input is refused before
-// the DOM is built: nlohmann's parser is iterative, but printing or walking a 100000-level
-// value would recurse that deep. Strings are skipped so brackets inside them do not count.
+// Raw input bytes quoted in a message (nlohmann's "last read: '...'"), made printable:
+// control characters and bytes outside ASCII become \xNN, so a non-UTF-8 key cannot put
+// garbage on the user's terminal.
+std::string Printable(const std::string& s) {
+  std::string out;
+  for (unsigned char c : s) {
+    if (c >= 0x20 && c < 0x7f) {
+      out += char(c);
+    } else {
+      static const char* hex = "0123456789abcdef";
+      out += "\\x";
+      out += hex[c >> 4];
+      out += hex[c & 15];
+    }
+  }
+  return out;
+}
+
+// One pass over the text before the DOM is built, in bounded memory (a key set per open
+// object, at most kMaxNesting of them), refusing what the DOM would take badly or hide:
+// - nesting deeper than kMaxNesting (scenes nest three levels; nlohmann's parser is
+//   iterative, but printing or walking a 100000-level value would recurse that deep);
+// - a key repeated in one object (nlohmann keeps the last silently: "x" given twice is a
+//   typo the user should hear about), compared as written, escapes and all;
+// - an array of more than kMaxEllipsoids elements (no valid scene has one), before the
+//   DOM would allocate it.
+// Strings are skipped so brackets and commas inside them do not count.
 constexpr int kMaxNesting = 64;
 
-void CheckNesting(std::string_view text, const std::string& source) {
-  int depth = 0, line = 1;
+void CheckStructure(std::string_view text, const std::string& source) {
+  struct Level {
+    bool object;
+    bool expect_key;  // objects: the next string is a key
+    std::size_t elements;
+    std::unordered_set<std::string_view> keys;
+  };
+  std::vector<Level> levels;
+  int line = 1;
   std::size_t line_start = 0;
-  bool in_string = false, escaped = false;
+  auto fail = [&](std::size_t i, const std::string& msg) {
+    throw SceneError(source, "",
+                     "line " + std::to_string(line) + ", column " +
+                         std::to_string(i - line_start + 1) + ": " + msg);
+  };
   for (std::size_t i = 0; i < text.size(); ++i) {
     const char c = text[i];
-    if (in_string) {
-      if (escaped) escaped = false;
-      else if (c == '\\') escaped = true;
-      else if (c == '"') in_string = false;
-      continue;
-    }
     if (c == '"') {
-      in_string = true;
+      const std::size_t start = i + 1;
+      for (++i; i < text.size() && text[i] != '"'; ++i)
+        if (text[i] == '\\') ++i;
+      if (i >= text.size()) return;  // unterminated: the parser names it
+      if (!levels.empty() && levels.back().object && levels.back().expect_key) {
+        Level& l = levels.back();
+        l.expect_key = false;
+        const std::string_view key = text.substr(start, i - start);
+        if (!l.keys.insert(key).second) {
+          std::string shown(key.substr(0, 40));
+          fail(start - 1, "duplicate key \"" + Printable(shown) + (key.size() > 40 ? "..." : "") +
+                              "\" (each key may appear once in an object)");
+        }
+      }
     } else if (c == '\n') {
       ++line, line_start = i + 1;
     } else if (c == '[' || c == '{') {
-      if (++depth > kMaxNesting)
-        throw SceneError(source, "",
-                         "line " + std::to_string(line) + ", column " +
-                             std::to_string(i - line_start + 1) + ": JSON nested deeper than " +
-                             std::to_string(kMaxNesting) + " levels");
+      if (levels.size() >= std::size_t(kMaxNesting))
+        fail(i, "JSON nested deeper than " + std::to_string(kMaxNesting) + " levels");
+      levels.push_back({c == '{', c == '{', 0, {}});
     } else if (c == ']' || c == '}') {
-      --depth;
+      if (!levels.empty()) levels.pop_back();
+    } else if (c == ',' && !levels.empty()) {
+      Level& l = levels.back();
+      l.expect_key = l.object;
+      if (!l.object && ++l.elements >= kMaxEllipsoids)
+        fail(i, "array of more than " + std::to_string(kMaxEllipsoids) +
+                    " elements (the largest scene has " + std::to_string(kMaxEllipsoids) +
+                    " ellipsoids)");
     }
   }
 }
@@ -138,10 +187,22 @@ class Reader {
     return x;
   }
 
+  // A position or direction component: finite and at most kMaxCoordinate in magnitude.
+  double Coordinate(const json& v, const std::string& path) const {
+    const double x = FiniteNumber(v, path);
+    if (!(std::abs(x) <= kMaxCoordinate))
+      Fail(path, "must be at most 1e+30 in magnitude, got " + Shown(v));
+    return x;
+  }
+
+  // A length: positive, within [kMinLength, kMaxLength].
   double Positive(const json& v, const std::string& path) const {
     if (!v.is_number() || !std::isfinite(v.get<double>()) || !(v.get<double>() > 0.0))
       Fail(path, "must be a positive finite number, got " + Shown(v));
-    return v.get<double>();
+    const double x = v.get<double>();
+    if (!(x >= kMinLength && x <= kMaxLength))
+      Fail(path, "must be between 1e-30 and 1e+30, got " + Shown(v));
+    return x;
   }
 
   double NonNegative(const json& v, const std::string& path) const {
@@ -155,6 +216,14 @@ class Reader {
       Fail(path, "must be an array of 3 numbers, got " + Shown(v));
     glm::dvec3 r;
     for (int k = 0; k < 3; ++k) r[k] = FiniteNumber(v[k], path + "[" + std::to_string(k) + "]");
+    return r;
+  }
+
+  glm::dvec3 Position(const json& v, const std::string& path) const {
+    if (!v.is_array() || v.size() != 3)
+      Fail(path, "must be an array of 3 numbers, got " + Shown(v));
+    glm::dvec3 r;
+    for (int k = 0; k < 3; ++k) r[k] = Coordinate(v[k], path + "[" + std::to_string(k) + "]");
     return r;
   }
 
@@ -177,7 +246,7 @@ class Reader {
   }
 
   glm::dvec3 NonZero(const json& v, const std::string& path) const {
-    glm::dvec3 r = Vec3(v, path);
+    glm::dvec3 r = Position(v, path);
     if (r == glm::dvec3(0.0)) Fail(path, "must be a non-zero vector, got " + Shown(v));
     return r;
   }
@@ -190,9 +259,9 @@ class Reader {
       const std::string p = path + "[" + std::to_string(i) + "]";
       const json& e = list[i];
       RequireObject(e, p);
-      const glm::dvec3 centre{FiniteNumber(Require(e, p, "x"), Child(p, "x")),
-                              FiniteNumber(Require(e, p, "y"), Child(p, "y")),
-                              FiniteNumber(Require(e, p, "z"), Child(p, "z"))};
+      const glm::dvec3 centre{Coordinate(Require(e, p, "x"), Child(p, "x")),
+                              Coordinate(Require(e, p, "y"), Child(p, "y")),
+                              Coordinate(Require(e, p, "z"), Child(p, "z"))};
       const glm::dvec3 axes{Positive(Require(e, p, "a"), Child(p, "a")),
                             Positive(Require(e, p, "b"), Child(p, "b")),
                             Positive(Require(e, p, "c"), Child(p, "c"))};
@@ -214,9 +283,9 @@ class Reader {
       const json& l = list[i];
       RequireObject(l, p);
       PointLight light;
-      light.position = {FiniteNumber(Require(l, p, "x"), Child(p, "x")),
-                        FiniteNumber(Require(l, p, "y"), Child(p, "y")),
-                        FiniteNumber(Require(l, p, "z"), Child(p, "z"))};
+      light.position = {Coordinate(Require(l, p, "x"), Child(p, "x")),
+                        Coordinate(Require(l, p, "y"), Child(p, "y")),
+                        Coordinate(Require(l, p, "z"), Child(p, "z"))};
       light.ambient = Emission(Require(l, p, "ambient"), Child(p, "ambient"));
       light.diffuse = Emission(Require(l, p, "diffuse"), Child(p, "diffuse"));
       light.specular = Emission(Require(l, p, "specular"), Child(p, "specular"));
@@ -228,7 +297,7 @@ class Reader {
   void ReadCamera(const json& c) {
     RequireObject(c, "camera");
     Camera& cam = scene_.camera;
-    if (c.contains("eye")) cam.eye = Vec3(c["eye"], "camera.eye");
+    if (c.contains("eye")) cam.eye = Position(c["eye"], "camera.eye");
     if (c.contains("lookat")) cam.lookat = NonZero(c["lookat"], "camera.lookat");
     if (c.contains("up")) cam.up = NonZero(c["up"], "camera.up");
     if (c.contains("window_distance"))
@@ -294,7 +363,21 @@ SceneError::SceneError(std::string file, std::string path, std::string message)
       message_(std::move(message)) {}
 
 Scene ParseSceneDom(std::string_view text, const std::string& source) {
-  CheckNesting(text, source);
+  // Trailing whitespace is dropped: nlohmann's lexer keeps every byte of the token it is
+  // reading, and a run of whitespace at the end is one such "token" (a 2 GB file of spaces
+  // took 8 GB). Leading whitespace stays, so line and column numbers stay right.
+  const std::size_t last = text.find_last_not_of(" \t\r\n");
+  if (last == std::string_view::npos)
+    throw SceneError(source, "", "the file is empty (no JSON value in it)");
+  text = text.substr(0, last + 1);
+  if (text.size() > kMaxDomBytes)
+    throw SceneError(source, "",
+                     std::to_string(text.size() >> 20) + " MiB is more than the general JSON "
+                     "reader takes (" + std::to_string(kMaxDomBytes >> 20) + " MiB: its DOM "
+                     "needs about ten times the file); larger scenes must be valid "
+                     "class-format files (a top-level array of ellipsoids with their ten keys), "
+                     "which the fast reader loads, and this one is not");
+  CheckStructure(text, source);
   json root;
   try {
     root = json::parse(text.begin(), text.end());
@@ -304,7 +387,7 @@ Scene ParseSceneDom(std::string_view text, const std::string& source) {
     std::string msg = e.what();
     if (auto pos = msg.find("] "); msg.rfind("[json.exception", 0) == 0 && pos != std::string::npos)
       msg = msg.substr(pos + 2);
-    throw SceneError(source, "", msg);
+    throw SceneError(source, "", Printable(msg));
   } catch (const json::out_of_range& e) {
     // 406: a number too large for a double ("1e999"); nlohmann gives no position for it.
     std::string msg = e.what();
