@@ -39,53 +39,79 @@ find_package(CLI11 REQUIRED)
 
 add_compile_options(-Wall -Wextra)
 
-# Sanitizer builds of the whole project and its tests: address (ASan + UBSan, UB fails the
-# test) or thread (TSan). Example: cmake -S . -B build-asan -DELLIPSOIDS_SANITIZER=address
+# Sanitizer flags, one definition for both uses below: address = ASan + UBSan with UB fatal
+# (-fno-sanitize-recover), thread = TSan.
+set(ELL_ASAN_COMPILE -fsanitize=address,undefined -fno-sanitize-recover=undefined
+    -fno-omit-frame-pointer)
+set(ELL_ASAN_LINK -fsanitize=address,undefined)
+set(ELL_TSAN_COMPILE -fsanitize=thread -fno-omit-frame-pointer)
+set(ELL_TSAN_LINK -fsanitize=thread)
+
+# A whole build under one sanitizer (for the fuzzer, or by hand):
+#   cmake -S . -B build-asan -DELLIPSOIDS_SANITIZER=address
 set(ELLIPSOIDS_SANITIZER "" CACHE STRING "address (ASan+UBSan) or thread (TSan); empty: none")
 if(ELLIPSOIDS_SANITIZER STREQUAL "address")
-  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined
-                      -fno-omit-frame-pointer)
-  add_link_options(-fsanitize=address,undefined)
+  add_compile_options(${ELL_ASAN_COMPILE})
+  add_link_options(${ELL_ASAN_LINK})
 elseif(ELLIPSOIDS_SANITIZER STREQUAL "thread")
-  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
-  add_link_options(-fsanitize=thread)
+  add_compile_options(${ELL_TSAN_COMPILE})
+  add_link_options(${ELL_TSAN_LINK})
 elseif(NOT ELLIPSOIDS_SANITIZER STREQUAL "")
   message(FATAL_ERROR "ELLIPSOIDS_SANITIZER must be address, thread or empty")
+endif()
+
+# The test suite's sanitizer runs (tests/CMakeLists.txt): the same libraries and program
+# built again as *_asan and *_tsan in this tree, so one ctest runs the whole suite under
+# ASan + UBSan and the threaded tests under TSan beside the plain build.
+option(ELLIPSOIDS_SANITIZER_TESTS "Also build and run the suite under ASan+UBSan and TSan" ON)
+if(NOT ELLIPSOIDS_SANITIZER STREQUAL "")
+  set(ELLIPSOIDS_SANITIZER_TESTS OFF)  # the whole build is already instrumented
 endif()
 
 # The libFuzzer scene-loader target (clang): everything gets coverage and ASan + UBSan.
 option(ELLIPSOIDS_FUZZ "Build tests/fuzz/scene_fuzzer (needs clang; see tools/fuzz.sh)" OFF)
 if(ELLIPSOIDS_FUZZ)
-  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
-                      -fno-omit-frame-pointer)
-  add_link_options(-fsanitize=address,undefined)
+  add_compile_options(-fsanitize=fuzzer-no-link ${ELL_ASAN_COMPILE})
+  add_link_options(${ELL_ASAN_LINK})
 endif()
 
-# Kernels: pure functions on plain arrays; no I/O, threads or allocation.
-add_library(ell_kernels STATIC kernels/trace_tile.cpp)
-target_include_directories(ell_kernels PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(ell_kernels PUBLIC glm::glm hwy::hwy)
-# Kernels and their tests must compile the same Highway targets (STYLE.md).
-target_compile_definitions(ell_kernels PUBLIC HWY_COMPILE_ALL_ATTAINABLE)
+# The program's libraries and executable, as target names with SUFFIX, compiled and linked
+# with the given flags (empty: the plain build).
+function(ell_add_program suffix compile_flags link_flags)
+  # Kernels: pure functions on plain arrays; no I/O, threads or allocation.
+  add_library(ell_kernels${suffix} STATIC kernels/trace_tile.cpp)
+  target_include_directories(ell_kernels${suffix} PUBLIC ${PROJECT_SOURCE_DIR})
+  target_link_libraries(ell_kernels${suffix} PUBLIC glm::glm hwy::hwy)
+  # Kernels and their tests must compile the same Highway targets (STYLE.md).
+  target_compile_definitions(ell_kernels${suffix} PUBLIC HWY_COMPILE_ALL_ATTAINABLE)
+  target_compile_options(ell_kernels${suffix} PUBLIC ${compile_flags})
+  target_link_options(ell_kernels${suffix} PUBLIC ${link_flags})
 
-# Everything but main: scene -> plan -> render -> image.
-add_library(ell_core STATIC
-  src/scene/scene_json.cpp
-  src/scene/random_scene.cpp
-  src/scene/fast_reader.cpp
-  src/plan/frame_plan.cpp
-  src/plan/screen_bounds.cpp
-  src/render/progress.cpp
-  src/render/render_frame.cpp
-  src/render/stream_frame.cpp
-  src/profile/tile_profile.cpp
-  src/image/image_sink.cpp)
-target_link_libraries(ell_core PUBLIC ell_kernels nlohmann_json::nlohmann_json TBB::tbb
-                      OpenImageIO::OpenImageIO)
+  # Everything but main: scene -> plan -> render -> image.
+  add_library(ell_core${suffix} STATIC
+    src/scene/scene_json.cpp
+    src/scene/random_scene.cpp
+    src/scene/fast_reader.cpp
+    src/plan/frame_plan.cpp
+    src/plan/screen_bounds.cpp
+    src/render/progress.cpp
+    src/render/render_frame.cpp
+    src/render/stream_frame.cpp
+    src/profile/tile_profile.cpp
+    src/image/image_sink.cpp)
+  target_link_libraries(ell_core${suffix} PUBLIC ell_kernels${suffix} nlohmann_json::nlohmann_json
+                        TBB::tbb OpenImageIO::OpenImageIO)
 
-add_executable(ellipsoids src/cli/main.cpp)
-target_link_libraries(ellipsoids PRIVATE ell_core CLI11::CLI11)
-target_compile_definitions(ellipsoids PRIVATE ELL_VERSION="${PROJECT_VERSION}")
+  add_executable(ellipsoids${suffix} src/cli/main.cpp)
+  target_link_libraries(ellipsoids${suffix} PRIVATE ell_core${suffix} CLI11::CLI11)
+  target_compile_definitions(ellipsoids${suffix} PRIVATE ELL_VERSION="${PROJECT_VERSION}")
+endfunction()
+
+ell_add_program("" "" "")
+if(ELL_BUILD_TESTS AND ELLIPSOIDS_SANITIZER_TESTS)
+  ell_add_program(_asan "${ELL_ASAN_COMPILE}" "${ELL_ASAN_LINK}")
+  ell_add_program(_tsan "${ELL_TSAN_COMPILE}" "${ELL_TSAN_LINK}")
+endif()
 
 if(ELLIPSOIDS_FUZZ)
   add_executable(scene_fuzzer tests/fuzz/scene_fuzzer.cpp)

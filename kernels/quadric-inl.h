@@ -51,13 +51,16 @@ HWY_INLINE V DirectionDisc(D d, V dir_x, V dir_y, V dir_z, V a, V neg_b, const Q
   }
 }
 
+// [doc:simd-pixel-disc]
 // kPixel's discriminant for one row of the packet: u per lane, the row's terms folded
 // into s0 = q0 + v qv + v^2 qvv and s1 = qu + v quv by the caller: 2 FMA.
 template <class D, class V = hn::Vec<D>>
 HWY_INLINE V PixelDisc(D d, V u, float quu, float s1, float s0) {
   return hn::MulAdd(u, hn::MulAdd(u, hn::Set(d, quu), hn::Set(d, s1)), hn::Set(d, s0));
 }
+// [/doc:simd-pixel-disc]
 
+// [doc:simd-root]
 // The candidate root per lane from a, -b and the discriminant: the smallest root t >= 1
 // where one exists, and otherwise a value that fails t >= 1 (a root below 1, or NaN where
 // the discriminant is negative: sqrt, q and both roots are NaN and fail every comparison
@@ -82,6 +85,7 @@ HWY_INLINE V CandidateRoot(D d, V a, V neg_b, V disc, float c) {
   // On or beyond the window; when the window cuts the ellipsoid the far root is seen.
   return hn::IfThenElse(hn::Ge(t_near, hn::Set(d, 1.0f)), t_near, t_far);
 }
+// [/doc:simd-root]
 
 }  // namespace ell::HWY_NAMESPACE
 HWY_AFTER_NAMESPACE();

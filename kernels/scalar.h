@@ -28,6 +28,7 @@ struct RayHit {
   bool hit() const { return id >= 0; }
 };
 
+// [doc:scalar-root]
 // Visible root of one ray and one ellipsoid (SPEC.md "Visibility"), in the ellipsoid's unit
 // space: |o' + t d'|^2 = 1, i.e. a t^2 + 2 b t + c = 0 with a = d'.d', b = d'.o',
 // c = |o'|^2 - 1. Returns the smallest root t >= 1, or +inf when there is none.
@@ -51,6 +52,7 @@ inline T VisibleRoot(const Vec3<T>& d_prime, const Vec3<T>& o_prime, T c) {
   if (t_far >= T(1)) return t_far;
   return kInf<T>;
 }
+// [/doc:scalar-root]
 
 template <class T>
 inline Vec3<T> OPrime(const FrameConstants& f, std::uint32_t id) {
@@ -61,6 +63,7 @@ inline Vec3<T> InvAxes(const FrameConstants& f, std::uint32_t id) {
   return Vec3<T>(T(f.ix[id]), T(f.iy[id]), T(f.iz[id]));
 }
 
+// [doc:scalar-closest]
 // Closest visible hit over the candidates; equal t goes to the lower index (SPEC.md).
 // Tests every candidate (the reference does not cull); `tests`, if given, counts them.
 template <class T>
@@ -77,6 +80,7 @@ inline RayHit<T> TraceRay(const FrameConstants& f, const Vec3<T>& dir,
   }
   return best;
 }
+// [/doc:scalar-closest]
 
 // Direction through the centre of pixel (x, y), computed in double and rounded once to T.
 template <class T>
@@ -84,6 +88,7 @@ inline Vec3<T> PixelDirection(const FrameConstants& f, int x, int y) {
   return Vec3<T>(f.dir00 + double(x) * f.dir_dx + double(y) * f.dir_dy);
 }
 
+// [doc:scalar-shade]
 // Blinn-Phong at the hit (SPEC.md "Colour"), clamped to [0,1].
 template <class T>
 inline Vec3<T> ShadeLit(const FrameConstants& f, const Vec3<T>& dir, const RayHit<T>& hit) {
@@ -114,6 +119,7 @@ inline Vec3<T> ShadeLit(const FrameConstants& f, const Vec3<T>& dir, const RayHi
   }
   return {Clamp01(colour.x), Clamp01(colour.y), Clamp01(colour.z)};
 }
+// [/doc:scalar-shade]
 
 // Writes one pixel. 8-bit unlit pixels use the plan's double-precision quantized diffuse.
 template <class T>

@@ -157,6 +157,7 @@ HWY_INLINE void ShadeLit(D d, const FrameConstants& f, const PacketPixels<D>& pi
   const V ks_r = field(kShadeSpecular), ks_g = field(kShadeSpecular + 1),
           ks_b = field(kShadeSpecular + 2);
   const V exponent = field(kShadeN);
+  // [doc:simd-light]
   for (const LightF& light : f.lights_f) {
     // Light position relative to the eye minus S - E = t D.
     V lx = hn::NegMulAdd(t, dir_x, hn::Set(d, light.position[0]));
@@ -185,6 +186,7 @@ HWY_INLINE void ShadeLit(D d, const FrameConstants& f, const PacketPixels<D>& pi
                       hn::MulAdd(hn::Mul(ks_b, ls_b), specular, blue));
   }
   red = Clamp01(d, red), green = Clamp01(d, green), blue = Clamp01(d, blue);
+  // [/doc:simd-light]
 }
 
 // floor(255 c + 0.5) per lane (SPEC.md "Colour"), c already in [0, 1].

@@ -173,6 +173,7 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
       const V lane_x = hn::Add(lane_index, hn::Set(d, float(x)));  // exact: x < 2^24
       const float row_a = float(y), row_b = float(y_last);
 
+      // [doc:simd-candidates]
       // Closest hit over the candidates, in ascending t_min order.
       V t_a = inf, t_b = inf;
       VI id_a = hn::Set(di, -1), id_b = id_a;
@@ -235,6 +236,7 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
         t_b = hn::IfThenElse(closer_b, tb, t_b);
         id_a = hn::IfThenElse(hn::RebindMask(di, closer_a), vid, id_a);
         id_b = hn::IfThenElse(hn::RebindMask(di, closer_b), vid, id_b);
+      // [/doc:simd-candidates]
       }
       counts.tests += tested * count * (two_rows ? 2 : 1);
       counts.hits +=

@@ -1,7 +1,7 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-add_executable(ell_tests
+set(ELL_TEST_SOURCES
   scene_json_test.cpp
   frame_plan_test.cpp
   scalar_test.cpp
@@ -14,9 +14,39 @@ add_executable(ell_tests
   stream_frame_test.cpp
   fast_reader_test.cpp
   accuracy_test.cpp)
-target_link_libraries(ell_tests PRIVATE ell_core hwy::hwy_test GTest::gtest_main)
-target_compile_definitions(ell_tests PRIVATE
-  ELL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  ELL_BINARY="$<TARGET_FILE:ellipsoids>")
-add_dependencies(ell_tests ellipsoids)
-gtest_discover_tests(ell_tests DISCOVERY_TIMEOUT 60)
+
+# The suite (or the SOURCES given) against one build of the program (ell_add_program's
+# SUFFIX); ctest names its tests PREFIX + the gtest name, and runs those FILTER selects.
+function(ell_add_tests suffix prefix filter)
+  cmake_parse_arguments(PARSE_ARGV 3 arg "" "" "SOURCES;PROPERTIES")
+  if(NOT arg_SOURCES)
+    set(arg_SOURCES ${ELL_TEST_SOURCES})
+  endif()
+  add_executable(ell_tests${suffix} ${arg_SOURCES})
+  target_link_libraries(ell_tests${suffix} PRIVATE ell_core${suffix} hwy::hwy_test GTest::gtest_main)
+  target_compile_definitions(ell_tests${suffix} PRIVATE
+    ELL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    ELL_BINARY="$<TARGET_FILE:ellipsoids${suffix}>")
+  add_dependencies(ell_tests${suffix} ellipsoids${suffix})
+  if(arg_PROPERTIES)
+    set(properties PROPERTIES ${arg_PROPERTIES})
+  endif()
+  gtest_discover_tests(ell_tests${suffix} TEST_PREFIX "${prefix}" TEST_FILTER "${filter}"
+                       DISCOVERY_TIMEOUT 120 ${properties})
+endfunction()
+
+ell_add_tests("" "" "*")
+if(ELLIPSOIDS_SANITIZER_TESTS)
+  # Every test under ASan + UBSan (UB is fatal: -fno-sanitize-recover).
+  ell_add_tests(_asan "asan." "*")
+  # The threaded ones under TSan; the suppressions cover only frames inside Debian's
+  # uninstrumented oneTBB and OpenImageIO.
+  ell_add_tests(_tsan "tsan." "Render.*:TileProfile.*:StreamFrame*:TileBinning.*"
+                SOURCES render_test.cpp screen_bounds_test.cpp stream_frame_test.cpp
+                        tile_profile_test.cpp
+                PROPERTIES ENVIRONMENT "TSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/tsan.supp")
+endif()
+
+# The excerpts in docs/ and README.md match the code they quote (tools/doc_excerpts.py).
+find_program(ELL_PYTHON3 python3 REQUIRED)
+add_test(NAME docs_excerpts COMMAND ${ELL_PYTHON3} ${PROJECT_SOURCE_DIR}/tools/doc_excerpts.py --check)

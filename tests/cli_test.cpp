@@ -129,6 +129,20 @@ TEST_F(Cli, FrameBeyondTheLargestIsRefusedBeforeWork) {
   ExpectNoOutput(out);
 }
 
+// The limits --help states hold exactly at their boundaries: a side of 2^20 renders, 2^20 + 1
+// is a usage error; 2^34 pixels pass the frame check, one row more is refused before any
+// allocation (the 2^34 frame itself is only planned here: --no-write on a 1-pixel-high strip
+// renders the boundary side, and the pixel limit is checked on a frame that is not drawn).
+TEST_F(Cli, LimitsHoldAtTheirBoundaries) {
+  const RunResult side = Ellipsoids("render " + Canonical() + " --no-write --width 1048576 --height 1");
+  EXPECT_EQ(side.code, 0) << side.out;
+  EXPECT_EQ(Ellipsoids("render " + Canonical() + " --no-write --width 1048577 --height 1").code, 2);
+  const RunResult over =
+      Ellipsoids("render " + Canonical() + " --no-write --width 1048576 --height 16385");
+  EXPECT_EQ(over.code, 1) << over.out;
+  EXPECT_NE(over.out.find("exceeds the largest frame"), std::string::npos) << over.out;
+}
+
 TEST_F(Cli, OutputProblemsExitOneAndLeaveNoFile) {
   for (const std::string& out : {Path("x.unknownext"), Path("nodir/x.png")}) {
     const RunResult r = Ellipsoids("render " + Canonical() + " -o " + out);

@@ -269,6 +269,18 @@ TEST(SceneJson, GeneralReaderRefusesFilesBeyondItsLimit) {
   EXPECT_NO_THROW(ParseScene(padded, "padded.json"));
 }
 
+// The largest scene is accepted; one more ellipsoid is refused with the limit in the message.
+TEST(SceneJson, SceneSizeLimitIsExact) {
+  EXPECT_NO_THROW(CheckSceneSize(kMaxEllipsoids, "s.json"));
+  try {
+    CheckSceneSize(kMaxEllipsoids + 1, "s.json");
+    FAIL();
+  } catch (const SceneError& e) {
+    EXPECT_EQ(std::string(e.what()), "s.json: ellipsoids: holds 16777217 ellipsoids, more than "
+                                     "the largest scene, 16777216");
+  }
+}
+
 TEST(SceneJson, UnreadableFileNamesTheFile) {
   try {
     LoadScene("/nonexistent/scene.json");

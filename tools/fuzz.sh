@@ -17,7 +17,7 @@ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_
   -DELLIPSOIDS_FUZZ=ON -DELL_BUILD_TESTS=OFF -DELL_BUILD_BENCH=OFF >/dev/null
 cmake --build build-fuzz --target scene_fuzzer
 mkdir -p build-fuzz/corpus build-fuzz/findings
-cp -n scenes/*.json build-fuzz/corpus/ 2>/dev/null || true
+cp -n scenes/*.json scenes/stiff/*.json build-fuzz/corpus/ 2>/dev/null || true
 exec build-fuzz/scene_fuzzer build-fuzz/corpus -dict=tests/fuzz/scene.dict \
   -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -max_len=65536 \
   -artifact_prefix=build-fuzz/findings/ -print_final_stats=1

@@ -37,8 +37,8 @@ def on_ray(i, j, s, lateral=(0.0, 0.0)):
     return (EYE[0] + s * d[0] + lateral[0], EYE[1] + s * d[1] + lateral[1], EYE[2] + s * d[2])
 
 
-def scene(ellipsoids, **extra):
-    s = {"ellipsoids": ellipsoids, "image": {"width": SIZE, "height": SIZE}}
+def scene(ellipsoids, size=SIZE, **extra):
+    s = {"ellipsoids": ellipsoids, "image": {"width": size, "height": size}}
     s.update(extra)
     return s
 
@@ -170,7 +170,7 @@ SCENES = [
     ("eye-inside", "ellipsoids that contain the eye, one 3 units across", lambda r: scene(eye_inside(r))),
     ("window-cut", "ellipsoids cut by the window plane z = 0: their inside surfaces show", lambda r: scene(window_cut(r))),
     ("coincident", "surfaces whose depths differ by 1e-7 .. 1e-9 relative", lambda r: scene(coincident(r))),
-    ("overlap-3000", "3000 overlapping ellipsoids in the middle of the box", lambda r: scene(overlapping(r))),
+    ("overlap-3000", "3000 overlapping ellipsoids in the middle of the box (128x128: the oracle tests each pixel against all 3000)", lambda r: scene(overlapping(r), 128)),
     ("behind-eye", "ellipsoids behind the eye and straddling the eye plane", lambda r: scene(behind(r))),
     ("tangent", "spheres whose silhouettes pass exactly through pixel centres", lambda r: scene(tangent(r))),
     ("far-origin", "the canonical scene, camera and light moved to (1e4, 1e4, 1e4)", far_origin),
@@ -181,7 +181,7 @@ def main():
     os.makedirs(OUT, exist_ok=True)
     lines = ["# Stiff and extreme scenes", "",
              "Written by `tools/stiff_scenes.py` (deterministic); each renders at its own "
-             f"{SIZE}x{SIZE}. `tools/error_vs_time` measures every path on them "
+             f"size ({SIZE}x{SIZE} unless it says). `tools/error_vs_time` measures every path on them "
              "(docs/accuracy.md).", ""]
     for k, (name, doc, make) in enumerate(SCENES):
         data = make(random.Random(1000 + k))

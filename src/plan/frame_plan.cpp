@@ -15,6 +15,7 @@
 
 namespace ell {
 
+// [doc:view-basis]
 ViewBasis MakeViewBasis(const Camera& camera, int width, int height) {
   ViewBasis v;
   v.look = glm::normalize(camera.lookat);
@@ -38,13 +39,16 @@ ViewBasis MakeViewBasis(const Camera& camera, int width, int height) {
   }
   return v;
 }
+// [/doc:view-basis]
 
+// [doc:window-point]
 glm::dvec3 WindowPoint(const Camera& camera, const ViewBasis& view, int width, int height,
                        double i, double j) {
   const glm::dvec3 centre = camera.eye + camera.window_distance * view.look;
   return centre + view.right * (view.window_width * ((i + 0.5) / width - 0.5)) +
          view.down * (view.window_height * ((j + 0.5) / height - 0.5));
 }
+// [/doc:window-point]
 
 int ChooseTileSize(int width, int height, int threads) {
   // pbrt's ParallelFor2D rule: enough tiles that every thread gets about 8.
@@ -144,6 +148,7 @@ void PixelRecords(const FrameConstants& f, const ViewBasis& view, const glm::dve
   const glm::dvec2 e = ExpansionPoint(f, view, centre);
   const float xe = float(e.x), ye = float(e.y);
   const glm::dvec3 inv(f.ix[i], f.iy[i], f.iz[i]), o(f.ox[i], f.oy[i], f.oz[i]);
+  // [doc:pixel-polynomial]
   const glm::dvec3 de = (f.dir00 + double(xe) * f.dir_dx + double(ye) * f.dir_dy) * inv;
   const glm::dvec3 h = f.dir_dx * inv, k = f.dir_dy * inv;
   const glm::dvec3 le = glm::cross(de, o), l1 = glm::cross(h, o), l2 = glm::cross(k, o);
@@ -155,6 +160,7 @@ void PixelRecords(const FrameConstants& f, const ViewBasis& view, const glm::dve
   pq.quu = float(dot(h, h) - dot(l1, l1));
   pq.quv = float(2.0 * (dot(h, k) - dot(l1, l2)));
   pq.qvv = float(dot(k, k) - dot(l2, l2));
+  // [/doc:pixel-polynomial]
   pq.nb0 = float(-dot(de, o));
   pq.nbu = float(-dot(h, o));
   pq.nbv = float(-dot(k, o));
@@ -206,6 +212,7 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   f.formula = options.formula;
   f.refine_rsqrt = options.refine_rsqrt;
 
+  // [doc:pixel-rays]
   // Pixel -> ray: D(i, j) = P(i, j) - E is affine in (i, j).
   const Camera& cam = scene.camera;
   plan.view = MakeViewBasis(cam, f.width, f.height);
@@ -213,6 +220,7 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   f.dir00 = WindowPoint(cam, plan.view, f.width, f.height, 0, 0) - cam.eye;
   f.dir_dx = plan.view.right * (plan.view.window_width / f.width);
   f.dir_dy = plan.view.down * (plan.view.window_height / f.height);
+  // [/doc:pixel-rays]
 
   // Per-ellipsoid eye-space constants, in double from the scene's values.
   const Ellipsoids& e = scene.ellipsoids;

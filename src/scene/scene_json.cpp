@@ -25,9 +25,6 @@
 
 namespace ell {
 
-Scene ParseSceneDom(std::string_view text, const std::string& source);
-void CheckSceneSize(std::size_t count, const std::string& source);
-
 namespace {
 
 using nlohmann::json;

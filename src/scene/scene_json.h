@@ -32,6 +32,11 @@ Scene ParseScene(std::string_view text, const std::string& source);
 // The nlohmann DOM reader alone (for tests comparing the two paths).
 Scene ParseSceneDom(std::string_view text, const std::string& source);
 
+// Throws SceneError when `count` ellipsoids exceed kMaxEllipsoids (the DOM reader calls it
+// before storing any, the fast reader once it has read the file; a longer array never
+// reaches the DOM: the pre-scan refuses it).
+void CheckSceneSize(std::size_t count, const std::string& source);
+
 // Reads and parses a file. Throws SceneError (unreadable file, bad JSON, bad values).
 Scene LoadScene(const std::string& path);
 
