@@ -9,6 +9,8 @@
 
 #include <glm/vec3.hpp>
 
+#include "kernels/huge_pages.h"
+
 namespace ell {
 
 enum class ShadeMode : std::uint8_t { kLit, kUnlit };
@@ -140,22 +142,22 @@ struct FrameConstants {
 
   // Per ellipsoid, SoA (DESIGN.md "The maths"): o' = (E - C) / A, inv_axes = 1 / A,
   // c = |o'|^2 - 1. Per ray only d' = D / A and the quadratic remain.
-  std::vector<double> ox, oy, oz;
-  std::vector<double> ix, iy, iz;
-  std::vector<double> c;
-  std::vector<ShadeRecord> material;
+  BigVector<double> ox, oy, oz;
+  BigVector<double> ix, iy, iz;
+  BigVector<double> c;
+  BigVector<ShadeRecord> material;
   std::vector<LightRecord> lights;
 
   // The same in float for the SIMD kernels.
   Formula formula = Formula::kPixel;
   bool refine_rsqrt = true;  // false: shading's 1/sqrt without its Newton step (a variant)
-  std::vector<QuadricF> quadric_f;
-  std::vector<PixelQuadricF> pixel_quadric_f;
-  std::vector<ShadeGeomF> shade_geom_f;
-  std::vector<ShadeF> shade_f;
-  std::vector<std::int32_t> unlit_rgb8;  // r | g << 8 | b << 16, from ShadeRecord::unlit8
+  BigVector<QuadricF> quadric_f;
+  BigVector<PixelQuadricF> pixel_quadric_f;
+  BigVector<ShadeGeomF> shade_geom_f;
+  BigVector<ShadeF> shade_f;
+  BigVector<std::int32_t> unlit_rgb8;  // r | g << 8 | b << 16, from ShadeRecord::unlit8
   std::vector<LightF> lights_f;
-  std::vector<CandidateBounds> bounds;  // per ellipsoid, for the early exits
+  BigVector<CandidateBounds> bounds;  // per ellipsoid, for the early exits
   // The first ellipsoid whose float records leave the range the float kernels can square
   // and multiply without overflow (|value| <= kFloatRecordLimit), or -1: then only the
   // double path (scalar) renders the scene right. The plan checks; callers choose.

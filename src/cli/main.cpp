@@ -181,6 +181,11 @@ int Render(const Options& o) {
                  plan.tiles.size(), plan.tile_size, band_rows, streamed.encode_s * 1e3,
                  streamed.wait_s * 1e3, frame_s * 1e3);
     std::fprintf(stderr,
+                 "stats: plan: constants %.2f ms, screen bounds %.2f ms, tile lists %.2f ms, "
+                 "sorts %.2f ms\n",
+                 plan.timings.constants_ms, plan.timings.bounds_ms, plan.timings.lists_ms,
+                 plan.timings.sort_ms);
+    std::fprintf(stderr,
                  "stats: %s, %.4g ray-ellipsoid tests (%.3g per pixel; brute force %.4g, "
                  "%zu per pixel), %.1f%% of pixels hit\n",
                  plan.culled ? "culled" : "brute force (--no-cull)", double(counts.tests),

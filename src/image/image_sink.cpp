@@ -92,7 +92,9 @@ void CheckFrameFits(const OutputSpec& spec) {
 }
 
 Framebuffer::Framebuffer(const OutputSpec& spec)
-    : spec_(spec), bytes_(FrameBytes(spec)), data_(new std::byte[bytes_]) {}
+    : spec_(spec),
+      bytes_(FrameBytes(spec)),
+      data_(static_cast<std::byte*>(AllocateBytes(bytes_, 64)), Free{bytes_}) {}
 
 PixelBuffer Framebuffer::View() {
   PixelBuffer b;

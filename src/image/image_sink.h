@@ -10,6 +10,7 @@
 #include <string>
 
 #include "kernels/frame_constants.h"
+#include "kernels/huge_pages.h"
 
 #include <OpenImageIO/oiioversion.h>
 
@@ -47,7 +48,11 @@ class Framebuffer {
  private:
   OutputSpec spec_;
   std::size_t bytes_;
-  std::unique_ptr<std::byte[]> data_;
+  struct Free {
+    std::size_t bytes;
+    void operator()(std::byte* p) const noexcept { FreeBytes(p, bytes, 64); }
+  };
+  std::unique_ptr<std::byte[], Free> data_;
 };
 
 // Bytes a whole frame takes in memory.

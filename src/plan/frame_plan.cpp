@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
+#include <limits>
 #include <cmath>
 #include <numeric>
 #include <stdexcept>
@@ -67,6 +69,10 @@ std::vector<Tile> MakeTiles(int width, int height, int tile_size) {
 
 namespace {
 
+double Ms(std::chrono::steady_clock::time_point since) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - since).count();
+}
+
 // Rounds a double bound down to a float that is still a lower bound, with a relative
 // margin of 1e-6 for float t values that land slightly below their exact value.
 float LowerBoundF(double t) {
@@ -88,6 +94,7 @@ void BinIntoTiles(const Scene& scene, FramePlan& plan) {
   const std::size_t num_tiles = plan.tiles.size();
   plan.screen.resize(n);
   f.bounds.resize(n);
+  auto clock = std::chrono::steady_clock::now();
   std::vector<std::atomic<std::uint32_t>> count(num_tiles);
   auto for_each_tile = [&](const PixelRect& r, auto&& fn) {
     for (int ty = r.y0 / ts; ty <= (r.y1 - 1) / ts; ++ty)
@@ -104,6 +111,8 @@ void BinIntoTiles(const Scene& scene, FramePlan& plan) {
       for_each_tile(b.rect, [&](std::size_t t) { count[t].fetch_add(1, std::memory_order_relaxed); });
     }
   });
+  plan.timings.bounds_ms = Ms(clock);
+  clock = std::chrono::steady_clock::now();
   plan.tile_range.resize(num_tiles);
   std::uint64_t total = 0;
   for (std::size_t t = 0; t < num_tiles; ++t) {
@@ -127,6 +136,8 @@ void BinIntoTiles(const Scene& scene, FramePlan& plan) {
       });
     }
   });
+  plan.timings.lists_ms = Ms(clock);
+  clock = std::chrono::steady_clock::now();
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, num_tiles), [&](const auto& range) {
     for (std::size_t t = range.begin(); t != range.end(); ++t)
       std::sort(plan.candidates.begin() + plan.tile_range[t].begin,
@@ -136,6 +147,7 @@ void BinIntoTiles(const Scene& scene, FramePlan& plan) {
                   return ta < tb || (ta == tb && a < b);
                 });
   });
+  plan.timings.sort_ms = Ms(clock);
 }
 
 // kPixel's records for ellipsoid i (kernels/frame_constants.h PixelQuadricF, ShadeGeomF),
@@ -204,6 +216,7 @@ glm::dvec2 ExpansionPoint(const FrameConstants& f, const ViewBasis& view,
 }
 
 FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
+  const auto t0 = std::chrono::steady_clock::now();
   FramePlan plan;
   FrameConstants& f = plan.frame;
   f.width = options.width;
@@ -222,22 +235,6 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   f.dir_dy = plan.view.down * (plan.view.window_height / f.height);
   // [/doc:pixel-rays]
 
-  // Per-ellipsoid eye-space constants, in double from the scene's values.
-  const Ellipsoids& e = scene.ellipsoids;
-  const std::size_t n = e.size();
-  for (auto* v : {&f.ox, &f.oy, &f.oz, &f.ix, &f.iy, &f.iz, &f.c}) v->resize(n);
-  f.material.resize(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    const glm::dvec3 inv_axes = 1.0 / e.Axes(i);
-    const glm::dvec3 o_prime = (cam.eye - e.Centre(i)) * inv_axes;
-    f.ox[i] = o_prime.x, f.oy[i] = o_prime.y, f.oz[i] = o_prime.z;
-    f.ix[i] = inv_axes.x, f.iy[i] = inv_axes.y, f.iz[i] = inv_axes.z;
-    f.c[i] = glm::dot(o_prime, o_prime) - 1.0;
-    const Material& m = e.material[i];
-    f.material[i] = {m.ambient, m.diffuse, m.specular, m.n,
-                     {QuantizeUnorm8(m.diffuse.x), QuantizeUnorm8(m.diffuse.y),
-                      QuantizeUnorm8(m.diffuse.z)}};
-  }
   glm::dvec3 ambient_light(0.0);
   for (const PointLight& l : scene.lights) {
     f.lights.push_back({l.position, l.ambient, l.diffuse, l.specular});
@@ -248,37 +245,59 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
     ambient_light += l.ambient;
   }
 
-  // Float records for the SIMD kernels.
+  // Per ellipsoid, in parallel: the eye-space constants in double from the scene's values,
+  // then the float records for the SIMD kernels rounded from them.
+  const Ellipsoids& e = scene.ellipsoids;
+  const std::size_t n = e.size();
+  for (auto* v : {&f.ox, &f.oy, &f.oz, &f.ix, &f.iy, &f.iz, &f.c}) v->resize(n);
+  f.material.resize(n);
   f.quadric_f.resize(n);
   f.shade_f.resize(n);
   f.unlit_rgb8.resize(n);
   f.pixel_quadric_f.resize(n);
   f.shade_geom_f.resize(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    PixelRecords(f, plan.view, e.Centre(i), e.Axes(i), i, f.pixel_quadric_f[i],
-                 f.shade_geom_f[i]);
-    const ShadeRecord& m = f.material[i];
-    const double ox = f.ox[i], oy = f.oy[i], oz = f.oz[i];
-    const double ix = f.ix[i], iy = f.iy[i], iz = f.iz[i];
-    f.quadric_f[i] = {{float(ix * ix), float(iy * iy), float(iz * iz)},
-                      {float(-ix * ox), float(-iy * oy), float(-iz * oz)},
-                      {float(iy * oz), float(iz * oy), float(iz * ox), float(ix * oz),
-                       float(ix * oy), float(iy * ox)},
-                      float(f.c[i]),
-                      {0.0f, 0.0f, 0.0f}};
-    const glm::dvec3 ambient = m.ambient * ambient_light;
-    f.shade_f[i] = {float(f.ox[i]), float(f.oy[i]), float(f.oz[i]),
-                    float(f.ix[i]), float(f.iy[i]), float(f.iz[i]),
-                    {float(ambient.x), float(ambient.y), float(ambient.z)},
-                    {float(m.diffuse.x), float(m.diffuse.y), float(m.diffuse.z)},
-                    {float(m.specular.x), float(m.specular.y), float(m.specular.z)},
-                    float(m.n)};
-    f.unlit_rgb8[i] = m.unlit8[0] | (m.unlit8[1] << 8) | (m.unlit8[2] << 16);
-    if (f.first_float_overflow < 0 &&
-        !(InFloatRange(&f.quadric_f[i].inv2[0]) && InFloatRange(&f.pixel_quadric_f[i].xe) &&
-          InFloatRange(&f.shade_f[i].ox) && InFloatRange(&f.shade_geom_f[i].ix)))
-      f.first_float_overflow = std::int64_t(i);
-  }
+  std::atomic<std::int64_t> first_overflow{std::numeric_limits<std::int64_t>::max()};
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& range) {
+    for (std::size_t i = range.begin(); i != range.end(); ++i) {
+      const glm::dvec3 inv_axes = 1.0 / e.Axes(i);
+      const glm::dvec3 o_prime = (cam.eye - e.Centre(i)) * inv_axes;
+      f.ox[i] = o_prime.x, f.oy[i] = o_prime.y, f.oz[i] = o_prime.z;
+      f.ix[i] = inv_axes.x, f.iy[i] = inv_axes.y, f.iz[i] = inv_axes.z;
+      f.c[i] = glm::dot(o_prime, o_prime) - 1.0;
+      const Material& mat = e.material[i];
+      f.material[i] = {mat.ambient, mat.diffuse, mat.specular, mat.n,
+                       {QuantizeUnorm8(mat.diffuse.x), QuantizeUnorm8(mat.diffuse.y),
+                        QuantizeUnorm8(mat.diffuse.z)}};
+
+      PixelRecords(f, plan.view, e.Centre(i), e.Axes(i), i, f.pixel_quadric_f[i],
+                   f.shade_geom_f[i]);
+      const ShadeRecord& m = f.material[i];
+      const double ox = o_prime.x, oy = o_prime.y, oz = o_prime.z;
+      const double ix = inv_axes.x, iy = inv_axes.y, iz = inv_axes.z;
+      f.quadric_f[i] = {{float(ix * ix), float(iy * iy), float(iz * iz)},
+                        {float(-ix * ox), float(-iy * oy), float(-iz * oz)},
+                        {float(iy * oz), float(iz * oy), float(iz * ox), float(ix * oz),
+                         float(ix * oy), float(iy * ox)},
+                        float(f.c[i]),
+                        {0.0f, 0.0f, 0.0f}};
+      const glm::dvec3 ambient = m.ambient * ambient_light;
+      f.shade_f[i] = {float(ox), float(oy), float(oz), float(ix), float(iy), float(iz),
+                      {float(ambient.x), float(ambient.y), float(ambient.z)},
+                      {float(m.diffuse.x), float(m.diffuse.y), float(m.diffuse.z)},
+                      {float(m.specular.x), float(m.specular.y), float(m.specular.z)},
+                      float(m.n)};
+      f.unlit_rgb8[i] = m.unlit8[0] | (m.unlit8[1] << 8) | (m.unlit8[2] << 16);
+      if (!(InFloatRange(&f.quadric_f[i].inv2[0]) && InFloatRange(&f.pixel_quadric_f[i].xe) &&
+            InFloatRange(&f.shade_f[i].ox) && InFloatRange(&f.shade_geom_f[i].ix))) {
+        std::int64_t seen = first_overflow.load();
+        while (std::int64_t(i) < seen && !first_overflow.compare_exchange_weak(seen, std::int64_t(i))) {
+        }
+      }
+    }
+  });
+  if (first_overflow.load() != std::numeric_limits<std::int64_t>::max())
+    f.first_float_overflow = first_overflow.load();
+  plan.timings.constants_ms = Ms(t0);
 
   plan.tile_size = options.tile_size > 0
                        ? options.tile_size

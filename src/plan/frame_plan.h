@@ -39,8 +39,15 @@ struct ViewBasis {
   double window_width, window_height;
 };
 
+// Where the plan's time went (--stats): per-ellipsoid constants and records, screen bounds
+// with the tile counts, the prefix sum and list fill, the per-tile sorts.
+struct PlanTimings {
+  double constants_ms = 0, bounds_ms = 0, lists_ms = 0, sort_ms = 0;
+};
+
 struct FramePlan {
   FrameConstants frame;
+  PlanTimings timings;
   ViewBasis view;
   bool culled = true;
   int tile_size = 0;
@@ -51,9 +58,9 @@ struct FramePlan {
   struct Range {
     std::uint32_t begin, end;
   };
-  std::vector<Range> tile_range;
-  std::vector<std::uint32_t> candidates;
-  std::vector<ScreenBounds> screen;  // per ellipsoid (culled plans only)
+  BigVector<Range> tile_range;
+  BigVector<std::uint32_t> candidates;
+  BigVector<ScreenBounds> screen;  // per ellipsoid (culled plans only)
 
   std::size_t NumCandidates(std::size_t tile) const {
     return tile_range[tile].end - tile_range[tile].begin;

@@ -1,7 +1,5 @@
 #include "src/scene/fast_reader.h"
 
-#include <sys/mman.h>
-
 #include <algorithm>
 #include <charconv>
 #include <cmath>
@@ -150,17 +148,6 @@ bool ReadRange(const char* p, const char* stop, const char* end, Ellipsoids& out
   }
 }
 
-// Big arrays: ask for transparent huge pages before the first touch (a 4 KiB page fault
-// costs ~10 us on these machines; a million ellipsoids are ~130 MB).
-template <class T>
-void ReserveHuge(std::vector<T>& v, std::size_t n) {
-  v.reserve(n);
-  constexpr std::uintptr_t kHuge = 2u << 20;
-  const auto lo = (reinterpret_cast<std::uintptr_t>(v.data()) + kHuge - 1) & ~(kHuge - 1);
-  const auto hi = (reinterpret_cast<std::uintptr_t>(v.data() + n)) & ~(kHuge - 1);
-  if (hi > lo) madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE);
-}
-
 void Append(Ellipsoids& to, const Ellipsoids& from) {
   auto cat = [](auto& a, const auto& b) { a.insert(a.end(), b.begin(), b.end()); };
   cat(to.cx, from.cx), cat(to.cy, from.cy), cat(to.cz, from.cz);
@@ -192,8 +179,9 @@ bool ReadClassFormatFast(const char* begin, const char* end, Ellipsoids& out, in
   const std::size_t estimate = std::size_t(end - begin) / 150 / parts + 1;
   auto run = [&](std::size_t k) {
     Ellipsoids& e = local[k];
-    for (auto* v : {&e.cx, &e.cy, &e.cz, &e.ra, &e.rb, &e.rc}) ReserveHuge(*v, estimate);
-    ReserveHuge(e.material, estimate);
+    // Ellipsoids' arrays are BigVectors (kernels/huge_pages.h): reserving huge-page backed.
+    for (auto* v : {&e.cx, &e.cy, &e.cz, &e.ra, &e.rb, &e.rc}) v->reserve(estimate);
+    e.material.reserve(estimate);
     const char* stop = k + 1 < parts ? starts[k + 1] : end;
     ok[k] = ReadRange(starts[k], stop, end, e, &resume[k]);
   };

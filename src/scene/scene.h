@@ -10,6 +10,8 @@
 
 #include <glm/vec3.hpp>
 
+#include "kernels/huge_pages.h"
+
 namespace ell {
 
 struct Material {
@@ -21,9 +23,9 @@ struct Material {
 
 // Geometry in SoA form: centre (cx, cy, cz) and semi-axes (ra, rb, rc) along world x, y, z.
 struct Ellipsoids {
-  std::vector<double> cx, cy, cz;
-  std::vector<double> ra, rb, rc;
-  std::vector<Material> material;
+  BigVector<double> cx, cy, cz;
+  BigVector<double> ra, rb, rc;
+  BigVector<Material> material;
 
   std::size_t size() const { return cx.size(); }
   glm::dvec3 Centre(std::size_t i) const { return {cx[i], cy[i], cz[i]}; }

@@ -1,0 +1,56 @@
+// Storage for the big per-frame arrays (the plan's per-ellipsoid records and tile lists, the
+// scene's SoA, frame and band buffers). A fresh 4 KiB page costs a fault of about 10 us on
+// these machines (DESIGN.md's measured notes), so a 400 MB plan for a million ellipsoids
+// spent over a second faulting; blocks of 2 MiB or more are therefore 2 MiB-aligned and
+// advised for transparent huge pages (the kernel's "madvise" mode), one fault per 2 MiB.
+// Measured here: touching 400 MB, 1.3 s with std::vector, 33 ms so. Smaller blocks are
+// ordinary aligned new. The kernels only read what lives in these; they never allocate.
+#pragma once
+
+#include <sys/mman.h>
+
+#include <cstddef>
+#include <cstdlib>
+#include <new>
+#include <vector>
+
+namespace ell {
+
+inline constexpr std::size_t kHugePage = std::size_t(2) << 20;
+
+// Raw bytes: huge-page backed when `bytes` >= kHugePage. Free with FreeBytes(p, bytes).
+inline void* AllocateBytes(std::size_t bytes, std::size_t alignment) {
+  if (bytes >= kHugePage) {
+    const std::size_t rounded = (bytes + kHugePage - 1) / kHugePage * kHugePage;
+    void* p = std::aligned_alloc(kHugePage, rounded);
+    if (!p) throw std::bad_alloc();
+    madvise(p, rounded, MADV_HUGEPAGE);  // advice only: failure leaves ordinary pages
+    return p;
+  }
+  return ::operator new(bytes, std::align_val_t(alignment));
+}
+
+inline void FreeBytes(void* p, std::size_t bytes, std::size_t alignment) noexcept {
+  if (bytes >= kHugePage)
+    std::free(p);
+  else
+    ::operator delete(p, std::align_val_t(alignment));
+}
+
+template <class T>
+struct HugePageAllocator {
+  using value_type = T;
+  HugePageAllocator() noexcept = default;
+  template <class U>
+  HugePageAllocator(const HugePageAllocator<U>&) noexcept {}
+  T* allocate(std::size_t n) { return static_cast<T*>(AllocateBytes(n * sizeof(T), alignof(T))); }
+  void deallocate(T* p, std::size_t n) noexcept { FreeBytes(p, n * sizeof(T), alignof(T)); }
+  friend bool operator==(const HugePageAllocator&, const HugePageAllocator&) noexcept {
+    return true;
+  }
+};
+
+template <class T>
+using BigVector = std::vector<T, HugePageAllocator<T>>;
+
+}  // namespace ell
