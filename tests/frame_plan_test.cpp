@@ -4,6 +4,7 @@
 
 #include <glm/geometric.hpp>
 
+#include "src/scene/random_scene.h"
 #include "tests/test_util.h"
 
 namespace ell {
@@ -118,6 +119,22 @@ TEST(FramePlan, SceneFactsForInfo) {
   EXPECT_TRUE(WindowPlaneCuts(s, 3));
   EXPECT_FALSE(ContainsEye(s, 3));
   EXPECT_TRUE(ContainsEye(s, 4));
+}
+
+// The tile size follows the lists: crowded ones (many small ellipsoids) get 16 px tiles,
+// the canonical scene keeps 32; a size asked for is kept either way.
+TEST(FramePlan, CrowdedTileListsGetSmallerTiles) {
+  PlanOptions po;
+  po.width = po.height = 512;
+  EXPECT_EQ(BuildFramePlan(test::Canonical(), po).tile_size, 32);
+  RandomSceneOptions ro;
+  ro.min_radius = 0.003, ro.max_radius = 0.006;
+  const Scene crowded = RandomScene(5, 20000, ro);
+  const FramePlan plan = BuildFramePlan(crowded, po);
+  EXPECT_EQ(plan.tile_size, 16);
+  EXPECT_GT(double(plan.candidates.size()) / double(plan.tiles.size()), 10.0);
+  po.tile_size = 32;
+  EXPECT_EQ(BuildFramePlan(crowded, po).tile_size, 32);
 }
 
 // Radii the loader accepts but float cannot square (1e-25: 1 / a^2 = 1e50) are flagged, so

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <limits>
 #include <cmath>
+#include <functional>
 #include <numeric>
 #include <stdexcept>
 #include <string>
@@ -12,6 +13,7 @@
 #include <glm/geometric.hpp>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
 
 #include "src/image/quantize.h"
 
@@ -82,18 +84,41 @@ float LowerBoundF(double t) {
   return f;
 }
 
-// Screen bounds per ellipsoid, then the tiles' candidate lists: count, prefix sum, fill,
-// in parallel; each list sorted by (t_min, index), which also makes the result independent
-// of the fill order.
-void BinIntoTiles(const Scene& scene, FramePlan& plan) {
+// Screen bounds per ellipsoid, in parallel. Returns the number of list entries tiles of
+// `probe_tile` px would hold (for the choice of tile size).
+std::uint64_t ComputeBounds(const Scene& scene, FramePlan& plan, int probe_tile) {
   FrameConstants& f = plan.frame;
   const Ellipsoids& e = scene.ellipsoids;
   const std::size_t n = e.size();
+  plan.screen.resize(n);
+  f.bounds.resize(n);
+  return tbb::parallel_reduce(
+      tbb::blocked_range<std::size_t>(0, n), std::uint64_t(0),
+      [&](const auto& range, std::uint64_t entries) {
+        for (std::size_t i = range.begin(); i != range.end(); ++i) {
+          const ScreenBounds b =
+              ComputeScreenBounds(scene.camera.eye, plan.view, scene.camera.window_distance,
+                                  f.width, f.height, e.Centre(i), e.Axes(i));
+          plan.screen[i] = b;
+          f.bounds[i] = {b.rect.x0, b.rect.y0, b.rect.x1, b.rect.y1, LowerBoundF(b.t_min)};
+          if (b.kind == ScreenBounds::Kind::kHidden) continue;
+          entries += std::uint64_t((b.rect.x1 - 1) / probe_tile - b.rect.x0 / probe_tile + 1) *
+                     std::uint64_t((b.rect.y1 - 1) / probe_tile - b.rect.y0 / probe_tile + 1);
+        }
+        return entries;
+      },
+      std::plus<>());
+}
+
+// The tiles' candidate lists from the screen bounds: count, prefix sum, fill, in parallel;
+// each list sorted by (t_min, index), which also makes the result independent of the fill
+// order.
+void BinIntoTiles(FramePlan& plan) {
+  FrameConstants& f = plan.frame;
+  const std::size_t n = plan.screen.size();
   const int ts = plan.tile_size;
   const int tiles_x = (f.width + ts - 1) / ts;
   const std::size_t num_tiles = plan.tiles.size();
-  plan.screen.resize(n);
-  f.bounds.resize(n);
   auto clock = std::chrono::steady_clock::now();
   std::vector<std::atomic<std::uint32_t>> count(num_tiles);
   auto for_each_tile = [&](const PixelRect& r, auto&& fn) {
@@ -102,16 +127,12 @@ void BinIntoTiles(const Scene& scene, FramePlan& plan) {
   };
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n), [&](const auto& range) {
     for (std::size_t i = range.begin(); i != range.end(); ++i) {
-      const ScreenBounds b =
-          ComputeScreenBounds(scene.camera.eye, plan.view, scene.camera.window_distance,
-                              f.width, f.height, e.Centre(i), e.Axes(i));
-      plan.screen[i] = b;
-      f.bounds[i] = {b.rect.x0, b.rect.y0, b.rect.x1, b.rect.y1, LowerBoundF(b.t_min)};
-      if (b.kind == ScreenBounds::Kind::kHidden) continue;
-      for_each_tile(b.rect, [&](std::size_t t) { count[t].fetch_add(1, std::memory_order_relaxed); });
+      if (plan.screen[i].kind == ScreenBounds::Kind::kHidden) continue;
+      for_each_tile(plan.screen[i].rect,
+                    [&](std::size_t t) { count[t].fetch_add(1, std::memory_order_relaxed); });
     }
   });
-  plan.timings.bounds_ms = Ms(clock);
+  plan.timings.lists_ms = Ms(clock);
   clock = std::chrono::steady_clock::now();
   plan.tile_range.resize(num_tiles);
   std::uint64_t total = 0;
@@ -136,7 +157,7 @@ void BinIntoTiles(const Scene& scene, FramePlan& plan) {
       });
     }
   });
-  plan.timings.lists_ms = Ms(clock);
+  plan.timings.lists_ms += Ms(clock);
   clock = std::chrono::steady_clock::now();
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, num_tiles), [&](const auto& range) {
     for (std::size_t t = range.begin(); t != range.end(); ++t)
@@ -302,11 +323,24 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   plan.tile_size = options.tile_size > 0
                        ? options.tile_size
                        : ChooseTileSize(f.width, f.height, options.threads);
-  plan.tiles = MakeTiles(f.width, f.height, plan.tile_size);
   plan.culled = options.cull;
   if (options.cull) {
-    BinIntoTiles(scene, plan);
+    const auto clock = std::chrono::steady_clock::now();
+    const std::uint64_t entries = ComputeBounds(scene, plan, plan.tile_size);
+    plan.timings.bounds_ms = Ms(clock);
+    // Crowded lists (many small ellipsoids: a packet pair scans its tile's whole list for
+    // rectangles that overlap it) want smaller tiles. PERF: at 1,000,000 ellipsoids,
+    // 4096x4096, 32 px tiles hold 120 candidates each and render in 375 ms; 16 px, 250 ms.
+    const std::size_t tiles_at_size =
+        std::size_t((f.width + plan.tile_size - 1) / plan.tile_size) *
+        std::size_t((f.height + plan.tile_size - 1) / plan.tile_size);
+    if (options.tile_size == 0 && plan.tile_size > 16 &&
+        entries > kCrowdedTileList * std::uint64_t(tiles_at_size))
+      plan.tile_size = 16;
+    plan.tiles = MakeTiles(f.width, f.height, plan.tile_size);
+    BinIntoTiles(plan);
   } else {
+    plan.tiles = MakeTiles(f.width, f.height, plan.tile_size);
     // Brute force: every ellipsoid everywhere, nothing skipped, no early exit.
     f.bounds.assign(n, CandidateBounds{0, 0, f.width, f.height, 1.0f});
     plan.candidates.resize(n);

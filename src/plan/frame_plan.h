@@ -80,7 +80,12 @@ ViewBasis MakeViewBasis(const Camera& camera, int width, int height);
 glm::dvec3 WindowPoint(const Camera& camera, const ViewBasis& view, int width, int height,
                        double i, double j);
 
-// Tile edge: about 8 tiles per thread at least, at most 32 px, at least 8 px.
+// Mean candidates per tile above which a culled plan with a chosen tile size halves it to
+// 16 px (BuildFramePlan).
+inline constexpr std::uint64_t kCrowdedTileList = 48;
+
+// Tile edge: about 8 tiles per thread at least, at most 32 px, at least 8 px (the plan
+// makes it 16 px when the tile lists would be crowded: kCrowdedTileList).
 int ChooseTileSize(int width, int height, int threads);
 
 std::vector<Tile> MakeTiles(int width, int height, int tile_size);
