@@ -29,6 +29,17 @@ inline void ClearPixels(const PixelBuffer& out, std::ptrdiff_t offset, std::size
               count * out.channels * elem);
 }
 
+// The winner other than `first` when the hit lanes have exactly two, else -1.
+template <class D, class VI, class M>
+HWY_INLINE int SecondWinner(D d, VI id_best, M hit, int first) {
+  const hn::RebindToSigned<D> di;
+  const auto other = hn::And(hit, hn::RebindMask(d, hn::Ne(id_best, hn::Set(di, first))));
+  const int second =
+      int(hn::ExtractLane(id_best, std::size_t(hn::FindFirstTrue(d, other))));
+  const auto rest = hn::And(other, hn::RebindMask(d, hn::Ne(id_best, hn::Set(di, second))));
+  return hn::AllFalse(d, rest) ? second : -1;
+}
+
 // Shades and stores one packet of `count` pixels starting at (x, y), given its closest hits.
 // Returns how many of its pixels hit.
 template <Formula kFormula, bool kRefine, class D, class V = hn::Vec<D>,
@@ -69,9 +80,25 @@ HWY_INLINE std::size_t FinishPacket(D d, const FrameConstants& f, const TileJob&
   const bool uniform = hn::AllTrue(
       d, hn::Or(hn::Not(hit), hn::RebindMask(d, hn::Eq(id_best, hn::Set(di, first)))));
   if (f.mode == ShadeMode::kLit) {
-    ShadeLit<kFormula, kRefine>(d, f, PacketPixels<D>{lane_x, float(y)}, dir_x, dir_y, dir_z,
-                                t_best, hn::ShiftLeft<4>(index), uniform ? first : -1, red,
-                                green, blue);
+    const PacketPixels<D> pixels{lane_x, float(y)};
+    // Two winners (a silhouette between two ellipsoids): shading each with broadcast records
+    // and blending is cheaper than gathering every field for both. PERF: BM_Ours/random100000
+    const int second = uniform ? -1 : SecondWinner(d, id_best, hit, first);
+    if (second >= 0) {
+      V r2, g2, b2;
+      ShadeLit<kFormula, kRefine>(d, f, pixels, dir_x, dir_y, dir_z, t_best, index, first, red,
+                                  green, blue);
+      ShadeLit<kFormula, kRefine>(d, f, pixels, dir_x, dir_y, dir_z, t_best, index, second, r2,
+                                  g2, b2);
+      const auto is_second = hn::RebindMask(d, hn::Eq(id_best, hn::Set(di, second)));
+      red = hn::IfThenElse(is_second, r2, red);
+      green = hn::IfThenElse(is_second, g2, green);
+      blue = hn::IfThenElse(is_second, b2, blue);
+    } else {
+      ShadeLit<kFormula, kRefine>(d, f, pixels, dir_x, dir_y, dir_z, t_best,
+                                  hn::ShiftLeft<4>(index), uniform ? first : -1, red, green,
+                                  blue);
+    }
     red = hn::IfThenElseZero(hit, red);
     green = hn::IfThenElseZero(hit, green);
     blue = hn::IfThenElseZero(hit, blue);
