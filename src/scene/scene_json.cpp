@@ -208,21 +208,19 @@ class Reader {
     return v.get<double>();
   }
 
-  glm::dvec3 Vec3(const json& v, const std::string& path) const {
+  // Three finite numbers; a position's (`position`) also within kMaxCoordinate.
+  glm::dvec3 Vec3(const json& v, const std::string& path, bool position = false) const {
     if (!v.is_array() || v.size() != 3)
       Fail(path, "must be an array of 3 numbers, got " + Shown(v));
     glm::dvec3 r;
-    for (int k = 0; k < 3; ++k) r[k] = FiniteNumber(v[k], path + "[" + std::to_string(k) + "]");
+    for (int k = 0; k < 3; ++k) {
+      const std::string p = path + "[" + std::to_string(k) + "]";
+      r[k] = position ? Coordinate(v[k], p) : FiniteNumber(v[k], p);
+    }
     return r;
   }
 
-  glm::dvec3 Position(const json& v, const std::string& path) const {
-    if (!v.is_array() || v.size() != 3)
-      Fail(path, "must be an array of 3 numbers, got " + Shown(v));
-    glm::dvec3 r;
-    for (int k = 0; k < 3; ++k) r[k] = Coordinate(v[k], path + "[" + std::to_string(k) + "]");
-    return r;
-  }
+  glm::dvec3 Position(const json& v, const std::string& path) const { return Vec3(v, path, true); }
 
   // Reflectances: each component in [0,1].
   glm::dvec3 Reflectance(const json& v, const std::string& path) const {
