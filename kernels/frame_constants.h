@@ -151,7 +151,7 @@ struct FrameConstants {
   // The same in float for the SIMD kernels.
   Formula formula = Formula::kPixel;
   bool refine_rsqrt = true;  // false: shading's 1/sqrt without its Newton step (a variant)
-  BigVector<QuadricF> quadric_f;
+  BigVector<QuadricF> quadric_f;  // empty unless formula is kLagrange or kTextbook
   BigVector<PixelQuadricF> pixel_quadric_f;
   BigVector<ShadeGeomF> shade_geom_f;
   BigVector<ShadeF> shade_f;

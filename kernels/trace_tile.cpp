@@ -263,8 +263,8 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
         t_b = hn::IfThenElse(closer_b, tb, t_b);
         id_a = hn::IfThenElse(hn::RebindMask(di, closer_a), vid, id_a);
         id_b = hn::IfThenElse(hn::RebindMask(di, closer_b), vid, id_b);
-      // [/doc:simd-candidates]
       }
+      // [/doc:simd-candidates]
       counts.tests += tested * count * (two_rows ? 2 : 1);
       counts.hits +=
           FinishPacket<kFormula, kRefine>(d, f, job, x, y, lane_x, count, ax, ay, az, t_a, id_a);

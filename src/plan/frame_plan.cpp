@@ -272,7 +272,10 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   const std::size_t n = e.size();
   for (auto* v : {&f.ox, &f.oy, &f.oz, &f.ix, &f.iy, &f.iz, &f.c}) v->resize(n);
   f.material.resize(n);
-  f.quadric_f.resize(n);
+  // QuadricF serves only the direction formulas (kLagrange, kTextbook): the default leaves
+  // it out (64 bytes an ellipsoid).
+  const bool direction_records = f.formula != Formula::kPixel;
+  f.quadric_f.resize(direction_records ? n : 0);
   f.shade_f.resize(n);
   f.unlit_rgb8.resize(n);
   f.pixel_quadric_f.resize(n);
@@ -295,12 +298,13 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
       const ShadeRecord& m = f.material[i];
       const double ox = o_prime.x, oy = o_prime.y, oz = o_prime.z;
       const double ix = inv_axes.x, iy = inv_axes.y, iz = inv_axes.z;
-      f.quadric_f[i] = {{float(ix * ix), float(iy * iy), float(iz * iz)},
-                        {float(-ix * ox), float(-iy * oy), float(-iz * oz)},
-                        {float(iy * oz), float(iz * oy), float(iz * ox), float(ix * oz),
-                         float(ix * oy), float(iy * ox)},
-                        float(f.c[i]),
-                        {0.0f, 0.0f, 0.0f}};
+      if (direction_records)
+        f.quadric_f[i] = {{float(ix * ix), float(iy * iy), float(iz * iz)},
+                          {float(-ix * ox), float(-iy * oy), float(-iz * oz)},
+                          {float(iy * oz), float(iz * oy), float(iz * ox), float(ix * oz),
+                           float(ix * oy), float(iy * ox)},
+                          float(f.c[i]),
+                          {0.0f, 0.0f, 0.0f}};
       const glm::dvec3 ambient = m.ambient * ambient_light;
       f.shade_f[i] = {float(ox), float(oy), float(oz), float(ix), float(iy), float(iz),
                       {float(ambient.x), float(ambient.y), float(ambient.z)},
@@ -308,7 +312,8 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
                       {float(m.specular.x), float(m.specular.y), float(m.specular.z)},
                       float(m.n)};
       f.unlit_rgb8[i] = m.unlit8[0] | (m.unlit8[1] << 8) | (m.unlit8[2] << 16);
-      if (!(InFloatRange(&f.quadric_f[i].inv2[0]) && InFloatRange(&f.pixel_quadric_f[i].xe) &&
+      if (!((!direction_records || InFloatRange(&f.quadric_f[i].inv2[0])) &&
+            InFloatRange(&f.pixel_quadric_f[i].xe) &&
             InFloatRange(&f.shade_f[i].ox) && InFloatRange(&f.shade_geom_f[i].ix))) {
         std::int64_t seen = first_overflow.load();
         while (std::int64_t(i) < seen && !first_overflow.compare_exchange_weak(seen, std::int64_t(i))) {
