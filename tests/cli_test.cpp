@@ -219,6 +219,7 @@ TEST_F(Cli, FormulaIsChosenAndReported) {
     std::string lower = f;
     for (char& c : lower) c = char(std::tolower(static_cast<unsigned char>(c)));
     EXPECT_NE(r.out.find("formula " + lower), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("stats: plan: constants "), std::string::npos) << r.out;
   }
   const RunResult approx =
       Ellipsoids("render " + Canonical() + " --no-write --stats --approx-rsqrt");
