@@ -171,6 +171,17 @@ void BinIntoTiles(FramePlan& plan) {
   plan.timings.sort_ms = Ms(clock);
 }
 
+// Depths along the unit look direction, from the eye, of an axis-aligned ellipsoid's nearest
+// and farthest points (support function: sqrt(sum (look_k a_k)^2) either side of the centre).
+struct DepthRange {
+  double nearest, farthest;
+};
+DepthRange DepthAlongLook(const glm::dvec3& eye, const glm::dvec3& look, const glm::dvec3& centre,
+                          const glm::dvec3& axes) {
+  const double mid = glm::dot(centre - eye, look), support = glm::length(look * axes);
+  return {mid - support, mid + support};
+}
+
 // kPixel's records for ellipsoid i (kernels/frame_constants.h PixelQuadricF, ShadeGeomF),
 // in double from the scene's values. With d'(u, v) = de + u h + v k (de the expansion
 // point's d', h = dx / A, k = dy / A) and L = d' x o' = le + u (h x o') + v (k x o'),
@@ -208,8 +219,8 @@ void PixelRecords(const FrameConstants& f, const ViewBasis& view, const glm::dve
   geom.kappa = float(std::max({std::abs(o.x), std::abs(o.y), std::abs(o.z)}));
   // Nearest depth along the look direction (support function of an axis-aligned ellipsoid)
   // against the window's: wholly beyond the window, every visible hit is the near root.
-  const double nearest = glm::dot(centre - f.eye, view.look) - glm::length(view.look * axes);
-  geom.far_root = nearest > glm::dot(f.dir00, view.look) ? 0.0f : 1.0f;
+  const DepthRange depth = DepthAlongLook(f.eye, view.look, centre, axes);
+  geom.far_root = depth.nearest > glm::dot(f.dir00, view.look) ? 0.0f : 1.0f;
 }
 
 // Whether the 16 floats of a record are all within kFloatRecordLimit (NaN fails).
@@ -361,11 +372,10 @@ bool ContainsEye(const Scene& scene, std::size_t i) {
 }
 
 bool WindowPlaneCuts(const Scene& scene, std::size_t i) {
-  // Support function of an axis-aligned ellipsoid along unit n: sqrt(sum (n_k a_k)^2).
-  const glm::dvec3 look = glm::normalize(scene.camera.lookat);
-  const glm::dvec3 plane_point = scene.camera.eye + scene.camera.window_distance * look;
-  const double dist = glm::dot(look, scene.ellipsoids.Centre(i) - plane_point);
-  return std::abs(dist) < glm::length(look * scene.ellipsoids.Axes(i));
+  const DepthRange depth = DepthAlongLook(scene.camera.eye, glm::normalize(scene.camera.lookat),
+                                          scene.ellipsoids.Centre(i), scene.ellipsoids.Axes(i));
+  const double window = scene.camera.window_distance;
+  return depth.nearest < window && window < depth.farthest;
 }
 
 }  // namespace ell
