@@ -86,7 +86,9 @@ struct alignas(64) PixelQuadricF {
   float inv2[3];  // as QuadricF: a = sum D_k^2 inv2_k (a sum of squares: no cancellation)
   float nb0, nbu, nbv;
   float c;
-  float pad;
+  float near_only;  // 1: wholly beyond the window by a margin (kNearOnlyMargin), eye outside:
+                    // every lane with disc >= 0 hits (at its near root), so an unlit packet
+                    // covered by it alone needs no root; 0: hits need the t >= 1 test
 };
 static_assert(sizeof(PixelQuadricF) == 16 * sizeof(float));
 struct alignas(64) ShadeGeomF {
@@ -103,6 +105,11 @@ enum ShadeGeomField : int { kGeomIx = 0, kGeomXe = 3, kGeomYe = 4, kGeomLe = 5, 
 // Below this kappa the normal o' + t d' loses at most kappa ulps (< 1e-5 relative, far
 // below 1 LSB), so kPixel shading takes that cheaper form for a packet with one winner.
 inline constexpr float kCheapNormalKappa = 128.0f;
+
+// How far (relative to the window's depth) beyond the window an ellipsoid's nearest point
+// must be for PixelQuadricF::near_only: float t errs by a few ulps (1e-5 at worst), so a
+// near-only ellipsoid's float roots are >= 1 without a test.
+inline constexpr double kNearOnlyMargin = 1e-4;
 
 // Positions relative to the eye (a shifted origin: S - E = t D, no large coordinates).
 struct LightF {
@@ -174,7 +181,14 @@ struct PixelBuffer {
   int channels = 3;  // 3 = RGB, 4 = RGB + coverage alpha
   std::ptrdiff_t row_stride = 0;  // elements (not bytes) from one row to the next
   int y_origin = 0;
+  // Clear runs of background with non-temporal stores: the buffer is far bigger than the
+  // caches, so ordinary stores would read every line from memory before writing it
+  // (kNonTemporalBytes; ClearRect in kernels/trace_tile.h).
+  bool non_temporal = false;
 };
+// Frames of at least this many bytes are cleared with non-temporal stores (L3 caches hold
+// up to about 32 MiB). PERF: BM_Formula/*/canonical*/16384 (805 MB frames).
+inline constexpr std::size_t kNonTemporalBytes = std::size_t(32) << 20;
 
 // Optional per-pixel outputs for tests and tools: the winning index (-1 = miss) and its t.
 // Same row layout as the frame (row y at (y - y_origin) * row_stride); null = not wanted.
@@ -195,9 +209,6 @@ struct TileJob {
   std::size_t num_candidates = 0;
   PixelBuffer out;
   AuxBuffer aux;
-  // The caller has already written the background (zero bytes) over the tile: a kernel
-  // may skip writing pixels that hit nothing.
-  bool background_cleared = false;
 };
 
 }  // namespace ell

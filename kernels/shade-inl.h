@@ -198,6 +198,8 @@ HWY_INLINE hn::Vec<hn::RebindToSigned<D>> Quantize(D d, V c) {
 
 // Writes `count` pixels (count <= Lanes) from channel vectors, interleaved. A packet that
 // ends past the tile's edge goes through a stack buffer so it never touches a neighbour.
+// Ordinary stores, even into a non-temporal frame: a packet writes part of a cache line,
+// and streaming partial lines costs more than reading them. PERF: BM_Formula/*/16384
 template <class D, class T, class V>
 HWY_INLINE void StorePixels(D d, int channels, std::size_t count, V c0, V c1, V c2, V c3,
                             T* HWY_RESTRICT out) {

@@ -12,6 +12,7 @@
 #define HWY_TARGET_INCLUDE "kernels/trace_tile.cpp"  // relative to the include path
 #include "hwy/foreach_target.h"  // IWYU pragma: keep
 // Must come after foreach_target.h, which re-includes this file once per target.
+#include "hwy/cache_control.h"
 #include "hwy/highway.h"
 #include "kernels/quadric-inl.h"
 #include "kernels/shade-inl.h"
@@ -22,11 +23,48 @@ namespace hn = hwy::HWY_NAMESPACE;
 
 const char* TargetNameImpl() { return hwy::TargetName(HWY_TARGET); }
 
-// Background for `count` pixels from element `offset` of the frame.
+// Background (zero bytes, in 8-bit and float alike) for `count` pixels from element
+// `offset` of the frame, with ordinary stores (see StorePixels).
 inline void ClearPixels(const PixelBuffer& out, std::ptrdiff_t offset, std::size_t count) {
   const std::size_t elem = out.type == PixelType::kU8 ? 1 : sizeof(float);
   std::memset(static_cast<std::uint8_t*>(out.data) + offset * elem, 0,
               count * out.channels * elem);
+}
+
+// Zero bytes [dst, dst + bytes) with non-temporal stores wherever dst is 16-byte aligned,
+// whole vectors where it is aligned to them (a 64-byte stream writes a cache line at once:
+// on long runs twice as fast as four 16-byte ones), ordinary stores for the unaligned ends.
+// The lines are never read from memory first. The caller ends with hwy::FlushStream().
+HWY_INLINE void StreamZeros(std::uint8_t* HWY_RESTRICT dst, std::size_t bytes) {
+  const hn::CappedTag<std::uint8_t, 16> d16;
+  const hn::ScalableTag<std::uint8_t> d;
+  const std::size_t n16 = hn::Lanes(d16), n = hn::Lanes(d);
+  const auto misalignment = [dst](std::size_t i, std::size_t to) {
+    return (to - (reinterpret_cast<std::uintptr_t>(dst) + i) % to) % to;
+  };
+  std::size_t i = std::min(bytes, misalignment(0, n16));
+  std::memset(dst, 0, i);
+  for (const std::size_t wide = std::min(bytes, i + misalignment(i, n)); i + n16 <= wide; i += n16)
+    hn::Stream(hn::Zero(d16), d16, dst + i);
+  for (; i + n <= bytes; i += n) hn::Stream(hn::Zero(d), d, dst + i);
+  for (; i + n16 <= bytes; i += n16) hn::Stream(hn::Zero(d16), d16, dst + i);
+  std::memset(dst + i, 0, bytes - i);
+}
+
+// Background for columns [x0, x1) of rows [y0, y1): whole runs of rows, so a non-temporal
+// frame streams them (StreamZeros). PERF: BM_Formula/*/canonical*/16384, where 90% of the
+// frame is the background of tiles without candidates: 11 ms with memset, 6 ms streamed.
+void ClearRectImpl(const PixelBuffer& out, int x0, int x1, int y0, int y1) {
+  const std::size_t elem = out.type == PixelType::kU8 ? 1 : sizeof(float);
+  for (int y = y0; y < y1; ++y) {
+    const std::ptrdiff_t offset = (y - out.y_origin) * out.row_stride + x0 * out.channels;
+    if (out.non_temporal)
+      StreamZeros(static_cast<std::uint8_t*>(out.data) + offset * elem,
+                  std::size_t(x1 - x0) * out.channels * elem);
+    else
+      ClearPixels(out, offset, std::size_t(x1 - x0));
+  }
+  if (out.non_temporal) hwy::FlushStream();  // visible to other threads once cleared
 }
 
 // The winner other than `first` when the hit lanes have exactly two, else -1.
@@ -41,12 +79,13 @@ HWY_INLINE int SecondWinner(D d, VI id_best, M hit, int first) {
 }
 
 // Shades and stores one packet of `count` pixels starting at (x, y), given its closest hits.
-// Returns how many of its pixels hit.
+// `sole` >= 0: the only candidate that covered a lane, so every hit lane's winner (known
+// without reading a lane back). Returns how many of its pixels hit.
 template <Formula kFormula, bool kRefine, class D, class V = hn::Vec<D>,
           class VI = hn::Vec<hn::RebindToSigned<D>>>
 HWY_INLINE std::size_t FinishPacket(D d, const FrameConstants& f, const TileJob& job, int x,
                                     int y, V lane_x, std::size_t count, V dir_x, V dir_y,
-                                    V dir_z, V t_best, VI id_best) {
+                                    V dir_z, V t_best, VI id_best, int sole) {
   const hn::RebindToSigned<D> di;
   const hn::Rebind<std::uint8_t, D> d8;
   const PixelBuffer& out = job.out;
@@ -66,7 +105,7 @@ HWY_INLINE std::size_t FinishPacket(D d, const FrameConstants& f, const TileJob&
   // No lane hit: background (all zero bits, in 8-bit and float alike) costs a store.
   const std::ptrdiff_t offset = (y - out.y_origin) * out.row_stride + x * out.channels;
   if (hn::AllFalse(d, hit)) {
-    if (!job.background_cleared) ClearPixels(out, offset, count);
+    ClearPixels(out, offset, count);
     return 0;
   }
 
@@ -75,10 +114,13 @@ HWY_INLINE std::size_t FinishPacket(D d, const FrameConstants& f, const TileJob&
   VI level_r = hn::Zero(di), level_g = hn::Zero(di), level_b = hn::Zero(di);
   const VI index = hn::Max(id_best, hn::Zero(di));  // valid for the gathers
   // One winner for every hit lane (the common case inside an ellipsoid's disc)? Then its
-  // record is broadcast instead of gathered.
-  const int first = int(hn::ExtractLane(id_best, std::size_t(hn::FindFirstTrue(d, hit))));
-  const bool uniform = hn::AllTrue(
-      d, hn::Or(hn::Not(hit), hn::RebindMask(d, hn::Eq(id_best, hn::Set(di, first)))));
+  // record is broadcast instead of gathered. Reading a lane back costs a store-forwarding
+  // stall: only when the candidate loop does not know. PERF: BM_Formula/*/canonical*/16384
+  const int first =
+      sole >= 0 ? sole : int(hn::ExtractLane(id_best, std::size_t(hn::FindFirstTrue(d, hit))));
+  const bool uniform =
+      sole >= 0 || hn::AllTrue(d, hn::Or(hn::Not(hit),
+                                         hn::RebindMask(d, hn::Eq(id_best, hn::Set(di, first)))));
   if (f.mode == ShadeMode::kLit) {
     const PacketPixels<D> pixels{lane_x, float(y)};
     // Two winners (a silhouette between two ellipsoids): shading each with broadcast records
@@ -158,10 +200,7 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
   const V one = hn::Set(d, 1.0f);
   TileCounts counts;
   if (job.num_candidates == 0 && !job.aux.id) {  // nothing can cover the tile: no ray test
-    if (job.background_cleared) return counts;
-    for (int y = job.y0; y < job.y1; ++y)
-      ClearPixels(job.out, (y - job.out.y_origin) * job.out.row_stride + job.x0 * job.out.channels,
-                  std::size_t(job.x1 - job.x0));
+    ClearRectImpl(job.out, job.x0, job.x1, job.y0, job.y1);
     return counts;
   }
 
@@ -179,11 +218,9 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
         ++first;
       }
       if (first == job.num_candidates && !job.aux.id) {
-        if (!job.background_cleared) {
-          const PixelBuffer& out = job.out;
-          for (int row = y; row <= y_last; ++row)
-            ClearPixels(out, (row - out.y_origin) * out.row_stride + x * out.channels, count);
-        }
+        const PixelBuffer& out = job.out;
+        for (int row = y; row <= y_last; ++row)
+          ClearPixels(out, (row - out.y_origin) * out.row_stride + x * out.channels, count);
         continue;
       }
       // D = dir00 + x dx + y dy: the packet's first direction in double, then one FMA a lane.
@@ -206,51 +243,15 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
       VI id_a = hn::Set(di, -1), id_b = id_a;
       std::size_t tested = 0;
       std::uint32_t max_id_so_far = 0;
-      for (std::size_t k = first; k < job.num_candidates; ++k) {
-        const std::uint32_t id = job.candidates[k];
-        const CandidateBounds& b = bounds[id];
-        if (b.x1 <= x || b.x0 >= x_end || b.y1 <= y || b.y0 > y_last) continue;
-        // Every lane already holds a hit nearer than this candidate (and all after it) can
-        // be: done. Strict, so a tie at t_min is still tested. Hits have t >= 1, so a
-        // candidate with t_min <= 1 can never end the loop: no vector test for it.
-        if (b.t_min > 1.0f && hn::AllTrue(d, hn::Lt(hn::Max(t_a, t_b), hn::Set(d, b.t_min))))
-          break;
-        ++tested;
+      int sole = -1;  // the one candidate merged so far, -1 before any, -2 after two
+      // Keeps the nearer of (t_a, id_a) and candidate id's roots, per lane. Visible (t >= 1)
+      // and closer; NaN lanes fail every comparison. Equal t goes to the lower index: a
+      // candidate with a higher index than every one before it loses every tie by keeping
+      // the strict comparison; only one that comes after a higher index (depth order is not
+      // index order) needs the tie test.
+      const auto merge = [&](std::uint32_t id, V ta, V tb) HWY_ATTR {
+        sole = sole == -1 ? int(id) : -2;
         const VI vid = hn::Set(di, int(id));
-        V ta, tb;
-        if constexpr (kFormula == Formula::kPixel) {
-          // Discriminant from the pixel polynomial: 1 sub + 2 x 2 FMA for the pair; a
-          // pair whose every lane misses costs no more (the common case in a tile list).
-          const PixelQuadricF& p = pixel_quadrics[id];
-          const V u = hn::Sub(lane_x, hn::Set(d, p.xe));
-          const float va = row_a - p.ye, vb = row_b - p.ye;
-          const V disc_a = PixelDisc(d, u, p.quu, p.qu + va * p.quv, p.q0 + va * (p.qv + va * p.qvv));
-          const V disc_b = PixelDisc(d, u, p.quu, p.qu + vb * p.quv, p.q0 + vb * (p.qv + vb * p.qvv));
-          const V zero = hn::Zero(d);
-          if (hn::AllFalse(d, hn::Or(hn::Ge(disc_a, zero), hn::Ge(disc_b, zero)))) continue;
-          const V a_a = QuadraticA(d, ax2, ay2, az2, p.inv2);
-          const V a_b = QuadraticA(d, bx2, by2, bz2, p.inv2);
-          const V nb_a = hn::MulAdd(u, hn::Set(d, p.nbu), hn::Set(d, p.nb0 + va * p.nbv));
-          const V nb_b = hn::MulAdd(u, hn::Set(d, p.nbu), hn::Set(d, p.nb0 + vb * p.nbv));
-          ta = CandidateRoot<kFormula>(d, a_a, nb_a, disc_a, p.c);
-          tb = CandidateRoot<kFormula>(d, a_b, nb_b, disc_b, p.c);
-        } else {
-          const QuadricF& q = quadrics[id];
-          V a_a, nb_a, a_b, nb_b;
-          QuadraticAB(d, ax, ay, az, ax2, ay2, az2, q.inv2, q.neg_io, a_a, nb_a);
-          QuadraticAB(d, bx, by, bz, bx2, by2, bz2, q.inv2, q.neg_io, a_b, nb_b);
-          const V disc_a = DirectionDisc<kFormula>(d, ax, ay, az, a_a, nb_a, q);
-          const V disc_b = DirectionDisc<kFormula>(d, bx, by, bz, a_b, nb_b, q);
-          // No lane can hit (NaN-aware): skip sqrt and division.
-          const V zero = hn::Zero(d);
-          if (hn::AllFalse(d, hn::Or(hn::Ge(disc_a, zero), hn::Ge(disc_b, zero)))) continue;
-          ta = CandidateRoot<kFormula>(d, a_a, nb_a, disc_a, q.c);
-          tb = CandidateRoot<kFormula>(d, a_b, nb_b, disc_b, q.c);
-        }
-        // Visible (t >= 1) and closer; NaN lanes fail every comparison. Equal t goes to the
-        // lower index: a candidate with a higher index than every one before it loses every
-        // tie by keeping the strict comparison; only one that comes after a higher index
-        // (depth order is not index order) needs the tie test.
         auto closer_a = hn::Lt(ta, t_a), closer_b = hn::Lt(tb, t_b);
         if (id < max_id_so_far) {
           closer_a = hn::Or(closer_a, hn::And(hn::Eq(ta, t_a), hn::RebindMask(d, hn::Lt(vid, id_a))));
@@ -263,14 +264,90 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
         t_b = hn::IfThenElse(closer_b, tb, t_b);
         id_a = hn::IfThenElse(hn::RebindMask(di, closer_a), vid, id_a);
         id_b = hn::IfThenElse(hn::RebindMask(di, closer_b), vid, id_b);
+      };
+      // kPixel's roots of candidate id for both rows from their discriminants.
+      const auto pixel_roots = [&](std::uint32_t id, V disc_a, V disc_b) HWY_ATTR {
+        const PixelQuadricF& p = pixel_quadrics[id];
+        const V u = hn::Sub(lane_x, hn::Set(d, p.xe));
+        const float va = row_a - p.ye, vb = row_b - p.ye;
+        const V a_a = QuadraticA(d, ax2, ay2, az2, p.inv2);
+        const V a_b = QuadraticA(d, bx2, by2, bz2, p.inv2);
+        const V nb_a = hn::MulAdd(u, hn::Set(d, p.nbu), hn::Set(d, p.nb0 + va * p.nbv));
+        const V nb_b = hn::MulAdd(u, hn::Set(d, p.nbu), hn::Set(d, p.nb0 + vb * p.nbv));
+        merge(id, CandidateRoot<kFormula>(d, a_a, nb_a, disc_a, p.c),
+              CandidateRoot<kFormula>(d, a_b, nb_b, disc_b, p.c));
+      };
+      // Unlit kPixel defers the roots of the first candidate that covers a lane when it is
+      // near-only (every covered lane a hit): if no other candidate covers a lane of the
+      // pair, its coverage is its disc >= 0 mask and the colour needs no root. While one is
+      // deferred no early exit can fire, so it is solved after kDeferScan more candidates.
+      const bool may_defer = f.mode == ShadeMode::kUnlit && !job.aux.id;
+      constexpr std::uint32_t kNone = ~0u;
+      constexpr std::size_t kDeferScan = 8;
+      std::uint32_t deferred = kNone;
+      std::size_t deferred_at = 0;
+      V deferred_a = hn::Zero(d), deferred_b = hn::Zero(d);
+      const auto solve_deferred = [&]() HWY_ATTR {
+        pixel_roots(deferred, deferred_a, deferred_b);
+        deferred = kNone;
+      };
+      for (std::size_t k = first; k < job.num_candidates; ++k) {
+        const std::uint32_t id = job.candidates[k];
+        const CandidateBounds& b = bounds[id];
+        if (b.x1 <= x || b.x0 >= x_end || b.y1 <= y || b.y0 > y_last) continue;
+        if (deferred != kNone && k > deferred_at + kDeferScan) solve_deferred();
+        // Every lane already holds a hit nearer than this candidate (and all after it) can
+        // be: done. Strict, so a tie at t_min is still tested. Hits have t >= 1, so a
+        // candidate with t_min <= 1 can never end the loop: no vector test for it.
+        if (deferred == kNone && b.t_min > 1.0f &&
+            hn::AllTrue(d, hn::Lt(hn::Max(t_a, t_b), hn::Set(d, b.t_min))))
+          break;
+        ++tested;
+        const V zero = hn::Zero(d);
+        if constexpr (kFormula == Formula::kPixel) {
+          // Discriminant from the pixel polynomial: 1 sub + 2 x 2 FMA for the pair; a
+          // pair whose every lane misses costs no more (the common case in a tile list).
+          const PixelQuadricF& p = pixel_quadrics[id];
+          const V u = hn::Sub(lane_x, hn::Set(d, p.xe));
+          const float va = row_a - p.ye, vb = row_b - p.ye;
+          const V disc_a = PixelDisc(d, u, p.quu, p.qu + va * p.quv, p.q0 + va * (p.qv + va * p.qvv));
+          const V disc_b = PixelDisc(d, u, p.quu, p.qu + vb * p.quv, p.q0 + vb * (p.qv + vb * p.qvv));
+          if (hn::AllFalse(d, hn::Or(hn::Ge(disc_a, zero), hn::Ge(disc_b, zero)))) continue;
+          if (deferred != kNone) solve_deferred();
+          if (may_defer && p.near_only != 0.0f &&
+              hn::AllFalse(d, hn::Lt(hn::Min(t_a, t_b), inf))) {
+            deferred = id, deferred_at = k, deferred_a = disc_a, deferred_b = disc_b;
+            continue;
+          }
+          pixel_roots(id, disc_a, disc_b);
+        } else {
+          const QuadricF& q = quadrics[id];
+          V a_a, nb_a, a_b, nb_b;
+          QuadraticAB(d, ax, ay, az, ax2, ay2, az2, q.inv2, q.neg_io, a_a, nb_a);
+          QuadraticAB(d, bx, by, bz, bx2, by2, bz2, q.inv2, q.neg_io, a_b, nb_b);
+          const V disc_a = DirectionDisc<kFormula>(d, ax, ay, az, a_a, nb_a, q);
+          const V disc_b = DirectionDisc<kFormula>(d, bx, by, bz, a_b, nb_b, q);
+          // No lane can hit (NaN-aware): skip sqrt and division.
+          if (hn::AllFalse(d, hn::Or(hn::Ge(disc_a, zero), hn::Ge(disc_b, zero)))) continue;
+          merge(id, CandidateRoot<kFormula>(d, a_a, nb_a, disc_a, q.c),
+                CandidateRoot<kFormula>(d, a_b, nb_b, disc_b, q.c));
+        }
+      }
+      if (deferred != kNone) {
+        // The only candidate covering the pair, every covered lane a hit: no root.
+        const VI vid = hn::Set(di, int(deferred));
+        id_a = hn::IfThenElse(hn::RebindMask(di, hn::Ge(deferred_a, hn::Zero(d))), vid, id_a);
+        id_b = hn::IfThenElse(hn::RebindMask(di, hn::Ge(deferred_b, hn::Zero(d))), vid, id_b);
+        sole = int(deferred);
       }
       // [/doc:simd-candidates]
       counts.tests += tested * count * (two_rows ? 2 : 1);
       counts.hits +=
-          FinishPacket<kFormula, kRefine>(d, f, job, x, y, lane_x, count, ax, ay, az, t_a, id_a);
+          FinishPacket<kFormula, kRefine>(d, f, job, x, y, lane_x, count, ax, ay, az, t_a, id_a,
+                                          sole);
       if (two_rows)
         counts.hits += FinishPacket<kFormula, kRefine>(d, f, job, x, y + 1, lane_x, count, bx,
-                                                       by, bz, t_b, id_b);
+                                                       by, bz, t_b, id_b, sole);
     }
   }
   return counts;
@@ -300,10 +377,15 @@ namespace ell {
 
 HWY_EXPORT(TraceTileImpl);
 HWY_EXPORT(TargetNameImpl);
+HWY_EXPORT(ClearRectImpl);
 
 // Dispatch once per tile, never per ray or packet.
 TileCounts TraceTileSimd(const FrameConstants& f, const TileJob& job) {
   return HWY_DYNAMIC_DISPATCH(TraceTileImpl)(f, job);
+}
+
+void ClearRect(const PixelBuffer& out, int x0, int x1, int y0, int y1) {
+  HWY_DYNAMIC_DISPATCH(ClearRectImpl)(out, x0, x1, y0, y1);
 }
 
 const char* ActiveTargetName() { return HWY_DYNAMIC_DISPATCH(TargetNameImpl)(); }

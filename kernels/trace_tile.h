@@ -28,6 +28,11 @@ std::vector<std::string> KernelNames();
 // The SIMD tile kernel: dispatches once per call to the current Highway target.
 TileCounts TraceTileSimd(const FrameConstants& f, const TileJob& job);
 
+// Background (zero bytes) for columns [x0, x1) of rows [y0, y1) of `out`, with
+// non-temporal stores when out.non_temporal: what a tile kernel writes where nothing can
+// hit, for the renderer's tiles that have no candidates.
+void ClearRect(const PixelBuffer& out, int x0, int x1, int y0, int y1);
+
 // Name of the Highway target TraceTileSimd runs now ("AVX3", "AVX2", ...).
 const char* ActiveTargetName();
 

@@ -136,6 +136,29 @@ TEST(Render, IdenticalForAnyThreadCountAndTileSize) {
     }
 }
 
+// Every byte of the frame is written, whatever the buffer held, and clearing the background
+// with non-temporal stores (frames beyond kNonTemporalBytes) writes the same bytes, also on
+// rows that are not 16-byte aligned.
+TEST(Render, NonTemporalClearsWriteTheSameBytes) {
+  const Scene s = test::Canonical();
+  for (const char* simd : {"auto", "scalar"})
+    for (ShadeMode mode : {ShadeMode::kLit, ShadeMode::kUnlit})
+      for (bool alpha : {false, true})
+        for (int width : {203, 256}) {
+          test::RenderSettings rs;
+          rs.width = width, rs.height = 157, rs.mode = mode, rs.alpha = alpha, rs.simd = simd;
+          rs.tile = width == 256 ? 16 : 0;
+          const auto reference = test::Render8(s, rs);
+          rs.prefill = 0xCD;
+          for (bool non_temporal : {false, true}) {
+            rs.non_temporal = non_temporal;
+            ASSERT_EQ(test::Render8(s, rs), reference)
+                << simd << " width " << width << (alpha ? " alpha" : "")
+                << (non_temporal ? " non-temporal" : "");
+          }
+        }
+}
+
 TEST(Render, EmptySceneIsBlackAndTransparent) {
   test::RenderSettings rs;
   rs.alpha = true;

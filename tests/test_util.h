@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <cstdint>
+#include <cstring>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -53,6 +54,8 @@ struct RenderSettings {
   bool alpha = false;
   PixelType type = PixelType::kU8;
   std::string simd = "scalar";
+  bool non_temporal = false;  // clear backgrounds as frames beyond kNonTemporalBytes do
+  std::uint8_t prefill = 0;   // the buffer's bytes before the frame: every one is written
 };
 
 // Renders in memory through the same plan -> kernel path as the CLI. Returns the pixels as
@@ -63,7 +66,10 @@ inline std::vector<std::uint8_t> Render8(const Scene& scene, const RenderSetting
   const FramePlan plan = BuildFramePlan(scene, po);
   OutputSpec spec{s.width, s.height, s.alpha ? 4 : 3, PixelType::kU8};
   Framebuffer frame(spec);
-  RenderFrame(plan, SelectKernel(s.simd).kernel, frame.View(), nullptr);
+  PixelBuffer view = frame.View();
+  view.non_temporal = s.non_temporal;
+  std::memset(view.data, s.prefill, frame.bytes());
+  RenderFrame(plan, SelectKernel(s.simd).kernel, view, nullptr);
   const auto* p = static_cast<const std::uint8_t*>(frame.data());
   return std::vector<std::uint8_t>(p, p + frame.bytes());
 }

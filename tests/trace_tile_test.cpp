@@ -176,28 +176,38 @@ void TestNearlyCoincidentSurfaces() {
   }
 }
 
+// Random ellipsoids (seed 1..4) with one of every special kind; even seeds turn the camera.
+Scene SpecialScene(std::uint32_t seed) {
+  RandomSceneOptions o;
+  o.min_radius = 0.01, o.max_radius = 0.2;
+  Scene s = RandomScene(seed, 150, o);
+  const Material m{{0.1, 0.1, 0.1}, {0.3, 0.6, 0.9}, {0.4, 0.4, 0.4}, 11};
+  s.ellipsoids.Add({0.5, 0.5, -0.5}, {3, 2.5, 4}, m);         // contains the eye
+  s.ellipsoids.Add({0.3, 0.6, 0.0}, {0.2, 0.1, 0.15}, m);     // cut by the window
+  s.ellipsoids.Add({0.5, 0.5, 1e3 + 0.9}, {1e3, 1e3, 1e3}, m);  // huge
+  s.ellipsoids.Add({0.41, 0.62, 0.3}, {1e-5, 1e-5, 1e-5}, m);   // tiny
+  s.ellipsoids.Add({7, 0.5, 0.5}, {0.3, 0.3, 0.3}, m);        // off-screen
+  s.ellipsoids.Add({0.5, 0.5, -3}, {0.4, 0.4, 0.4}, m);       // behind the eye
+  s.ellipsoids.Add({0.2, 0.2, -0.5}, {0.3, 0.3, 1.0}, m);     // straddles the eye plane
+  // Nearest points just beyond the default window (z = 0): inside and outside the margin
+  // that makes an ellipsoid near-only (kernels/frame_constants.h kNearOnlyMargin).
+  s.ellipsoids.Add({0.7, 0.3, 0.1 + 1e-6}, {0.1, 0.08, 0.1}, m);
+  s.ellipsoids.Add({0.6, 0.8, 0.1 + 1e-3}, {0.12, 0.1, 0.1}, m);
+  if (seed % 2 == 0) {  // a turned camera
+    s.camera.eye = {0.4, 0.9, -0.9};
+    s.camera.lookat = {0.1, -0.4, 1};
+    s.camera.up = {0.1, 1, 0.2};
+    s.camera.window_distance = 0.6;
+  }
+  return s;
+}
+
 // Culling (screen rectangles, tile lists, depth-ordered early exit) changes no pixel and no
 // winner: the same bytes as brute force, for scenes with every kind of special ellipsoid.
 void TestCulledEqualsBruteForce() {
   ELL_EXPECT_THIS_TARGET();
   for (std::uint32_t seed = 1; seed <= 4; ++seed) {
-    RandomSceneOptions o;
-    o.min_radius = 0.01, o.max_radius = 0.2;
-    Scene s = RandomScene(seed, 150, o);
-    const Material m{{0.1, 0.1, 0.1}, {0.3, 0.6, 0.9}, {0.4, 0.4, 0.4}, 11};
-    s.ellipsoids.Add({0.5, 0.5, -0.5}, {3, 2.5, 4}, m);         // contains the eye
-    s.ellipsoids.Add({0.3, 0.6, 0.0}, {0.2, 0.1, 0.15}, m);     // cut by the window
-    s.ellipsoids.Add({0.5, 0.5, 1e3 + 0.9}, {1e3, 1e3, 1e3}, m);  // huge
-    s.ellipsoids.Add({0.41, 0.62, 0.3}, {1e-5, 1e-5, 1e-5}, m);   // tiny
-    s.ellipsoids.Add({7, 0.5, 0.5}, {0.3, 0.3, 0.3}, m);        // off-screen
-    s.ellipsoids.Add({0.5, 0.5, -3}, {0.4, 0.4, 0.4}, m);       // behind the eye
-    s.ellipsoids.Add({0.2, 0.2, -0.5}, {0.3, 0.3, 1.0}, m);     // straddles the eye plane
-    if (seed % 2 == 0) {  // a turned camera
-      s.camera.eye = {0.4, 0.9, -0.9};
-      s.camera.lookat = {0.1, -0.4, 1};
-      s.camera.up = {0.1, 1, 0.2};
-      s.camera.window_distance = 0.6;
-    }
+    const Scene s = SpecialScene(seed);
     const int w = seed == 3 ? 150 : 100, h = seed == 4 ? 130 : 90;
     for (ShadeMode mode : {ShadeMode::kLit, ShadeMode::kUnlit}) {
       PlanOptions po;
@@ -211,6 +221,36 @@ void TestCulledEqualsBruteForce() {
       ASSERT_EQ(a.pixels, b.pixels) << "seed " << seed;
     }
   }
+}
+
+// An unlit packet pair covered by one near-only candidate alone takes its disc >= 0 mask
+// as coverage without solving for t (kernels/trace_tile.cpp); asking for winner ids turns
+// that off. Both give the same bytes, and the coverage (alpha) is the lit frame's, culled
+// and brute force, on the canonical scene and every special kind of ellipsoid.
+void TestUnlitCoverageWithoutRoots() {
+  ELL_EXPECT_THIS_TARGET();
+  std::vector<Scene> scenes{test::Canonical()};
+  for (std::uint32_t seed = 1; seed <= 4; ++seed) scenes.push_back(SpecialScene(seed));
+  for (const Scene& s : scenes)
+    for (bool cull : {true, false}) {
+      PlanOptions po;
+      po.width = 120, po.height = 100, po.cull = cull;
+      po.mode = ShadeMode::kUnlit;
+      const FramePlan unlit = BuildFramePlan(s, po);
+      po.mode = ShadeMode::kLit;
+      const FramePlan lit = BuildFramePlan(s, po);
+      const OutputSpec spec{po.width, po.height, 4, PixelType::kU8};
+      Framebuffer frame(spec), lit_frame(spec);
+      RenderFrame(unlit, &TraceTileSimd, frame.View(), nullptr);
+      RenderFrame(lit, &TraceTileSimd, lit_frame.View(), nullptr);
+      const auto* p = static_cast<const std::uint8_t*>(frame.data());
+      const auto* q = static_cast<const std::uint8_t*>(lit_frame.data());
+      const std::vector<std::uint8_t> rootless(p, p + frame.bytes());
+      ASSERT_EQ(rootless, test::RenderWithIds(unlit, &TraceTileSimd, true).pixels)
+          << s.source << (cull ? " culled" : " brute force");
+      for (std::size_t i = 3; i < frame.bytes(); i += 4)
+        ASSERT_EQ(p[i], q[i]) << s.source << " pixel " << i / 4 << ": unlit and lit coverage";
+    }
 }
 
 // Issue 6: the default formula on every stiff scene (scenes/stiff) against the long-double
@@ -255,6 +295,7 @@ HWY_EXPORT_AND_TEST_P(TraceTileTest, TestWritesOnlyItsTile);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestEdgeCases);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestFloatOutputMatchesScalar);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestCulledEqualsBruteForce);
+HWY_EXPORT_AND_TEST_P(TraceTileTest, TestUnlitCoverageWithoutRoots);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestNearlyCoincidentSurfaces);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestStiffScenes);
 }  // namespace ell

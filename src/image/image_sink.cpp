@@ -103,6 +103,7 @@ PixelBuffer Framebuffer::View() {
   b.channels = spec_.channels;
   b.row_stride = std::ptrdiff_t(spec_.width) * spec_.channels;
   b.y_origin = 0;
+  b.non_temporal = bytes_ >= kNonTemporalBytes;
   return b;
 }
 

@@ -213,14 +213,16 @@ void PixelRecords(const FrameConstants& f, const ViewBasis& view, const glm::dve
     geom.le[a] = float(le[a]), geom.l1[a] = float(l1[a]), geom.l2[a] = float(l2[a]);
   }
   pq.c = float(f.c[i]);
-  pq.pad = 0.0f;
   geom.ix = float(inv.x), geom.iy = float(inv.y), geom.iz = float(inv.z);
   geom.xe = xe, geom.ye = ye;
   geom.kappa = float(std::max({std::abs(o.x), std::abs(o.y), std::abs(o.z)}));
   // Nearest depth along the look direction (support function of an axis-aligned ellipsoid)
-  // against the window's: wholly beyond the window, every visible hit is the near root.
+  // against the window's: wholly beyond the window, every visible hit is the near root;
+  // beyond it by a margin, every ray that meets it hits with t >= 1 in float too.
   const DepthRange depth = DepthAlongLook(f.eye, view.look, centre, axes);
-  geom.far_root = depth.nearest > glm::dot(f.dir00, view.look) ? 0.0f : 1.0f;
+  const double window = glm::dot(f.dir00, view.look);
+  geom.far_root = depth.nearest > window ? 0.0f : 1.0f;
+  pq.near_only = depth.nearest > (1.0 + kNearOnlyMargin) * window ? 1.0f : 0.0f;
 }
 
 // Whether the 16 floats of a record are all within kFloatRecordLimit (NaN fails).

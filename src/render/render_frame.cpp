@@ -1,7 +1,6 @@
 #include "src/render/render_frame.h"
 
 #include <algorithm>
-#include <cstring>
 
 #include <tbb/blocked_range.h>
 #include <tbb/combinable.h>
@@ -27,18 +26,20 @@ TileJob MakeTileJob(const FramePlan& plan, std::size_t k, const PixelBuffer& out
 
 namespace {
 
-// Background (zero bytes, in 8-bit and float alike) for rows [y0, y1) of the whole width.
-// Full-width rows are contiguous: one memset for the band, at memory speed.
-void ClearRows(const PixelBuffer& out, int width, int y0, int y1) {
-  const std::size_t elem = out.type == PixelType::kU8 ? 1 : sizeof(float);
-  const std::size_t row_bytes = std::size_t(width) * out.channels * elem;
-  auto* base = static_cast<std::uint8_t*>(out.data);
-  const std::size_t stride = std::size_t(out.row_stride) * elem;
-  if (stride == row_bytes) {
-    std::memset(base + std::size_t(y0 - out.y_origin) * stride, 0, row_bytes * (y1 - y0));
-  } else {
-    for (int y = y0; y < y1; ++y)
-      std::memset(base + std::size_t(y - out.y_origin) * stride, 0, row_bytes);
+// Background of the band's tiles that have no candidates, rows [y0, y1): one ClearRect for
+// each run of such tiles. The other tiles write every pixel of their own, so each byte of
+// the frame is written once.
+void ClearEmptyTiles(const FramePlan& plan, const PixelBuffer& out, std::size_t row_first,
+                     std::size_t tiles_x, int y0, int y1) {
+  for (std::size_t a = row_first, end = row_first + tiles_x; a < end;) {
+    if (plan.NumCandidates(a) != 0) {
+      ++a;
+      continue;
+    }
+    std::size_t b = a + 1;
+    while (b < end && plan.NumCandidates(b) == 0) ++b;
+    ClearRect(out, plan.tiles[a].x0, plan.tiles[b - 1].x1, y0, y1);
+    a = b;
   }
 }
 
@@ -61,10 +62,10 @@ TileCounts RunProfiled(const FramePlan& plan, TileKernel kernel, const TileJob& 
 
 TileCounts RenderRows(const FramePlan& plan, TileKernel kernel, const PixelBuffer& out,
                       int y_begin, int y_end, Progress* progress, TileProfiler* profile) {
-  // Tiles are row-major; a band is one row of tiles. Each band is cleared with one memset
-  // and then only its tiles that have candidates run, told that the background is done.
-  const int ts = plan.tile_size, width = plan.frame.width;
-  const std::size_t tiles_x = std::size_t(width + ts - 1) / ts;
+  // Tiles are row-major; a band is one row of tiles. A band's empty tiles are cleared with
+  // memsets, then its tiles that have candidates run.
+  const int ts = plan.tile_size;
+  const std::size_t tiles_x = std::size_t(plan.frame.width + ts - 1) / ts;
   const int band_begin = y_begin / ts, band_end = (y_end + ts - 1) / ts;
   // Counts per thread, summed at the end: integer sums, the same totals every run, and no
   // per-frame allocation (a fresh buffer would page-fault every frame).
@@ -74,7 +75,7 @@ TileCounts RenderRows(const FramePlan& plan, TileKernel kernel, const PixelBuffe
       const int y0 = std::max(band * ts, y_begin);
       const int y1 = std::min(std::min((band + 1) * ts, plan.frame.height), y_end);
       const std::int64_t clear_start = profile ? profile->Now() : 0;
-      ClearRows(out, width, y0, y1);
+      ClearEmptyTiles(plan, out, std::size_t(band) * tiles_x, tiles_x, y0, y1);
       if (profile) {
         const std::int64_t cleared = profile->Now();
         profile->SetBand(std::size_t(band), cleared - clear_start, cleared,
@@ -88,8 +89,7 @@ TileCounts RenderRows(const FramePlan& plan, TileKernel kernel, const PixelBuffe
                           std::int64_t clock = -1;
                           for (std::size_t k = range.begin(); k != range.end(); ++k) {
                             if (plan.NumCandidates(k) == 0) continue;
-                            TileJob job = MakeTileJob(plan, k, out, y_begin, y_end);
-                            job.background_cleared = true;
+                            const TileJob job = MakeTileJob(plan, k, out, y_begin, y_end);
                             counts.local() +=
                                 profile ? RunProfiled(plan, kernel, job, k, thread, clock, *profile)
                                         : kernel(plan.frame, job);
