@@ -51,20 +51,25 @@ HWY_INLINE void StreamZeros(std::uint8_t* HWY_RESTRICT dst, std::size_t bytes) {
   std::memset(dst + i, 0, bytes - i);
 }
 
-// Background for columns [x0, x1) of rows [y0, y1): whole runs of rows, so a non-temporal
-// frame streams them (StreamZeros). PERF: BM_Formula/*/canonical*/16384, where 90% of the
-// frame is the background of tiles without candidates: 11 ms with memset, 6 ms streamed.
+// Background for columns [x0, x1) of rows [y0, y1). In a non-temporal frame a row run of
+// at least kStreamRunBytes is streamed (StreamZeros); shorter ones share cache lines with
+// the tiles beside them, and streaming part of a line costs more than reading it.
+// PERF: BM_Formula/*/canonical*/16384, where 90% of the frame is the background of tiles
+// without candidates (11 ms with memset, 6 ms streamed), and BM_Ours/random1000 at 4096^2,
+// whose empty tiles are single ones between candidate tiles.
+constexpr std::size_t kStreamRunBytes = 1024;
 void ClearRectImpl(const PixelBuffer& out, int x0, int x1, int y0, int y1) {
   const std::size_t elem = out.type == PixelType::kU8 ? 1 : sizeof(float);
+  const std::size_t bytes = std::size_t(x1 - x0) * out.channels * elem;
+  const bool stream = out.non_temporal && bytes >= kStreamRunBytes;
   for (int y = y0; y < y1; ++y) {
     const std::ptrdiff_t offset = (y - out.y_origin) * out.row_stride + x0 * out.channels;
-    if (out.non_temporal)
-      StreamZeros(static_cast<std::uint8_t*>(out.data) + offset * elem,
-                  std::size_t(x1 - x0) * out.channels * elem);
+    if (stream)
+      StreamZeros(static_cast<std::uint8_t*>(out.data) + offset * elem, bytes);
     else
       ClearPixels(out, offset, std::size_t(x1 - x0));
   }
-  if (out.non_temporal) hwy::FlushStream();  // visible to other threads once cleared
+  if (stream) hwy::FlushStream();  // visible to other threads once cleared
 }
 
 // The winner other than `first` when the hit lanes have exactly two, else -1.
@@ -280,12 +285,14 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
       // Unlit kPixel defers the roots of the first candidate that covers a lane when it is
       // near-only (every covered lane a hit): if no other candidate covers a lane of the
       // pair, its coverage is its disc >= 0 mask and the colour needs no root. While one is
-      // deferred no early exit can fire, so it is solved after kDeferScan more candidates.
-      const bool may_defer = f.mode == ShadeMode::kUnlit && !job.aux.id;
+      // deferred no early exit can fire, so only tiles with at most kDeferList candidates
+      // defer. PERF: BM_Ours/random100000/unlit (a crowded list loses more early exits than
+      // it saves roots) and BM_Formula/*/canonical-unlit/16384.
+      constexpr std::size_t kDeferList = 4;
+      const bool may_defer =
+          f.mode == ShadeMode::kUnlit && !job.aux.id && job.num_candidates <= kDeferList;
       constexpr std::uint32_t kNone = ~0u;
-      constexpr std::size_t kDeferScan = 8;
       std::uint32_t deferred = kNone;
-      std::size_t deferred_at = 0;
       V deferred_a = hn::Zero(d), deferred_b = hn::Zero(d);
       const auto solve_deferred = [&]() HWY_ATTR {
         pixel_roots(deferred, deferred_a, deferred_b);
@@ -295,7 +302,6 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
         const std::uint32_t id = job.candidates[k];
         const CandidateBounds& b = bounds[id];
         if (b.x1 <= x || b.x0 >= x_end || b.y1 <= y || b.y0 > y_last) continue;
-        if (deferred != kNone && k > deferred_at + kDeferScan) solve_deferred();
         // Every lane already holds a hit nearer than this candidate (and all after it) can
         // be: done. Strict, so a tie at t_min is still tested. Hits have t >= 1, so a
         // candidate with t_min <= 1 can never end the loop: no vector test for it.
@@ -316,7 +322,7 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
           if (deferred != kNone) solve_deferred();
           if (may_defer && p.near_only != 0.0f &&
               hn::AllFalse(d, hn::Lt(hn::Min(t_a, t_b), inf))) {
-            deferred = id, deferred_at = k, deferred_a = disc_a, deferred_b = disc_b;
+            deferred = id, deferred_a = disc_a, deferred_b = disc_b;
             continue;
           }
           pixel_roots(id, disc_a, disc_b);

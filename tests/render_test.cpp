@@ -137,17 +137,17 @@ TEST(Render, IdenticalForAnyThreadCountAndTileSize) {
 }
 
 // Every byte of the frame is written, whatever the buffer held, and clearing the background
-// with non-temporal stores (frames beyond kNonTemporalBytes) writes the same bytes, also on
-// rows that are not 16-byte aligned.
+// with non-temporal stores (frames beyond kNonTemporalBytes; runs of 1 KiB and more) writes
+// the same bytes, also on rows that are not 16-byte aligned (1100 x 3 bytes).
 TEST(Render, NonTemporalClearsWriteTheSameBytes) {
   const Scene s = test::Canonical();
   for (const char* simd : {"auto", "scalar"})
     for (ShadeMode mode : {ShadeMode::kLit, ShadeMode::kUnlit})
       for (bool alpha : {false, true})
-        for (int width : {203, 256}) {
+        for (int width : {203, 1100}) {
           test::RenderSettings rs;
           rs.width = width, rs.height = 157, rs.mode = mode, rs.alpha = alpha, rs.simd = simd;
-          rs.tile = width == 256 ? 16 : 0;
+          rs.tile = width == 1100 ? 16 : 0;
           const auto reference = test::Render8(s, rs);
           rs.prefill = 0xCD;
           for (bool non_temporal : {false, true}) {
