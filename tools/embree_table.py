@@ -13,19 +13,10 @@ pixel (ours) and pixels more than 1 LSB apart between the two renderers.
 import argparse
 import json
 import re
-import subprocess
-import sys
+
+from bench_table import run  # the same Google Benchmark invocation (tools/ is on sys.path)
 
 SCENES = ["canonical", "random10", "random1000", "random100000", "random1000000"]
-
-
-def run(binary, filt, reps):
-    cmd = [binary, f"--benchmark_repetitions={reps}", "--benchmark_report_aggregates_only=true",
-           "--benchmark_format=json"]
-    if filt:
-        cmd.append(f"--benchmark_filter={filt}")
-    print("$ " + " ".join(cmd), file=sys.stderr)
-    return json.loads(subprocess.run(cmd, check=True, capture_output=True, text=True).stdout)
 
 
 def medians(data):
