@@ -292,16 +292,16 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
       const bool may_defer =
           f.mode == ShadeMode::kUnlit && !job.aux.id && job.num_candidates <= kDeferList;
       constexpr std::uint32_t kNone = ~0u;
-      // Crowded lists index records all over memory: fetch the bounds and record of the
-      // candidate kPrefetchAhead on while this one is tested. PERF: BM_Ours/random1000000
-      // (lit 222 -> 210 ms, unlit 118 -> 106; 8 ahead is no better).
-      constexpr std::size_t kPrefetchAhead = 4;
       std::uint32_t deferred = kNone;
       V deferred_a = hn::Zero(d), deferred_b = hn::Zero(d);
       const auto solve_deferred = [&]() HWY_ATTR {
         pixel_roots(deferred, deferred_a, deferred_b);
         deferred = kNone;
       };
+      // Crowded lists index records all over memory: fetch the bounds and record of the
+      // candidate kPrefetchAhead on while this one is tested. PERF: BM_Ours/random1000000
+      // (lit 222 -> 210 ms, unlit 118 -> 106; 8 ahead is no better).
+      constexpr std::size_t kPrefetchAhead = 4;
       for (std::size_t k = first; k < job.num_candidates; ++k) {
         const std::uint32_t id = job.candidates[k];
         if (k + kPrefetchAhead < job.num_candidates) {
