@@ -148,5 +148,24 @@ TEST(FramePlan, FloatOverflowIsFlagged) {
   EXPECT_EQ(BuildFramePlan(s, po).frame.first_float_overflow, 3);
 }
 
+// Which roots an ellipsoid's hits can be (kernels/frame_constants.h): far_root when any part
+// lies on or before the window (depth 0.5 from the default eye, plane z = 0); near_only only
+// beyond it by kNearOnlyMargin of that depth.
+TEST(FramePlan, RootKindsFromTheWindowDepth) {
+  Scene s;
+  const Material m{};
+  s.ellipsoids.Add({0.5, 0.5, 0.5}, {0.2, 0.2, 0.2}, m);         // well beyond
+  s.ellipsoids.Add({0.5, 0.5, 0.1 + 1e-6}, {0.1, 0.1, 0.1}, m);  // 2e-6 of the depth beyond
+  s.ellipsoids.Add({0.5, 0.5, 0.1 + 1e-3}, {0.1, 0.1, 0.1}, m);  // 2e-3 beyond
+  s.ellipsoids.Add({0.5, 0.5, 0.05}, {0.1, 0.1, 0.1}, m);        // cut by the window plane
+  s.ellipsoids.Add({0.5, 0.5, -0.5}, {2, 2, 2}, m);              // contains the eye
+  const FrameConstants f = Plan(s, 32, 32).frame;
+  const float near_only[] = {1, 0, 1, 0, 0}, far_root[] = {0, 0, 0, 1, 1};
+  for (std::size_t i = 0; i < s.ellipsoids.size(); ++i) {
+    EXPECT_EQ(f.pixel_quadric_f[i].near_only, near_only[i]) << "ellipsoid " << i;
+    EXPECT_EQ(f.shade_geom_f[i].far_root, far_root[i]) << "ellipsoid " << i;
+  }
+}
+
 }  // namespace
 }  // namespace ell
