@@ -223,9 +223,7 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
         ++first;
       }
       if (first == job.num_candidates && !job.aux.id) {
-        const PixelBuffer& out = job.out;
-        for (int row = y; row <= y_last; ++row)
-          ClearPixels(out, (row - out.y_origin) * out.row_stride + x * out.channels, count);
+        ClearRectImpl(job.out, x, x_end, y, y_last + 1);
         continue;
       }
       // D = dir00 + x dx + y dy: the packet's first direction in double, then one FMA a lane.
