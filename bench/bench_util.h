@@ -36,12 +36,13 @@ inline Scene RandomUnitBox(std::size_t n, std::uint32_t seed = 1) {
   return RandomScene(seed, n, o);
 }
 
+// A plan as the CLI builds it for a SIMD kernel (`double_records`: for a scalar path).
 inline FramePlan Plan(const Scene& s, int w, int h, ShadeMode mode = ShadeMode::kLit,
                       int threads = 1, Formula formula = Formula::kPixel,
-                      bool refine_rsqrt = true) {
+                      bool refine_rsqrt = true, bool double_records = false) {
   PlanOptions o;
   o.width = w, o.height = h, o.mode = mode, o.threads = threads;
-  o.formula = formula, o.refine_rsqrt = refine_rsqrt;
+  o.formula = formula, o.refine_rsqrt = refine_rsqrt, o.double_records = double_records;
   return BuildFramePlan(s, o);
 }
 

@@ -34,7 +34,9 @@ const Scene& SceneFor(bool random1000) {
 void BM_Frame(benchmark::State& state, const std::string& path, const FrameCase& c,
               int threads) {
   const KernelChoice kernel = SelectKernel(path);
-  const FramePlan plan = Plan(SceneFor(c.random1000), c.size, c.size, c.mode, threads);
+  const bool scalar_path = path.rfind("scalar", 0) == 0;
+  const FramePlan plan = Plan(SceneFor(c.random1000), c.size, c.size, c.mode, threads,
+                              Formula::kPixel, true, scalar_path);
   Framebuffer& frame = TouchedFrame(c.size, c.size);
   tbb::task_arena arena(threads);
   for (auto _ : state) {
@@ -76,6 +78,22 @@ void BM_WriteFloor(benchmark::State& state, int size, int threads) {
   }
   state.SetItemsProcessed(state.iterations() * std::int64_t(size) * size);
   state.SetBytesProcessed(state.iterations() * std::int64_t(frame.bytes()));
+}
+
+// The plan alone (per-ellipsoid records, screen bounds, tile lists) for DESIGN.md's random
+// scenes at 4096^2, as the CLI builds it for a SIMD kernel. Each iteration allocates its
+// arrays afresh, so first-touch page faults are part of the time, as in a run of the CLI.
+void BM_Plan(benchmark::State& state, std::size_t count, ShadeMode mode, int threads) {
+  static std::map<std::size_t, std::unique_ptr<Scene>> scenes;
+  auto& scene = scenes[count];
+  if (!scene) scene = std::make_unique<Scene>(RandomUnitBox(count));
+  tbb::task_arena arena(threads);
+  for (auto _ : state) {
+    FramePlan plan;
+    arena.execute([&] { plan = Plan(*scene, 4096, 4096, mode, threads); });
+    benchmark::DoNotOptimize(plan.candidates.data());
+  }
+  state.SetItemsProcessed(state.iterations() * std::int64_t(count));
 }
 
 // Profiling overhead: the same frame with and without a TileProfiler recording every tile.
@@ -137,6 +155,16 @@ int main(int argc, char** argv) {
         ->UseRealTime()
         ->Unit(benchmark::kMillisecond);
   }
+  for (std::size_t count : {100000, 1000000})
+    for (ell::ShadeMode mode : {ell::ShadeMode::kLit, ell::ShadeMode::kUnlit})
+      for (int threads : {1, 2}) {
+        const std::string name = "BM_Plan/random" + std::to_string(count) + "/" +
+                                 (mode == ell::ShadeMode::kLit ? "lit" : "unlit") +
+                                 "/threads:" + std::to_string(threads);
+        benchmark::RegisterBenchmark(name.c_str(), BM_Plan, count, mode, threads)
+            ->UseRealTime()
+            ->Unit(benchmark::kMillisecond);
+      }
   for (bool on : {false, true}) {
     const char* suffix = on ? "on" : "off";
     benchmark::RegisterBenchmark((std::string("BM_Profile/canonical/4096x4096/") + suffix).c_str(),

@@ -148,7 +148,8 @@ struct FrameConstants {
   glm::dvec3 dir00{0.0}, dir_dx{0.0}, dir_dy{0.0};
 
   // Per ellipsoid, SoA (DESIGN.md "The maths"): o' = (E - C) / A, inv_axes = 1 / A,
-  // c = |o'|^2 - 1. Per ray only d' = D / A and the quadratic remain.
+  // c = |o'|^2 - 1. Per ray only d' = D / A and the quadratic remain. For the scalar paths
+  // only: empty in a plan without PlanOptions::double_records.
   BigVector<double> ox, oy, oz;
   BigVector<double> ix, iy, iz;
   BigVector<double> c;
@@ -160,7 +161,7 @@ struct FrameConstants {
   bool refine_rsqrt = true;  // false: shading's 1/sqrt without its Newton step (a variant)
   BigVector<QuadricF> quadric_f;  // empty unless formula is kLagrange or kTextbook
   BigVector<PixelQuadricF> pixel_quadric_f;
-  BigVector<ShadeGeomF> shade_geom_f;
+  BigVector<ShadeGeomF> shade_geom_f;  // lit plans only
   BigVector<ShadeF> shade_f;
   BigVector<std::int32_t> unlit_rgb8;  // r | g << 8 | b << 16, from ShadeRecord::unlit8
   std::vector<LightF> lights_f;
@@ -170,7 +171,7 @@ struct FrameConstants {
   // double path (scalar) renders the scene right. The plan checks; callers choose.
   std::int64_t first_float_overflow = -1;
 
-  std::size_t count() const { return c.size(); }
+  std::size_t count() const { return pixel_quadric_f.size(); }  // every plan has these
 };
 
 // Where a tile's pixels go: row y of the frame starts at data + (y - y_origin) * row_stride

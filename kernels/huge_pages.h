@@ -5,6 +5,9 @@
 // advised for transparent huge pages (the kernel's "madvise" mode), one fault per 2 MiB.
 // Measured here: touching 400 MB, 1.3 s with std::vector, 33 ms so. Smaller blocks are
 // ordinary aligned new. The kernels only read what lives in these; they never allocate.
+// resize(n) leaves elements of trivial types uninitialised (default-initialised, as `new T`
+// does), so the first write to a page is the parallel loop that fills it, not a zero fill
+// on one thread before it: callers write every element they resize.
 #pragma once
 
 #include <sys/mman.h>
@@ -12,6 +15,8 @@
 #include <cstddef>
 #include <cstdlib>
 #include <new>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 namespace ell {
@@ -45,6 +50,15 @@ struct HugePageAllocator {
   HugePageAllocator(const HugePageAllocator<U>&) noexcept {}
   T* allocate(std::size_t n) { return static_cast<T*>(AllocateBytes(n * sizeof(T), alignof(T))); }
   void deallocate(T* p, std::size_t n) noexcept { FreeBytes(p, n * sizeof(T), alignof(T)); }
+  // Value-less construction default-initialises (no zero fill); with arguments, as usual.
+  template <class U>
+  void construct(U* p) noexcept(std::is_nothrow_default_constructible_v<U>) {
+    ::new (static_cast<void*>(p)) U;
+  }
+  template <class U, class... Args>
+  void construct(U* p, Args&&... args) {
+    ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
+  }
   friend bool operator==(const HugePageAllocator&, const HugePageAllocator&) noexcept {
     return true;
   }

@@ -3,6 +3,7 @@
 // Header-only so tests and benchmarks can instantiate it for any T.
 #pragma once
 
+#include <cassert>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -152,6 +153,8 @@ inline void StorePixel(const FrameConstants& f, const PixelBuffer& out, int x, i
 // The reference tile kernel.
 template <class T>
 TileCounts TraceTile(const FrameConstants& f, const TileJob& job) {
+  // The double constants exist only in plans built with PlanOptions::double_records.
+  assert(f.c.size() == f.count() && f.material.size() == f.count());
   TileCounts counts;
   for (int y = job.y0; y < job.y1; ++y) {
     for (int x = job.x0; x < job.x1; ++x) {

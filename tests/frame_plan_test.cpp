@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cstring>
+
 #include <glm/geometric.hpp>
 
 #include "src/scene/random_scene.h"
@@ -164,6 +166,38 @@ TEST(FramePlan, RootKindsFromTheWindowDepth) {
   for (std::size_t i = 0; i < s.ellipsoids.size(); ++i) {
     EXPECT_EQ(f.pixel_quadric_f[i].near_only, near_only[i]) << "ellipsoid " << i;
     EXPECT_EQ(f.shade_geom_f[i].far_root, far_root[i]) << "ellipsoid " << i;
+  }
+}
+
+// A plan for the SIMD kernels (no double_records) leaves out the scalar paths' arrays and,
+// unlit, shading's geometry, and every record it keeps is bit for bit the full plan's.
+TEST(FramePlan, LeanPlansKeepTheSameFloatRecords) {
+  const Scene s = RandomScene(4, 300);
+  for (ShadeMode mode : {ShadeMode::kLit, ShadeMode::kUnlit}) {
+    PlanOptions po;
+    po.width = 96, po.height = 64, po.mode = mode;
+    const FramePlan full = BuildFramePlan(s, po);
+    po.double_records = false;
+    const FramePlan lean = BuildFramePlan(s, po);
+    const FrameConstants &a = full.frame, &b = lean.frame;
+    ASSERT_EQ(a.count(), s.ellipsoids.size());
+    ASSERT_EQ(b.count(), s.ellipsoids.size());
+    EXPECT_EQ(a.c.size(), s.ellipsoids.size());
+    EXPECT_EQ(a.material.size(), s.ellipsoids.size());
+    for (const auto* v : {&b.ox, &b.oy, &b.oz, &b.ix, &b.iy, &b.iz, &b.c}) EXPECT_TRUE(v->empty());
+    EXPECT_TRUE(b.material.empty());
+    const auto same_bytes = [](const auto& x, const auto& y) {
+      return x.size() == y.size() &&
+             (x.empty() || std::memcmp(x.data(), y.data(), x.size() * sizeof(x[0])) == 0);
+    };
+    EXPECT_TRUE(same_bytes(a.pixel_quadric_f, b.pixel_quadric_f));
+    EXPECT_TRUE(same_bytes(a.shade_f, b.shade_f));
+    EXPECT_TRUE(same_bytes(a.unlit_rgb8, b.unlit_rgb8));
+    EXPECT_TRUE(same_bytes(a.bounds, b.bounds));
+    EXPECT_TRUE(same_bytes(a.shade_geom_f, b.shade_geom_f));
+    EXPECT_EQ(b.shade_geom_f.size(), mode == ShadeMode::kLit ? s.ellipsoids.size() : 0u);
+    EXPECT_TRUE(same_bytes(full.candidates, lean.candidates));
+    EXPECT_GT(lean.candidates.size(), 0u);
   }
 }
 

@@ -7,6 +7,8 @@
 #include <cmath>
 #include <numeric>
 
+#include <tbb/task_arena.h>
+
 #include "kernels/scalar.h"
 #include "src/scene/random_scene.h"
 #include "tests/test_util.h"
@@ -81,37 +83,64 @@ TEST(ScreenBounds, RectanglesContainEveryHit) {
                                                scalar::OPrime<double>(plan.frame, id),
                                                plan.frame.c[id]);
           if (!std::isfinite(t)) continue;
-          const ScreenBounds& b = plan.screen[id];
-          ASSERT_NE(b.kind, ScreenBounds::Kind::kHidden) << "seed " << seed << " id " << id;
-          ASSERT_TRUE(x >= b.rect.x0 && x < b.rect.x1 && y >= b.rect.y0 && y < b.rect.y1)
+          // The plan's bounds as the kernels read them (a hidden one has an empty rectangle,
+          // which no pixel is in), t_min rounded down to float.
+          const CandidateBounds& b = plan.frame.bounds[id];
+          ASSERT_TRUE(x >= b.x0 && x < b.x1 && y >= b.y0 && y < b.y1)
               << "seed " << seed << " id " << id << " pixel " << x << "," << y;
-          ASSERT_GE(t, b.t_min * (1 - 1e-12)) << "seed " << seed << " id " << id;
+          ASSERT_GE(t, double(b.t_min)) << "seed " << seed << " id " << id;
         }
       }
   }
 }
 
+// Small scenes bin in one chunk; 70,000 ellipsoids in several (BinIntoTiles cuts chunks of
+// 32768), whose cursors must interleave into the same lists, on 1 thread as on 2.
 TEST(TileBinning, ListsAreSortedAndHoldExactlyTheOverlappingEllipsoids) {
-  const Scene s = RandomScene(3, 200);
-  PlanOptions po;
-  po.width = 200, po.height = 150, po.tile_size = 16;
-  const FramePlan plan = BuildFramePlan(s, po);
-  for (std::size_t k = 0; k < plan.tiles.size(); ++k) {
-    const Tile& t = plan.tiles[k];
-    std::vector<std::uint32_t> want;
-    for (std::uint32_t i = 0; i < s.ellipsoids.size(); ++i) {
-      const PixelRect& r = plan.screen[i].rect;
-      if (plan.screen[i].kind != ScreenBounds::Kind::kHidden && r.x0 < t.x1 && r.x1 > t.x0 &&
-          r.y0 < t.y1 && r.y1 > t.y0)
-        want.push_back(i);
+  struct Case {
+    std::size_t count;
+    int width, height, tile;
+    RandomSceneOptions scene;
+  };
+  RandomSceneOptions tiny;
+  tiny.min_radius = 0.002, tiny.max_radius = 0.02;
+  for (const Case& c : {Case{200, 200, 150, 16, {}}, Case{70000, 120, 88, 8, tiny}}) {
+    const Scene s = RandomScene(3, c.count, c.scene);
+    PlanOptions po;
+    po.width = c.width, po.height = c.height, po.tile_size = c.tile;
+    FramePlan plan, one_thread;
+    tbb::task_arena(2).execute([&] { plan = BuildFramePlan(s, po); });
+    tbb::task_arena(1).execute([&] { one_thread = BuildFramePlan(s, po); });
+    std::vector<ScreenBounds> bounds;
+    for (std::uint32_t i = 0; i < s.ellipsoids.size(); ++i)
+      bounds.push_back(ComputeScreenBounds(s.camera.eye, plan.view, s.camera.window_distance,
+                                           po.width, po.height, s.ellipsoids.Centre(i),
+                                           s.ellipsoids.Axes(i)));
+    std::size_t entries = 0;
+    for (std::size_t k = 0; k < plan.tiles.size(); ++k) {
+      const Tile& t = plan.tiles[k];
+      std::vector<std::uint32_t> want;
+      for (std::uint32_t i = 0; i < s.ellipsoids.size(); ++i) {
+        const PixelRect& r = bounds[i].rect;
+        if (bounds[i].kind != ScreenBounds::Kind::kHidden && r.x0 < t.x1 && r.x1 > t.x0 &&
+            r.y0 < t.y1 && r.y1 > t.y0)
+          want.push_back(i);
+      }
+      std::vector<std::uint32_t> got(plan.Candidates(k),
+                                     plan.Candidates(k) + plan.NumCandidates(k));
+      ASSERT_EQ(got, std::vector<std::uint32_t>(
+                         one_thread.Candidates(k),
+                         one_thread.Candidates(k) + one_thread.NumCandidates(k)))
+          << c.count << " ellipsoids, tile " << k;
+      for (std::size_t j = 1; j < got.size(); ++j) {
+        const float a = plan.frame.bounds[got[j - 1]].t_min, b = plan.frame.bounds[got[j]].t_min;
+        ASSERT_TRUE(a < b || (a == b && got[j - 1] < got[j])) << c.count << ", tile " << k;
+      }
+      std::sort(got.begin(), got.end());
+      ASSERT_EQ(got, want) << c.count << " ellipsoids, tile " << k;
+      entries += got.size();
     }
-    std::vector<std::uint32_t> got(plan.Candidates(k), plan.Candidates(k) + plan.NumCandidates(k));
-    for (std::size_t j = 1; j < got.size(); ++j) {
-      const float a = plan.frame.bounds[got[j - 1]].t_min, b = plan.frame.bounds[got[j]].t_min;
-      ASSERT_TRUE(a < b || (a == b && got[j - 1] < got[j])) << "tile " << k;
-    }
-    std::sort(got.begin(), got.end());
-    ASSERT_EQ(got, want) << "tile " << k;
+    EXPECT_GT(entries, c.count / 2) << "most ellipsoids are on screen";
   }
 }
 

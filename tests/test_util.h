@@ -58,11 +58,12 @@ struct RenderSettings {
   std::uint8_t prefill = 0;   // the buffer's bytes before the frame: every one is written
 };
 
-// Renders in memory through the same plan -> kernel path as the CLI. Returns the pixels as
-// bytes (8-bit) or floats reinterpreted (float frames).
+// Renders in memory through the same plan -> kernel path as the CLI (whose plans for SIMD
+// kernels leave the double records out). Returns the pixels as bytes.
 inline std::vector<std::uint8_t> Render8(const Scene& scene, const RenderSettings& s) {
   PlanOptions po;
   po.width = s.width, po.height = s.height, po.mode = s.mode, po.tile_size = s.tile;
+  po.double_records = s.simd.rfind("scalar", 0) == 0;
   const FramePlan plan = BuildFramePlan(scene, po);
   OutputSpec spec{s.width, s.height, s.alpha ? 4 : 3, PixelType::kU8};
   Framebuffer frame(spec);

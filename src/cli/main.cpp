@@ -126,8 +126,8 @@ int Render(const Options& o) {
   plan_options.cull = o.cull;
   plan_options.formula = o.formula;
   plan_options.refine_rsqrt = !o.approx_rsqrt;
-  const FramePlan plan = BuildFramePlan(scene, plan_options);
-  const double plan_s = Seconds(t_plan);
+  plan_options.double_records = !simd_path;
+  FramePlan plan = BuildFramePlan(scene, plan_options);
   // Magnitudes beyond float's reach (radii near 1e-30, or a tiny ellipsoid very far away):
   // the float kernels would overflow, so `auto` takes the double path, and a float path
   // asked for by name is warned about.
@@ -136,6 +136,8 @@ int Render(const Options& o) {
     if (o.simd == "auto") {
       kernel = SelectKernel("scalar");
       path_name = kernel.name;
+      plan_options.double_records = true;  // the double path's constants
+      plan = BuildFramePlan(scene, plan_options);
     }
     std::fprintf(stderr,
                  "%s: warning: ellipsoids[%lld]'s size or distance is beyond the float "
@@ -144,6 +146,8 @@ int Render(const Options& o) {
                  o.simd == "auto" ? "rendering with the double-precision path (--simd scalar)"
                                   : "the image may be wrong (use --simd auto or scalar)");
   }
+
+  const double plan_s = Seconds(t_plan);
 
   // Bands: a whole number of tiles (required for profiling, where a tile is one record).
   int band_rows = o.band_rows > 0 ? o.band_rows : ChooseBandRows(spec, plan.tile_size);

@@ -1,10 +1,12 @@
 #include "src/plan/frame_plan.h"
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <limits>
 #include <cmath>
+#include <cstring>
 #include <functional>
 #include <numeric>
 #include <stdexcept>
@@ -14,6 +16,7 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
+#include <tbb/task_arena.h>
 
 #include "src/image/quantize.h"
 
@@ -90,7 +93,6 @@ std::uint64_t ComputeBounds(const Scene& scene, FramePlan& plan, int probe_tile)
   FrameConstants& f = plan.frame;
   const Ellipsoids& e = scene.ellipsoids;
   const std::size_t n = e.size();
-  plan.screen.resize(n);
   f.bounds.resize(n);
   return tbb::parallel_reduce(
       tbb::blocked_range<std::size_t>(0, n), std::uint64_t(0),
@@ -99,7 +101,6 @@ std::uint64_t ComputeBounds(const Scene& scene, FramePlan& plan, int probe_tile)
           const ScreenBounds b =
               ComputeScreenBounds(scene.camera.eye, plan.view, scene.camera.window_distance,
                                   f.width, f.height, e.Centre(i), e.Axes(i));
-          plan.screen[i] = b;
           f.bounds[i] = {b.rect.x0, b.rect.y0, b.rect.x1, b.rect.y1, LowerBoundF(b.t_min)};
           if (b.kind == ScreenBounds::Kind::kHidden) continue;
           entries += std::uint64_t((b.rect.x1 - 1) / probe_tile - b.rect.x0 / probe_tile + 1) *
@@ -110,63 +111,82 @@ std::uint64_t ComputeBounds(const Scene& scene, FramePlan& plan, int probe_tile)
       std::plus<>());
 }
 
-// The tiles' candidate lists from the screen bounds: count, prefix sum, fill, in parallel;
-// each list sorted by (t_min, index), which also makes the result independent of the fill
-// order.
+// The tiles' candidate lists from the screen bounds (an ellipsoid whose rectangle is empty
+// is hidden), in parallel and without atomics: the ellipsoids are cut into a few chunks,
+// each chunk counts its entries per tile, a prefix sum over (tile, chunk) gives every chunk
+// its own cursor in every list, and the chunks fill in parallel. Lists come out in index
+// order whatever the thread count, then each is sorted by (t_min, index) on packed 64-bit
+// keys, (float bits of t_min, which is positive) << 32 | index, read once per entry.
+// PERF: BM_Plan/random1000000 (shared atomic counters bounced between the cores: the lists
+// took longer on 2 threads than on 1; the sort's comparator read bounds[] at random).
 void BinIntoTiles(FramePlan& plan) {
   FrameConstants& f = plan.frame;
-  const std::size_t n = plan.screen.size();
+  const std::size_t n = f.bounds.size();
   const int ts = plan.tile_size;
   const int tiles_x = (f.width + ts - 1) / ts;
   const std::size_t num_tiles = plan.tiles.size();
   auto clock = std::chrono::steady_clock::now();
-  std::vector<std::atomic<std::uint32_t>> count(num_tiles);
-  auto for_each_tile = [&](const PixelRect& r, auto&& fn) {
+  // A chunk per 32768 ellipsoids, at most 4 per thread (the counts are chunks x tiles).
+  constexpr std::size_t kChunkEllipsoids = 32768;
+  const std::size_t chunks = std::clamp<std::size_t>(
+      (n + kChunkEllipsoids - 1) / kChunkEllipsoids, 1,
+      4 * std::size_t(std::max(1, tbb::this_task_arena::max_concurrency())));
+  const auto chunk_begin = [&](std::size_t c) { return n * c / chunks; };
+  auto for_each_tile = [&](const CandidateBounds& r, auto&& fn) {
     for (int ty = r.y0 / ts; ty <= (r.y1 - 1) / ts; ++ty)
       for (int tx = r.x0 / ts; tx <= (r.x1 - 1) / ts; ++tx) fn(std::size_t(ty) * tiles_x + tx);
   };
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n), [&](const auto& range) {
-    for (std::size_t i = range.begin(); i != range.end(); ++i) {
-      if (plan.screen[i].kind == ScreenBounds::Kind::kHidden) continue;
-      for_each_tile(plan.screen[i].rect,
-                    [&](std::size_t t) { count[t].fetch_add(1, std::memory_order_relaxed); });
-    }
+  const auto hidden = [](const CandidateBounds& b) { return b.x0 >= b.x1 || b.y0 >= b.y1; };
+  // cursor[c * num_tiles + t]: chunk c's count in tile t, then where it writes next.
+  BigVector<std::uint32_t> cursor(chunks * num_tiles);
+  tbb::parallel_for(std::size_t(0), chunks, [&](std::size_t c) {
+    std::uint32_t* count = cursor.data() + c * num_tiles;
+    std::fill(count, count + num_tiles, 0u);
+    for (std::size_t i = chunk_begin(c); i != chunk_begin(c + 1); ++i)
+      if (!hidden(f.bounds[i])) for_each_tile(f.bounds[i], [&](std::size_t t) { ++count[t]; });
   });
   plan.timings.lists_ms = Ms(clock);
   clock = std::chrono::steady_clock::now();
   plan.tile_range.resize(num_tiles);
   std::uint64_t total = 0;
   for (std::size_t t = 0; t < num_tiles; ++t) {
-    const std::uint32_t c = count[t].load(std::memory_order_relaxed);
-    plan.tile_range[t] = {std::uint32_t(total), std::uint32_t(total + c)};
-    count[t].store(std::uint32_t(total), std::memory_order_relaxed);  // now the fill cursor
-    total += c;
+    const std::uint64_t begin = total;
+    for (std::size_t c = 0; c < chunks; ++c) {
+      const std::uint32_t k = cursor[c * num_tiles + t];
+      cursor[c * num_tiles + t] = std::uint32_t(total);
+      total += k;
+    }
     // Indices are 32-bit: refuse before they wrap (a scene of huge, overlapping ellipsoids
     // on a fine tile grid), rather than render garbage.
     if (total > kMaxCandidateEntries)
       throw std::length_error("the scene's tile lists would hold more than " +
                               std::to_string(kMaxCandidateEntries) +
                               " entries: use bigger tiles (--tile) or fewer large ellipsoids");
+    plan.tile_range[t] = {std::uint32_t(begin), std::uint32_t(total)};
   }
   plan.candidates.resize(total);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n), [&](const auto& range) {
-    for (std::size_t i = range.begin(); i != range.end(); ++i) {
-      if (plan.screen[i].kind == ScreenBounds::Kind::kHidden) continue;
-      for_each_tile(plan.screen[i].rect, [&](std::size_t t) {
-        plan.candidates[count[t].fetch_add(1, std::memory_order_relaxed)] = std::uint32_t(i);
-      });
-    }
+  tbb::parallel_for(std::size_t(0), chunks, [&](std::size_t c) {
+    std::uint32_t* next = cursor.data() + c * num_tiles;
+    for (std::size_t i = chunk_begin(c); i != chunk_begin(c + 1); ++i)
+      if (!hidden(f.bounds[i]))
+        for_each_tile(f.bounds[i], [&](std::size_t t) { plan.candidates[next[t]++] = std::uint32_t(i); });
   });
   plan.timings.lists_ms += Ms(clock);
   clock = std::chrono::steady_clock::now();
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, num_tiles), [&](const auto& range) {
-    for (std::size_t t = range.begin(); t != range.end(); ++t)
-      std::sort(plan.candidates.begin() + plan.tile_range[t].begin,
-                plan.candidates.begin() + plan.tile_range[t].end,
-                [&](std::uint32_t a, std::uint32_t b) {
-                  const float ta = f.bounds[a].t_min, tb = f.bounds[b].t_min;
-                  return ta < tb || (ta == tb && a < b);
-                });
+    std::vector<std::uint64_t> keys;
+    for (std::size_t t = range.begin(); t != range.end(); ++t) {
+      std::uint32_t* list = plan.candidates.data() + plan.tile_range[t].begin;
+      const std::size_t size = plan.tile_range[t].end - plan.tile_range[t].begin;
+      keys.resize(size);
+      for (std::size_t k = 0; k < size; ++k) {
+        std::uint32_t bits;
+        std::memcpy(&bits, &f.bounds[list[k]].t_min, sizeof bits);
+        keys[k] = std::uint64_t(bits) << 32 | list[k];
+      }
+      std::sort(keys.begin(), keys.end());
+      for (std::size_t k = 0; k < size; ++k) list[k] = std::uint32_t(keys[k]);
+    }
   });
   plan.timings.sort_ms = Ms(clock);
 }
@@ -187,11 +207,12 @@ DepthRange DepthAlongLook(const glm::dvec3& eye, const glm::dvec3& look, const g
 // point's d', h = dx / A, k = dy / A) and L = d' x o' = le + u (h x o') + v (k x o'),
 // disc = |d'|^2 - |L|^2 expands into the polynomial's six coefficients and -b = -d'.o'
 // into three.
+// `inv` = 1 / A, `o` = o' and `c` = |o'|^2 - 1 as the plan formed them.
 void PixelRecords(const FrameConstants& f, const ViewBasis& view, const glm::dvec3& centre,
-                  const glm::dvec3& axes, std::size_t i, PixelQuadricF& pq, ShadeGeomF& geom) {
+                  const glm::dvec3& axes, const glm::dvec3& inv, const glm::dvec3& o, double c,
+                  PixelQuadricF& pq, ShadeGeomF& geom) {
   const glm::dvec2 e = ExpansionPoint(f, view, centre);
   const float xe = float(e.x), ye = float(e.y);
-  const glm::dvec3 inv(f.ix[i], f.iy[i], f.iz[i]), o(f.ox[i], f.oy[i], f.oz[i]);
   // [doc:pixel-polynomial]
   const glm::dvec3 de = (f.dir00 + double(xe) * f.dir_dx + double(ye) * f.dir_dy) * inv;
   const glm::dvec3 h = f.dir_dx * inv, k = f.dir_dy * inv;
@@ -212,7 +233,7 @@ void PixelRecords(const FrameConstants& f, const ViewBasis& view, const glm::dve
     pq.inv2[a] = float(inv[a] * inv[a]);
     geom.le[a] = float(le[a]), geom.l1[a] = float(l1[a]), geom.l2[a] = float(l2[a]);
   }
-  pq.c = float(f.c[i]);
+  pq.c = float(c);
   geom.ix = float(inv.x), geom.iy = float(inv.y), geom.iz = float(inv.z);
   geom.xe = xe, geom.ye = ye;
   geom.kappa = float(std::max({std::abs(o.x), std::abs(o.y), std::abs(o.z)}));
@@ -280,11 +301,14 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   }
 
   // Per ellipsoid, in parallel: the eye-space constants in double from the scene's values,
-  // then the float records for the SIMD kernels rounded from them.
+  // then the float records for the SIMD kernels rounded from them. Each array is written
+  // only here (BigVector's resize leaves it untouched), so its pages are first touched by
+  // the thread that fills them.
   const Ellipsoids& e = scene.ellipsoids;
   const std::size_t n = e.size();
-  for (auto* v : {&f.ox, &f.oy, &f.oz, &f.ix, &f.iy, &f.iz, &f.c}) v->resize(n);
-  f.material.resize(n);
+  const bool double_records = options.double_records;
+  for (auto* v : {&f.ox, &f.oy, &f.oz, &f.ix, &f.iy, &f.iz, &f.c}) v->resize(double_records ? n : 0);
+  f.material.resize(double_records ? n : 0);
   // QuadricF serves only the direction formulas (kLagrange, kTextbook): the default leaves
   // it out (64 bytes an ellipsoid).
   const bool direction_records = f.formula != Formula::kPixel;
@@ -292,23 +316,30 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   f.shade_f.resize(n);
   f.unlit_rgb8.resize(n);
   f.pixel_quadric_f.resize(n);
-  f.shade_geom_f.resize(n);
+  // Shading's geometry serves lit frames only.
+  const bool lit = f.mode == ShadeMode::kLit;
+  f.shade_geom_f.resize(lit ? n : 0);
   std::atomic<std::int64_t> first_overflow{std::numeric_limits<std::int64_t>::max()};
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& range) {
     for (std::size_t i = range.begin(); i != range.end(); ++i) {
       const glm::dvec3 inv_axes = 1.0 / e.Axes(i);
       const glm::dvec3 o_prime = (cam.eye - e.Centre(i)) * inv_axes;
-      f.ox[i] = o_prime.x, f.oy[i] = o_prime.y, f.oz[i] = o_prime.z;
-      f.ix[i] = inv_axes.x, f.iy[i] = inv_axes.y, f.iz[i] = inv_axes.z;
-      f.c[i] = glm::dot(o_prime, o_prime) - 1.0;
-      const Material& mat = e.material[i];
-      f.material[i] = {mat.ambient, mat.diffuse, mat.specular, mat.n,
-                       {QuantizeUnorm8(mat.diffuse.x), QuantizeUnorm8(mat.diffuse.y),
-                        QuantizeUnorm8(mat.diffuse.z)}};
+      const double c = glm::dot(o_prime, o_prime) - 1.0;
+      const Material& m = e.material[i];
+      const std::array<std::uint8_t, 3> unlit8{QuantizeUnorm8(m.diffuse.x),
+                                               QuantizeUnorm8(m.diffuse.y),
+                                               QuantizeUnorm8(m.diffuse.z)};
+      if (double_records) {
+        f.ox[i] = o_prime.x, f.oy[i] = o_prime.y, f.oz[i] = o_prime.z;
+        f.ix[i] = inv_axes.x, f.iy[i] = inv_axes.y, f.iz[i] = inv_axes.z;
+        f.c[i] = c;
+        f.material[i] = {m.ambient, m.diffuse, m.specular, m.n, unlit8};
+      }
 
-      PixelRecords(f, plan.view, e.Centre(i), e.Axes(i), i, f.pixel_quadric_f[i],
-                   f.shade_geom_f[i]);
-      const ShadeRecord& m = f.material[i];
+      ShadeGeomF unused_geom;
+      ShadeGeomF& geom = lit ? f.shade_geom_f[i] : unused_geom;
+      PixelRecords(f, plan.view, e.Centre(i), e.Axes(i), inv_axes, o_prime, c,
+                   f.pixel_quadric_f[i], geom);
       const double ox = o_prime.x, oy = o_prime.y, oz = o_prime.z;
       const double ix = inv_axes.x, iy = inv_axes.y, iz = inv_axes.z;
       if (direction_records)
@@ -316,7 +347,7 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
                           {float(-ix * ox), float(-iy * oy), float(-iz * oz)},
                           {float(iy * oz), float(iz * oy), float(iz * ox), float(ix * oz),
                            float(ix * oy), float(iy * ox)},
-                          float(f.c[i]),
+                          float(c),
                           {0.0f, 0.0f, 0.0f}};
       const glm::dvec3 ambient = m.ambient * ambient_light;
       f.shade_f[i] = {float(ox), float(oy), float(oz), float(ix), float(iy), float(iz),
@@ -324,10 +355,10 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
                       {float(m.diffuse.x), float(m.diffuse.y), float(m.diffuse.z)},
                       {float(m.specular.x), float(m.specular.y), float(m.specular.z)},
                       float(m.n)};
-      f.unlit_rgb8[i] = m.unlit8[0] | (m.unlit8[1] << 8) | (m.unlit8[2] << 16);
+      f.unlit_rgb8[i] = unlit8[0] | (unlit8[1] << 8) | (unlit8[2] << 16);
       if (!((!direction_records || InFloatRange(&f.quadric_f[i].inv2[0])) &&
             InFloatRange(&f.pixel_quadric_f[i].xe) &&
-            InFloatRange(&f.shade_f[i].ox) && InFloatRange(&f.shade_geom_f[i].ix))) {
+            InFloatRange(&f.shade_f[i].ox) && InFloatRange(&geom.ix))) {
         std::int64_t seen = first_overflow.load();
         while (std::int64_t(i) < seen && !first_overflow.compare_exchange_weak(seen, std::int64_t(i))) {
         }

@@ -25,6 +25,10 @@ struct PlanOptions {
   bool cull = true;   // false: every ellipsoid is a candidate of every tile (brute force)
   Formula formula = Formula::kPixel;  // the SIMD kernels' quadratic (kernels/frame_constants.h)
   bool refine_rsqrt = true;
+  // The scalar paths' double-precision constants and materials (FrameConstants::ox .. c,
+  // material; kernels/scalar.h). The SIMD kernels read only the float records, so a plan
+  // for them leaves these out: at a million ellipsoids, 144 MB less to write.
+  bool double_records = true;
 };
 
 struct Tile {
@@ -60,7 +64,6 @@ struct FramePlan {
   };
   BigVector<Range> tile_range;
   BigVector<std::uint32_t> candidates;
-  BigVector<ScreenBounds> screen;  // per ellipsoid (culled plans only)
 
   std::size_t NumCandidates(std::size_t tile) const {
     return tile_range[tile].end - tile_range[tile].begin;
