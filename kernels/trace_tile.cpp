@@ -209,6 +209,65 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
     return counts;
   }
 
+  // The tile's candidate rectangles in SoA, a block of kScanBlock list entries at a time:
+  // every packet pair scans its tile's list for rectangles that overlap it, and one vector
+  // compare tests Lanes(di) of them where a scalar scan branched on each (a crowded list's
+  // hottest loop: BM_Ours/random1000000). A list within one block is loaded once per tile,
+  // its records prefetched then; longer lists are reloaded block by block for every pair.
+  // Padding lanes hold an empty rectangle.
+  constexpr std::size_t kScanBlock = 512;
+  constexpr std::size_t kScanWords = kScanBlock / 64;
+  constexpr std::size_t kScanSize = kScanBlock + hn::MaxLanes(di);
+  HWY_ALIGN std::int32_t scan_x0[kScanSize], scan_x1[kScanSize], scan_y0[kScanSize],
+      scan_y1[kScanSize];
+  const std::size_t lanes_i = hn::Lanes(di);
+  std::size_t loaded = ~std::size_t(0);  // list index where the loaded block begins
+  const auto load_block = [&](std::size_t begin) HWY_ATTR {
+    const std::size_t n = std::min(kScanBlock, job.num_candidates - begin);
+    for (std::size_t k = 0; k < n; ++k) {
+      const std::uint32_t id = job.candidates[begin + k];
+      const CandidateBounds& b = bounds[id];
+      scan_x0[k] = b.x0, scan_x1[k] = b.x1, scan_y0[k] = b.y0, scan_y1[k] = b.y1;
+      hwy::Prefetch(&pixel_quadrics[id]);
+    }
+    for (std::size_t k = n; k < (n + lanes_i - 1) / lanes_i * lanes_i; ++k)
+      scan_x0[k] = scan_y0[k] = std::numeric_limits<std::int32_t>::max(),
+      scan_x1[k] = scan_y1[k] = std::numeric_limits<std::int32_t>::min();
+    loaded = begin;
+  };
+  // Words of the block that begins at list index `begin` (64 entries a word).
+  const auto block_words = [&](std::size_t begin) {
+    return (std::min(kScanBlock, job.num_candidates - begin) + 63) / 64;
+  };
+  // Bit k of words: entry begin + k's rectangle overlaps columns [x, x_end), rows
+  // [y, y_end). Returns whether any does.
+  const auto scan = [&](std::size_t begin, int x, int x_end, int y, int y_end,
+                        std::uint64_t* words) HWY_ATTR {
+    if (loaded != begin) load_block(begin);
+    const std::size_t n = std::min(kScanBlock, job.num_candidates - begin);
+    const VI vx = hn::Set(di, x), vx_end = hn::Set(di, x_end), vy = hn::Set(di, y),
+             vy_end = hn::Set(di, y_end);
+    std::uint64_t any = 0;
+    for (std::size_t w = 0; w * 64 < n; ++w) {
+      std::uint64_t word = 0;  // in a register: no store to reload per chunk
+      for (std::size_t c = 64 * w; c < std::min(n, 64 * w + 64); c += lanes_i) {
+        const auto overlaps =
+            hn::And(hn::And(hn::Lt(hn::Load(di, scan_x0 + c), vx_end),
+                            hn::Gt(hn::Load(di, scan_x1 + c), vx)),
+                    hn::And(hn::Lt(hn::Load(di, scan_y0 + c), vy_end),
+                            hn::Gt(hn::Load(di, scan_y1 + c), vy)));
+        std::uint8_t bytes[8] = {};
+        hn::StoreMaskBits(di, overlaps, bytes);
+        std::uint64_t bits;
+        std::memcpy(&bits, bytes, sizeof bits);
+        word |= bits << (c % 64);
+      }
+      words[w] = word;
+      any |= word;
+    }
+    return any != 0;
+  };
+
   for (int y = job.y0; y < job.y1; y += 2) {
     const bool two_rows = y + 1 < job.y1;  // else packet B repeats A and is not stored
     const int y_last = two_rows ? y + 1 : y;
@@ -216,13 +275,9 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
       const std::size_t count = std::min<std::size_t>(lanes, std::size_t(job.x1 - x));
       const int x_end = x + int(count);
       // The candidates whose rectangle overlaps this packet pair; none: background.
-      std::size_t first = 0;
-      while (first < job.num_candidates) {
-        const CandidateBounds& b = bounds[job.candidates[first]];
-        if (!(b.x1 <= x || b.x0 >= x_end || b.y1 <= y || b.y0 > y_last)) break;
-        ++first;
-      }
-      if (first == job.num_candidates && !job.aux.id) {
+      std::uint64_t words[kScanWords];
+      const bool any = scan(0, x, x_end, y, y_last + 1, words);
+      if (!any && job.num_candidates <= kScanBlock && !job.aux.id) {
         ClearRectImpl(job.out, x, x_end, y, y_last + 1);
         continue;
       }
@@ -296,25 +351,16 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
         pixel_roots(deferred, deferred_a, deferred_b);
         deferred = kNone;
       };
-      // Crowded lists index records all over memory: fetch the bounds and record of the
-      // candidate kPrefetchAhead on while this one is tested. PERF: BM_Ours/random1000000
-      // (lit 222 -> 210 ms, unlit 118 -> 106; 8 ahead is no better).
-      constexpr std::size_t kPrefetchAhead = 4;
-      for (std::size_t k = first; k < job.num_candidates; ++k) {
+      // Tests list entry k, whose rectangle overlaps the pair. False: the pair is done.
+      const auto visit = [&](std::size_t k) HWY_ATTR {
         const std::uint32_t id = job.candidates[k];
-        if (k + kPrefetchAhead < job.num_candidates) {
-          const std::uint32_t ahead = job.candidates[k + kPrefetchAhead];
-          hwy::Prefetch(&bounds[ahead]);
-          hwy::Prefetch(&pixel_quadrics[ahead]);
-        }
-        const CandidateBounds& b = bounds[id];
-        if (b.x1 <= x || b.x0 >= x_end || b.y1 <= y || b.y0 > y_last) continue;
         // Every lane already holds a hit nearer than this candidate (and all after it) can
         // be: done. Strict, so a tie at t_min is still tested. Hits have t >= 1, so a
         // candidate with t_min <= 1 can never end the loop: no vector test for it.
-        if (deferred == kNone && b.t_min > 1.0f &&
-            hn::AllTrue(d, hn::Lt(hn::Max(t_a, t_b), hn::Set(d, b.t_min))))
-          break;
+        const float t_min = bounds[id].t_min;
+        if (deferred == kNone && t_min > 1.0f &&
+            hn::AllTrue(d, hn::Lt(hn::Max(t_a, t_b), hn::Set(d, t_min))))
+          return false;
         ++tested;
         const V zero = hn::Zero(d);
         if constexpr (kFormula == Formula::kPixel) {
@@ -325,12 +371,12 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
           const float va = row_a - p.ye, vb = row_b - p.ye;
           const V disc_a = PixelDisc(d, u, p.quu, p.qu + va * p.quv, p.q0 + va * (p.qv + va * p.qvv));
           const V disc_b = PixelDisc(d, u, p.quu, p.qu + vb * p.quv, p.q0 + vb * (p.qv + vb * p.qvv));
-          if (hn::AllFalse(d, hn::Or(hn::Ge(disc_a, zero), hn::Ge(disc_b, zero)))) continue;
+          if (hn::AllFalse(d, hn::Or(hn::Ge(disc_a, zero), hn::Ge(disc_b, zero)))) return true;
           if (deferred != kNone) solve_deferred();
           if (may_defer && p.near_only != 0.0f &&
               hn::AllFalse(d, hn::Lt(hn::Min(t_a, t_b), inf))) {
             deferred = id, deferred_a = disc_a, deferred_b = disc_b;
-            continue;
+            return true;
           }
           pixel_roots(id, disc_a, disc_b);
         } else {
@@ -341,10 +387,19 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
           const V disc_a = DirectionDisc<kFormula>(d, ax, ay, az, a_a, nb_a, q);
           const V disc_b = DirectionDisc<kFormula>(d, bx, by, bz, a_b, nb_b, q);
           // No lane can hit (NaN-aware): skip sqrt and division.
-          if (hn::AllFalse(d, hn::Or(hn::Ge(disc_a, zero), hn::Ge(disc_b, zero)))) continue;
+          if (hn::AllFalse(d, hn::Or(hn::Ge(disc_a, zero), hn::Ge(disc_b, zero)))) return true;
           merge(id, CandidateRoot<kFormula>(d, a_a, nb_a, disc_a, q.c),
                 CandidateRoot<kFormula>(d, a_b, nb_b, disc_b, q.c));
         }
+        return true;
+      };
+      // The overlapping entries in list order, block by block (block 0 is scanned above).
+      bool more = true;
+      for (std::size_t begin = 0; more && begin < job.num_candidates; begin += kScanBlock) {
+        if (begin > 0) scan(begin, x, x_end, y, y_last + 1, words);
+        for (std::size_t w = 0, used = block_words(begin); more && w < used; ++w)
+          for (std::uint64_t bits = words[w]; more && bits != 0; bits &= bits - 1)
+            more = visit(begin + 64 * w + hwy::Num0BitsBelowLS1Bit_Nonzero64(bits));
       }
       if (deferred != kNone) {
         // The only candidate covering the pair, every covered lane a hit: no root.

@@ -223,6 +223,36 @@ void TestCulledEqualsBruteForce() {
   }
 }
 
+// Tile lists longer than the kernel's scan block (512 entries, scanned block by block for
+// every packet pair, with the depth-ordered early exit firing in any block): crowded 32 px
+// tiles culled (up to two blocks), and brute force, whose single list holds every
+// ellipsoid (three), give the same winners and bytes; the SIMD path agrees with the scalar
+// one too.
+void TestListsLongerThanAScanBlock() {
+  ELL_EXPECT_THIS_TARGET();
+  RandomSceneOptions o;
+  o.min_radius = 0.02, o.max_radius = 0.09;
+  const Scene s = RandomScene(29, 1500, o);
+  for (ShadeMode mode : {ShadeMode::kLit, ShadeMode::kUnlit}) {
+    PlanOptions po;
+    po.width = 64, po.height = 48, po.mode = mode, po.tile_size = 32;
+    const FramePlan culled = BuildFramePlan(s, po);
+    std::size_t longest = 0;
+    for (std::size_t k = 0; k < culled.tiles.size(); ++k)
+      longest = std::max(longest, culled.NumCandidates(k));
+    EXPECT_GT(longest, 512u) << "a culled list spans two scan blocks";
+    po.cull = false;
+    const FramePlan brute = BuildFramePlan(s, po);
+    const test::FrameResult a = test::RenderWithIds(culled, &TraceTileSimd, true);
+    const test::FrameResult b = test::RenderWithIds(brute, &TraceTileSimd, true);
+    ASSERT_EQ(a.ids, b.ids);
+    ASSERT_EQ(a.pixels, b.pixels);
+    test::RenderSettings rs;
+    rs.width = 64, rs.height = 48, rs.mode = mode, rs.tile = 32, rs.alpha = true;
+    ExpectAgreement(s, rs, "1500 overlapping ellipsoids");
+  }
+}
+
 // An unlit packet pair covered by one near-only candidate alone takes its disc >= 0 mask
 // as coverage without solving for t (kernels/trace_tile.cpp); asking for winner ids turns
 // that off. Both give the same bytes, and the coverage (alpha) is the lit frame's, culled
@@ -295,6 +325,7 @@ HWY_EXPORT_AND_TEST_P(TraceTileTest, TestWritesOnlyItsTile);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestEdgeCases);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestFloatOutputMatchesScalar);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestCulledEqualsBruteForce);
+HWY_EXPORT_AND_TEST_P(TraceTileTest, TestListsLongerThanAScanBlock);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestUnlitCoverageWithoutRoots);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestNearlyCoincidentSurfaces);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestStiffScenes);
