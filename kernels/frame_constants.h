@@ -121,10 +121,17 @@ struct LightF {
 inline constexpr float kFloatRecordLimit = 1e24f;
 
 // Where each ellipsoid can be hit (src/plan/screen_bounds.h): the pixel rectangle its rays
-// may hit and a lower bound of their t, rounded down to float.
+// may hit and a lower bound of their t, rounded down to float; and which ellipsoid it is.
+//
+// The plan's per-ellipsoid arrays are in the plan's order, not the scene's: a culled plan
+// numbers ellipsoids in tile order (by the tile holding the top-left corner of their
+// rectangle), so a tile's candidates sit together in memory. Kernels index records by the
+// plan's number; `index` is the scene's, which decides equal-t ties (SPEC: the lower scene
+// index wins) and is what winner ids (AuxBuffer) report.
 struct CandidateBounds {
   int x0, y0, x1, y1;  // [x0, x1) x [y0, y1)
   float t_min;
+  std::uint32_t index;  // in the scene
 };
 
 // What a tile kernel reports: ray-ellipsoid tests made (lanes x packet tests for SIMD) and
@@ -165,10 +172,11 @@ struct FrameConstants {
   BigVector<ShadeF> shade_f;
   BigVector<std::int32_t> unlit_rgb8;  // r | g << 8 | b << 16, from ShadeRecord::unlit8
   std::vector<LightF> lights_f;
-  BigVector<CandidateBounds> bounds;  // per ellipsoid, for the early exits
-  // The first ellipsoid whose float records leave the range the float kernels can square
-  // and multiply without overflow (|value| <= kFloatRecordLimit), or -1: then only the
-  // double path (scalar) renders the scene right. The plan checks; callers choose.
+  BigVector<CandidateBounds> bounds;  // per ellipsoid, for the early exits and ties
+  // The lowest scene index of an ellipsoid whose float records leave the range the float
+  // kernels can square and multiply without overflow (|value| <= kFloatRecordLimit), or -1:
+  // then only the double path (scalar) renders the scene right. The plan checks; callers
+  // choose.
   std::int64_t first_float_overflow = -1;
 
   std::size_t count() const { return pixel_quadric_f.size(); }  // every plan has these
@@ -191,7 +199,8 @@ struct PixelBuffer {
 // up to about 32 MiB). PERF: BM_Formula/*/canonical*/16384 (805 MB frames).
 inline constexpr std::size_t kNonTemporalBytes = std::size_t(32) << 20;
 
-// Optional per-pixel outputs for tests and tools: the winning index (-1 = miss) and its t.
+// Optional per-pixel outputs for tests and tools: the winner's scene index (-1 = miss) and
+// its t.
 // Same row layout as the frame (row y at (y - y_origin) * row_stride); null = not wanted.
 struct AuxBuffer {
   std::int32_t* id = nullptr;
@@ -203,7 +212,7 @@ struct AuxBuffer {
 // One tile: pixels [x0, x1) x [y0, y1), the ellipsoids that may cover it sorted by
 // ascending bounds.t_min (kernels stop a packet once every lane's hit is nearer than the
 // next candidate's t_min and skip candidates whose rectangle misses the packet; equal t
-// goes to the lower index whatever the order), and where the pixels go.
+// goes to the lower scene index whatever the order), and where the pixels go.
 struct TileJob {
   int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
   const std::uint32_t* candidates = nullptr;

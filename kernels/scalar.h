@@ -25,7 +25,7 @@ inline constexpr T kInf = std::numeric_limits<T>::infinity();
 template <class T>
 struct RayHit {
   T t = kInf<T>;
-  std::int32_t id = -1;  // -1: the ray hits nothing
+  std::int32_t id = -1;  // the plan's number of the winner; -1: the ray hits nothing
   bool hit() const { return id >= 0; }
 };
 
@@ -65,7 +65,8 @@ inline Vec3<T> InvAxes(const FrameConstants& f, std::uint32_t id) {
 }
 
 // [doc:scalar-closest]
-// Closest visible hit over the candidates; equal t goes to the lower index (SPEC.md).
+// Closest visible hit over the candidates; equal t goes to the lower scene index (SPEC.md;
+// the plan's numbers are in tile order, CandidateBounds::index is the scene's).
 // Tests every candidate (the reference does not cull); `tests`, if given, counts them.
 template <class T>
 inline RayHit<T> TraceRay(const FrameConstants& f, const Vec3<T>& dir,
@@ -76,8 +77,9 @@ inline RayHit<T> TraceRay(const FrameConstants& f, const Vec3<T>& dir,
   for (std::size_t k = 0; k < num_candidates; ++k) {
     const std::uint32_t id = candidates[k];
     const T t = VisibleRoot(dir * InvAxes<T>(f, id), OPrime<T>(f, id), T(f.c[id]));
-    const auto sid = static_cast<std::int32_t>(id);
-    if (t < best.t || (t == best.t && t < kInf<T> && sid < best.id)) best = {t, sid};
+    if (t < best.t ||
+        (t == best.t && t < kInf<T> && f.bounds[id].index < f.bounds[best.id].index))
+      best = {t, static_cast<std::int32_t>(id)};
   }
   return best;
 }
@@ -164,7 +166,7 @@ TileCounts TraceTile(const FrameConstants& f, const TileJob& job) {
       StorePixel(f, job.out, x, y, dir, hit);
       if (job.aux.id) {
         const std::ptrdiff_t at = (y - job.aux.y_origin) * job.aux.row_stride + x;
-        job.aux.id[at] = hit.id;
+        job.aux.id[at] = hit.hit() ? std::int32_t(f.bounds[hit.id].index) : -1;
         if (job.aux.t) job.aux.t[at] = float(hit.t);
       }
     }

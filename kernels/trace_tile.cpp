@@ -72,6 +72,17 @@ void ClearRectImpl(const PixelBuffer& out, int x0, int x1, int y0, int y1) {
   if (stream) hwy::FlushStream();  // visible to other threads once cleared
 }
 
+// The scene index of each lane's winner (CandidateBounds::index), -1 where there is none.
+template <class DI, class VI = hn::Vec<DI>>
+HWY_INLINE VI SceneIndex(DI di, const CandidateBounds* bounds, VI id) {
+  static_assert(sizeof(CandidateBounds) == 6 * sizeof(std::int32_t));
+  const auto* base = reinterpret_cast<const std::int32_t*>(&bounds[0].index);
+  const VI valid = hn::Max(id, hn::Zero(di));
+  const VI offset = hn::Add(hn::ShiftLeft<2>(valid), hn::ShiftLeft<1>(valid));  // 6 id
+  return hn::IfThenElse(hn::Gt(id, hn::Set(di, -1)), hn::GatherIndex(di, base, offset),
+                        hn::Set(di, -1));
+}
+
 // The winner other than `first` when the hit lanes have exactly two, else -1.
 template <class D, class VI, class M>
 HWY_INLINE int SecondWinner(D d, VI id_best, M hit, int first) {
@@ -97,13 +108,14 @@ HWY_INLINE std::size_t FinishPacket(D d, const FrameConstants& f, const TileJob&
   const auto hit_i = hn::Gt(id_best, hn::Set(di, -1));  // 1.0.3 has no integer Ge
   const auto hit = hn::RebindMask(d, hit_i);
 
-  if (job.aux.id) {
+  if (job.aux.id) {  // winners by scene index (CandidateBounds::index)
     const std::ptrdiff_t at = (y - job.aux.y_origin) * job.aux.row_stride + x;
     HWY_ALIGN std::int32_t ids[hn::MaxLanes(di)];
     HWY_ALIGN float ts[hn::MaxLanes(d)];
     hn::Store(id_best, di, ids);
     hn::Store(t_best, d, ts);
-    std::memcpy(job.aux.id + at, ids, count * sizeof(std::int32_t));
+    for (std::size_t k = 0; k < count; ++k)
+      job.aux.id[at + std::ptrdiff_t(k)] = ids[k] >= 0 ? std::int32_t(f.bounds[ids[k]].index) : -1;
     if (job.aux.t) std::memcpy(job.aux.t + at, ts, count * sizeof(float));
   }
 
@@ -300,22 +312,28 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
       V t_a = inf, t_b = inf;
       VI id_a = hn::Set(di, -1), id_b = id_a;
       std::size_t tested = 0;
-      std::uint32_t max_id_so_far = 0;
+      std::uint32_t max_index_so_far = 0;
       int sole = -1;  // the one candidate merged so far, -1 before any, -2 after two
       // Keeps the nearer of (t_a, id_a) and candidate id's roots, per lane. Visible (t >= 1)
-      // and closer; NaN lanes fail every comparison. Equal t goes to the lower index: a
-      // candidate with a higher index than every one before it loses every tie by keeping
-      // the strict comparison; only one that comes after a higher index (depth order is not
-      // index order) needs the tie test.
+      // and closer; NaN lanes fail every comparison. Equal t goes to the lower scene index:
+      // a candidate with a higher one than every candidate before it loses every tie by
+      // keeping the strict comparison; only one that comes after a higher index (depth order
+      // is not index order) needs the tie test, and only a lane that ties reads its winner's
+      // scene index (a gather: ties are rare).
       const auto merge = [&](std::uint32_t id, V ta, V tb) HWY_ATTR {
         sole = sole == -1 ? int(id) : -2;
         const VI vid = hn::Set(di, int(id));
         auto closer_a = hn::Lt(ta, t_a), closer_b = hn::Lt(tb, t_b);
-        if (id < max_id_so_far) {
-          closer_a = hn::Or(closer_a, hn::And(hn::Eq(ta, t_a), hn::RebindMask(d, hn::Lt(vid, id_a))));
-          closer_b = hn::Or(closer_b, hn::And(hn::Eq(tb, t_b), hn::RebindMask(d, hn::Lt(vid, id_b))));
+        const std::uint32_t index = bounds[id].index;
+        if (index < max_index_so_far) {
+          const auto tie_a = hn::Eq(ta, t_a), tie_b = hn::Eq(tb, t_b);
+          if (!hn::AllFalse(d, hn::Or(tie_a, tie_b))) {
+            const VI vindex = hn::Set(di, int(index));
+            closer_a = hn::Or(closer_a, hn::And(tie_a, hn::RebindMask(d, hn::Lt(vindex, SceneIndex(di, bounds, id_a)))));
+            closer_b = hn::Or(closer_b, hn::And(tie_b, hn::RebindMask(d, hn::Lt(vindex, SceneIndex(di, bounds, id_b)))));
+          }
         }
-        max_id_so_far = std::max(max_id_so_far, id);
+        max_index_so_far = std::max(max_index_so_far, index);
         closer_a = hn::And(closer_a, hn::Ge(ta, one));
         closer_b = hn::And(closer_b, hn::Ge(tb, one));
         t_a = hn::IfThenElse(closer_a, ta, t_a);

@@ -62,8 +62,8 @@ TEST(PixelFormula, PolynomialMatchesTheDiscriminant) {
   const FramePlan plan = BuildFramePlan(scene, po);
   const FrameConstants& f = plan.frame;
   // Centre (0.5, 0.5, 0.5) of ellipsoid 2 projects onto the window centre: pixel 255.5.
-  EXPECT_FLOAT_EQ(f.pixel_quadric_f[2].xe, 255.5f);
-  EXPECT_FLOAT_EQ(f.pixel_quadric_f[2].ye, 255.5f);
+  EXPECT_FLOAT_EQ(f.pixel_quadric_f[test::RecordOf(plan, 2)].xe, 255.5f);
+  EXPECT_FLOAT_EQ(f.pixel_quadric_f[test::RecordOf(plan, 2)].ye, 255.5f);
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> px(0, 511);
   for (std::size_t i = 0; i < f.count(); ++i) {

@@ -88,12 +88,13 @@ TEST(FramePlan, CustomCameraBasis) {
 TEST(FramePlan, EyeSpaceConstants) {
   const FramePlan p = Plan(test::Canonical(), 8, 8);
   // Ellipsoid 0: centre (0.75, 0.75, 0.5), axes (0.2, 0.2, 0.1); eye (0.5, 0.5, -0.5).
-  EXPECT_DOUBLE_EQ(p.frame.ox[0], -0.25 / 0.2);
-  EXPECT_DOUBLE_EQ(p.frame.oz[0], -1.0 / 0.1);
-  EXPECT_DOUBLE_EQ(p.frame.iz[0], 1.0 / 0.1);
-  EXPECT_DOUBLE_EQ(p.frame.c[0], p.frame.ox[0] * p.frame.ox[0] + p.frame.oy[0] * p.frame.oy[0] +
-                                     p.frame.oz[0] * p.frame.oz[0] - 1.0);
-  EXPECT_EQ(p.frame.material[0].unlit8, (std::array<std::uint8_t, 3>{0, 0, 153}));
+  const std::size_t k = test::RecordOf(p, 0);
+  EXPECT_DOUBLE_EQ(p.frame.ox[k], -0.25 / 0.2);
+  EXPECT_DOUBLE_EQ(p.frame.oz[k], -1.0 / 0.1);
+  EXPECT_DOUBLE_EQ(p.frame.iz[k], 1.0 / 0.1);
+  EXPECT_DOUBLE_EQ(p.frame.c[k], p.frame.ox[k] * p.frame.ox[k] + p.frame.oy[k] * p.frame.oy[k] +
+                                     p.frame.oz[k] * p.frame.oz[k] - 1.0);
+  EXPECT_EQ(p.frame.material[k].unlit8, (std::array<std::uint8_t, 3>{0, 0, 153}));
 }
 
 TEST(FramePlan, TilesCoverTheFrameOnce) {
@@ -161,11 +162,12 @@ TEST(FramePlan, RootKindsFromTheWindowDepth) {
   s.ellipsoids.Add({0.5, 0.5, 0.1 + 1e-3}, {0.1, 0.1, 0.1}, m);  // 2e-3 beyond
   s.ellipsoids.Add({0.5, 0.5, 0.05}, {0.1, 0.1, 0.1}, m);        // cut by the window plane
   s.ellipsoids.Add({0.5, 0.5, -0.5}, {2, 2, 2}, m);              // contains the eye
-  const FrameConstants f = Plan(s, 32, 32).frame;
+  const FramePlan p = Plan(s, 32, 32);
   const float near_only[] = {1, 0, 1, 0, 0}, far_root[] = {0, 0, 0, 1, 1};
   for (std::size_t i = 0; i < s.ellipsoids.size(); ++i) {
-    EXPECT_EQ(f.pixel_quadric_f[i].near_only, near_only[i]) << "ellipsoid " << i;
-    EXPECT_EQ(f.shade_geom_f[i].far_root, far_root[i]) << "ellipsoid " << i;
+    const std::size_t k = test::RecordOf(p, i);
+    EXPECT_EQ(p.frame.pixel_quadric_f[k].near_only, near_only[i]) << "ellipsoid " << i;
+    EXPECT_EQ(p.frame.shade_geom_f[k].far_root, far_root[i]) << "ellipsoid " << i;
   }
 }
 

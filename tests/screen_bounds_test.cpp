@@ -136,6 +136,7 @@ TEST(TileBinning, ListsAreSortedAndHoldExactlyTheOverlappingEllipsoids) {
         const float a = plan.frame.bounds[got[j - 1]].t_min, b = plan.frame.bounds[got[j]].t_min;
         ASSERT_TRUE(a < b || (a == b && got[j - 1] < got[j])) << c.count << ", tile " << k;
       }
+      for (std::uint32_t& id : got) id = plan.frame.bounds[id].index;  // in the scene
       std::sort(got.begin(), got.end());
       ASSERT_EQ(got, want) << c.count << " ellipsoids, tile " << k;
       entries += got.size();

@@ -47,6 +47,15 @@ inline std::string Element(double x, double y, double z, double a, double b, dou
          ",\"specular\":[0.3,0.3,0.3],\"n\":" + std::to_string(n) + "}";
 }
 
+// The plan's number of scene ellipsoid `scene_index` (a culled plan numbers them in tile
+// order: kernels/frame_constants.h CandidateBounds).
+inline std::size_t RecordOf(const FramePlan& plan, std::size_t scene_index) {
+  for (std::size_t k = 0; k < plan.frame.bounds.size(); ++k)
+    if (plan.frame.bounds[k].index == scene_index) return k;
+  ADD_FAILURE() << "scene ellipsoid " << scene_index << " has no record";
+  return 0;
+}
+
 struct RenderSettings {
   int width = 64, height = 64;
   ShadeMode mode = ShadeMode::kLit;

@@ -253,6 +253,35 @@ void TestListsLongerThanAScanBlock() {
   }
 }
 
+// Equal t goes to the lower scene index, not the lower plan number (a culled plan numbers
+// ellipsoids in tile order). Two identical ellipsoids tie at every pixel they cover; with
+// their scene indices swapped in the plan's bounds, record 1 (blue) is scene ellipsoid 0
+// and must win everywhere, on this target and on the scalar path, in its colour.
+void TestTiesGoToTheLowerSceneIndex() {
+  ELL_EXPECT_THIS_TARGET();
+  Scene s;
+  s.ellipsoids.Add({0.5, 0.5, 0.5}, {0.3, 0.2, 0.25}, {{0.1, 0.1, 0.1}, {1, 0, 0}, {0, 0, 0}, 1});
+  s.ellipsoids.Add({0.5, 0.5, 0.5}, {0.3, 0.2, 0.25}, {{0.1, 0.1, 0.1}, {0, 0, 1}, {0, 0, 0}, 1});
+  for (ShadeMode mode : {ShadeMode::kLit, ShadeMode::kUnlit}) {
+    PlanOptions po;
+    po.width = 96, po.height = 80, po.mode = mode;
+    FramePlan plan = BuildFramePlan(s, po);
+    ASSERT_EQ(plan.frame.bounds[0].index, 0u);
+    std::swap(plan.frame.bounds[0].index, plan.frame.bounds[1].index);
+    for (TileKernel kernel : {&TraceTileSimd, SelectKernel("scalar").kernel}) {
+      const test::FrameResult r = test::RenderWithIds(plan, kernel, false);
+      std::size_t hits = 0;
+      for (std::size_t p = 0; p < r.ids.size(); ++p) {
+        if (r.ids[p] < 0) continue;
+        ++hits;
+        ASSERT_EQ(r.ids[p], 0) << "pixel " << p;
+        ASSERT_GT(r.pixels[3 * p + 2], r.pixels[3 * p]) << "pixel " << p << ": record 1's blue";
+      }
+      EXPECT_GT(hits, 200u);
+    }
+  }
+}
+
 // An unlit packet pair covered by one near-only candidate alone takes its disc >= 0 mask
 // as coverage without solving for t (kernels/trace_tile.cpp); asking for winner ids turns
 // that off. Both give the same bytes, and the coverage (alpha) is the lit frame's, culled
@@ -326,6 +355,7 @@ HWY_EXPORT_AND_TEST_P(TraceTileTest, TestEdgeCases);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestFloatOutputMatchesScalar);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestCulledEqualsBruteForce);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestListsLongerThanAScanBlock);
+HWY_EXPORT_AND_TEST_P(TraceTileTest, TestTiesGoToTheLowerSceneIndex);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestUnlitCoverageWithoutRoots);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestNearlyCoincidentSurfaces);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestStiffScenes);

@@ -87,7 +87,7 @@ float LowerBoundF(double t) {
   return f;
 }
 
-// Screen bounds per ellipsoid, in parallel. Returns the number of list entries tiles of
+// Screen bounds per ellipsoid, in the scene's order, in parallel. Returns the number of list entries tiles of
 // `probe_tile` px would hold (for the choice of tile size).
 std::uint64_t ComputeBounds(const Scene& scene, FramePlan& plan, int probe_tile) {
   FrameConstants& f = plan.frame;
@@ -101,7 +101,8 @@ std::uint64_t ComputeBounds(const Scene& scene, FramePlan& plan, int probe_tile)
           const ScreenBounds b =
               ComputeScreenBounds(scene.camera.eye, plan.view, scene.camera.window_distance,
                                   f.width, f.height, e.Centre(i), e.Axes(i));
-          f.bounds[i] = {b.rect.x0, b.rect.y0, b.rect.x1, b.rect.y1, LowerBoundF(b.t_min)};
+          f.bounds[i] = {b.rect.x0, b.rect.y0, b.rect.x1, b.rect.y1, LowerBoundF(b.t_min),
+                         std::uint32_t(i)};
           if (b.kind == ScreenBounds::Kind::kHidden) continue;
           entries += std::uint64_t((b.rect.x1 - 1) / probe_tile - b.rect.x0 / probe_tile + 1) *
                      std::uint64_t((b.rect.y1 - 1) / probe_tile - b.rect.y0 / probe_tile + 1);
@@ -111,49 +112,38 @@ std::uint64_t ComputeBounds(const Scene& scene, FramePlan& plan, int probe_tile)
       std::plus<>());
 }
 
-// The tiles' candidate lists from the screen bounds (an ellipsoid whose rectangle is empty
-// is hidden), in parallel and without atomics: the ellipsoids are cut into a few chunks,
-// each chunk counts its entries per tile, a prefix sum over (tile, chunk) gives every chunk
-// its own cursor in every list, and the chunks fill in parallel. Lists come out in index
-// order whatever the thread count, then each is sorted by (t_min, index) on packed 64-bit
-// keys, (float bits of t_min, which is positive) << 32 | index, read once per entry.
-// PERF: BM_Plan/random1000000 (shared atomic counters bounced between the cores: the lists
-// took longer on 2 threads than on 1; the sort's comparator read bounds[] at random).
-void BinIntoTiles(FramePlan& plan) {
-  FrameConstants& f = plan.frame;
-  const std::size_t n = f.bounds.size();
-  const int ts = plan.tile_size;
-  const int tiles_x = (f.width + ts - 1) / ts;
-  const std::size_t num_tiles = plan.tiles.size();
-  auto clock = std::chrono::steady_clock::now();
-  // A chunk per 32768 ellipsoids, at most 4 per thread (the counts are chunks x tiles).
-  constexpr std::size_t kChunkEllipsoids = 32768;
+bool Hidden(const CandidateBounds& b) { return b.x0 >= b.x1 || b.y0 >= b.y1; }
+
+// Items 0 .. n-1 into `num_bins` lists, in parallel and without atomics: the items are cut
+// into a few chunks, each chunk counts its entries per bin, a prefix sum over (bin, chunk)
+// gives every chunk its own cursor in every list, and the chunks fill in parallel. Each list
+// comes out in item order whatever the thread count. `for_each_bin(i, emit)` calls emit(b)
+// for every bin item i goes to. PERF: BM_Plan/random1000000 (shared atomic counters bounced
+// between the cores: the lists took longer on 2 threads than on 1).
+template <class ForEachBin>
+void BinItems(std::size_t n, std::size_t num_bins, const ForEachBin& for_each_bin,
+              BigVector<FramePlan::Range>& range, BigVector<std::uint32_t>& items) {
+  // A chunk per 32768 items, at most 4 per thread (the counts are chunks x bins).
+  constexpr std::size_t kChunkItems = 32768;
   const std::size_t chunks = std::clamp<std::size_t>(
-      (n + kChunkEllipsoids - 1) / kChunkEllipsoids, 1,
+      (n + kChunkItems - 1) / kChunkItems, 1,
       4 * std::size_t(std::max(1, tbb::this_task_arena::max_concurrency())));
   const auto chunk_begin = [&](std::size_t c) { return n * c / chunks; };
-  auto for_each_tile = [&](const CandidateBounds& r, auto&& fn) {
-    for (int ty = r.y0 / ts; ty <= (r.y1 - 1) / ts; ++ty)
-      for (int tx = r.x0 / ts; tx <= (r.x1 - 1) / ts; ++tx) fn(std::size_t(ty) * tiles_x + tx);
-  };
-  const auto hidden = [](const CandidateBounds& b) { return b.x0 >= b.x1 || b.y0 >= b.y1; };
-  // cursor[c * num_tiles + t]: chunk c's count in tile t, then where it writes next.
-  BigVector<std::uint32_t> cursor(chunks * num_tiles);
+  // cursor[c * num_bins + b]: chunk c's count in bin b, then where it writes next.
+  BigVector<std::uint32_t> cursor(chunks * num_bins);
   tbb::parallel_for(std::size_t(0), chunks, [&](std::size_t c) {
-    std::uint32_t* count = cursor.data() + c * num_tiles;
-    std::fill(count, count + num_tiles, 0u);
+    std::uint32_t* count = cursor.data() + c * num_bins;
+    std::fill(count, count + num_bins, 0u);
     for (std::size_t i = chunk_begin(c); i != chunk_begin(c + 1); ++i)
-      if (!hidden(f.bounds[i])) for_each_tile(f.bounds[i], [&](std::size_t t) { ++count[t]; });
+      for_each_bin(i, [&](std::size_t b) { ++count[b]; });
   });
-  plan.timings.lists_ms = Ms(clock);
-  clock = std::chrono::steady_clock::now();
-  plan.tile_range.resize(num_tiles);
+  range.resize(num_bins);
   std::uint64_t total = 0;
-  for (std::size_t t = 0; t < num_tiles; ++t) {
+  for (std::size_t b = 0; b < num_bins; ++b) {
     const std::uint64_t begin = total;
     for (std::size_t c = 0; c < chunks; ++c) {
-      const std::uint32_t k = cursor[c * num_tiles + t];
-      cursor[c * num_tiles + t] = std::uint32_t(total);
+      const std::uint32_t k = cursor[c * num_bins + b];
+      cursor[c * num_bins + b] = std::uint32_t(total);
       total += k;
     }
     // Indices are 32-bit: refuse before they wrap (a scene of huge, overlapping ellipsoids
@@ -162,16 +152,58 @@ void BinIntoTiles(FramePlan& plan) {
       throw std::length_error("the scene's tile lists would hold more than " +
                               std::to_string(kMaxCandidateEntries) +
                               " entries: use bigger tiles (--tile) or fewer large ellipsoids");
-    plan.tile_range[t] = {std::uint32_t(begin), std::uint32_t(total)};
+    range[b] = {std::uint32_t(begin), std::uint32_t(total)};
   }
-  plan.candidates.resize(total);
+  items.resize(total);
   tbb::parallel_for(std::size_t(0), chunks, [&](std::size_t c) {
-    std::uint32_t* next = cursor.data() + c * num_tiles;
+    std::uint32_t* next = cursor.data() + c * num_bins;
     for (std::size_t i = chunk_begin(c); i != chunk_begin(c + 1); ++i)
-      if (!hidden(f.bounds[i]))
-        for_each_tile(f.bounds[i], [&](std::size_t t) { plan.candidates[next[t]++] = std::uint32_t(i); });
+      for_each_bin(i, [&](std::size_t b) { items[next[b]++] = std::uint32_t(i); });
   });
-  plan.timings.lists_ms += Ms(clock);
+}
+
+// Calls fn(t) for every tile of plan's grid that rectangle r overlaps.
+template <class Fn>
+void ForEachTile(const FramePlan& plan, const CandidateBounds& r, const Fn& fn) {
+  const int ts = plan.tile_size, tiles_x = (plan.frame.width + ts - 1) / ts;
+  for (int ty = r.y0 / ts; ty <= (r.y1 - 1) / ts; ++ty)
+    for (int tx = r.x0 / ts; tx <= (r.x1 - 1) / ts; ++tx) fn(std::size_t(ty) * tiles_x + tx);
+}
+
+// The plan's order of a culled frame's ellipsoids: by the tile that holds the top-left
+// corner of their rectangle, in the scene's order within a tile, hidden ones last. A tile's
+// candidates then sit together in the records instead of all over them (the kernels' record
+// loads missed the cache at a million ellipsoids). PERF: BM_Ours/random1000000
+std::vector<std::uint32_t> TileOrder(const FramePlan& plan, const BigVector<CandidateBounds>& b) {
+  const std::size_t num_tiles = plan.tiles.size();
+  BigVector<FramePlan::Range> range;
+  BigVector<std::uint32_t> order;
+  BinItems(
+      b.size(), num_tiles + 1,
+      [&](std::size_t i, auto&& emit) {
+        if (Hidden(b[i])) return emit(num_tiles);
+        const int ts = plan.tile_size, tiles_x = (plan.frame.width + ts - 1) / ts;
+        emit(std::size_t(b[i].y0 / ts) * tiles_x + std::size_t(b[i].x0 / ts));
+      },
+      range, order);
+  return std::vector<std::uint32_t>(order.begin(), order.end());
+}
+
+// The tiles' candidate lists from the screen bounds (an ellipsoid whose rectangle is empty
+// is hidden), each sorted by (t_min, number) on packed 64-bit keys, (float bits of t_min,
+// which is positive) << 32 | number, read once per entry. PERF: BM_Plan/random1000000 (the
+// sort's comparator read bounds[] at random).
+void BinIntoTiles(FramePlan& plan) {
+  FrameConstants& f = plan.frame;
+  const std::size_t num_tiles = plan.tiles.size();
+  auto clock = std::chrono::steady_clock::now();
+  BinItems(
+      f.bounds.size(), num_tiles,
+      [&](std::size_t i, auto&& emit) {
+        if (!Hidden(f.bounds[i])) ForEachTile(plan, f.bounds[i], emit);
+      },
+      plan.tile_range, plan.candidates);
+  plan.timings.lists_ms = Ms(clock);
   clock = std::chrono::steady_clock::now();
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, num_tiles), [&](const auto& range) {
     std::vector<std::uint64_t> keys;
@@ -271,7 +303,6 @@ glm::dvec2 ExpansionPoint(const FrameConstants& f, const ViewBasis& view,
 }
 
 FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
-  const auto t0 = std::chrono::steady_clock::now();
   FramePlan plan;
   FrameConstants& f = plan.frame;
   f.width = options.width;
@@ -300,12 +331,53 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
     ambient_light += l.ambient;
   }
 
-  // Per ellipsoid, in parallel: the eye-space constants in double from the scene's values,
-  // then the float records for the SIMD kernels rounded from them. Each array is written
-  // only here (BigVector's resize leaves it untouched), so its pages are first touched by
-  // the thread that fills them.
   const Ellipsoids& e = scene.ellipsoids;
   const std::size_t n = e.size();
+
+  // Tiles, and the plan's order of the ellipsoids: a culled plan bins them by screen
+  // bounds (computed in the scene's order) and numbers them in tile order; brute force
+  // keeps the scene's order.
+  plan.tile_size = options.tile_size > 0
+                       ? options.tile_size
+                       : ChooseTileSize(f.width, f.height, options.threads);
+  plan.culled = options.cull;
+  std::vector<std::uint32_t> order;  // the plan's number -> the scene's index; empty: same
+  if (options.cull) {
+    const auto clock = std::chrono::steady_clock::now();
+    const std::uint64_t entries = ComputeBounds(scene, plan, plan.tile_size);
+    // Crowded lists (many small ellipsoids: a packet pair scans its tile's whole list for
+    // rectangles that overlap it) want smaller tiles. PERF: at 1,000,000 ellipsoids,
+    // 4096x4096, 32 px tiles hold 120 candidates each and render in 375 ms; 16 px, 250 ms.
+    const std::size_t tiles_at_size =
+        std::size_t((f.width + plan.tile_size - 1) / plan.tile_size) *
+        std::size_t((f.height + plan.tile_size - 1) / plan.tile_size);
+    if (options.tile_size == 0 && plan.tile_size > 16 &&
+        entries > kCrowdedTileList * std::uint64_t(tiles_at_size))
+      plan.tile_size = 16;
+    plan.tiles = MakeTiles(f.width, f.height, plan.tile_size);
+    order = TileOrder(plan, f.bounds);
+    BigVector<CandidateBounds> ordered(n);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& range) {
+      for (std::size_t k = range.begin(); k != range.end(); ++k) ordered[k] = f.bounds[order[k]];
+    });
+    f.bounds.swap(ordered);
+    plan.timings.bounds_ms = Ms(clock);
+  } else {
+    plan.tiles = MakeTiles(f.width, f.height, plan.tile_size);
+    // Brute force: every ellipsoid everywhere, nothing skipped, no early exit.
+    f.bounds.resize(n);
+    for (std::size_t i = 0; i < n; ++i)
+      f.bounds[i] = {0, 0, f.width, f.height, 1.0f, std::uint32_t(i)};
+    plan.candidates.resize(n);
+    std::iota(plan.candidates.begin(), plan.candidates.end(), 0u);
+    plan.tile_range.assign(plan.tiles.size(), {0, std::uint32_t(n)});
+  }
+
+  // Per ellipsoid, in parallel, in the plan's order: the eye-space constants in double from
+  // the scene's values, then the float records for the SIMD kernels rounded from them. Each
+  // array is written only here (BigVector's resize leaves it untouched), so its pages are
+  // first touched by the thread that fills them.
+  const auto t_constants = std::chrono::steady_clock::now();
   const bool double_records = options.double_records;
   for (auto* v : {&f.ox, &f.oy, &f.oz, &f.ix, &f.iy, &f.iz, &f.c}) v->resize(double_records ? n : 0);
   f.material.resize(double_records ? n : 0);
@@ -321,7 +393,19 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   f.shade_geom_f.resize(lit ? n : 0);
   std::atomic<std::int64_t> first_overflow{std::numeric_limits<std::int64_t>::max()};
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& range) {
-    for (std::size_t i = range.begin(); i != range.end(); ++i) {
+    for (std::size_t k = range.begin(); k != range.end(); ++k) {
+      const std::size_t i = order.empty() ? k : order[k];  // in the scene
+      // In tile order the scene's arrays are read at random, and one ellipsoid's work is
+      // too long for the core to reach the next one's loads: fetch them kPrefetchAhead on.
+      // PERF: BM_Plan/random1000000
+      constexpr std::size_t kPrefetchAhead = 16;
+      if (!order.empty() && k + kPrefetchAhead < n) {
+        const std::size_t ahead = order[k + kPrefetchAhead];
+        for (const BigVector<double>* v : {&e.cx, &e.cy, &e.cz, &e.ra, &e.rb, &e.rc})
+          __builtin_prefetch(v->data() + ahead);
+        __builtin_prefetch(&e.material[ahead]);
+        __builtin_prefetch(reinterpret_cast<const char*>(&e.material[ahead]) + sizeof(Material) - 1);
+      }
       const glm::dvec3 inv_axes = 1.0 / e.Axes(i);
       const glm::dvec3 o_prime = (cam.eye - e.Centre(i)) * inv_axes;
       const double c = glm::dot(o_prime, o_prime) - 1.0;
@@ -330,36 +414,36 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
                                                QuantizeUnorm8(m.diffuse.y),
                                                QuantizeUnorm8(m.diffuse.z)};
       if (double_records) {
-        f.ox[i] = o_prime.x, f.oy[i] = o_prime.y, f.oz[i] = o_prime.z;
-        f.ix[i] = inv_axes.x, f.iy[i] = inv_axes.y, f.iz[i] = inv_axes.z;
-        f.c[i] = c;
-        f.material[i] = {m.ambient, m.diffuse, m.specular, m.n, unlit8};
+        f.ox[k] = o_prime.x, f.oy[k] = o_prime.y, f.oz[k] = o_prime.z;
+        f.ix[k] = inv_axes.x, f.iy[k] = inv_axes.y, f.iz[k] = inv_axes.z;
+        f.c[k] = c;
+        f.material[k] = {m.ambient, m.diffuse, m.specular, m.n, unlit8};
       }
 
       ShadeGeomF unused_geom;
-      ShadeGeomF& geom = lit ? f.shade_geom_f[i] : unused_geom;
+      ShadeGeomF& geom = lit ? f.shade_geom_f[k] : unused_geom;
       PixelRecords(f, plan.view, e.Centre(i), e.Axes(i), inv_axes, o_prime, c,
-                   f.pixel_quadric_f[i], geom);
+                   f.pixel_quadric_f[k], geom);
       const double ox = o_prime.x, oy = o_prime.y, oz = o_prime.z;
       const double ix = inv_axes.x, iy = inv_axes.y, iz = inv_axes.z;
       if (direction_records)
-        f.quadric_f[i] = {{float(ix * ix), float(iy * iy), float(iz * iz)},
+        f.quadric_f[k] = {{float(ix * ix), float(iy * iy), float(iz * iz)},
                           {float(-ix * ox), float(-iy * oy), float(-iz * oz)},
                           {float(iy * oz), float(iz * oy), float(iz * ox), float(ix * oz),
                            float(ix * oy), float(iy * ox)},
                           float(c),
                           {0.0f, 0.0f, 0.0f}};
       const glm::dvec3 ambient = m.ambient * ambient_light;
-      f.shade_f[i] = {float(ox), float(oy), float(oz), float(ix), float(iy), float(iz),
+      f.shade_f[k] = {float(ox), float(oy), float(oz), float(ix), float(iy), float(iz),
                       {float(ambient.x), float(ambient.y), float(ambient.z)},
                       {float(m.diffuse.x), float(m.diffuse.y), float(m.diffuse.z)},
                       {float(m.specular.x), float(m.specular.y), float(m.specular.z)},
                       float(m.n)};
-      f.unlit_rgb8[i] = unlit8[0] | (unlit8[1] << 8) | (unlit8[2] << 16);
-      if (!((!direction_records || InFloatRange(&f.quadric_f[i].inv2[0])) &&
-            InFloatRange(&f.pixel_quadric_f[i].xe) &&
-            InFloatRange(&f.shade_f[i].ox) && InFloatRange(&geom.ix))) {
-        std::int64_t seen = first_overflow.load();
+      f.unlit_rgb8[k] = unlit8[0] | (unlit8[1] << 8) | (unlit8[2] << 16);
+      if (!((!direction_records || InFloatRange(&f.quadric_f[k].inv2[0])) &&
+            InFloatRange(&f.pixel_quadric_f[k].xe) &&
+            InFloatRange(&f.shade_f[k].ox) && InFloatRange(&geom.ix))) {
+        std::int64_t seen = first_overflow.load();  // the lowest scene index
         while (std::int64_t(i) < seen && !first_overflow.compare_exchange_weak(seen, std::int64_t(i))) {
         }
       }
@@ -367,35 +451,9 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   });
   if (first_overflow.load() != std::numeric_limits<std::int64_t>::max())
     f.first_float_overflow = first_overflow.load();
-  plan.timings.constants_ms = Ms(t0);
+  plan.timings.constants_ms = Ms(t_constants);
 
-  plan.tile_size = options.tile_size > 0
-                       ? options.tile_size
-                       : ChooseTileSize(f.width, f.height, options.threads);
-  plan.culled = options.cull;
-  if (options.cull) {
-    const auto clock = std::chrono::steady_clock::now();
-    const std::uint64_t entries = ComputeBounds(scene, plan, plan.tile_size);
-    plan.timings.bounds_ms = Ms(clock);
-    // Crowded lists (many small ellipsoids: a packet pair scans its tile's whole list for
-    // rectangles that overlap it) want smaller tiles. PERF: at 1,000,000 ellipsoids,
-    // 4096x4096, 32 px tiles hold 120 candidates each and render in 375 ms; 16 px, 250 ms.
-    const std::size_t tiles_at_size =
-        std::size_t((f.width + plan.tile_size - 1) / plan.tile_size) *
-        std::size_t((f.height + plan.tile_size - 1) / plan.tile_size);
-    if (options.tile_size == 0 && plan.tile_size > 16 &&
-        entries > kCrowdedTileList * std::uint64_t(tiles_at_size))
-      plan.tile_size = 16;
-    plan.tiles = MakeTiles(f.width, f.height, plan.tile_size);
-    BinIntoTiles(plan);
-  } else {
-    plan.tiles = MakeTiles(f.width, f.height, plan.tile_size);
-    // Brute force: every ellipsoid everywhere, nothing skipped, no early exit.
-    f.bounds.assign(n, CandidateBounds{0, 0, f.width, f.height, 1.0f});
-    plan.candidates.resize(n);
-    std::iota(plan.candidates.begin(), plan.candidates.end(), 0u);
-    plan.tile_range.assign(plan.tiles.size(), {0, std::uint32_t(n)});
-  }
+  if (options.cull) BinIntoTiles(plan);
   return plan;
 }
 

@@ -44,7 +44,8 @@ struct ViewBasis {
 };
 
 // Where the plan's time went (--stats): per-ellipsoid constants and records, screen bounds
-// with the tile counts, the prefix sum and list fill, the per-tile sorts.
+// with the tile counts and the tile order, the list counts, prefix sum and fill, the
+// per-tile sorts.
 struct PlanTimings {
   double constants_ms = 0, bounds_ms = 0, lists_ms = 0, sort_ms = 0;
 };
@@ -56,9 +57,10 @@ struct FramePlan {
   bool culled = true;
   int tile_size = 0;
   std::vector<Tile> tiles;
-  // Tile k's candidates are candidates[tile_range[k].begin .. tile_range[k].end), sorted
-  // by ascending frame.bounds[id].t_min, then index. Brute force: every tile shares one
-  // list of every ellipsoid, by index.
+  // Tile k's candidates are candidates[tile_range[k].begin .. tile_range[k].end), the
+  // plan's numbers of the ellipsoids (CandidateBounds: a culled plan numbers them in tile
+  // order), sorted by ascending frame.bounds[id].t_min, then number. Brute force: every
+  // tile shares one list of every ellipsoid, in the scene's order.
   struct Range {
     std::uint32_t begin, end;
   };
