@@ -329,8 +329,10 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
           const auto tie_a = hn::Eq(ta, t_a), tie_b = hn::Eq(tb, t_b);
           if (!hn::AllFalse(d, hn::Or(tie_a, tie_b))) {
             const VI vindex = hn::Set(di, int(index));
-            closer_a = hn::Or(closer_a, hn::And(tie_a, hn::RebindMask(d, hn::Lt(vindex, SceneIndex(di, bounds, id_a)))));
-            closer_b = hn::Or(closer_b, hn::And(tie_b, hn::RebindMask(d, hn::Lt(vindex, SceneIndex(di, bounds, id_b)))));
+            const auto lower_a = hn::Lt(vindex, SceneIndex(di, bounds, id_a));
+            const auto lower_b = hn::Lt(vindex, SceneIndex(di, bounds, id_b));
+            closer_a = hn::Or(closer_a, hn::And(tie_a, hn::RebindMask(d, lower_a)));
+            closer_b = hn::Or(closer_b, hn::And(tie_b, hn::RebindMask(d, lower_b)));
           }
         }
         max_index_so_far = std::max(max_index_so_far, index);

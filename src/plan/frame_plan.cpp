@@ -87,8 +87,8 @@ float LowerBoundF(double t) {
   return f;
 }
 
-// Screen bounds per ellipsoid, in the scene's order, in parallel. Returns the number of list entries tiles of
-// `probe_tile` px would hold (for the choice of tile size).
+// Screen bounds per ellipsoid, in the scene's order, in parallel. Returns the number of list
+// entries tiles of `probe_tile` px would hold (for the choice of tile size).
 std::uint64_t ComputeBounds(const Scene& scene, FramePlan& plan, int probe_tile) {
   FrameConstants& f = plan.frame;
   const Ellipsoids& e = scene.ellipsoids;
@@ -123,11 +123,13 @@ bool Hidden(const CandidateBounds& b) { return b.x0 >= b.x1 || b.y0 >= b.y1; }
 template <class ForEachBin>
 void BinItems(std::size_t n, std::size_t num_bins, const ForEachBin& for_each_bin,
               BigVector<FramePlan::Range>& range, BigVector<std::uint32_t>& items) {
-  // A chunk per 32768 items, at most 4 per thread (the counts are chunks x bins).
-  constexpr std::size_t kChunkItems = 32768;
+  // A chunk per 32768 items, at most 4 per thread, and no more than keep the counts (chunks
+  // x bins) within 2^24 entries beyond one chunk's: a 2^34-pixel frame has 2^24 tiles of 32 px.
+  constexpr std::size_t kChunkItems = 32768, kCountBudget = std::size_t(1) << 24;
   const std::size_t chunks = std::clamp<std::size_t>(
       (n + kChunkItems - 1) / kChunkItems, 1,
-      4 * std::size_t(std::max(1, tbb::this_task_arena::max_concurrency())));
+      std::min(4 * std::size_t(std::max(1, tbb::this_task_arena::max_concurrency())),
+               std::max<std::size_t>(1, kCountBudget / std::max<std::size_t>(num_bins, 1))));
   const auto chunk_begin = [&](std::size_t c) { return n * c / chunks; };
   // cursor[c * num_bins + b]: chunk c's count in bin b, then where it writes next.
   BigVector<std::uint32_t> cursor(chunks * num_bins);
@@ -174,7 +176,7 @@ void ForEachTile(const FramePlan& plan, const CandidateBounds& r, const Fn& fn) 
 // corner of their rectangle, in the scene's order within a tile, hidden ones last. A tile's
 // candidates then sit together in the records instead of all over them (the kernels' record
 // loads missed the cache at a million ellipsoids). PERF: BM_Ours/random1000000
-std::vector<std::uint32_t> TileOrder(const FramePlan& plan, const BigVector<CandidateBounds>& b) {
+BigVector<std::uint32_t> TileOrder(const FramePlan& plan, const BigVector<CandidateBounds>& b) {
   const std::size_t num_tiles = plan.tiles.size();
   BigVector<FramePlan::Range> range;
   BigVector<std::uint32_t> order;
@@ -186,7 +188,7 @@ std::vector<std::uint32_t> TileOrder(const FramePlan& plan, const BigVector<Cand
         emit(std::size_t(b[i].y0 / ts) * tiles_x + std::size_t(b[i].x0 / ts));
       },
       range, order);
-  return std::vector<std::uint32_t>(order.begin(), order.end());
+  return order;
 }
 
 // The tiles' candidate lists from the screen bounds (an ellipsoid whose rectangle is empty
@@ -341,7 +343,7 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
                        ? options.tile_size
                        : ChooseTileSize(f.width, f.height, options.threads);
   plan.culled = options.cull;
-  std::vector<std::uint32_t> order;  // the plan's number -> the scene's index; empty: same
+  BigVector<std::uint32_t> order;  // the plan's number -> the scene's index; empty: same
   if (options.cull) {
     const auto clock = std::chrono::steady_clock::now();
     const std::uint64_t entries = ComputeBounds(scene, plan, plan.tile_size);
@@ -379,7 +381,8 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   // first touched by the thread that fills them.
   const auto t_constants = std::chrono::steady_clock::now();
   const bool double_records = options.double_records;
-  for (auto* v : {&f.ox, &f.oy, &f.oz, &f.ix, &f.iy, &f.iz, &f.c}) v->resize(double_records ? n : 0);
+  for (auto* v : {&f.ox, &f.oy, &f.oz, &f.ix, &f.iy, &f.iz, &f.c})
+    v->resize(double_records ? n : 0);
   f.material.resize(double_records ? n : 0);
   // QuadricF serves only the direction formulas (kLagrange, kTextbook): the default leaves
   // it out (64 bytes an ellipsoid).
@@ -403,8 +406,9 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
         const std::size_t ahead = order[k + kPrefetchAhead];
         for (const BigVector<double>* v : {&e.cx, &e.cy, &e.cz, &e.ra, &e.rb, &e.rc})
           __builtin_prefetch(v->data() + ahead);
-        __builtin_prefetch(&e.material[ahead]);
-        __builtin_prefetch(reinterpret_cast<const char*>(&e.material[ahead]) + sizeof(Material) - 1);
+        const char* material = reinterpret_cast<const char*>(&e.material[ahead]);
+        __builtin_prefetch(material);
+        __builtin_prefetch(material + sizeof(Material) - 1);  // 80 bytes: two lines
       }
       const glm::dvec3 inv_axes = 1.0 / e.Axes(i);
       const glm::dvec3 o_prime = (cam.eye - e.Centre(i)) * inv_axes;
