@@ -234,8 +234,12 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
       scan_y1[kScanSize];
   const std::size_t lanes_i = hn::Lanes(di);
   std::size_t loaded = ~std::size_t(0);  // list index where the loaded block begins
+  // Entries of the block that begins at list index `begin`.
+  const auto block_size = [&](std::size_t begin) {
+    return std::min(kScanBlock, job.num_candidates - begin);
+  };
   const auto load_block = [&](std::size_t begin) HWY_ATTR {
-    const std::size_t n = std::min(kScanBlock, job.num_candidates - begin);
+    const std::size_t n = block_size(begin);
     for (std::size_t k = 0; k < n; ++k) {
       const std::uint32_t id = job.candidates[begin + k];
       const CandidateBounds& b = bounds[id];
@@ -247,16 +251,14 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
       scan_x1[k] = scan_y1[k] = std::numeric_limits<std::int32_t>::min();
     loaded = begin;
   };
-  // Words of the block that begins at list index `begin` (64 entries a word).
-  const auto block_words = [&](std::size_t begin) {
-    return (std::min(kScanBlock, job.num_candidates - begin) + 63) / 64;
-  };
+  // Words of the block's bits (64 entries a word).
+  const auto block_words = [&](std::size_t begin) { return (block_size(begin) + 63) / 64; };
   // Bit k of words: entry begin + k's rectangle overlaps columns [x, x_end), rows
   // [y, y_end). Returns whether any does.
   const auto scan = [&](std::size_t begin, int x, int x_end, int y, int y_end,
                         std::uint64_t* words) HWY_ATTR {
     if (loaded != begin) load_block(begin);
-    const std::size_t n = std::min(kScanBlock, job.num_candidates - begin);
+    const std::size_t n = block_size(begin);
     const VI vx = hn::Set(di, x), vx_end = hn::Set(di, x_end), vy = hn::Set(di, y),
              vy_end = hn::Set(di, y_end);
     std::uint64_t any = 0;
