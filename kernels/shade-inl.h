@@ -79,9 +79,9 @@ struct PacketPixels {
 };
 
 // Lit colour of the lanes in `hit` (other lanes: garbage, masked by the caller). `index16`
-// is 16 * winning index, clamped to a valid ellipsoid for missing lanes. `uniform` >= 0:
-// every hit lane has that winner, so its records are broadcast instead of gathered and an
-// integer exponent is raised by repeated squaring.
+// is 16 * winning index; missing lanes hold a hit lane's winner (FinishPacket). `uniform`
+// >= 0: every hit lane has that winner, so its records are broadcast instead of gathered
+// and an integer exponent is raised by repeated squaring.
 //
 // The normal is the gradient (S - C) / A^2 = p' / A with p' = o' + t d' the hit in the
 // ellipsoid's unit space. kLagrange and kTextbook form p' so, which cancels when |o'_k| is

@@ -129,12 +129,15 @@ HWY_INLINE std::size_t FinishPacket(D d, const FrameConstants& f, const TileJob&
   // Colour of the lanes that hit; black elsewhere.
   V red = hn::Zero(d), green = hn::Zero(d), blue = hn::Zero(d);
   VI level_r = hn::Zero(di), level_g = hn::Zero(di), level_b = hn::Zero(di);
-  const VI index = hn::Max(id_best, hn::Zero(di));  // valid for the gathers
   // One winner for every hit lane (the common case inside an ellipsoid's disc)? Then its
   // record is broadcast instead of gathered. Reading a lane back costs a store-forwarding
   // stall: only when the candidate loop does not know. PERF: BM_Formula/*/canonical*/16384
   const int first =
       sole >= 0 ? sole : int(hn::ExtractLane(id_best, std::size_t(hn::FindFirstTrue(d, hit))));
+  // Gathers read a winner in every lane: a lane that missed reads the first hit lane's, so
+  // it fetches no other record and its values (masked out of the colour) cannot sway
+  // a decision made across the packet (ShadeLit's choice of normal formula).
+  const VI index = hn::IfThenElse(hit_i, id_best, hn::Set(di, first));
   const bool uniform =
       sole >= 0 || hn::AllTrue(d, hn::Or(hn::Not(hit),
                                          hn::RebindMask(d, hn::Eq(id_best, hn::Set(di, first)))));
@@ -215,6 +218,7 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
   const PixelQuadricF* pixel_quadrics = f.pixel_quadric_f.data();
   const CandidateBounds* bounds = f.bounds.data();
   const V one = hn::Set(d, 1.0f);
+  const bool lit = f.mode == ShadeMode::kLit;
   TileCounts counts;
   if (job.num_candidates == 0 && !job.aux.id) {  // nothing can cover the tile: no ray test
     ClearRectImpl(job.out, job.x0, job.x1, job.y0, job.y1);
@@ -348,6 +352,13 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
       // kPixel's roots of candidate id for both rows from their discriminants.
       const auto pixel_roots = [&](std::uint32_t id, V disc_a, V disc_b) HWY_ATTR {
         const PixelQuadricF& p = pixel_quadrics[id];
+        // A lane may hit it: its shading records, cold in a big scene, on their way while
+        // the packet's other candidates are tested. PERF: BM_Ours/random1000000/lit (131 ->
+        // 100 ms; unlit's 4-byte colours gain nothing)
+        if (lit) {
+          hwy::Prefetch(&f.shade_f[id]);
+          hwy::Prefetch(&f.shade_geom_f[id]);
+        }
         const V u = hn::Sub(lane_x, hn::Set(d, p.xe));
         const float va = row_a - p.ye, vb = row_b - p.ye;
         const V a_a = QuadraticA(d, ax2, ay2, az2, p.inv2);
