@@ -3,6 +3,7 @@
 // that ran. This file is compiled once per target by hwy/foreach_target.h.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstring>
 #include <filesystem>
 
@@ -282,6 +283,48 @@ void TestTiesGoToTheLowerSceneIndex() {
   }
 }
 
+// A lit packet with several winners gathers their records; its lanes that missed must read
+// none but its winners' (kernels/trace_tile.cpp FinishPacket), or a record far from the
+// packet could sway what the packet decides across its lanes (ShadeLit's choice of normal
+// formula from every lane's kappa). Record 0, won by few pixels, is made to look stiff
+// (kappa above kCheapNormalKappa): every float pixel that another ellipsoid wins keeps its
+// bits. Fails when missed lanes read record 0: checked.
+void TestMissedLanesReadOnlyWinners() {
+  ELL_EXPECT_THIS_TARGET();
+  RandomSceneOptions o;
+  o.min_radius = 0.02, o.max_radius = 0.05;
+  const Scene s = RandomScene(4242, 400, o);
+  PlanOptions po;
+  po.width = 96, po.height = 80, po.tile_size = 16;  // packets: within 16-px row segments
+  FramePlan plan = BuildFramePlan(s, po);
+  const std::int32_t poisoned = std::int32_t(plan.frame.bounds[0].index);  // record 0's
+  const OutputSpec spec{po.width, po.height, 3, PixelType::kF32};
+  Framebuffer before(spec), after(spec);
+  RenderFrame(plan, &TraceTileSimd, before.View(), nullptr);
+  const std::vector<std::int32_t> ids = test::RenderWithIds(plan, &TraceTileSimd, false).ids;
+  ASSERT_LT(plan.frame.shade_geom_f[0].kappa, kCheapNormalKappa);
+  plan.frame.shade_geom_f[0].kappa = 1e6f;
+  RenderFrame(plan, &TraceTileSimd, after.View(), nullptr);
+  const float* a = static_cast<const float*>(before.data());
+  const float* b = static_cast<const float*>(after.data());
+  // A packet that record 0 wins some lanes of may rightly decide otherwise: skip its
+  // 16-px row segment (a packet of any target lies within one).
+  const auto segment_has_poisoned = [&](std::size_t p) {
+    const std::size_t begin = p / 16 * 16;
+    return std::find(ids.begin() + begin, ids.begin() + begin + 16, poisoned) !=
+           ids.begin() + begin + 16;
+  };
+  std::size_t others = 0;
+  for (std::size_t p = 0; p < ids.size(); ++p) {
+    if (ids[p] < 0 || segment_has_poisoned(p)) continue;
+    ++others;
+    for (int k = 0; k < 3; ++k)
+      ASSERT_EQ(std::memcmp(&a[3 * p + k], &b[3 * p + k], sizeof(float)), 0)
+          << "pixel " << p << " (winner " << ids[p] << ") channel " << k;
+  }
+  EXPECT_GT(others, std::size_t(po.width) * po.height / 4);
+}
+
 // An unlit packet pair covered by one near-only candidate alone takes its disc >= 0 mask
 // as coverage without solving for t (kernels/trace_tile.cpp); asking for winner ids turns
 // that off. Both give the same bytes, and the coverage (alpha) is the lit frame's, culled
@@ -356,6 +399,7 @@ HWY_EXPORT_AND_TEST_P(TraceTileTest, TestFloatOutputMatchesScalar);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestCulledEqualsBruteForce);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestListsLongerThanAScanBlock);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestTiesGoToTheLowerSceneIndex);
+HWY_EXPORT_AND_TEST_P(TraceTileTest, TestMissedLanesReadOnlyWinners);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestUnlitCoverageWithoutRoots);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestNearlyCoincidentSurfaces);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestStiffScenes);
