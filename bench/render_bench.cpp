@@ -62,8 +62,10 @@ void BM_Formula(benchmark::State& state, Formula formula, bool refine, const Fra
 }
 
 // The memory-write floor: the same bytes into the same already-touched buffer, in row bands
-// over the same threads (DESIGN.md "Performance model").
-void BM_WriteFloor(benchmark::State& state, int size, int threads) {
+// over the same threads (DESIGN.md "Performance model"). `value` 0 is the background's
+// bytes, most of a sparse frame; this VM writes zero bytes faster than others, so
+// BM_WriteFloorPattern writes 0x5A for comparison.
+void BM_WriteFloor(benchmark::State& state, int size, int threads, std::uint8_t value) {
   Framebuffer& frame = TouchedFrame(size, size);
   auto* bytes = static_cast<std::uint8_t*>(frame.View().data);
   const std::size_t row = frame.bytes() / size;
@@ -71,7 +73,7 @@ void BM_WriteFloor(benchmark::State& state, int size, int threads) {
   for (auto _ : state) {
     arena.execute([&] {
       tbb::parallel_for(tbb::blocked_range<int>(0, size, 32), [&](const auto& r) {
-        std::memset(bytes + row * r.begin(), 0, row * (r.end() - r.begin()));
+        std::memset(bytes + row * r.begin(), value, row * (r.end() - r.begin()));
       });
     });
     benchmark::ClobberMemory();
@@ -150,10 +152,13 @@ int main(int argc, char** argv) {
       b->UseRealTime()->Unit(benchmark::kMillisecond);
     }
   for (int threads : {1, 2}) {
-    const std::string name = "BM_WriteFloor/16384/threads:" + std::to_string(threads);
-    benchmark::RegisterBenchmark(name.c_str(), BM_WriteFloor, 16384, threads)
-        ->UseRealTime()
-        ->Unit(benchmark::kMillisecond);
+    for (const auto& [floor, value] : {std::pair{"BM_WriteFloor", 0}, {"BM_WriteFloorPattern", 0x5A}}) {
+      const std::string name = std::string(floor) + "/16384/threads:" + std::to_string(threads);
+      benchmark::RegisterBenchmark(name.c_str(), BM_WriteFloor, 16384, threads,
+                                   std::uint8_t(value))
+          ->UseRealTime()
+          ->Unit(benchmark::kMillisecond);
+    }
   }
   for (std::size_t count : {100000, 1000000})
     for (ell::ShadeMode mode : {ell::ShadeMode::kLit, ell::ShadeMode::kUnlit})
