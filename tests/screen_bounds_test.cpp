@@ -104,7 +104,9 @@ TEST(TileBinning, ListsAreSortedAndHoldExactlyTheOverlappingEllipsoids) {
   };
   RandomSceneOptions tiny;
   tiny.min_radius = 0.002, tiny.max_radius = 0.02;
-  for (const Case& c : {Case{200, 200, 150, 16, {}}, Case{70000, 120, 88, 8, tiny}}) {
+  // Tile sizes of powers of two (the plan shifts) and not (it divides).
+  for (const Case& c : {Case{200, 200, 150, 16, {}}, Case{70000, 120, 88, 8, tiny},
+                        Case{300, 130, 97, 12, {}}}) {
     const Scene s = RandomScene(3, c.count, c.scene);
     PlanOptions po;
     po.width = c.width, po.height = c.height, po.tile_size = c.tile;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <atomic>
+#include <bit>
 #include <chrono>
 #include <limits>
 #include <cmath>
@@ -87,6 +88,16 @@ float LowerBoundF(double t) {
   return f;
 }
 
+// Pixel coordinate -> tile coordinate on a grid of `size` px: a shift when the size is a
+// power of two (the chosen sizes are), which the binning's passes do six times an
+// ellipsoid; a division otherwise. PERF: BM_Plan/random1000000
+struct TileDivider {
+  explicit TileDivider(int size)
+      : size(size), shift(std::has_single_bit(unsigned(size)) ? std::countr_zero(unsigned(size)) : -1) {}
+  int operator()(int px) const { return shift >= 0 ? px >> shift : px / size; }
+  int size, shift;
+};
+
 // Screen bounds per ellipsoid, in the scene's order, in parallel. Returns the number of list
 // entries tiles of `probe_tile` px would hold (for the choice of tile size).
 std::uint64_t ComputeBounds(const Scene& scene, FramePlan& plan, int probe_tile) {
@@ -94,6 +105,7 @@ std::uint64_t ComputeBounds(const Scene& scene, FramePlan& plan, int probe_tile)
   const Ellipsoids& e = scene.ellipsoids;
   const std::size_t n = e.size();
   f.bounds.resize(n);
+  const TileDivider tile(probe_tile);
   return tbb::parallel_reduce(
       tbb::blocked_range<std::size_t>(0, n), std::uint64_t(0),
       [&](const auto& range, std::uint64_t entries) {
@@ -104,8 +116,8 @@ std::uint64_t ComputeBounds(const Scene& scene, FramePlan& plan, int probe_tile)
           f.bounds[i] = {b.rect.x0, b.rect.y0, b.rect.x1, b.rect.y1, LowerBoundF(b.t_min),
                          std::uint32_t(i)};
           if (b.kind == ScreenBounds::Kind::kHidden) continue;
-          entries += std::uint64_t((b.rect.x1 - 1) / probe_tile - b.rect.x0 / probe_tile + 1) *
-                     std::uint64_t((b.rect.y1 - 1) / probe_tile - b.rect.y0 / probe_tile + 1);
+          entries += std::uint64_t(tile(b.rect.x1 - 1) - tile(b.rect.x0) + 1) *
+                     std::uint64_t(tile(b.rect.y1 - 1) - tile(b.rect.y0) + 1);
         }
         return entries;
       },
@@ -166,10 +178,13 @@ void BinItems(std::size_t n, std::size_t num_bins, const ForEachBin& for_each_bi
 
 // Calls fn(t) for every tile of plan's grid that rectangle r overlaps.
 template <class Fn>
-void ForEachTile(const FramePlan& plan, const CandidateBounds& r, const Fn& fn) {
-  const int ts = plan.tile_size, tiles_x = (plan.frame.width + ts - 1) / ts;
-  for (int ty = r.y0 / ts; ty <= (r.y1 - 1) / ts; ++ty)
-    for (int tx = r.x0 / ts; tx <= (r.x1 - 1) / ts; ++tx) fn(std::size_t(ty) * tiles_x + tx);
+void ForEachTile(const FramePlan& plan, const TileDivider& tile, const CandidateBounds& r,
+                 const Fn& fn) {
+  const std::size_t tiles_x = std::size_t(tile(plan.frame.width + tile.size - 1));
+  // Locals: fn's stores may alias r (int and unsigned), which would reload and divide again.
+  const int tx0 = tile(r.x0), tx1 = tile(r.x1 - 1), ty0 = tile(r.y0), ty1 = tile(r.y1 - 1);
+  for (int ty = ty0; ty <= ty1; ++ty)
+    for (int tx = tx0; tx <= tx1; ++tx) fn(std::size_t(ty) * tiles_x + std::size_t(tx));
 }
 
 // The plan's order of a culled frame's ellipsoids: by the tile that holds the top-left
@@ -180,12 +195,13 @@ BigVector<std::uint32_t> TileOrder(const FramePlan& plan, const BigVector<Candid
   const std::size_t num_tiles = plan.tiles.size();
   BigVector<FramePlan::Range> range;
   BigVector<std::uint32_t> order;
+  const TileDivider tile(plan.tile_size);
+  const std::size_t tiles_x = std::size_t(tile(plan.frame.width + tile.size - 1));
   BinItems(
       b.size(), num_tiles + 1,
       [&](std::size_t i, auto&& emit) {
         if (Hidden(b[i])) return emit(num_tiles);
-        const int ts = plan.tile_size, tiles_x = (plan.frame.width + ts - 1) / ts;
-        emit(std::size_t(b[i].y0 / ts) * tiles_x + std::size_t(b[i].x0 / ts));
+        emit(std::size_t(tile(b[i].y0)) * tiles_x + std::size_t(tile(b[i].x0)));
       },
       range, order);
   return order;
@@ -198,11 +214,12 @@ BigVector<std::uint32_t> TileOrder(const FramePlan& plan, const BigVector<Candid
 void BinIntoTiles(FramePlan& plan) {
   FrameConstants& f = plan.frame;
   const std::size_t num_tiles = plan.tiles.size();
+  const TileDivider tile(plan.tile_size);
   auto clock = std::chrono::steady_clock::now();
   BinItems(
       f.bounds.size(), num_tiles,
       [&](std::size_t i, auto&& emit) {
-        if (!Hidden(f.bounds[i])) ForEachTile(plan, f.bounds[i], emit);
+        if (!Hidden(f.bounds[i])) ForEachTile(plan, tile, f.bounds[i], emit);
       },
       plan.tile_range, plan.candidates);
   plan.timings.lists_ms = Ms(clock);
