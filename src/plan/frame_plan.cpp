@@ -95,6 +95,7 @@ struct TileDivider {
   explicit TileDivider(int size)
       : size(size), shift(std::has_single_bit(unsigned(size)) ? std::countr_zero(unsigned(size)) : -1) {}
   int operator()(int px) const { return shift >= 0 ? px >> shift : px / size; }
+  std::size_t Tiles(int pixels) const { return std::size_t((*this)(pixels + size - 1)); }
   int size, shift;
 };
 
@@ -180,7 +181,7 @@ void BinItems(std::size_t n, std::size_t num_bins, const ForEachBin& for_each_bi
 template <class Fn>
 void ForEachTile(const FramePlan& plan, const TileDivider& tile, const CandidateBounds& r,
                  const Fn& fn) {
-  const std::size_t tiles_x = std::size_t(tile(plan.frame.width + tile.size - 1));
+  const std::size_t tiles_x = tile.Tiles(plan.frame.width);
   // Locals: fn's stores may alias r (int and unsigned), which would reload and divide again.
   const int tx0 = tile(r.x0), tx1 = tile(r.x1 - 1), ty0 = tile(r.y0), ty1 = tile(r.y1 - 1);
   for (int ty = ty0; ty <= ty1; ++ty)
@@ -196,7 +197,7 @@ BigVector<std::uint32_t> TileOrder(const FramePlan& plan, const BigVector<Candid
   BigVector<FramePlan::Range> range;
   BigVector<std::uint32_t> order;
   const TileDivider tile(plan.tile_size);
-  const std::size_t tiles_x = std::size_t(tile(plan.frame.width + tile.size - 1));
+  const std::size_t tiles_x = tile.Tiles(plan.frame.width);
   BinItems(
       b.size(), num_tiles + 1,
       [&](std::size_t i, auto&& emit) {
