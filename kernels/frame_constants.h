@@ -102,6 +102,13 @@ struct alignas(64) ShadeGeomF {
 static_assert(sizeof(ShadeGeomF) == 16 * sizeof(float));
 enum ShadeGeomField : int { kGeomIx = 0, kGeomXe = 3, kGeomYe = 4, kGeomLe = 5, kGeomL1 = 8,
                             kGeomL2 = 11, kGeomKappa = 14, kGeomFarRoot = 15 };
+// An unlit plan's float colour: the diffuse reflectance (SPEC.md "Colour").
+struct alignas(16) UnlitF {
+  float rgb[3];
+  float pad;
+};
+static_assert(sizeof(UnlitF) == 4 * sizeof(float));
+
 // Below this kappa the normal o' + t d' loses at most kappa ulps (< 1e-5 relative, far
 // below 1 LSB), so kPixel shading takes that cheaper form for a packet with one winner.
 inline constexpr float kCheapNormalKappa = 128.0f;
@@ -169,8 +176,11 @@ struct FrameConstants {
   BigVector<QuadricF> quadric_f;  // empty unless formula is kLagrange or kTextbook
   BigVector<PixelQuadricF> pixel_quadric_f;
   BigVector<ShadeGeomF> shade_geom_f;  // lit plans only
-  BigVector<ShadeF> shade_f;
-  BigVector<std::int32_t> unlit_rgb8;  // r | g << 8 | b << 16, from ShadeRecord::unlit8
+  BigVector<ShadeF> shade_f;  // lit plans only
+  // Unlit plans only: the colour of 8-bit output, r | g << 8 | b << 16 (ShadeRecord::unlit8,
+  // quantized in double), and of float output, the diffuse rounded to float.
+  BigVector<std::int32_t> unlit_rgb8;
+  BigVector<UnlitF> unlit_f;
   std::vector<LightF> lights_f;
   BigVector<CandidateBounds> bounds;  // per ellipsoid, for the early exits and ties
   // The lowest scene index of an ellipsoid whose float records leave the range the float

@@ -176,11 +176,12 @@ HWY_INLINE std::size_t FinishPacket(D d, const FrameConstants& f, const TileJob&
     level_g = hn::And(hn::ShiftRight<8>(rgb), byte);
     level_b = hn::ShiftRight<16>(rgb);
   } else {
-    const float* base = &f.shade_f[0].ox;
-    const VI index16 = hn::ShiftLeft<4>(index);
-    red = hn::IfThenElseZero(hit, hn::GatherIndex(d, base + kShadeDiffuse, index16));
-    green = hn::IfThenElseZero(hit, hn::GatherIndex(d, base + kShadeDiffuse + 1, index16));
-    blue = hn::IfThenElseZero(hit, hn::GatherIndex(d, base + kShadeDiffuse + 2, index16));
+    // Unlit float: the plan's float diffuse.
+    const float* base = &f.unlit_f[0].rgb[0];
+    const VI index4 = hn::ShiftLeft<2>(index);
+    red = hn::IfThenElseZero(hit, hn::GatherIndex(d, base, index4));
+    green = hn::IfThenElseZero(hit, hn::GatherIndex(d, base + 1, index4));
+    blue = hn::IfThenElseZero(hit, hn::GatherIndex(d, base + 2, index4));
   }
 
   // Interleaved stores, alpha = coverage.

@@ -171,8 +171,9 @@ TEST(FramePlan, RootKindsFromTheWindowDepth) {
   }
 }
 
-// A plan for the SIMD kernels (no double_records) leaves out the scalar paths' arrays and,
-// unlit, shading's geometry, and every record it keeps is bit for bit the full plan's.
+// A plan for the SIMD kernels (no double_records) leaves out the scalar paths' arrays, a
+// lit plan the unlit colours and an unlit one shading's records, and every record it keeps
+// is bit for bit the full plan's.
 TEST(FramePlan, LeanPlansKeepTheSameFloatRecords) {
   const Scene s = RandomScene(4, 300);
   for (ShadeMode mode : {ShadeMode::kLit, ShadeMode::kUnlit}) {
@@ -195,9 +196,15 @@ TEST(FramePlan, LeanPlansKeepTheSameFloatRecords) {
     EXPECT_TRUE(same_bytes(a.pixel_quadric_f, b.pixel_quadric_f));
     EXPECT_TRUE(same_bytes(a.shade_f, b.shade_f));
     EXPECT_TRUE(same_bytes(a.unlit_rgb8, b.unlit_rgb8));
+    EXPECT_TRUE(same_bytes(a.unlit_f, b.unlit_f));
     EXPECT_TRUE(same_bytes(a.bounds, b.bounds));
     EXPECT_TRUE(same_bytes(a.shade_geom_f, b.shade_geom_f));
-    EXPECT_EQ(b.shade_geom_f.size(), mode == ShadeMode::kLit ? s.ellipsoids.size() : 0u);
+    const std::size_t lit = mode == ShadeMode::kLit ? s.ellipsoids.size() : 0u;
+    const std::size_t unlit = s.ellipsoids.size() - lit;
+    EXPECT_EQ(b.shade_geom_f.size(), lit);
+    EXPECT_EQ(b.shade_f.size(), lit);
+    EXPECT_EQ(b.unlit_rgb8.size(), unlit);
+    EXPECT_EQ(b.unlit_f.size(), unlit);
     EXPECT_TRUE(same_bytes(full.candidates, lean.candidates));
     EXPECT_GT(lean.candidates.size(), 0u);
   }

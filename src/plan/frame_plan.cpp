@@ -406,12 +406,13 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   // it out (64 bytes an ellipsoid).
   const bool direction_records = f.formula != Formula::kPixel;
   f.quadric_f.resize(direction_records ? n : 0);
-  f.shade_f.resize(n);
-  f.unlit_rgb8.resize(n);
   f.pixel_quadric_f.resize(n);
-  // Shading's geometry serves lit frames only.
+  // Shading's records serve lit frames only, the colours of unlit ones unlit frames only.
   const bool lit = f.mode == ShadeMode::kLit;
+  f.shade_f.resize(lit ? n : 0);
   f.shade_geom_f.resize(lit ? n : 0);
+  f.unlit_rgb8.resize(lit ? 0 : n);
+  f.unlit_f.resize(lit ? 0 : n);
   std::atomic<std::int64_t> first_overflow{std::numeric_limits<std::int64_t>::max()};
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& range) {
     for (std::size_t k = range.begin(); k != range.end(); ++k) {
@@ -455,16 +456,21 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
                            float(ix * oy), float(iy * ox)},
                           float(c),
                           {0.0f, 0.0f, 0.0f}};
-      const glm::dvec3 ambient = m.ambient * ambient_light;
-      f.shade_f[k] = {float(ox), float(oy), float(oz), float(ix), float(iy), float(iz),
-                      {float(ambient.x), float(ambient.y), float(ambient.z)},
-                      {float(m.diffuse.x), float(m.diffuse.y), float(m.diffuse.z)},
-                      {float(m.specular.x), float(m.specular.y), float(m.specular.z)},
-                      float(m.n)};
-      f.unlit_rgb8[k] = unlit8[0] | (unlit8[1] << 8) | (unlit8[2] << 16);
+      const float diffuse[3] = {float(m.diffuse.x), float(m.diffuse.y), float(m.diffuse.z)};
+      if (lit) {
+        const glm::dvec3 ambient = m.ambient * ambient_light;
+        f.shade_f[k] = {float(ox), float(oy), float(oz), float(ix), float(iy), float(iz),
+                        {float(ambient.x), float(ambient.y), float(ambient.z)},
+                        {diffuse[0], diffuse[1], diffuse[2]},
+                        {float(m.specular.x), float(m.specular.y), float(m.specular.z)},
+                        float(m.n)};
+      } else {
+        f.unlit_rgb8[k] = unlit8[0] | (unlit8[1] << 8) | (unlit8[2] << 16);
+        f.unlit_f[k] = {{diffuse[0], diffuse[1], diffuse[2]}, 0.0f};
+      }
       if (!((!direction_records || InFloatRange(&f.quadric_f[k].inv2[0])) &&
             InFloatRange(&f.pixel_quadric_f[k].xe) &&
-            InFloatRange(&f.shade_f[k].ox) && InFloatRange(&geom.ix))) {
+            (!lit || (InFloatRange(&f.shade_f[k].ox) && InFloatRange(&geom.ix))))) {
         std::int64_t seen = first_overflow.load();  // the lowest scene index
         while (std::int64_t(i) < seen && !first_overflow.compare_exchange_weak(seen, std::int64_t(i))) {
         }
