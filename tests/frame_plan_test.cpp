@@ -142,13 +142,16 @@ TEST(FramePlan, CrowdedTileListsGetSmallerTiles) {
 
 // Radii the loader accepts but float cannot square (1e-25: 1 / a^2 = 1e50) are flagged, so
 // callers can take the double path instead of rendering NaN.
+// Unlit plans too, though they check only the records they keep.
 TEST(FramePlan, FloatOverflowIsFlagged) {
-  PlanOptions po;
-  po.width = po.height = 64;
-  EXPECT_EQ(BuildFramePlan(test::Canonical(), po).frame.first_float_overflow, -1);
-  Scene s = test::Canonical();
-  s.ellipsoids.Add({0.5, 0.5, 0.5}, {0.2, 1e-25, 0.2}, Material{});
-  EXPECT_EQ(BuildFramePlan(s, po).frame.first_float_overflow, 3);
+  for (ShadeMode mode : {ShadeMode::kLit, ShadeMode::kUnlit}) {
+    PlanOptions po;
+    po.width = po.height = 64, po.mode = mode;
+    EXPECT_EQ(BuildFramePlan(test::Canonical(), po).frame.first_float_overflow, -1);
+    Scene s = test::Canonical();
+    s.ellipsoids.Add({0.5, 0.5, 0.5}, {0.2, 1e-25, 0.2}, Material{});
+    EXPECT_EQ(BuildFramePlan(s, po).frame.first_float_overflow, 3);
+  }
 }
 
 // Which roots an ellipsoid's hits can be (kernels/frame_constants.h): far_root when any part
