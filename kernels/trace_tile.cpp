@@ -112,10 +112,9 @@ HWY_INLINE std::size_t FinishPacket(D d, const FrameConstants& f, const TileJob&
     const std::ptrdiff_t at = (y - job.aux.y_origin) * job.aux.row_stride + x;
     HWY_ALIGN std::int32_t ids[hn::MaxLanes(di)];
     HWY_ALIGN float ts[hn::MaxLanes(d)];
-    hn::Store(id_best, di, ids);
+    hn::Store(SceneIndex(di, f.bounds.data(), id_best), di, ids);
     hn::Store(t_best, d, ts);
-    for (std::size_t k = 0; k < count; ++k)
-      job.aux.id[at + std::ptrdiff_t(k)] = ids[k] >= 0 ? std::int32_t(f.bounds[ids[k]].index) : -1;
+    std::memcpy(job.aux.id + at, ids, count * sizeof(std::int32_t));
     if (job.aux.t) std::memcpy(job.aux.t + at, ts, count * sizeof(float));
   }
 

@@ -368,9 +368,8 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
     // Crowded lists (many small ellipsoids: a packet pair scans its tile's whole list for
     // rectangles that overlap it) want smaller tiles. PERF: at 1,000,000 ellipsoids,
     // 4096x4096, 32 px tiles hold 120 candidates each and render in 375 ms; 16 px, 250 ms.
-    const std::size_t tiles_at_size =
-        std::size_t((f.width + plan.tile_size - 1) / plan.tile_size) *
-        std::size_t((f.height + plan.tile_size - 1) / plan.tile_size);
+    const TileDivider probe(plan.tile_size);
+    const std::size_t tiles_at_size = probe.Tiles(f.width) * probe.Tiles(f.height);
     if (options.tile_size == 0 && plan.tile_size > 16 &&
         entries > kCrowdedTileList * std::uint64_t(tiles_at_size))
       plan.tile_size = 16;
