@@ -93,6 +93,7 @@ function(ell_add_program suffix compile_flags link_flags)
     src/scene/random_scene.cpp
     src/scene/fast_reader.cpp
     src/plan/frame_plan.cpp
+    src/plan/plan_records.cpp
     src/plan/screen_bounds.cpp
     src/render/progress.cpp
     src/render/render_frame.cpp
@@ -107,6 +108,9 @@ function(ell_add_program suffix compile_flags link_flags)
   target_compile_definitions(ellipsoids${suffix} PRIVATE ELL_VERSION="${PROJECT_VERSION}")
 endfunction()
 
+# The plan's records are formed in double, one SIMD target or another: no FMA contraction,
+# so every target forms the same bits (src/plan/plan_records.h).
+set_source_files_properties(src/plan/plan_records.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 ell_add_program("" "" "")
 if(ELL_BUILD_TESTS AND ELLIPSOIDS_SANITIZER_TESTS)
   ell_add_program(_asan "${ELL_ASAN_COMPILE}" "${ELL_ASAN_LINK}")

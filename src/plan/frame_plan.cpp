@@ -19,7 +19,7 @@
 #include <tbb/parallel_reduce.h>
 #include <tbb/task_arena.h>
 
-#include "src/image/quantize.h"
+#include "src/plan/plan_records.h"
 
 namespace ell {
 
@@ -254,73 +254,7 @@ DepthRange DepthAlongLook(const glm::dvec3& eye, const glm::dvec3& look, const g
   return {mid - support, mid + support};
 }
 
-// kPixel's records for ellipsoid i (kernels/frame_constants.h PixelQuadricF, ShadeGeomF),
-// in double from the scene's values. With d'(u, v) = de + u h + v k (de the expansion
-// point's d', h = dx / A, k = dy / A) and L = d' x o' = le + u (h x o') + v (k x o'),
-// disc = |d'|^2 - |L|^2 expands into the polynomial's six coefficients and -b = -d'.o'
-// into three.
-// `inv` = 1 / A, `o` = o' and `c` = |o'|^2 - 1 as the plan formed them.
-void PixelRecords(const FrameConstants& f, const ViewBasis& view, const glm::dvec3& centre,
-                  const glm::dvec3& axes, const glm::dvec3& inv, const glm::dvec3& o, double c,
-                  PixelQuadricF& pq, ShadeGeomF& geom) {
-  const glm::dvec2 e = ExpansionPoint(f, view, centre);
-  const float xe = float(e.x), ye = float(e.y);
-  // [doc:pixel-polynomial]
-  const glm::dvec3 de = (f.dir00 + double(xe) * f.dir_dx + double(ye) * f.dir_dy) * inv;
-  const glm::dvec3 h = f.dir_dx * inv, k = f.dir_dy * inv;
-  const glm::dvec3 le = glm::cross(de, o), l1 = glm::cross(h, o), l2 = glm::cross(k, o);
-  using glm::dot;
-  pq.xe = xe, pq.ye = ye;
-  pq.q0 = float(dot(de, de) - dot(le, le));
-  pq.qu = float(2.0 * (dot(de, h) - dot(le, l1)));
-  pq.qv = float(2.0 * (dot(de, k) - dot(le, l2)));
-  pq.quu = float(dot(h, h) - dot(l1, l1));
-  pq.quv = float(2.0 * (dot(h, k) - dot(l1, l2)));
-  pq.qvv = float(dot(k, k) - dot(l2, l2));
-  // [/doc:pixel-polynomial]
-  pq.nb0 = float(-dot(de, o));
-  pq.nbu = float(-dot(h, o));
-  pq.nbv = float(-dot(k, o));
-  for (int a = 0; a < 3; ++a) {
-    pq.inv2[a] = float(inv[a] * inv[a]);
-    geom.le[a] = float(le[a]), geom.l1[a] = float(l1[a]), geom.l2[a] = float(l2[a]);
-  }
-  pq.c = float(c);
-  geom.ix = float(inv.x), geom.iy = float(inv.y), geom.iz = float(inv.z);
-  geom.xe = xe, geom.ye = ye;
-  geom.kappa = float(std::max({std::abs(o.x), std::abs(o.y), std::abs(o.z)}));
-  // Nearest depth along the look direction (support function of an axis-aligned ellipsoid)
-  // against the window's: wholly beyond the window, every visible hit is the near root;
-  // beyond it by a margin, every ray that meets it hits with t >= 1 in float too.
-  const DepthRange depth = DepthAlongLook(f.eye, view.look, centre, axes);
-  const double window = glm::dot(f.dir00, view.look);
-  geom.far_root = depth.nearest > window ? 0.0f : 1.0f;
-  pq.near_only = depth.nearest > (1.0 + kNearOnlyMargin) * window ? 1.0f : 0.0f;
-}
-
-// Whether the 16 floats of a record are all within kFloatRecordLimit (NaN fails).
-bool InFloatRange(const float* record) {
-  bool ok = true;
-  for (int k = 0; k < 16; ++k) ok &= std::abs(record[k]) <= kFloatRecordLimit;
-  return ok;
-}
-
 }  // namespace
-
-glm::dvec2 ExpansionPoint(const FrameConstants& f, const ViewBasis& view,
-                          const glm::dvec3& centre) {
-  const glm::dvec2 middle(0.5 * (f.width - 1), 0.5 * (f.height - 1));
-  const glm::dvec3 to_centre = centre - f.eye;
-  const double depth = glm::dot(to_centre, view.look);
-  const double window_distance = glm::dot(f.dir00, view.look);  // every D has this depth
-  if (!(depth > 1e-9 * glm::length(to_centre))) return middle;
-  // The direction through the centre, scaled onto the window: D = dir00 + x dx + y dy.
-  const glm::dvec3 off = to_centre * (window_distance / depth) - f.dir00;
-  const double x = glm::dot(off, f.dir_dx) / glm::dot(f.dir_dx, f.dir_dx);
-  const double y = glm::dot(off, f.dir_dy) / glm::dot(f.dir_dy, f.dir_dy);
-  if (!std::isfinite(x) || !std::isfinite(y)) return middle;
-  return {std::clamp(x, 0.0, double(f.width - 1)), std::clamp(y, 0.0, double(f.height - 1))};
-}
 
 FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   FramePlan plan;
@@ -412,68 +346,18 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   f.shade_geom_f.resize(lit ? n : 0);
   f.unlit_rgb8.resize(lit ? 0 : n);
   f.unlit_f.resize(lit ? 0 : n);
+  RecordJob job;
+  job.scene = &e;
+  job.order = order.empty() ? nullptr : order.data();
+  job.look = plan.view.look;
+  job.ambient_light = ambient_light;
+  job.double_records = double_records;
+  job.direction_records = direction_records;
   std::atomic<std::int64_t> first_overflow{std::numeric_limits<std::int64_t>::max()};
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& range) {
-    for (std::size_t k = range.begin(); k != range.end(); ++k) {
-      const std::size_t i = order.empty() ? k : order[k];  // in the scene
-      // In tile order the scene's arrays are read at random, and one ellipsoid's work is
-      // too long for the core to reach the next one's loads: fetch them kPrefetchAhead on.
-      // PERF: BM_Plan/random1000000
-      constexpr std::size_t kPrefetchAhead = 16;
-      if (!order.empty() && k + kPrefetchAhead < n) {
-        const std::size_t ahead = order[k + kPrefetchAhead];
-        for (const BigVector<double>* v : {&e.cx, &e.cy, &e.cz, &e.ra, &e.rb, &e.rc})
-          __builtin_prefetch(v->data() + ahead);
-        const char* material = reinterpret_cast<const char*>(&e.material[ahead]);
-        __builtin_prefetch(material);
-        __builtin_prefetch(material + sizeof(Material) - 1);  // 80 bytes: two lines
-      }
-      const glm::dvec3 inv_axes = 1.0 / e.Axes(i);
-      const glm::dvec3 o_prime = (cam.eye - e.Centre(i)) * inv_axes;
-      const double c = glm::dot(o_prime, o_prime) - 1.0;
-      const Material& m = e.material[i];
-      const std::array<std::uint8_t, 3> unlit8{QuantizeUnorm8(m.diffuse.x),
-                                               QuantizeUnorm8(m.diffuse.y),
-                                               QuantizeUnorm8(m.diffuse.z)};
-      if (double_records) {
-        f.ox[k] = o_prime.x, f.oy[k] = o_prime.y, f.oz[k] = o_prime.z;
-        f.ix[k] = inv_axes.x, f.iy[k] = inv_axes.y, f.iz[k] = inv_axes.z;
-        f.c[k] = c;
-        f.material[k] = {m.ambient, m.diffuse, m.specular, m.n, unlit8};
-      }
-
-      ShadeGeomF unused_geom;
-      ShadeGeomF& geom = lit ? f.shade_geom_f[k] : unused_geom;
-      PixelRecords(f, plan.view, e.Centre(i), e.Axes(i), inv_axes, o_prime, c,
-                   f.pixel_quadric_f[k], geom);
-      const double ox = o_prime.x, oy = o_prime.y, oz = o_prime.z;
-      const double ix = inv_axes.x, iy = inv_axes.y, iz = inv_axes.z;
-      if (direction_records)
-        f.quadric_f[k] = {{float(ix * ix), float(iy * iy), float(iz * iz)},
-                          {float(-ix * ox), float(-iy * oy), float(-iz * oz)},
-                          {float(iy * oz), float(iz * oy), float(iz * ox), float(ix * oz),
-                           float(ix * oy), float(iy * ox)},
-                          float(c),
-                          {0.0f, 0.0f, 0.0f}};
-      const float diffuse[3] = {float(m.diffuse.x), float(m.diffuse.y), float(m.diffuse.z)};
-      if (lit) {
-        const glm::dvec3 ambient = m.ambient * ambient_light;
-        f.shade_f[k] = {float(ox), float(oy), float(oz), float(ix), float(iy), float(iz),
-                        {float(ambient.x), float(ambient.y), float(ambient.z)},
-                        {diffuse[0], diffuse[1], diffuse[2]},
-                        {float(m.specular.x), float(m.specular.y), float(m.specular.z)},
-                        float(m.n)};
-      } else {
-        f.unlit_rgb8[k] = unlit8[0] | (unlit8[1] << 8) | (unlit8[2] << 16);
-        f.unlit_f[k] = {{diffuse[0], diffuse[1], diffuse[2]}, 0.0f};
-      }
-      if (!((!direction_records || InFloatRange(&f.quadric_f[k].inv2[0])) &&
-            InFloatRange(&f.pixel_quadric_f[k].xe) &&
-            (!lit || (InFloatRange(&f.shade_f[k].ox) && InFloatRange(&geom.ix))))) {
-        std::int64_t seen = first_overflow.load();  // the lowest scene index
-        while (std::int64_t(i) < seen && !first_overflow.compare_exchange_weak(seen, std::int64_t(i))) {
-        }
-      }
+    const std::int64_t i = FillRecords(job, f, range.begin(), range.end());
+    std::int64_t seen = first_overflow.load();  // the lowest scene index
+    while (i >= 0 && i < seen && !first_overflow.compare_exchange_weak(seen, i)) {
     }
   });
   if (first_overflow.load() != std::numeric_limits<std::int64_t>::max())

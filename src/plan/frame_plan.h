@@ -97,12 +97,6 @@ std::vector<Tile> MakeTiles(int width, int height, int tile_size);
 
 FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options);
 
-// kPixel's expansion point for an ellipsoid centred at `centre`: the pixel coordinates
-// (column, row; pixel centres at integers) of the centre's projection clamped to the frame,
-// or the frame's middle when the centre is not in front of the eye.
-glm::dvec2 ExpansionPoint(const FrameConstants& f, const ViewBasis& view,
-                          const glm::dvec3& centre);
-
 // Scene facts the `info` command reports.
 bool ContainsEye(const Scene& scene, std::size_t i);
 // Whether the window plane (through the window centre, normal to the look direction)

@@ -1,0 +1,278 @@
+// The plan's per-ellipsoid records, a vector of ellipsoids at a time (plan_records.h).
+// Compiled once per SIMD target by hwy/foreach_target.h (as kernels/trace_tile.cpp is);
+// the HWY_ONCE part at the end is the plain interface, which dispatches once per call.
+#include "src/plan/plan_records.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+
+#include <glm/geometric.hpp>
+
+#undef HWY_TARGET_INCLUDE
+#define HWY_TARGET_INCLUDE "src/plan/plan_records.cpp"  // relative to the include path
+#include "hwy/foreach_target.h"  // IWYU pragma: keep
+// Must come after foreach_target.h, which re-includes this file once per target.
+#include "hwy/cache_control.h"
+#include "hwy/highway.h"
+#include "src/image/quantize.h"
+
+#ifndef ELL_PLAN_RECORDS_ONCE
+#define ELL_PLAN_RECORDS_ONCE
+namespace ell {
+namespace {
+// Whether the 16 floats of a record are all within kFloatRecordLimit (NaN fails).
+inline bool InFloatRange(const float* record) {
+  bool ok = true;
+  for (int k = 0; k < 16; ++k) ok &= std::abs(record[k]) <= kFloatRecordLimit;
+  return ok;
+}
+}  // namespace
+}  // namespace ell
+#endif
+
+HWY_BEFORE_NAMESPACE();
+namespace ell::HWY_NAMESPACE {
+namespace hn = hwy::HWY_NAMESPACE;
+
+using D = hn::ScalableTag<double>;
+using VD = hn::Vec<D>;
+constexpr std::size_t kMaxLanes = hn::MaxLanes(D());
+
+// A 3-vector of lanes with glm's operations in glm's order of evaluation (glm::dot sums
+// x + y, then z), so each lane forms the bits the scalar expression would.
+struct V3 {
+  VD x, y, z;
+};
+HWY_INLINE V3 Splat(const glm::dvec3& v) {
+  const D d;
+  return {hn::Set(d, v.x), hn::Set(d, v.y), hn::Set(d, v.z)};
+}
+HWY_INLINE V3 operator+(const V3& a, const V3& b) {
+  return {hn::Add(a.x, b.x), hn::Add(a.y, b.y), hn::Add(a.z, b.z)};
+}
+HWY_INLINE V3 operator-(const V3& a, const V3& b) {
+  return {hn::Sub(a.x, b.x), hn::Sub(a.y, b.y), hn::Sub(a.z, b.z)};
+}
+HWY_INLINE V3 operator*(const V3& a, const V3& b) {
+  return {hn::Mul(a.x, b.x), hn::Mul(a.y, b.y), hn::Mul(a.z, b.z)};
+}
+HWY_INLINE V3 operator*(const V3& a, VD s) { return {hn::Mul(a.x, s), hn::Mul(a.y, s), hn::Mul(a.z, s)}; }
+HWY_INLINE VD Dot(const V3& a, const V3& b) {
+  return hn::Add(hn::Add(hn::Mul(a.x, b.x), hn::Mul(a.y, b.y)), hn::Mul(a.z, b.z));
+}
+HWY_INLINE V3 Cross(const V3& a, const V3& b) {
+  return {hn::Sub(hn::Mul(a.y, b.z), hn::Mul(b.y, a.z)),
+          hn::Sub(hn::Mul(a.z, b.x), hn::Mul(b.z, a.x)),
+          hn::Sub(hn::Mul(a.x, b.y), hn::Mul(b.x, a.y))};
+}
+// std::clamp's comparisons, lane by lane.
+HWY_INLINE VD Clamp(VD v, VD lo, VD hi) {
+  return hn::IfThenElse(hn::Lt(v, lo), lo, hn::IfThenElse(hn::Lt(hi, v), hi, v));
+}
+
+// A batch's float fields, field-major (field k of lane j at [k][j]), for the per-lane copy
+// into the 64-byte records.
+struct alignas(64) Staged {
+  float pixel[16][kMaxLanes];
+  float geom[16][kMaxLanes];
+  float direction[16][kMaxLanes];
+  double doubles[7][kMaxLanes];  // o'_x, o'_y, o'_z, 1/A_x, 1/A_y, 1/A_z, c
+};
+
+HWY_INLINE void Put(float (*rows)[kMaxLanes], int field, VD v) {
+  const hn::Rebind<float, D> df;
+  hn::Store(hn::DemoteTo(df, v), df, rows[field]);
+}
+
+// Lanes' records: scene values gathered by index, the quadric's coefficients formed in
+// double. The arithmetic is PixelQuadricF's and ShadeGeomF's documentation
+// (kernels/frame_constants.h): with d'(u, v) = de + u h + v k (de the expansion point's d',
+// h = dx / A, k = dy / A) and L = d' x o' = le + u (h x o') + v (k x o'),
+// disc = |d'|^2 - |L|^2 expands into six coefficients and -b = -d'.o' into three.
+HWY_INLINE void FormBatch(const RecordJob& job, const FrameConstants& f,
+                          const std::int32_t* index, Staged& s) {
+  const D d;
+  const hn::Rebind<std::int32_t, D> d32;
+  const hn::Rebind<std::int64_t, D> d64;
+  const Ellipsoids& e = *job.scene;
+  const auto vi = hn::PromoteTo(d64, hn::Load(d32, index));
+  const V3 centre{hn::GatherIndex(d, e.cx.data(), vi), hn::GatherIndex(d, e.cy.data(), vi),
+                  hn::GatherIndex(d, e.cz.data(), vi)};
+  const V3 axes{hn::GatherIndex(d, e.ra.data(), vi), hn::GatherIndex(d, e.rb.data(), vi),
+                hn::GatherIndex(d, e.rc.data(), vi)};
+  const VD one = hn::Set(d, 1.0), zero = hn::Zero(d);
+  const V3 eye = Splat(f.eye), look = Splat(job.look);
+  const V3 inv{hn::Div(one, axes.x), hn::Div(one, axes.y), hn::Div(one, axes.z)};
+  const V3 o = (eye - centre) * inv;
+  const VD c = hn::Sub(Dot(o, o), one);
+
+  // [doc:expansion-point]
+  // Expansion point: the centre's projection in pixel coordinates (D = dir00 + x dx + y dy
+  // scaled onto the window), clamped to the frame; the frame's middle when the centre is
+  // not in front of the eye.
+  const double window = glm::dot(f.dir00, job.look);  // every D has this depth
+  const V3 to_centre = centre - eye;
+  const VD depth = Dot(to_centre, look);
+  const auto in_front =
+      hn::Gt(depth, hn::Mul(hn::Set(d, 1e-9), hn::Sqrt(Dot(to_centre, to_centre))));
+  const V3 off = to_centre * hn::Div(hn::Set(d, window), depth) - Splat(f.dir00);
+  const VD x = hn::Div(Dot(off, Splat(f.dir_dx)), hn::Set(d, glm::dot(f.dir_dx, f.dir_dx)));
+  const VD y = hn::Div(Dot(off, Splat(f.dir_dy)), hn::Set(d, glm::dot(f.dir_dy, f.dir_dy)));
+  const auto use = hn::And(in_front, hn::And(hn::IsFinite(x), hn::IsFinite(y)));
+  const VD ex = hn::IfThenElse(use, Clamp(x, zero, hn::Set(d, double(f.width - 1))),
+                               hn::Set(d, 0.5 * (f.width - 1)));
+  const VD ey = hn::IfThenElse(use, Clamp(y, zero, hn::Set(d, double(f.height - 1))),
+                               hn::Set(d, 0.5 * (f.height - 1)));
+  // [/doc:expansion-point]
+  const hn::Rebind<float, D> df;
+  const VD xe = hn::PromoteTo(d, hn::DemoteTo(df, ex)), ye = hn::PromoteTo(d, hn::DemoteTo(df, ey));
+
+  // [doc:pixel-polynomial]
+  const V3 dx = Splat(f.dir_dx), dy = Splat(f.dir_dy);
+  const V3 de = (Splat(f.dir00) + dx * xe + dy * ye) * inv;
+  const V3 h = dx * inv, k = dy * inv;
+  const V3 le = Cross(de, o), l1 = Cross(h, o), l2 = Cross(k, o);
+  const VD two = hn::Set(d, 2.0);
+  Put(s.pixel, 0, xe), Put(s.pixel, 1, ye);
+  Put(s.pixel, 2, hn::Sub(Dot(de, de), Dot(le, le)));
+  Put(s.pixel, 3, hn::Mul(two, hn::Sub(Dot(de, h), Dot(le, l1))));
+  Put(s.pixel, 4, hn::Mul(two, hn::Sub(Dot(de, k), Dot(le, l2))));
+  Put(s.pixel, 5, hn::Sub(Dot(h, h), Dot(l1, l1)));
+  Put(s.pixel, 6, hn::Mul(two, hn::Sub(Dot(h, k), Dot(l1, l2))));
+  Put(s.pixel, 7, hn::Sub(Dot(k, k), Dot(l2, l2)));
+  // [/doc:pixel-polynomial]
+  const V3 inv2 = inv * inv;
+  Put(s.pixel, 8, inv2.x), Put(s.pixel, 9, inv2.y), Put(s.pixel, 10, inv2.z);
+  Put(s.pixel, 11, hn::Neg(Dot(de, o)));
+  Put(s.pixel, 12, hn::Neg(Dot(h, o)));
+  Put(s.pixel, 13, hn::Neg(Dot(k, o)));
+  Put(s.pixel, 14, c);
+  // Nearest depth along the look direction (support function of an axis-aligned ellipsoid,
+  // sqrt(sum (look_k a_k)^2) before the centre) against the window's: wholly beyond the
+  // window, every visible hit is the near root; beyond it by a margin, every ray that meets
+  // it hits with t >= 1 in float too.
+  const V3 look_axes = look * axes;
+  const VD nearest = hn::Sub(depth, hn::Sqrt(Dot(look_axes, look_axes)));
+  Put(s.pixel, 15, hn::IfThenElseZero(hn::Gt(nearest, hn::Set(d, (1.0 + kNearOnlyMargin) * window)), one));
+
+  if (f.mode == ShadeMode::kLit) {
+    Put(s.geom, kGeomIx, inv.x), Put(s.geom, kGeomIx + 1, inv.y), Put(s.geom, kGeomIx + 2, inv.z);
+    Put(s.geom, kGeomXe, xe), Put(s.geom, kGeomYe, ye);
+    for (int a = 0; a < 3; ++a) {
+      const auto at = [a](const V3& v) { return a == 0 ? v.x : a == 1 ? v.y : v.z; };
+      Put(s.geom, kGeomLe + a, at(le)), Put(s.geom, kGeomL1 + a, at(l1));
+      Put(s.geom, kGeomL2 + a, at(l2));
+    }
+    Put(s.geom, kGeomKappa, hn::Max(hn::Abs(o.x), hn::Max(hn::Abs(o.y), hn::Abs(o.z))));
+    Put(s.geom, kGeomFarRoot, hn::IfThenZeroElse(hn::Gt(nearest, hn::Set(d, window)), one));
+  }
+  if (job.direction_records) {  // QuadricF
+    Put(s.direction, 0, inv2.x), Put(s.direction, 1, inv2.y), Put(s.direction, 2, inv2.z);
+    Put(s.direction, 3, hn::Mul(hn::Neg(inv.x), o.x));
+    Put(s.direction, 4, hn::Mul(hn::Neg(inv.y), o.y));
+    Put(s.direction, 5, hn::Mul(hn::Neg(inv.z), o.z));
+    Put(s.direction, 6, hn::Mul(inv.y, o.z)), Put(s.direction, 7, hn::Mul(inv.z, o.y));
+    Put(s.direction, 8, hn::Mul(inv.z, o.x)), Put(s.direction, 9, hn::Mul(inv.x, o.z));
+    Put(s.direction, 10, hn::Mul(inv.x, o.y)), Put(s.direction, 11, hn::Mul(inv.y, o.x));
+    Put(s.direction, 12, c);
+    for (int p = 13; p < 16; ++p) Put(s.direction, p, zero);
+  }
+  // ShadeF's geometry, and the scalar paths' doubles.
+  const VD doubles[7] = {o.x, o.y, o.z, inv.x, inv.y, inv.z, c};
+  for (int q = 0; q < 7; ++q) hn::Store(doubles[q], d, s.doubles[q]);
+}
+
+// Lane j's field-major floats into a 16-float record.
+template <class Record>
+HWY_INLINE void CopyLane(const float (*rows)[kMaxLanes], std::size_t j, Record& record) {
+  float* out = reinterpret_cast<float*>(&record);
+  for (int field = 0; field < 16; ++field) out[field] = rows[field][j];
+}
+
+std::int64_t FillRecordsImpl(const RecordJob& job, FrameConstants& f, std::size_t begin,
+                             std::size_t end) {
+  const D d;
+  const std::size_t lanes = hn::Lanes(d);
+  const Ellipsoids& e = *job.scene;
+  const bool lit = f.mode == ShadeMode::kLit;
+  const auto scene_index = [&](std::size_t k) {
+    return job.order ? job.order[k] : std::uint32_t(k);
+  };
+  std::int64_t first_overflow = -1;
+  Staged s{};  // zeroed once: GCC cannot see that the fields a plan reads are the ones formed
+  alignas(64) std::int32_t index[kMaxLanes];
+  for (std::size_t k0 = begin; k0 < end; k0 += lanes) {
+    const std::size_t count = std::min(lanes, end - k0);
+    // In tile order the scene's arrays are read at random, and the gathers of one batch
+    // wait on memory: fetch the values kPrefetchAhead ellipsoids on. PERF: BM_Plan/random1000000
+    constexpr std::size_t kPrefetchAhead = 16;
+    if (job.order)
+      for (std::size_t k = k0 + kPrefetchAhead; k < std::min(end, k0 + kPrefetchAhead + lanes); ++k) {
+        const std::size_t ahead = job.order[k];
+        for (const BigVector<double>* v : {&e.cx, &e.cy, &e.cz, &e.ra, &e.rb, &e.rc})
+          hwy::Prefetch(v->data() + ahead);
+        const char* material = reinterpret_cast<const char*>(&e.material[ahead]);
+        hwy::Prefetch(material);
+        hwy::Prefetch(material + sizeof(Material) - 1);  // 80 bytes: two lines
+      }
+    for (std::size_t j = 0; j < lanes; ++j)  // a short batch repeats its last ellipsoid
+      index[j] = std::int32_t(scene_index(k0 + std::min(j, count - 1)));
+    FormBatch(job, f, index, s);
+
+    for (std::size_t j = 0; j < count; ++j) {
+      const std::size_t k = k0 + j, i = std::size_t(index[j]);
+      CopyLane(s.pixel, j, f.pixel_quadric_f[k]);
+      bool in_range = InFloatRange(&f.pixel_quadric_f[k].xe);
+      if (job.direction_records) {
+        CopyLane(s.direction, j, f.quadric_f[k]);
+        in_range &= InFloatRange(&f.quadric_f[k].inv2[0]);
+      }
+      const Material& m = e.material[i];
+      const std::array<std::uint8_t, 3> unlit8{QuantizeUnorm8(m.diffuse.x),
+                                               QuantizeUnorm8(m.diffuse.y),
+                                               QuantizeUnorm8(m.diffuse.z)};
+      if (job.double_records) {
+        f.ox[k] = s.doubles[0][j], f.oy[k] = s.doubles[1][j], f.oz[k] = s.doubles[2][j];
+        f.ix[k] = s.doubles[3][j], f.iy[k] = s.doubles[4][j], f.iz[k] = s.doubles[5][j];
+        f.c[k] = s.doubles[6][j];
+        f.material[k] = {m.ambient, m.diffuse, m.specular, m.n, unlit8};
+      }
+      const float diffuse[3] = {float(m.diffuse.x), float(m.diffuse.y), float(m.diffuse.z)};
+      if (lit) {
+        CopyLane(s.geom, j, f.shade_geom_f[k]);
+        const glm::dvec3 ambient = m.ambient * job.ambient_light;
+        ShadeF& shade = f.shade_f[k];
+        shade = {float(s.doubles[0][j]), float(s.doubles[1][j]), float(s.doubles[2][j]),
+                 float(s.doubles[3][j]), float(s.doubles[4][j]), float(s.doubles[5][j]),
+                 {float(ambient.x), float(ambient.y), float(ambient.z)},
+                 {diffuse[0], diffuse[1], diffuse[2]},
+                 {float(m.specular.x), float(m.specular.y), float(m.specular.z)},
+                 float(m.n)};
+        in_range &= InFloatRange(&shade.ox) && InFloatRange(&f.shade_geom_f[k].ix);
+      } else {
+        f.unlit_rgb8[k] = unlit8[0] | (unlit8[1] << 8) | (unlit8[2] << 16);
+        f.unlit_f[k] = {{diffuse[0], diffuse[1], diffuse[2]}, 0.0f};
+      }
+      if (!in_range && (first_overflow < 0 || std::int64_t(i) < first_overflow))
+        first_overflow = std::int64_t(i);
+    }
+  }
+  return first_overflow;
+}
+
+}  // namespace ell::HWY_NAMESPACE
+HWY_AFTER_NAMESPACE();
+
+#if HWY_ONCE
+namespace ell {
+
+HWY_EXPORT(FillRecordsImpl);
+
+std::int64_t FillRecords(const RecordJob& job, FrameConstants& f, std::size_t begin,
+                         std::size_t end) {
+  return HWY_DYNAMIC_DISPATCH(FillRecordsImpl)(job, f, begin, end);
+}
+
+}  // namespace ell
+#endif  // HWY_ONCE
