@@ -6,6 +6,7 @@
 
 #include <glm/geometric.hpp>
 
+#include "kernels/trace_tile.h"
 #include "src/scene/random_scene.h"
 #include "tests/test_util.h"
 
@@ -211,6 +212,41 @@ TEST(FramePlan, LeanPlansKeepTheSameFloatRecords) {
     EXPECT_TRUE(same_bytes(full.candidates, lean.candidates));
     EXPECT_GT(lean.candidates.size(), 0u);
   }
+}
+
+// The records are formed a SIMD vector of ellipsoids at a time (src/plan/plan_records.cpp)
+// with no FMA contraction: every target, Highway's one-lane scalar one included, forms the
+// same bits, for every array, for a count that leaves a short last batch.
+TEST(FramePlan, RecordsAreTheSameOnEveryTarget) {
+  const Scene s = RandomScene(9, 301);
+  const auto bytes = [](const auto& v) {
+    const auto* p = reinterpret_cast<const unsigned char*>(v.data());
+    return std::vector<unsigned char>(p, p + v.size() * sizeof(v[0]));
+  };
+  for (ShadeMode mode : {ShadeMode::kLit, ShadeMode::kUnlit}) {
+    PlanOptions po;
+    po.width = 96, po.height = 64, po.mode = mode, po.formula = Formula::kLagrange;
+    std::vector<std::vector<unsigned char>> first;
+    for (const std::string& target : SupportedTargetNames()) {
+      SelectKernel(target);  // the plan dispatches to the forced target too
+      const FrameConstants f = BuildFramePlan(s, po).frame;
+      ASSERT_EQ(f.quadric_f.size(), s.ellipsoids.size());
+      std::vector<unsigned char> material;
+      for (const ShadeRecord& r : f.material) {
+        const auto* p = reinterpret_cast<const unsigned char*>(&r.ambient);
+        material.insert(material.end(), p, p + 10 * sizeof(double));
+        material.insert(material.end(), r.unlit8.begin(), r.unlit8.end());
+      }
+      const std::vector<std::vector<unsigned char>> arrays = {
+          bytes(f.ox), bytes(f.oy), bytes(f.oz), bytes(f.ix), bytes(f.iy), bytes(f.iz),
+          bytes(f.c), material, bytes(f.quadric_f), bytes(f.pixel_quadric_f),
+          bytes(f.shade_geom_f), bytes(f.shade_f), bytes(f.unlit_rgb8), bytes(f.unlit_f)};
+      if (first.empty()) first = arrays;
+      for (std::size_t a = 0; a < arrays.size(); ++a)
+        EXPECT_TRUE(arrays[a] == first[a]) << target << ", array " << a;
+    }
+  }
+  SelectKernel("auto");
 }
 
 }  // namespace

@@ -131,11 +131,11 @@ bool Hidden(const CandidateBounds& b) { return b.x0 >= b.x1 || b.y0 >= b.y1; }
 // into a few chunks, each chunk counts its entries per bin, a prefix sum over (bin, chunk)
 // gives every chunk its own cursor in every list, and the chunks fill in parallel. Each list
 // comes out in item order whatever the thread count. `for_each_bin(i, emit)` calls emit(b)
-// for every bin item i goes to. PERF: BM_Plan/random1000000 (shared atomic counters bounced
+// for every bin item i goes to; the lists hold item(i). PERF: BM_Plan/random1000000 (shared atomic counters bounced
 // between the cores: the lists took longer on 2 threads than on 1).
-template <class ForEachBin>
+template <class ForEachBin, class Item, class T>
 void BinItems(std::size_t n, std::size_t num_bins, const ForEachBin& for_each_bin,
-              BigVector<FramePlan::Range>& range, BigVector<std::uint32_t>& items) {
+              const Item& item, BigVector<FramePlan::Range>& range, BigVector<T>& items) {
   // A chunk per 32768 items, at most 4 per thread, and no more than keep the counts (chunks
   // x bins) within 2^24 entries beyond one chunk's: a 2^34-pixel frame has 2^24 tiles of 32 px.
   constexpr std::size_t kChunkItems = 32768, kCountBudget = std::size_t(1) << 24;
@@ -172,8 +172,10 @@ void BinItems(std::size_t n, std::size_t num_bins, const ForEachBin& for_each_bi
   items.resize(total);
   tbb::parallel_for(std::size_t(0), chunks, [&](std::size_t c) {
     std::uint32_t* next = cursor.data() + c * num_bins;
-    for (std::size_t i = chunk_begin(c); i != chunk_begin(c + 1); ++i)
-      for_each_bin(i, [&](std::size_t b) { items[next[b]++] = std::uint32_t(i); });
+    for (std::size_t i = chunk_begin(c); i != chunk_begin(c + 1); ++i) {
+      const T value = item(i);
+      for_each_bin(i, [&](std::size_t b) { items[next[b]++] = value; });
+    }
   });
 }
 
@@ -204,40 +206,41 @@ BigVector<std::uint32_t> TileOrder(const FramePlan& plan, const BigVector<Candid
         if (Hidden(b[i])) return emit(num_tiles);
         emit(std::size_t(tile(b[i].y0)) * tiles_x + std::size_t(tile(b[i].x0)));
       },
-      range, order);
+      [](std::size_t i) { return std::uint32_t(i); }, range, order);
   return order;
 }
 
 // The tiles' candidate lists from the screen bounds (an ellipsoid whose rectangle is empty
 // is hidden), each sorted by (t_min, number) on packed 64-bit keys, (float bits of t_min,
-// which is positive) << 32 | number, read once per entry. PERF: BM_Plan/random1000000 (the
-// sort's comparator read bounds[] at random).
+// which is positive) << 32 | number, which the lists are binned as: the bounds are read in
+// order, once per ellipsoid. PERF: BM_Plan/random1000000 (the sort's comparator read
+// bounds[] at random; then the keys' formation, from the lists, did).
 void BinIntoTiles(FramePlan& plan) {
   FrameConstants& f = plan.frame;
   const std::size_t num_tiles = plan.tiles.size();
   const TileDivider tile(plan.tile_size);
   auto clock = std::chrono::steady_clock::now();
+  BigVector<std::uint64_t> keys;
   BinItems(
       f.bounds.size(), num_tiles,
       [&](std::size_t i, auto&& emit) {
         if (!Hidden(f.bounds[i])) ForEachTile(plan, tile, f.bounds[i], emit);
       },
-      plan.tile_range, plan.candidates);
+      [&](std::size_t i) {
+        std::uint32_t bits;
+        std::memcpy(&bits, &f.bounds[i].t_min, sizeof bits);
+        return std::uint64_t(bits) << 32 | i;
+      },
+      plan.tile_range, keys);
   plan.timings.lists_ms = Ms(clock);
   clock = std::chrono::steady_clock::now();
+  plan.candidates.resize(keys.size());
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, num_tiles), [&](const auto& range) {
-    std::vector<std::uint64_t> keys;
     for (std::size_t t = range.begin(); t != range.end(); ++t) {
-      std::uint32_t* list = plan.candidates.data() + plan.tile_range[t].begin;
-      const std::size_t size = plan.tile_range[t].end - plan.tile_range[t].begin;
-      keys.resize(size);
-      for (std::size_t k = 0; k < size; ++k) {
-        std::uint32_t bits;
-        std::memcpy(&bits, &f.bounds[list[k]].t_min, sizeof bits);
-        keys[k] = std::uint64_t(bits) << 32 | list[k];
-      }
-      std::sort(keys.begin(), keys.end());
-      for (std::size_t k = 0; k < size; ++k) list[k] = std::uint32_t(keys[k]);
+      const FramePlan::Range r = plan.tile_range[t];
+      std::sort(keys.data() + r.begin, keys.data() + r.end);
+      for (std::uint32_t k = r.begin; k != r.end; ++k)
+        plan.candidates[k] = std::uint32_t(keys[k]);
     }
   });
   plan.timings.sort_ms = Ms(clock);
