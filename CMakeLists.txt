@@ -95,6 +95,7 @@ function(ell_add_program suffix compile_flags link_flags)
     src/plan/frame_plan.cpp
     src/plan/plan_records.cpp
     src/plan/screen_bounds.cpp
+    src/plan/tile_sort.cpp
     src/render/progress.cpp
     src/render/render_frame.cpp
     src/render/stream_frame.cpp

@@ -2,11 +2,14 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstring>
+#include <random>
 
 #include <glm/geometric.hpp>
 
 #include "kernels/trace_tile.h"
+#include "src/plan/tile_sort.h"
 #include "src/scene/random_scene.h"
 #include "tests/test_util.h"
 
@@ -244,6 +247,27 @@ TEST(FramePlan, RecordsAreTheSameOnEveryTarget) {
       if (first.empty()) first = arrays;
       for (std::size_t a = 0; a < arrays.size(); ++a)
         EXPECT_TRUE(arrays[a] == first[a]) << target << ", array " << a;
+    }
+  }
+  SelectKernel("auto");
+}
+
+// The tile lists' sort: distinct keys with the top bit clear, every length from empty past
+// the rank sort's limit (std::sort beyond it), on every SIMD target: the same order as
+// std::sort, keys with equal high halves (equal t) ordered by their low ones.
+TEST(TileSort, SortsLikeStdSortOnEveryTarget) {
+  std::mt19937_64 rng(5);
+  for (const std::string& target : SupportedTargetNames()) {
+    SelectKernel(target);
+    for (std::size_t n = 0; n <= kRankSortMax + 9; n += (n < 40 ? 1 : 13)) {
+      std::vector<std::uint64_t> keys;
+      for (std::size_t i = 0; i < n; ++i)  // few distinct t values: many ties on them
+        keys.push_back((rng() % 4 + 0x3f800000ull) << 32 | (rng() % 1000000) * 1000 + i);
+      if (n > 2) keys[1] = 0x7f7fffffull << 32 | 7;  // the largest positive float's bits
+      std::vector<std::uint64_t> expected = keys;
+      std::sort(expected.begin(), expected.end());
+      SortDistinctKeys(keys.data(), keys.size());
+      EXPECT_EQ(keys, expected) << target << ", " << n << " keys";
     }
   }
   SelectKernel("auto");

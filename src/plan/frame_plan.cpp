@@ -20,6 +20,7 @@
 #include <tbb/task_arena.h>
 
 #include "src/plan/plan_records.h"
+#include "src/plan/tile_sort.h"
 
 namespace ell {
 
@@ -238,7 +239,7 @@ void BinIntoTiles(FramePlan& plan) {
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, num_tiles), [&](const auto& range) {
     for (std::size_t t = range.begin(); t != range.end(); ++t) {
       const FramePlan::Range r = plan.tile_range[t];
-      std::sort(keys.data() + r.begin, keys.data() + r.end);
+      SortDistinctKeys(keys.data() + r.begin, r.end - r.begin);
       for (std::uint32_t k = r.begin; k != r.end; ++k)
         plan.candidates[k] = std::uint32_t(keys[k]);
     }
