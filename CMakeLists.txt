@@ -93,7 +93,7 @@ function(ell_add_program suffix compile_flags link_flags)
     src/scene/random_scene.cpp
     src/scene/fast_reader.cpp
     src/plan/frame_plan.cpp
-    src/plan/plan_records.cpp
+    src/plan/plan_vectors.cpp
     src/plan/screen_bounds.cpp
     src/plan/tile_sort.cpp
     src/render/progress.cpp
@@ -110,8 +110,8 @@ function(ell_add_program suffix compile_flags link_flags)
 endfunction()
 
 # The plan's records are formed in double, one SIMD target or another: no FMA contraction,
-# so every target forms the same bits (src/plan/plan_records.h).
-set_source_files_properties(src/plan/plan_records.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+# so every target forms the same bits (src/plan/plan_vectors.h).
+set_source_files_properties(src/plan/plan_vectors.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 ell_add_program("" "" "")
 if(ELL_BUILD_TESTS AND ELLIPSOIDS_SANITIZER_TESTS)
   ell_add_program(_asan "${ELL_ASAN_COMPILE}" "${ELL_ASAN_LINK}")

@@ -217,7 +217,7 @@ TEST(FramePlan, LeanPlansKeepTheSameFloatRecords) {
   }
 }
 
-// The records are formed a SIMD vector of ellipsoids at a time (src/plan/plan_records.cpp)
+// The records are formed a SIMD vector of ellipsoids at a time (src/plan/plan_vectors.cpp)
 // with no FMA contraction: every target, Highway's one-lane scalar one included, forms the
 // same bits, for every array, for a count that leaves a short last batch.
 TEST(FramePlan, RecordsAreTheSameOnEveryTarget) {

@@ -10,6 +10,8 @@
 #include <tbb/task_arena.h>
 
 #include "kernels/scalar.h"
+#include "kernels/trace_tile.h"
+#include "src/plan/plan_vectors.h"
 #include "src/scene/random_scene.h"
 #include "tests/test_util.h"
 
@@ -158,6 +160,47 @@ TEST(TileBinning, CullingMakesFewerTests) {
   const TileCounts c = RenderFrame(plan, SelectKernel("auto").kernel, frame.View(), nullptr);
   EXPECT_LT(double(c.tests), 0.05 * plan.BruteForceTests());
   EXPECT_GT(c.hits, 0u);
+}
+
+// The plan forms the bounds a SIMD vector of ellipsoids at a time (src/plan/plan_vectors.cpp):
+// on every target, rectangle and t_min are ComputeScreenBounds' (t_min rounded down by
+// LowerBoundF) for every kind: eye inside, behind the eye, straddling the eye plane, nearer
+// than the window, off-screen, huge, tiny, with a turned camera and a wide frame.
+TEST(ScreenBounds, PlanBoundsAreComputeScreenBoundsOnEveryTarget) {
+  Scene s = RandomScene(8, 203);
+  const Material m{};
+  s.ellipsoids.Add({0.5, 0.5, -0.5}, {0.3, 0.2, 0.4}, m);     // contains the eye
+  s.ellipsoids.Add({0.5, 0.5, -3.0}, {0.3, 0.3, 0.3}, m);     // behind the eye
+  s.ellipsoids.Add({0.5, 0.5, -0.5}, {0.1, 0.1, 2.0}, m);     // through the eye plane
+  s.ellipsoids.Add({0.5, 0.5, -0.3}, {0.05, 0.05, 0.05}, m);  // before the window
+  s.ellipsoids.Add({40.0, 0.5, 0.5}, {0.1, 0.1, 0.1}, m);     // off-screen
+  s.ellipsoids.Add({0.5, 0.5, 2e3}, {1e3, 1e3, 1e3}, m);      // huge
+  s.ellipsoids.Add({0.3, 0.6, 0.2}, {1e-5, 2e-5, 1e-5}, m);   // tiny
+  for (const bool turned : {false, true}) {
+    Scene scene = s;
+    if (turned) scene.camera.lookat = {0.2, -0.1, 1.0}, scene.camera.up = {0.1, -1.0, 0.0};
+    const int w = 160, h = 90;
+    PlanOptions po;
+    po.width = w, po.height = h;
+    const ViewBasis view = MakeViewBasis(scene.camera, w, h);
+    for (const std::string& target : SupportedTargetNames()) {
+      SelectKernel(target);
+      const FramePlan plan = BuildFramePlan(scene, po);
+      ASSERT_EQ(plan.frame.bounds.size(), scene.ellipsoids.size());
+      for (const CandidateBounds& got : plan.frame.bounds) {
+        const std::size_t i = got.index;
+        const ScreenBounds want =
+            ComputeScreenBounds(scene.camera.eye, view, scene.camera.window_distance, w, h,
+                                scene.ellipsoids.Centre(i), scene.ellipsoids.Axes(i));
+        EXPECT_EQ(got.x0, want.rect.x0) << target << ", ellipsoid " << i;
+        EXPECT_EQ(got.y0, want.rect.y0) << target << ", ellipsoid " << i;
+        EXPECT_EQ(got.x1, want.rect.x1) << target << ", ellipsoid " << i;
+        EXPECT_EQ(got.y1, want.rect.y1) << target << ", ellipsoid " << i;
+        EXPECT_EQ(got.t_min, LowerBoundF(want.t_min)) << target << ", ellipsoid " << i;
+      }
+    }
+  }
+  SelectKernel("auto");
 }
 
 }  // namespace

@@ -19,7 +19,7 @@
 #include <tbb/parallel_reduce.h>
 #include <tbb/task_arena.h>
 
-#include "src/plan/plan_records.h"
+#include "src/plan/plan_vectors.h"
 #include "src/plan/tile_sort.h"
 
 namespace ell {
@@ -80,15 +80,6 @@ double Ms(std::chrono::steady_clock::time_point since) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - since).count();
 }
 
-// Rounds a double bound down to a float that is still a lower bound, with a relative
-// margin of 1e-6 for float t values that land slightly below their exact value.
-float LowerBoundF(double t) {
-  const double lowered = t * (1.0 - 1e-6);
-  float f = float(lowered);
-  if (double(f) > lowered) f = std::nextafter(f, 0.0f);
-  return f;
-}
-
 // Pixel coordinate -> tile coordinate on a grid of `size` px: a shift when the size is a
 // power of two (the chosen sizes are), which the binning's passes do six times an
 // ellipsoid; a division otherwise. PERF: BM_Plan/random1000000
@@ -99,6 +90,8 @@ struct TileDivider {
   std::size_t Tiles(int pixels) const { return std::size_t((*this)(pixels + size - 1)); }
   int size, shift;
 };
+
+bool Hidden(const CandidateBounds& b) { return b.x0 >= b.x1 || b.y0 >= b.y1; }
 
 // Screen bounds per ellipsoid, in the scene's order, in parallel. Returns the number of list
 // entries tiles of `probe_tile` px would hold (for the choice of tile size).
@@ -111,22 +104,18 @@ std::uint64_t ComputeBounds(const Scene& scene, FramePlan& plan, int probe_tile)
   return tbb::parallel_reduce(
       tbb::blocked_range<std::size_t>(0, n), std::uint64_t(0),
       [&](const auto& range, std::uint64_t entries) {
+        FillBounds(e, scene.camera.eye, plan.view, scene.camera.window_distance, f.width,
+                   f.height, range.begin(), range.end(), f.bounds.data());
         for (std::size_t i = range.begin(); i != range.end(); ++i) {
-          const ScreenBounds b =
-              ComputeScreenBounds(scene.camera.eye, plan.view, scene.camera.window_distance,
-                                  f.width, f.height, e.Centre(i), e.Axes(i));
-          f.bounds[i] = {b.rect.x0, b.rect.y0, b.rect.x1, b.rect.y1, LowerBoundF(b.t_min),
-                         std::uint32_t(i)};
-          if (b.kind == ScreenBounds::Kind::kHidden) continue;
-          entries += std::uint64_t(tile(b.rect.x1 - 1) - tile(b.rect.x0) + 1) *
-                     std::uint64_t(tile(b.rect.y1 - 1) - tile(b.rect.y0) + 1);
+          const CandidateBounds& b = f.bounds[i];
+          if (Hidden(b)) continue;
+          entries += std::uint64_t(tile(b.x1 - 1) - tile(b.x0) + 1) *
+                     std::uint64_t(tile(b.y1 - 1) - tile(b.y0) + 1);
         }
         return entries;
       },
       std::plus<>());
 }
-
-bool Hidden(const CandidateBounds& b) { return b.x0 >= b.x1 || b.y0 >= b.y1; }
 
 // Items 0 .. n-1 into `num_bins` lists, in parallel and without atomics: the items are cut
 // into a few chunks, each chunk counts its entries per bin, a prefix sum over (bin, chunk)

@@ -1,7 +1,7 @@
-// The plan's per-ellipsoid records, a vector of ellipsoids at a time (plan_records.h).
+// The plan's per-ellipsoid loops, a vector of ellipsoids at a time (plan_vectors.h).
 // Compiled once per SIMD target by hwy/foreach_target.h (as kernels/trace_tile.cpp is);
 // the HWY_ONCE part at the end is the plain interface, which dispatches once per call.
-#include "src/plan/plan_records.h"
+#include "src/plan/plan_vectors.h"
 
 #include <algorithm>
 #include <array>
@@ -9,17 +9,27 @@
 
 #include <glm/geometric.hpp>
 
+#include "src/plan/frame_plan.h"
+
 #undef HWY_TARGET_INCLUDE
-#define HWY_TARGET_INCLUDE "src/plan/plan_records.cpp"  // relative to the include path
+#define HWY_TARGET_INCLUDE "src/plan/plan_vectors.cpp"  // relative to the include path
 #include "hwy/foreach_target.h"  // IWYU pragma: keep
 // Must come after foreach_target.h, which re-includes this file once per target.
 #include "hwy/cache_control.h"
 #include "hwy/highway.h"
 #include "src/image/quantize.h"
 
-#ifndef ELL_PLAN_RECORDS_ONCE
-#define ELL_PLAN_RECORDS_ONCE
+#ifndef ELL_PLAN_VECTORS_ONCE
+#define ELL_PLAN_VECTORS_ONCE
 namespace ell {
+
+float LowerBoundF(double t) {
+  const double lowered = t * (1.0 - 1e-6);
+  float f = float(lowered);
+  if (double(f) > lowered) f = std::nextafter(f, 0.0f);
+  return f;
+}
+
 namespace {
 // Whether the 16 floats of a record are all within kFloatRecordLimit (NaN fails).
 inline bool InFloatRange(const float* record) {
@@ -71,6 +81,105 @@ HWY_INLINE VD Clamp(VD v, VD lo, VD hi) {
   return hn::IfThenElse(hn::Lt(v, lo), lo, hn::IfThenElse(hn::Lt(hi, v), hi, v));
 }
 
+// Scene values of the ellipsoids at `index`, gathered.
+struct Gathered {
+  V3 centre, axes;
+};
+HWY_INLINE Gathered Gather(const Ellipsoids& e, const std::int32_t* index) {
+  const D d;
+  const hn::Rebind<std::int32_t, D> d32;
+  const hn::Rebind<std::int64_t, D> d64;
+  const auto vi = hn::PromoteTo(d64, hn::Load(d32, index));
+  return {{hn::GatherIndex(d, e.cx.data(), vi), hn::GatherIndex(d, e.cy.data(), vi),
+           hn::GatherIndex(d, e.cz.data(), vi)},
+          {hn::GatherIndex(d, e.ra.data(), vi), hn::GatherIndex(d, e.rb.data(), vi),
+           hn::GatherIndex(d, e.rc.data(), vi)}};
+}
+
+// screen_bounds.cpp's SlopeRange, lane by lane: the extreme slopes m along `axis` of the
+// planes through the eye that touch the ellipsoid; `ok` where they exist and are finite.
+struct Slopes {
+  VD lo, hi;
+  hn::Mask<D> ok;
+};
+HWY_INLINE Slopes SlopeRange(const glm::dvec3& axis, const glm::dvec3& look, const V3& delta,
+                             const V3& a2, VD q) {
+  const D d;
+  const VD p = Dot(Splat(axis), delta);
+  const VD R = Dot(a2, Splat(axis * axis)), S = Dot(a2, Splat(axis * look)),
+           T = Dot(a2, Splat(look * look));
+  const VD qa = hn::Sub(hn::Mul(q, q), T), qb = hn::Sub(hn::Mul(p, q), S),
+           qc = hn::Sub(hn::Mul(p, p), R);
+  const VD disc = hn::Sub(hn::Mul(qb, qb), hn::Mul(qa, qc));
+  const VD root = hn::Sqrt(disc);
+  const VD lo = hn::Div(hn::Sub(qb, root), qa), hi = hn::Div(hn::Add(qb, root), qa);
+  const auto ok = hn::And(hn::And(hn::Gt(qa, hn::Zero(d)), hn::Ge(disc, hn::Zero(d))),
+                          hn::And(hn::IsFinite(lo), hn::IsFinite(hi)));
+  return {lo, hi, ok};
+}
+
+// screen_bounds.cpp's PixelRange: pixel index range [lo, hi) whose centres can fall inside
+// window coordinates [s_lo, s_hi], grown by `margin` pixels.
+HWY_INLINE void PixelRange(VD s_lo, VD s_hi, double extent, int pixels, double margin,
+                           VD& lo, VD& hi) {
+  const D d;
+  const VD half = hn::Set(d, 0.5), e = hn::Set(d, extent), n = hn::Set(d, double(pixels));
+  const VD k_lo = hn::Sub(hn::Sub(hn::Mul(hn::Add(hn::Div(s_lo, e), half), n), half),
+                          hn::Set(d, margin));
+  const VD k_hi = hn::Add(hn::Sub(hn::Mul(hn::Add(hn::Div(s_hi, e), half), n), half),
+                          hn::Set(d, margin));
+  lo = Clamp(hn::Floor(k_lo), hn::Zero(d), n);
+  hi = Clamp(hn::Add(hn::Ceil(k_hi), hn::Set(d, 1.0)), hn::Zero(d), n);
+}
+
+void FillBoundsImpl(const Ellipsoids& e, const glm::dvec3& eye_pos, const ViewBasis& view,
+                    double window_distance, int width, int height, std::size_t begin,
+                    std::size_t end, CandidateBounds* bounds) {
+  const D d;
+  const hn::Rebind<std::int32_t, D> d32;
+  const std::size_t lanes = hn::Lanes(d);
+  constexpr double kMargin = 1.0;  // ComputeScreenBounds' default margin_px
+  alignas(64) std::int32_t index[kMaxLanes], rect[4][kMaxLanes];
+  alignas(64) double t_min[kMaxLanes];
+  const VD zero = hn::Zero(d), one = hn::Set(d, 1.0), wd = hn::Set(d, window_distance);
+  const V3 eye = Splat(eye_pos), look = Splat(view.look);
+  for (std::size_t i0 = begin; i0 < end; i0 += lanes) {
+    const std::size_t count = std::min(lanes, end - i0);
+    for (std::size_t j = 0; j < lanes; ++j) index[j] = std::int32_t(i0 + std::min(j, count - 1));
+    const Gathered g = Gather(e, index);
+    // [doc:bounds-vector]
+    const V3 delta = g.centre - eye;
+    const VD q = Dot(look, delta);
+    const V3 na = look * g.axes;
+    const VD depth_half = hn::Sqrt(Dot(na, na));
+    const VD far_depth = hn::Add(q, depth_half), near_depth = hn::Sub(q, depth_half);
+    // Wholly behind the eye plane (t_min stays 1), or wholly nearer than the window.
+    const auto behind = hn::Le(far_depth, zero);
+    const auto hidden = hn::Or(behind, hn::Lt(far_depth, wd));
+    const VD t = hn::Div(near_depth, wd);
+    hn::Store(hn::IfThenElse(hn::Or(behind, hn::Not(hn::Lt(one, t))), one, t), d, t_min);
+    const V3 a2 = g.axes * g.axes;
+    const Slopes xs = SlopeRange(view.right, view.look, delta, a2, q);
+    const Slopes ys = SlopeRange(view.down, view.look, delta, a2, q);
+    // Contains the eye or crosses the eye plane: the whole frame.
+    const auto full = hn::Or(hn::Le(near_depth, zero), hn::Not(hn::And(xs.ok, ys.ok)));
+    VD x0, x1, y0, y1;
+    PixelRange(hn::Mul(wd, xs.lo), hn::Mul(wd, xs.hi), view.window_width, width, kMargin, x0, x1);
+    PixelRange(hn::Mul(wd, ys.lo), hn::Mul(wd, ys.hi), view.window_height, height, kMargin, y0, y1);
+    // [/doc:bounds-vector]
+    const VD w = hn::Set(d, double(width)), h = hn::Set(d, double(height));
+    x0 = hn::IfThenZeroElse(hidden, hn::IfThenElse(full, zero, x0));
+    y0 = hn::IfThenZeroElse(hidden, hn::IfThenElse(full, zero, y0));
+    x1 = hn::IfThenZeroElse(hidden, hn::IfThenElse(full, w, x1));
+    y1 = hn::IfThenZeroElse(hidden, hn::IfThenElse(full, h, y1));
+    hn::Store(hn::DemoteTo(d32, x0), d32, rect[0]), hn::Store(hn::DemoteTo(d32, y0), d32, rect[1]);
+    hn::Store(hn::DemoteTo(d32, x1), d32, rect[2]), hn::Store(hn::DemoteTo(d32, y1), d32, rect[3]);
+    for (std::size_t j = 0; j < count; ++j)
+      bounds[i0 + j] = {rect[0][j], rect[1][j], rect[2][j], rect[3][j], LowerBoundF(t_min[j]),
+                        std::uint32_t(i0 + j)};
+  }
+}
+
 // A batch's float fields, field-major (field k of lane j at [k][j]), for the per-lane copy
 // into the 64-byte records.
 struct alignas(64) Staged {
@@ -93,14 +202,8 @@ HWY_INLINE void Put(float (*rows)[kMaxLanes], int field, VD v) {
 HWY_INLINE void FormBatch(const RecordJob& job, const FrameConstants& f,
                           const std::int32_t* index, Staged& s) {
   const D d;
-  const hn::Rebind<std::int32_t, D> d32;
-  const hn::Rebind<std::int64_t, D> d64;
-  const Ellipsoids& e = *job.scene;
-  const auto vi = hn::PromoteTo(d64, hn::Load(d32, index));
-  const V3 centre{hn::GatherIndex(d, e.cx.data(), vi), hn::GatherIndex(d, e.cy.data(), vi),
-                  hn::GatherIndex(d, e.cz.data(), vi)};
-  const V3 axes{hn::GatherIndex(d, e.ra.data(), vi), hn::GatherIndex(d, e.rb.data(), vi),
-                hn::GatherIndex(d, e.rc.data(), vi)};
+  const Gathered g = Gather(*job.scene, index);
+  const V3 &centre = g.centre, &axes = g.axes;
   const VD one = hn::Set(d, 1.0), zero = hn::Zero(d);
   const V3 eye = Splat(f.eye), look = Splat(job.look);
   const V3 inv{hn::Div(one, axes.x), hn::Div(one, axes.y), hn::Div(one, axes.z)};
@@ -267,7 +370,15 @@ HWY_AFTER_NAMESPACE();
 #if HWY_ONCE
 namespace ell {
 
+HWY_EXPORT(FillBoundsImpl);
 HWY_EXPORT(FillRecordsImpl);
+
+void FillBounds(const Ellipsoids& scene, const glm::dvec3& eye, const ViewBasis& view,
+                double window_distance, int width, int height, std::size_t begin,
+                std::size_t end, CandidateBounds* bounds) {
+  HWY_DYNAMIC_DISPATCH(FillBoundsImpl)(scene, eye, view, window_distance, width, height,
+                                       begin, end, bounds);
+}
 
 std::int64_t FillRecords(const RecordJob& job, FrameConstants& f, std::size_t begin,
                          std::size_t end) {

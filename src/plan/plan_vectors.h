@@ -1,0 +1,52 @@
+// The plan's per-ellipsoid loops, a SIMD vector of ellipsoids at a time: the screen bounds
+// (src/plan/screen_bounds.h's arithmetic, which stays the one-ellipsoid reference) and the
+// records (kernels/frame_constants.h: PixelQuadricF, ShadeGeomF, ShadeF, the unlit colours,
+// and on request QuadricF and the scalar paths' doubles), formed in double from the scene's
+// values and rounded once. Every Highway target forms the same bits as the scalar
+// expressions: the same IEEE operations in the same order, no FMA contraction (the source
+// is compiled with -ffp-contract=off). No threads here: the plan calls these on ranges in
+// parallel.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+#include <glm/vec3.hpp>
+
+#include "kernels/frame_constants.h"
+#include "src/scene/scene.h"
+
+namespace ell {
+
+struct ViewBasis;
+
+// Screen bounds of ellipsoids [begin, end) of the scene, in its order, into
+// bounds[begin, end): each ComputeScreenBounds(eye, view, window_distance, width, height,
+// centre, axes) with t_min rounded down to float (LowerBoundF), the rectangle empty when
+// hidden.
+void FillBounds(const Ellipsoids& scene, const glm::dvec3& eye, const ViewBasis& view,
+                double window_distance, int width, int height, std::size_t begin,
+                std::size_t end, CandidateBounds* bounds);
+
+// Rounds a double bound down to a float that is still a lower bound, with a relative
+// margin of 1e-6 for float t values that land slightly below their exact value.
+float LowerBoundF(double t);
+
+struct RecordJob {
+  const Ellipsoids* scene = nullptr;
+  // The plan's number -> the scene's index; null: the same.
+  const std::uint32_t* order = nullptr;
+  glm::dvec3 look{0.0};           // the view's unit look direction
+  glm::dvec3 ambient_light{0.0};  // sum of the lights' ambient intensities
+  bool double_records = false;    // FrameConstants::ox .. c and material (scalar paths)
+  bool direction_records = false;  // FrameConstants::quadric_f (kLagrange, kTextbook)
+};
+
+// Fills f's records of plan numbers [begin, end) (the arrays are sized by the caller, for
+// f.mode: shade_f and shade_geom_f for lit plans, unlit_rgb8 and unlit_f for unlit ones).
+// Returns the lowest scene index among them whose float records leave kFloatRecordLimit
+// (or are NaN), -1 if none.
+std::int64_t FillRecords(const RecordJob& job, FrameConstants& f, std::size_t begin,
+                         std::size_t end);
+
+}  // namespace ell
