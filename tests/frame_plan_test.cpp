@@ -262,7 +262,7 @@ TEST(TileSort, SortsLikeStdSortOnEveryTarget) {
     for (std::size_t n = 0; n <= kRankSortMax + 9; n += (n < 40 ? 1 : 13)) {
       std::vector<std::uint64_t> keys;
       for (std::size_t i = 0; i < n; ++i)  // few distinct t values: many ties on them
-        keys.push_back((rng() % 4 + 0x3f800000ull) << 32 | (rng() % 1000000) * 1000 + i);
+        keys.push_back((rng() % 4 + 0x3f800000ull) << 32 | ((rng() % 1000000) * 1000 + i));
       if (n > 2) keys[1] = 0x7f7fffffull << 32 | 7;  // the largest positive float's bits
       std::vector<std::uint64_t> expected = keys;
       std::sort(expected.begin(), expected.end());

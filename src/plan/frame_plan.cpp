@@ -121,8 +121,9 @@ std::uint64_t ComputeBounds(const Scene& scene, FramePlan& plan, int probe_tile)
 // into a few chunks, each chunk counts its entries per bin, a prefix sum over (bin, chunk)
 // gives every chunk its own cursor in every list, and the chunks fill in parallel. Each list
 // comes out in item order whatever the thread count. `for_each_bin(i, emit)` calls emit(b)
-// for every bin item i goes to; the lists hold item(i). PERF: BM_Plan/random1000000 (shared atomic counters bounced
-// between the cores: the lists took longer on 2 threads than on 1).
+// for every bin item i goes to; the lists hold item(i). PERF: BM_Plan/random1000000
+// (shared atomic counters bounced between the cores: the lists took longer on 2 threads
+// than on 1).
 template <class ForEachBin, class Item, class T>
 void BinItems(std::size_t n, std::size_t num_bins, const ForEachBin& for_each_bin,
               const Item& item, BigVector<FramePlan::Range>& range, BigVector<T>& items) {

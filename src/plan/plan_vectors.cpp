@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstddef>
 
 #include <glm/geometric.hpp>
 
@@ -67,7 +68,9 @@ HWY_INLINE V3 operator-(const V3& a, const V3& b) {
 HWY_INLINE V3 operator*(const V3& a, const V3& b) {
   return {hn::Mul(a.x, b.x), hn::Mul(a.y, b.y), hn::Mul(a.z, b.z)};
 }
-HWY_INLINE V3 operator*(const V3& a, VD s) { return {hn::Mul(a.x, s), hn::Mul(a.y, s), hn::Mul(a.z, s)}; }
+HWY_INLINE V3 operator*(const V3& a, VD s) {
+  return {hn::Mul(a.x, s), hn::Mul(a.y, s), hn::Mul(a.z, s)};
+}
 HWY_INLINE VD Dot(const V3& a, const V3& b) {
   return hn::Add(hn::Add(hn::Mul(a.x, b.x), hn::Mul(a.y, b.y)), hn::Mul(a.z, b.z));
 }
@@ -147,7 +150,6 @@ void FillBoundsImpl(const Ellipsoids& e, const glm::dvec3& eye_pos, const ViewBa
     const std::size_t count = std::min(lanes, end - i0);
     for (std::size_t j = 0; j < lanes; ++j) index[j] = std::int32_t(i0 + std::min(j, count - 1));
     const Gathered g = Gather(e, index);
-    // [doc:bounds-vector]
     const V3 delta = g.centre - eye;
     const VD q = Dot(look, delta);
     const V3 na = look * g.axes;
@@ -166,7 +168,6 @@ void FillBoundsImpl(const Ellipsoids& e, const glm::dvec3& eye_pos, const ViewBa
     VD x0, x1, y0, y1;
     PixelRange(hn::Mul(wd, xs.lo), hn::Mul(wd, xs.hi), view.window_width, width, kMargin, x0, x1);
     PixelRange(hn::Mul(wd, ys.lo), hn::Mul(wd, ys.hi), view.window_height, height, kMargin, y0, y1);
-    // [/doc:bounds-vector]
     const VD w = hn::Set(d, double(width)), h = hn::Set(d, double(height));
     x0 = hn::IfThenZeroElse(hidden, hn::IfThenElse(full, zero, x0));
     y0 = hn::IfThenZeroElse(hidden, hn::IfThenElse(full, zero, y0));
@@ -189,6 +190,12 @@ struct alignas(64) Staged {
   double doubles[7][kMaxLanes];  // o'_x, o'_y, o'_z, 1/A_x, 1/A_y, 1/A_z, c
 };
 
+// PixelQuadricF's fields by position (its 16 floats in declaration order).
+enum PixelField : int { kXe, kYe, kQ0, kQu, kQv, kQuu, kQuv, kQvv, kInv2, kNb0 = kInv2 + 3,
+                        kNbu, kNbv, kC, kNearOnly };
+static_assert(offsetof(PixelQuadricF, nb0) == kNb0 * sizeof(float) &&
+              offsetof(PixelQuadricF, near_only) == kNearOnly * sizeof(float));
+
 HWY_INLINE void Put(float (*rows)[kMaxLanes], int field, VD v) {
   const hn::Rebind<float, D> df;
   hn::Store(hn::DemoteTo(df, v), df, rows[field]);
@@ -210,7 +217,6 @@ HWY_INLINE void FormBatch(const RecordJob& job, const FrameConstants& f,
   const V3 o = (eye - centre) * inv;
   const VD c = hn::Sub(Dot(o, o), one);
 
-  // [doc:expansion-point]
   // Expansion point: the centre's projection in pixel coordinates (D = dir00 + x dx + y dy
   // scaled onto the window), clamped to the frame; the frame's middle when the centre is
   // not in front of the eye.
@@ -227,7 +233,6 @@ HWY_INLINE void FormBatch(const RecordJob& job, const FrameConstants& f,
                                hn::Set(d, 0.5 * (f.width - 1)));
   const VD ey = hn::IfThenElse(use, Clamp(y, zero, hn::Set(d, double(f.height - 1))),
                                hn::Set(d, 0.5 * (f.height - 1)));
-  // [/doc:expansion-point]
   const hn::Rebind<float, D> df;
   const VD xe = hn::PromoteTo(d, hn::DemoteTo(df, ex)), ye = hn::PromoteTo(d, hn::DemoteTo(df, ey));
 
@@ -237,27 +242,28 @@ HWY_INLINE void FormBatch(const RecordJob& job, const FrameConstants& f,
   const V3 h = dx * inv, k = dy * inv;
   const V3 le = Cross(de, o), l1 = Cross(h, o), l2 = Cross(k, o);
   const VD two = hn::Set(d, 2.0);
-  Put(s.pixel, 0, xe), Put(s.pixel, 1, ye);
-  Put(s.pixel, 2, hn::Sub(Dot(de, de), Dot(le, le)));
-  Put(s.pixel, 3, hn::Mul(two, hn::Sub(Dot(de, h), Dot(le, l1))));
-  Put(s.pixel, 4, hn::Mul(two, hn::Sub(Dot(de, k), Dot(le, l2))));
-  Put(s.pixel, 5, hn::Sub(Dot(h, h), Dot(l1, l1)));
-  Put(s.pixel, 6, hn::Mul(two, hn::Sub(Dot(h, k), Dot(l1, l2))));
-  Put(s.pixel, 7, hn::Sub(Dot(k, k), Dot(l2, l2)));
+  Put(s.pixel, kXe, xe), Put(s.pixel, kYe, ye);
+  Put(s.pixel, kQ0, hn::Sub(Dot(de, de), Dot(le, le)));
+  Put(s.pixel, kQu, hn::Mul(two, hn::Sub(Dot(de, h), Dot(le, l1))));
+  Put(s.pixel, kQv, hn::Mul(two, hn::Sub(Dot(de, k), Dot(le, l2))));
+  Put(s.pixel, kQuu, hn::Sub(Dot(h, h), Dot(l1, l1)));
+  Put(s.pixel, kQuv, hn::Mul(two, hn::Sub(Dot(h, k), Dot(l1, l2))));
+  Put(s.pixel, kQvv, hn::Sub(Dot(k, k), Dot(l2, l2)));
   // [/doc:pixel-polynomial]
   const V3 inv2 = inv * inv;
-  Put(s.pixel, 8, inv2.x), Put(s.pixel, 9, inv2.y), Put(s.pixel, 10, inv2.z);
-  Put(s.pixel, 11, hn::Neg(Dot(de, o)));
-  Put(s.pixel, 12, hn::Neg(Dot(h, o)));
-  Put(s.pixel, 13, hn::Neg(Dot(k, o)));
-  Put(s.pixel, 14, c);
+  Put(s.pixel, kInv2, inv2.x), Put(s.pixel, kInv2 + 1, inv2.y), Put(s.pixel, kInv2 + 2, inv2.z);
+  Put(s.pixel, kNb0, hn::Neg(Dot(de, o)));
+  Put(s.pixel, kNbu, hn::Neg(Dot(h, o)));
+  Put(s.pixel, kNbv, hn::Neg(Dot(k, o)));
+  Put(s.pixel, kC, c);
   // Nearest depth along the look direction (support function of an axis-aligned ellipsoid,
   // sqrt(sum (look_k a_k)^2) before the centre) against the window's: wholly beyond the
   // window, every visible hit is the near root; beyond it by a margin, every ray that meets
   // it hits with t >= 1 in float too.
   const V3 look_axes = look * axes;
   const VD nearest = hn::Sub(depth, hn::Sqrt(Dot(look_axes, look_axes)));
-  Put(s.pixel, 15, hn::IfThenElseZero(hn::Gt(nearest, hn::Set(d, (1.0 + kNearOnlyMargin) * window)), one));
+  const VD near_only_depth = hn::Set(d, (1.0 + kNearOnlyMargin) * window);
+  Put(s.pixel, kNearOnly, hn::IfThenElseZero(hn::Gt(nearest, near_only_depth), one));
 
   if (f.mode == ShadeMode::kLit) {
     Put(s.geom, kGeomIx, inv.x), Put(s.geom, kGeomIx + 1, inv.y), Put(s.geom, kGeomIx + 2, inv.z);
@@ -310,8 +316,9 @@ std::int64_t FillRecordsImpl(const RecordJob& job, FrameConstants& f, std::size_
     // In tile order the scene's arrays are read at random, and the gathers of one batch
     // wait on memory: fetch the values kPrefetchAhead ellipsoids on. PERF: BM_Plan/random1000000
     constexpr std::size_t kPrefetchAhead = 16;
+    const std::size_t ahead_end = std::min(end, k0 + kPrefetchAhead + lanes);
     if (job.order)
-      for (std::size_t k = k0 + kPrefetchAhead; k < std::min(end, k0 + kPrefetchAhead + lanes); ++k) {
+      for (std::size_t k = k0 + kPrefetchAhead; k < ahead_end; ++k) {
         const std::size_t ahead = job.order[k];
         for (const BigVector<double>* v : {&e.cx, &e.cy, &e.cz, &e.ra, &e.rb, &e.rc})
           hwy::Prefetch(v->data() + ahead);
