@@ -39,9 +39,10 @@ void Bounds(const RTCBoundsFunctionArguments* args) {
   const Ellipsoids& e = g->scene->ellipsoids;
   const unsigned i = args->primID;
   RTCBounds* b = args->bounds_o;
-  b->lower_x = float(e.cx[i] - e.ra[i]), b->upper_x = float(e.cx[i] + e.ra[i]);
-  b->lower_y = float(e.cy[i] - e.rb[i]), b->upper_y = float(e.cy[i] + e.rb[i]);
-  b->lower_z = float(e.cz[i] - e.rc[i]), b->upper_z = float(e.cz[i] + e.rc[i]);
+  const glm::dvec3 &c = e.Centre(i), &a = e.Axes(i);
+  b->lower_x = float(c.x - a.x), b->upper_x = float(c.x + a.x);
+  b->lower_y = float(c.y - a.y), b->upper_y = float(c.y + a.y);
+  b->lower_z = float(c.z - a.z), b->upper_z = float(c.z + a.z);
 }
 
 // SPEC.md's visibility with the scalar float path's root: smallest t >= 1 (tnear = 1 keeps

@@ -25,10 +25,11 @@ void ExpectSameEllipsoids(const Ellipsoids& a, const Ellipsoids& b, const std::s
     return u;
   };
   for (std::size_t i = 0; i < a.size(); ++i) {
-    for (auto [x, y] : {std::pair{a.cx[i], b.cx[i]}, {a.cy[i], b.cy[i]}, {a.cz[i], b.cz[i]},
-                        {a.ra[i], b.ra[i]}, {a.rb[i], b.rb[i]}, {a.rc[i], b.rc[i]},
-                        {a.material[i].n, b.material[i].n}})
-      ASSERT_EQ(bits(x), bits(y)) << what << " element " << i;
+    for (int k = 0; k < 3; ++k) {
+      ASSERT_EQ(bits(a.Centre(i)[k]), bits(b.Centre(i)[k])) << what << " element " << i;
+      ASSERT_EQ(bits(a.Axes(i)[k]), bits(b.Axes(i)[k])) << what << " element " << i;
+    }
+    ASSERT_EQ(bits(a.material[i].n), bits(b.material[i].n)) << what << " element " << i;
     for (int k = 0; k < 3; ++k) {
       ASSERT_EQ(bits(a.material[i].ambient[k]), bits(b.material[i].ambient[k])) << what;
       ASSERT_EQ(bits(a.material[i].diffuse[k]), bits(b.material[i].diffuse[k])) << what;

@@ -93,10 +93,10 @@ HWY_INLINE Gathered Gather(const Ellipsoids& e, const std::int32_t* index) {
   const hn::Rebind<std::int32_t, D> d32;
   const hn::Rebind<std::int64_t, D> d64;
   const auto vi = hn::PromoteTo(d64, hn::Load(d32, index));
-  return {{hn::GatherIndex(d, e.cx.data(), vi), hn::GatherIndex(d, e.cy.data(), vi),
-           hn::GatherIndex(d, e.cz.data(), vi)},
-          {hn::GatherIndex(d, e.ra.data(), vi), hn::GatherIndex(d, e.rb.data(), vi),
-           hn::GatherIndex(d, e.rc.data(), vi)}};
+  const auto at = hn::Add(hn::ShiftLeft<2>(vi), hn::ShiftLeft<1>(vi));  // 6 doubles a record
+  const double* base = &e.geometry[0].centre.x;
+  const auto field = [&](int k) { return hn::GatherIndex(d, base + k, at); };
+  return {{field(0), field(1), field(2)}, {field(3), field(4), field(5)}};
 }
 
 // screen_bounds.cpp's SlopeRange, lane by lane: the extreme slopes m along `axis` of the
@@ -320,8 +320,9 @@ std::int64_t FillRecordsImpl(const RecordJob& job, FrameConstants& f, std::size_
     if (job.order)
       for (std::size_t k = k0 + kPrefetchAhead; k < ahead_end; ++k) {
         const std::size_t ahead = job.order[k];
-        for (const BigVector<double>* v : {&e.cx, &e.cy, &e.cz, &e.ra, &e.rb, &e.rc})
-          hwy::Prefetch(v->data() + ahead);
+        const char* geometry = reinterpret_cast<const char*>(&e.geometry[ahead]);
+        hwy::Prefetch(geometry);
+        hwy::Prefetch(geometry + sizeof(EllipsoidGeometry) - 1);  // 48 bytes: one or two lines
         const char* material = reinterpret_cast<const char*>(&e.material[ahead]);
         hwy::Prefetch(material);
         hwy::Prefetch(material + sizeof(Material) - 1);  // 80 bytes: two lines

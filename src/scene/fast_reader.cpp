@@ -150,8 +150,7 @@ bool ReadRange(const char* p, const char* stop, const char* end, Ellipsoids& out
 
 void Append(Ellipsoids& to, const Ellipsoids& from) {
   auto cat = [](auto& a, const auto& b) { a.insert(a.end(), b.begin(), b.end()); };
-  cat(to.cx, from.cx), cat(to.cy, from.cy), cat(to.cz, from.cz);
-  cat(to.ra, from.ra), cat(to.rb, from.rb), cat(to.rc, from.rc);
+  cat(to.geometry, from.geometry);
   cat(to.material, from.material);
 }
 
@@ -180,7 +179,7 @@ bool ReadClassFormatFast(const char* begin, const char* end, Ellipsoids& out, in
   auto run = [&](std::size_t k) {
     Ellipsoids& e = local[k];
     // Ellipsoids' arrays are BigVectors (kernels/huge_pages.h): reserving huge-page backed.
-    for (auto* v : {&e.cx, &e.cy, &e.cz, &e.ra, &e.rb, &e.rc}) v->reserve(estimate);
+    e.geometry.reserve(estimate);
     e.material.reserve(estimate);
     const char* stop = k + 1 < parts ? starts[k + 1] : end;
     ok[k] = ReadRange(starts[k], stop, end, e, &resume[k]);

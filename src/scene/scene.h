@@ -1,6 +1,8 @@
 // The validated contents of a scene file (SPEC.md "Scene file"), nothing derived.
-// Ellipsoid geometry is stored structure-of-arrays so the plan can stream it; materials
-// and lights are small records. Everything is double: the scene's values are exact inputs.
+// Ellipsoids are two arrays of records, geometry (48 bytes) and materials (80 bytes): the
+// plan streams the geometry for the screen bounds, then reads both in tile order, at random,
+// where each record is one or two cache lines (six arrays of coordinates were six).
+// Everything is double: the scene's values are exact inputs.
 #pragma once
 
 #include <cstddef>
@@ -21,18 +23,22 @@ struct Material {
   double n = 1.0;  // specular exponent
 };
 
-// Geometry in SoA form: centre (cx, cy, cz) and semi-axes (ra, rb, rc) along world x, y, z.
+// Centre and semi-axes along world x, y, z.
+struct EllipsoidGeometry {
+  glm::dvec3 centre{0.0};
+  glm::dvec3 axes{1.0};
+};
+static_assert(sizeof(EllipsoidGeometry) == 6 * sizeof(double));
+
 struct Ellipsoids {
-  BigVector<double> cx, cy, cz;
-  BigVector<double> ra, rb, rc;
+  BigVector<EllipsoidGeometry> geometry;
   BigVector<Material> material;
 
-  std::size_t size() const { return cx.size(); }
-  glm::dvec3 Centre(std::size_t i) const { return {cx[i], cy[i], cz[i]}; }
-  glm::dvec3 Axes(std::size_t i) const { return {ra[i], rb[i], rc[i]}; }
+  std::size_t size() const { return geometry.size(); }
+  const glm::dvec3& Centre(std::size_t i) const { return geometry[i].centre; }
+  const glm::dvec3& Axes(std::size_t i) const { return geometry[i].axes; }
   void Add(const glm::dvec3& centre, const glm::dvec3& axes, const Material& m) {
-    cx.push_back(centre.x), cy.push_back(centre.y), cz.push_back(centre.z);
-    ra.push_back(axes.x), rb.push_back(axes.y), rc.push_back(axes.z);
+    geometry.push_back({centre, axes});
     material.push_back(m);
   }
 };

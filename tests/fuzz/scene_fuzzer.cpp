@@ -41,10 +41,8 @@ bool WellConditioned(const Scene& s) {
   auto ok = [](double v, double lo, double hi) { return std::abs(v) <= hi && std::abs(v) >= lo; };
   const Ellipsoids& e = s.ellipsoids;
   for (std::size_t i = 0; i < e.size(); ++i) {
-    for (double c : {e.cx[i], e.cy[i], e.cz[i]})
-      if (std::abs(c) > 10) return false;
-    for (double r : {e.ra[i], e.rb[i], e.rc[i]})
-      if (!ok(r, 1e-3, 10)) return false;
+    for (int k = 0; k < 3; ++k)
+      if (std::abs(e.Centre(i)[k]) > 10 || !ok(e.Axes(i)[k], 1e-3, 10)) return false;
   }
   return s.camera.eye == Camera{}.eye && s.camera.lookat == Camera{}.lookat &&
          s.camera.up == Camera{}.up && !s.camera.window_width && !s.camera.window_height;
