@@ -31,14 +31,6 @@ float LowerBoundF(double t) {
   return f;
 }
 
-namespace {
-// Whether the 16 floats of a record are all within kFloatRecordLimit (NaN fails).
-inline bool InFloatRange(const float* record) {
-  bool ok = true;
-  for (int k = 0; k < 16; ++k) ok &= std::abs(record[k]) <= kFloatRecordLimit;
-  return ok;
-}
-}  // namespace
 }  // namespace ell
 #endif
 
@@ -186,6 +178,7 @@ void FillBoundsImpl(const Ellipsoids& e, const glm::dvec3& eye_pos, const ViewBa
 struct alignas(64) Staged {
   float pixel[16][kMaxLanes];
   float geom[16][kMaxLanes];
+  float shade[16][kMaxLanes];  // ShadeF: o' and 1/A here, the material per lane
   float direction[16][kMaxLanes];
   double doubles[7][kMaxLanes];  // o'_x, o'_y, o'_z, 1/A_x, 1/A_y, 1/A_z, c
 };
@@ -266,6 +259,9 @@ HWY_INLINE void FormBatch(const RecordJob& job, const FrameConstants& f,
   Put(s.pixel, kNearOnly, hn::IfThenElseZero(hn::Gt(nearest, near_only_depth), one));
 
   if (f.mode == ShadeMode::kLit) {
+    Put(s.shade, kShadeOx, o.x), Put(s.shade, kShadeOx + 1, o.y), Put(s.shade, kShadeOx + 2, o.z);
+    Put(s.shade, kShadeIx, inv.x), Put(s.shade, kShadeIx + 1, inv.y);
+    Put(s.shade, kShadeIx + 2, inv.z);
     Put(s.geom, kGeomIx, inv.x), Put(s.geom, kGeomIx + 1, inv.y), Put(s.geom, kGeomIx + 2, inv.z);
     Put(s.geom, kGeomXe, xe), Put(s.geom, kGeomYe, ye);
     for (int a = 0; a < 3; ++a) {
@@ -292,11 +288,26 @@ HWY_INLINE void FormBatch(const RecordJob& job, const FrameConstants& f,
   for (int q = 0; q < 7; ++q) hn::Store(doubles[q], d, s.doubles[q]);
 }
 
-// Lane j's field-major floats into a 16-float record.
+// Lane j's field-major floats as its 16-float record, streamed: a whole cache line written
+// without being read first (the plan's fresh arrays are far bigger than the caches). Returns
+// whether every field is within kFloatRecordLimit (NaN is not). PERF: BM_Plan/random1000000
 template <class Record>
-HWY_INLINE void CopyLane(const float (*rows)[kMaxLanes], std::size_t j, Record& record) {
+HWY_INLINE bool StreamLane(const float (*rows)[kMaxLanes], std::size_t j, Record& record) {
+  static_assert(sizeof(Record) == 16 * sizeof(float) && alignof(Record) == 64);
+  const hn::ScalableTag<float> df;
+  const hn::RebindToSigned<decltype(df)> di;
+  const std::size_t n = hn::Lanes(df);
   float* out = reinterpret_cast<float*>(&record);
-  for (int field = 0; field < 16; ++field) out[field] = rows[field][j];
+  const auto column = hn::Add(hn::Mul(hn::Iota(di, 0), hn::Set(di, int(kMaxLanes))),
+                              hn::Set(di, int(j)));
+  const auto limit = hn::Set(df, kFloatRecordLimit);
+  bool in_range = true;
+  for (std::size_t c = 0; c < 16; c += n) {
+    const auto v = hn::GatherIndex(df, rows[c], column);
+    in_range &= hn::AllTrue(df, hn::Le(hn::Abs(v), limit));
+    hn::Stream(v, df, out + c);
+  }
+  return in_range;
 }
 
 std::int64_t FillRecordsImpl(const RecordJob& job, FrameConstants& f, std::size_t begin,
@@ -333,12 +344,8 @@ std::int64_t FillRecordsImpl(const RecordJob& job, FrameConstants& f, std::size_
 
     for (std::size_t j = 0; j < count; ++j) {
       const std::size_t k = k0 + j, i = std::size_t(index[j]);
-      CopyLane(s.pixel, j, f.pixel_quadric_f[k]);
-      bool in_range = InFloatRange(&f.pixel_quadric_f[k].xe);
-      if (job.direction_records) {
-        CopyLane(s.direction, j, f.quadric_f[k]);
-        in_range &= InFloatRange(&f.quadric_f[k].inv2[0]);
-      }
+      bool in_range = StreamLane(s.pixel, j, f.pixel_quadric_f[k]);
+      if (job.direction_records) in_range &= StreamLane(s.direction, j, f.quadric_f[k]);
       const Material& m = e.material[i];
       const std::array<std::uint8_t, 3> unlit8{QuantizeUnorm8(m.diffuse.x),
                                                QuantizeUnorm8(m.diffuse.y),
@@ -351,16 +358,15 @@ std::int64_t FillRecordsImpl(const RecordJob& job, FrameConstants& f, std::size_
       }
       const float diffuse[3] = {float(m.diffuse.x), float(m.diffuse.y), float(m.diffuse.z)};
       if (lit) {
-        CopyLane(s.geom, j, f.shade_geom_f[k]);
         const glm::dvec3 ambient = m.ambient * job.ambient_light;
-        ShadeF& shade = f.shade_f[k];
-        shade = {float(s.doubles[0][j]), float(s.doubles[1][j]), float(s.doubles[2][j]),
-                 float(s.doubles[3][j]), float(s.doubles[4][j]), float(s.doubles[5][j]),
-                 {float(ambient.x), float(ambient.y), float(ambient.z)},
-                 {diffuse[0], diffuse[1], diffuse[2]},
-                 {float(m.specular.x), float(m.specular.y), float(m.specular.z)},
-                 float(m.n)};
-        in_range &= InFloatRange(&shade.ox) && InFloatRange(&f.shade_geom_f[k].ix);
+        for (int c = 0; c < 3; ++c) {
+          s.shade[kShadeAmbient + c][j] = float(ambient[c]);
+          s.shade[kShadeDiffuse + c][j] = diffuse[c];
+          s.shade[kShadeSpecular + c][j] = float(m.specular[c]);
+        }
+        s.shade[kShadeN][j] = float(m.n);
+        in_range &= StreamLane(s.shade, j, f.shade_f[k]);
+        in_range &= StreamLane(s.geom, j, f.shade_geom_f[k]);
       } else {
         f.unlit_rgb8[k] = unlit8[0] | (unlit8[1] << 8) | (unlit8[2] << 16);
         f.unlit_f[k] = {{diffuse[0], diffuse[1], diffuse[2]}, 0.0f};
@@ -369,6 +375,7 @@ std::int64_t FillRecordsImpl(const RecordJob& job, FrameConstants& f, std::size_
         first_overflow = std::int64_t(i);
     }
   }
+  hwy::FlushStream();  // the streamed records visible to every thread
   return first_overflow;
 }
 
