@@ -223,10 +223,14 @@ struct AuxBuffer {
 // ascending bounds.t_min (kernels stop a packet once every lane's hit is nearer than the
 // next candidate's t_min and skip candidates whose rectangle misses the packet; equal t
 // goes to the lower scene index whatever the order), and where the pixels go.
+//
+// `cover` >= 0: the tile's only candidate, near-only, whose silhouette covers every pixel of
+// the tile (FramePlan::tile_cover): an unlit kernel fills the tile with its colour.
 struct TileJob {
   int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
   const std::uint32_t* candidates = nullptr;
   std::size_t num_candidates = 0;
+  std::int32_t cover = -1;
   PixelBuffer out;
   AuxBuffer aux;
 };

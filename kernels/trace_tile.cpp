@@ -72,6 +72,34 @@ void ClearRectImpl(const PixelBuffer& out, int x0, int x1, int y0, int y1) {
   if (stream) hwy::FlushStream();  // visible to other threads once cleared
 }
 
+// Columns [x0, x1) of rows [y0, y1) all the colour of unlit candidate `id`, alpha 1: the
+// first row pixel by pixel, the others copied from it.
+void FillUnlitRect(const FrameConstants& f, const PixelBuffer& out, int x0, int x1, int y0,
+                   int y1, std::uint32_t id) {
+  const std::size_t elem = out.type == PixelType::kU8 ? 1 : sizeof(float);
+  const std::size_t pixel_bytes = std::size_t(out.channels) * elem;
+  std::uint8_t pixel[4 * sizeof(float)];
+  if (out.type == PixelType::kU8) {
+    const std::int32_t rgb = f.unlit_rgb8[id];
+    const std::uint8_t p8[4] = {std::uint8_t(rgb), std::uint8_t(rgb >> 8),
+                                std::uint8_t(rgb >> 16), 255};
+    std::memcpy(pixel, p8, sizeof p8);
+  } else {
+    const float* rgb = f.unlit_f[id].rgb;
+    const float p32[4] = {rgb[0], rgb[1], rgb[2], 1.0f};
+    std::memcpy(pixel, p32, sizeof p32);
+  }
+  auto* base = static_cast<std::uint8_t*>(out.data);
+  const auto row = [&](int y) {
+    return base + ((y - out.y_origin) * out.row_stride + x0 * out.channels) * elem;
+  };
+  std::uint8_t* first = row(y0);
+  const std::size_t row_bytes = std::size_t(x1 - x0) * pixel_bytes;
+  for (std::size_t at = 0; at < row_bytes; at += pixel_bytes)
+    std::memcpy(first + at, pixel, pixel_bytes);
+  for (int y = y0 + 1; y < y1; ++y) std::memcpy(row(y), first, row_bytes);
+}
+
 // The scene index of each lane's winner (CandidateBounds::index), -1 where there is none.
 template <class DI, class VI = hn::Vec<DI>>
 HWY_INLINE VI SceneIndex(DI di, const CandidateBounds* bounds, VI id) {
@@ -222,6 +250,11 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
   TileCounts counts;
   if (job.num_candidates == 0 && !job.aux.id) {  // nothing can cover the tile: no ray test
     ClearRectImpl(job.out, job.x0, job.x1, job.y0, job.y1);
+    return counts;
+  }
+  if (job.cover >= 0 && !lit && !job.aux.id) {  // one candidate hits every pixel: its colour
+    FillUnlitRect(f, job.out, job.x0, job.x1, job.y0, job.y1, std::uint32_t(job.cover));
+    counts.hits = std::uint64_t(job.x1 - job.x0) * std::uint64_t(job.y1 - job.y0);
     return counts;
   }
 

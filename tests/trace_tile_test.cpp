@@ -355,6 +355,37 @@ void TestUnlitCoverageWithoutRoots() {
     }
 }
 
+// An unlit plan marks the tiles one near-only candidate covers entirely (FramePlan::
+// tile_cover), and the kernel fills them with its colour without a ray test: the same bytes
+// as the same plan without the marks, in 8-bit and float, with and without alpha, on the
+// canonical scene (many covered tiles at 8 px) and every special kind of ellipsoid.
+void TestCoveredTilesFillTheirColour() {
+  ELL_EXPECT_THIS_TARGET();
+  std::vector<Scene> scenes{test::Canonical()};
+  for (std::uint32_t seed = 1; seed <= 4; ++seed) scenes.push_back(SpecialScene(seed));
+  for (const Scene& s : scenes)
+    for (int tile : {8, 13}) {
+      PlanOptions po;
+      po.width = 256, po.height = 200, po.mode = ShadeMode::kUnlit, po.tile_size = tile;
+      const FramePlan plan = BuildFramePlan(s, po);
+      FramePlan unmarked = plan;
+      unmarked.tile_cover.clear();
+      std::size_t covered = 0;
+      for (std::size_t k = 0; k < plan.tiles.size(); ++k) covered += plan.TileCover(k) >= 0;
+      if (s.source == test::Canonical().source) EXPECT_GE(covered, 5u) << tile << " px tiles";
+      for (const PixelType type : {PixelType::kU8, PixelType::kF32})
+        for (const int channels : {3, 4}) {
+          const OutputSpec spec{po.width, po.height, channels, type};
+          Framebuffer a(spec), b(spec);
+          RenderFrame(plan, &TraceTileSimd, a.View(), nullptr);
+          RenderFrame(unmarked, &TraceTileSimd, b.View(), nullptr);
+          ASSERT_EQ(std::memcmp(a.data(), b.data(), a.bytes()), 0)
+              << s.source << ", " << tile << " px tiles, " << channels << " channels, "
+              << (type == PixelType::kU8 ? "8-bit" : "float");
+        }
+    }
+}
+
 // Issue 6: the default formula on every stiff scene (scenes/stiff) against the long-double
 // oracle: no hit flip outside the stated precision (near-tangent, near-tie or near-window,
 // tests/tolerances.h) and at most 1 LSB wherever the winner agrees.
@@ -401,6 +432,7 @@ HWY_EXPORT_AND_TEST_P(TraceTileTest, TestListsLongerThanAScanBlock);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestTiesGoToTheLowerSceneIndex);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestMissedLanesReadOnlyWinners);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestUnlitCoverageWithoutRoots);
+HWY_EXPORT_AND_TEST_P(TraceTileTest, TestCoveredTilesFillTheirColour);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestNearlyCoincidentSurfaces);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestStiffScenes);
 }  // namespace ell

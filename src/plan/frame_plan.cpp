@@ -237,6 +237,51 @@ void BinIntoTiles(FramePlan& plan) {
   plan.timings.sort_ms = Ms(clock);
 }
 
+// Margin, relative to the sum of its terms' magnitudes, by which a covering candidate's
+// discriminant polynomial must be positive at a tile's corner pixels: the kernels evaluate
+// it in float (offsets u, v with relative error 2^-24, a few rounded FMAs), an error of a
+// few 1e-7 of that sum.
+constexpr double kCoverMargin = 1e-5;
+
+// Whether candidate p's float polynomial (PixelQuadricF) is positive at every pixel of tile
+// t as the kernels evaluate it, so each is a hit. The polynomial's quadratic part is negative
+// definite (a bounded silhouette), so its smallest value over the tile's rectangle of pixel
+// centres is at one of the four corner pixels.
+bool CoversTile(const PixelQuadricF& p, const Tile& t) {
+  const double quu = p.quu, quv = p.quv, qvv = p.qvv;
+  if (!(quu < 0 && qvv < 0 && 4 * quu * qvv - quv * quv > 0)) return false;
+  for (const int x : {t.x0, t.x1 - 1})
+    for (const int y : {t.y0, t.y1 - 1}) {
+      const double u = double(x) - double(p.xe), v = double(y) - double(p.ye);
+      const double terms[6] = {p.q0, u * p.qu, v * p.qv, u * u * quu, u * v * quv, v * v * qvv};
+      double disc = 0, size = 0;
+      for (const double term : terms) disc += term, size += std::abs(term);
+      if (!(disc > kCoverMargin * size)) return false;
+    }
+  return true;
+}
+
+// FramePlan::tile_cover: tiles with one candidate that is near-only (every lane it covers
+// hits at its near root), whose rectangle holds the tile and whose silhouette covers it.
+// PERF: BM_Frame/avx3/canonical-unlit/16384
+void MarkCoveredTiles(FramePlan& plan) {
+  const FrameConstants& f = plan.frame;
+  plan.tile_cover.resize(plan.tiles.size());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, plan.tiles.size()), [&](const auto& r) {
+    for (std::size_t k = r.begin(); k != r.end(); ++k) {
+      plan.tile_cover[k] = -1;
+      if (plan.NumCandidates(k) != 1) continue;
+      const std::uint32_t id = plan.Candidates(k)[0];
+      const Tile& t = plan.tiles[k];
+      const CandidateBounds& b = f.bounds[id];
+      const PixelQuadricF& p = f.pixel_quadric_f[id];
+      if (p.near_only != 0.0f && b.x0 <= t.x0 && t.x1 <= b.x1 && b.y0 <= t.y0 &&
+          t.y1 <= b.y1 && CoversTile(p, t))
+        plan.tile_cover[k] = std::int32_t(id);
+    }
+  });
+}
+
 // Depths along the unit look direction, from the eye, of an axis-aligned ellipsoid's nearest
 // and farthest points (support function: sqrt(sum (look_k a_k)^2) either side of the centre).
 struct DepthRange {
@@ -358,7 +403,10 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
     f.first_float_overflow = first_overflow.load();
   plan.timings.constants_ms = Ms(t_constants);
 
-  if (options.cull) BinIntoTiles(plan);
+  if (options.cull) {
+    BinIntoTiles(plan);
+    if (f.mode == ShadeMode::kUnlit) MarkCoveredTiles(plan);
+  }
   return plan;
 }
 

@@ -66,12 +66,19 @@ struct FramePlan {
   };
   BigVector<Range> tile_range;
   BigVector<std::uint32_t> candidates;
+  // Unlit culled plans: per tile, the plan's number of its only candidate when that one is
+  // near-only and its float discriminant polynomial is positive at every pixel of the tile
+  // (TileJob::cover), else -1. Empty for other plans.
+  BigVector<std::int32_t> tile_cover;
 
   std::size_t NumCandidates(std::size_t tile) const {
     return tile_range[tile].end - tile_range[tile].begin;
   }
   const std::uint32_t* Candidates(std::size_t tile) const {
     return candidates.data() + tile_range[tile].begin;
+  }
+  std::int32_t TileCover(std::size_t tile) const {
+    return tile_cover.empty() ? -1 : tile_cover[tile];
   }
   // Ray-ellipsoid tests of brute force: every pixel against every ellipsoid.
   double BruteForceTests() const {

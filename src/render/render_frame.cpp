@@ -20,6 +20,7 @@ TileJob MakeTileJob(const FramePlan& plan, std::size_t k, const PixelBuffer& out
   job.y0 = std::max(t.y0, y_begin), job.y1 = std::min(t.y1, y_end);
   job.candidates = plan.Candidates(k);
   job.num_candidates = plan.NumCandidates(k);
+  job.cover = plan.TileCover(k);
   job.out = out;
   return job;
 }
