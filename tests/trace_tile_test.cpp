@@ -372,7 +372,9 @@ void TestCoveredTilesFillTheirColour() {
       unmarked.tile_cover.clear();
       std::size_t covered = 0;
       for (std::size_t k = 0; k < plan.tiles.size(); ++k) covered += plan.TileCover(k) >= 0;
-      if (s.source == test::Canonical().source) EXPECT_GE(covered, 5u) << tile << " px tiles";
+      if (s.source == test::Canonical().source) {
+        EXPECT_GE(covered, 5u) << tile << " px tiles";
+      }
       for (const PixelType type : {PixelType::kU8, PixelType::kF32})
         for (const int channels : {3, 4}) {
           const OutputSpec spec{po.width, po.height, channels, type};

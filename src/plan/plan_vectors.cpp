@@ -140,7 +140,8 @@ void FillBoundsImpl(const Ellipsoids& e, const glm::dvec3& eye_pos, const ViewBa
   const V3 eye = Splat(eye_pos), look = Splat(view.look);
   for (std::size_t i0 = begin; i0 < end; i0 += lanes) {
     const std::size_t count = std::min(lanes, end - i0);
-    for (std::size_t j = 0; j < lanes; ++j) index[j] = std::int32_t(i0 + std::min(j, count - 1));
+    for (std::size_t j = 0; j < lanes; ++j)  // a short batch repeats its last ellipsoid
+      index[j] = std::int32_t(i0 + std::min(j, count - 1));
     const Gathered g = Gather(e, index);
     const V3 delta = g.centre - eye;
     const VD q = Dot(look, delta);
@@ -158,23 +159,25 @@ void FillBoundsImpl(const Ellipsoids& e, const glm::dvec3& eye_pos, const ViewBa
     // Contains the eye or crosses the eye plane: the whole frame.
     const auto full = hn::Or(hn::Le(near_depth, zero), hn::Not(hn::And(xs.ok, ys.ok)));
     VD x0, x1, y0, y1;
-    PixelRange(hn::Mul(wd, xs.lo), hn::Mul(wd, xs.hi), view.window_width, width, kMargin, x0, x1);
-    PixelRange(hn::Mul(wd, ys.lo), hn::Mul(wd, ys.hi), view.window_height, height, kMargin, y0, y1);
+    PixelRange(hn::Mul(wd, xs.lo), hn::Mul(wd, xs.hi), view.window_width, width, kMargin, x0,
+               x1);
+    PixelRange(hn::Mul(wd, ys.lo), hn::Mul(wd, ys.hi), view.window_height, height, kMargin, y0,
+               y1);
     const VD w = hn::Set(d, double(width)), h = hn::Set(d, double(height));
     x0 = hn::IfThenZeroElse(hidden, hn::IfThenElse(full, zero, x0));
     y0 = hn::IfThenZeroElse(hidden, hn::IfThenElse(full, zero, y0));
     x1 = hn::IfThenZeroElse(hidden, hn::IfThenElse(full, w, x1));
     y1 = hn::IfThenZeroElse(hidden, hn::IfThenElse(full, h, y1));
-    hn::Store(hn::DemoteTo(d32, x0), d32, rect[0]), hn::Store(hn::DemoteTo(d32, y0), d32, rect[1]);
-    hn::Store(hn::DemoteTo(d32, x1), d32, rect[2]), hn::Store(hn::DemoteTo(d32, y1), d32, rect[3]);
+    const VD sides[4] = {x0, y0, x1, y1};
+    for (int r = 0; r < 4; ++r) hn::Store(hn::DemoteTo(d32, sides[r]), d32, rect[r]);
     for (std::size_t j = 0; j < count; ++j)
       bounds[i0 + j] = {rect[0][j], rect[1][j], rect[2][j], rect[3][j], LowerBoundF(t_min[j]),
                         std::uint32_t(i0 + j)};
   }
 }
 
-// A batch's float fields, field-major (field k of lane j at [k][j]), for the per-lane copy
-// into the 64-byte records.
+// A batch's float fields, field-major (field k of lane j at [k][j]), streamed lane by lane
+// into the 64-byte records (StreamLane).
 struct alignas(64) Staged {
   float pixel[16][kMaxLanes];
   float geom[16][kMaxLanes];
@@ -227,7 +230,8 @@ HWY_INLINE void FormBatch(const RecordJob& job, const FrameConstants& f,
   const VD ey = hn::IfThenElse(use, Clamp(y, zero, hn::Set(d, double(f.height - 1))),
                                hn::Set(d, 0.5 * (f.height - 1)));
   const hn::Rebind<float, D> df;
-  const VD xe = hn::PromoteTo(d, hn::DemoteTo(df, ex)), ye = hn::PromoteTo(d, hn::DemoteTo(df, ey));
+  const VD xe = hn::PromoteTo(d, hn::DemoteTo(df, ex));
+  const VD ye = hn::PromoteTo(d, hn::DemoteTo(df, ey));
 
   // [doc:pixel-polynomial]
   const V3 dx = Splat(f.dir_dx), dy = Splat(f.dir_dy);
@@ -244,7 +248,8 @@ HWY_INLINE void FormBatch(const RecordJob& job, const FrameConstants& f,
   Put(s.pixel, kQvv, hn::Sub(Dot(k, k), Dot(l2, l2)));
   // [/doc:pixel-polynomial]
   const V3 inv2 = inv * inv;
-  Put(s.pixel, kInv2, inv2.x), Put(s.pixel, kInv2 + 1, inv2.y), Put(s.pixel, kInv2 + 2, inv2.z);
+  Put(s.pixel, kInv2, inv2.x), Put(s.pixel, kInv2 + 1, inv2.y);
+  Put(s.pixel, kInv2 + 2, inv2.z);
   Put(s.pixel, kNb0, hn::Neg(Dot(de, o)));
   Put(s.pixel, kNbu, hn::Neg(Dot(h, o)));
   Put(s.pixel, kNbv, hn::Neg(Dot(k, o)));
@@ -259,10 +264,12 @@ HWY_INLINE void FormBatch(const RecordJob& job, const FrameConstants& f,
   Put(s.pixel, kNearOnly, hn::IfThenElseZero(hn::Gt(nearest, near_only_depth), one));
 
   if (f.mode == ShadeMode::kLit) {
-    Put(s.shade, kShadeOx, o.x), Put(s.shade, kShadeOx + 1, o.y), Put(s.shade, kShadeOx + 2, o.z);
+    Put(s.shade, kShadeOx, o.x), Put(s.shade, kShadeOx + 1, o.y);
+    Put(s.shade, kShadeOx + 2, o.z);
     Put(s.shade, kShadeIx, inv.x), Put(s.shade, kShadeIx + 1, inv.y);
     Put(s.shade, kShadeIx + 2, inv.z);
-    Put(s.geom, kGeomIx, inv.x), Put(s.geom, kGeomIx + 1, inv.y), Put(s.geom, kGeomIx + 2, inv.z);
+    Put(s.geom, kGeomIx, inv.x), Put(s.geom, kGeomIx + 1, inv.y);
+    Put(s.geom, kGeomIx + 2, inv.z);
     Put(s.geom, kGeomXe, xe), Put(s.geom, kGeomYe, ye);
     for (int a = 0; a < 3; ++a) {
       const auto at = [a](const V3& v) { return a == 0 ? v.x : a == 1 ? v.y : v.z; };
@@ -283,9 +290,10 @@ HWY_INLINE void FormBatch(const RecordJob& job, const FrameConstants& f,
     Put(s.direction, 12, c);
     for (int p = 13; p < 16; ++p) Put(s.direction, p, zero);
   }
-  // ShadeF's geometry, and the scalar paths' doubles.
-  const VD doubles[7] = {o.x, o.y, o.z, inv.x, inv.y, inv.z, c};
-  for (int q = 0; q < 7; ++q) hn::Store(doubles[q], d, s.doubles[q]);
+  if (job.double_records) {  // the scalar paths' doubles
+    const VD doubles[7] = {o.x, o.y, o.z, inv.x, inv.y, inv.z, c};
+    for (int q = 0; q < 7; ++q) hn::Store(doubles[q], d, s.doubles[q]);
+  }
 }
 
 // Lane j's field-major floats as its 16-float record, streamed: a whole cache line written
@@ -325,7 +333,8 @@ std::int64_t FillRecordsImpl(const RecordJob& job, FrameConstants& f, std::size_
   for (std::size_t k0 = begin; k0 < end; k0 += lanes) {
     const std::size_t count = std::min(lanes, end - k0);
     // In tile order the scene's arrays are read at random, and the gathers of one batch
-    // wait on memory: fetch the values kPrefetchAhead ellipsoids on. PERF: BM_Plan/random1000000
+    // wait on memory: fetch the values kPrefetchAhead ellipsoids on.
+    // PERF: BM_Plan/random1000000
     constexpr std::size_t kPrefetchAhead = 16;
     const std::size_t ahead_end = std::min(end, k0 + kPrefetchAhead + lanes);
     if (job.order)
