@@ -1,7 +1,6 @@
 #include "src/plan/frame_plan.h"
 
 #include <algorithm>
-#include <array>
 #include <atomic>
 #include <bit>
 #include <chrono>

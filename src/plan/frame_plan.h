@@ -5,8 +5,6 @@
 #include <cstdint>
 #include <vector>
 
-#include <glm/vec2.hpp>
-
 #include "kernels/frame_constants.h"
 #include "src/plan/screen_bounds.h"
 #include "src/scene/scene.h"
