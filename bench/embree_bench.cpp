@@ -108,7 +108,7 @@ void RenderEmbree(const FramePlan& plan, RTCScene scene, const PixelBuffer& out)
     alignas(64) RTCRayHit16 rh;
     alignas(64) int valid[16];
     for (std::size_t k = r.begin(); k != r.end(); ++k) {
-      const Tile& tile = plan.tiles[k];
+      const Tile tile = plan.tiles[k];
       for (int y = tile.y0; y < tile.y1; ++y)
         for (int x = tile.x0; x < tile.x1; x += 16) {
           for (int i = 0; i < 16; ++i) {

@@ -64,7 +64,23 @@ void BM_Formula(benchmark::State& state, Formula formula, bool refine, const Fra
 // The memory-write floor: the same bytes into the same already-touched buffer, in row bands
 // over the same threads (DESIGN.md "Performance model"). `value` 0 is the background's
 // bytes, most of a sparse frame; this VM writes zero bytes faster than others, so
-// BM_WriteFloorPattern writes 0x5A for comparison.
+// BM_WriteFloorPattern writes 0x5A for comparison; BM_WriteFloorStream writes the zero
+// bytes as the renderer writes a run of empty tiles (ClearRect: non-temporal vector stores).
+void BM_WriteFloorStream(benchmark::State& state, int size, int threads) {
+  Framebuffer& frame = TouchedFrame(size, size);
+  tbb::task_arena arena(threads);
+  for (auto _ : state) {
+    arena.execute([&] {
+      tbb::parallel_for(tbb::blocked_range<int>(0, size, 32), [&](const auto& r) {
+        ClearRect(frame.View(), 0, size, r.begin(), r.end());
+      });
+    });
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(state.iterations() * std::int64_t(size) * size);
+  state.SetBytesProcessed(state.iterations() * std::int64_t(frame.bytes()));
+}
+
 void BM_WriteFloor(benchmark::State& state, int size, int threads, std::uint8_t value) {
   Framebuffer& frame = TouchedFrame(size, size);
   auto* bytes = static_cast<std::uint8_t*>(frame.View().data);
@@ -167,6 +183,11 @@ int main(int argc, char** argv) {
           ->UseRealTime()
           ->Unit(benchmark::kMillisecond);
     }
+    benchmark::RegisterBenchmark(
+        ("BM_WriteFloorStream/16384/threads:" + std::to_string(threads)).c_str(),
+        BM_WriteFloorStream, 16384, threads)
+        ->UseRealTime()
+        ->Unit(benchmark::kMillisecond);
   }
   for (std::size_t count : {100000, 1000000})
     for (ell::ShadeMode mode : {ell::ShadeMode::kLit, ell::ShadeMode::kUnlit})

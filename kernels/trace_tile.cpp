@@ -24,60 +24,107 @@ namespace hn = hwy::HWY_NAMESPACE;
 const char* TargetNameImpl() { return hwy::TargetName(HWY_TARGET); }
 
 // Background (zero bytes, in 8-bit and float alike) for `count` pixels from element
-// `offset` of the frame, with ordinary stores (see StorePixels).
-inline void ClearPixels(const PixelBuffer& out, std::ptrdiff_t offset, std::size_t count) {
+// `offset` of the frame, with ordinary stores (see StorePixels): vector stores in line, no
+// call (a memset call spills the packet's vectors around it). PERF: BM_Frame/*/canonical*/16384
+HWY_INLINE void ClearPixels(const PixelBuffer& out, std::ptrdiff_t offset, std::size_t count) {
   const std::size_t elem = out.type == PixelType::kU8 ? 1 : sizeof(float);
-  std::memset(static_cast<std::uint8_t*>(out.data) + offset * elem, 0,
-              count * out.channels * elem);
+  const std::size_t bytes = count * out.channels * elem;
+  std::uint8_t* HWY_RESTRICT dst = static_cast<std::uint8_t*>(out.data) + offset * elem;
+  const hn::ScalableTag<std::uint8_t> d;
+  const hn::CappedTag<std::uint8_t, 16> d16;
+  std::size_t i = 0;
+  for (; i + hn::Lanes(d) <= bytes; i += hn::Lanes(d)) hn::StoreU(hn::Zero(d), d, dst + i);
+  for (; i + hn::Lanes(d16) <= bytes; i += hn::Lanes(d16)) hn::StoreU(hn::Zero(d16), d16, dst + i);
+  if (i < bytes) std::memset(dst + i, 0, bytes - i);  // a packet cut by the tile's edge
 }
 
-// Zero bytes [dst, dst + bytes) with non-temporal stores wherever dst is 16-byte aligned,
-// whole vectors where it is aligned to them (a 64-byte stream writes a cache line at once:
-// on long runs twice as fast as four 16-byte ones), ordinary stores for the unaligned ends.
-// The lines are never read from memory first. The caller ends with hwy::FlushStream().
-HWY_INLINE void StreamZeros(std::uint8_t* HWY_RESTRICT dst, std::size_t bytes) {
+// A pixel's bytes repeated: byte j is pixel[j % pixel bytes]. kPatternPeriod is a whole
+// number of pixels (3, 4, 12 or 16 bytes) and of vectors (16, 32 or 64 bytes), so a row
+// that begins on a pixel has byte i equal to pattern[i % kPatternPeriod], and a vector of
+// the row read from there (the array holds one more vector) is whole.
+constexpr std::size_t kPatternPeriod = 192;
+struct PixelPattern {
+  HWY_ALIGN std::uint8_t bytes[kPatternPeriod + 64];
+  bool zero = true;
+  PixelPattern(const std::uint8_t* pixel, std::size_t pixel_bytes) {
+    for (std::size_t j = 0; j < pixel_bytes; ++j) zero = zero && pixel[j] == 0;
+    std::memcpy(bytes, pixel, pixel_bytes);
+    for (std::size_t have = pixel_bytes; have < sizeof bytes; have *= 2)  // whole pixels
+      std::memcpy(bytes + have, bytes, std::min(have, sizeof bytes - have));
+  }
+};
+
+// Writes [dst, dst + bytes) of a row that begins on a pixel with the pattern. kStream: non-
+// temporal stores wherever dst is 16-byte aligned, whole vectors where it is aligned to them
+// (a 64-byte stream writes a cache line at once: on long runs twice as fast as four 16-byte
+// ones), ordinary stores for the unaligned ends; the lines are never read from memory first,
+// and the caller ends with hwy::FlushStream(). Else ordinary unaligned vector stores.
+template <bool kStream>
+HWY_INLINE void WritePattern(std::uint8_t* HWY_RESTRICT dst, std::size_t bytes,
+                             const PixelPattern& pattern) {
   const hn::CappedTag<std::uint8_t, 16> d16;
   const hn::ScalableTag<std::uint8_t> d;
   const std::size_t n16 = hn::Lanes(d16), n = hn::Lanes(d);
-  const auto misalignment = [dst](std::size_t i, std::size_t to) {
-    return (to - (reinterpret_cast<std::uintptr_t>(dst) + i) % to) % to;
+  static_assert(kPatternPeriod % 16 == 0 && HWY_MAX_BYTES <= 64);
+  const std::uint8_t* p = pattern.bytes;
+  std::size_t i = 0, phase = 0;  // phase = i % kPatternPeriod
+  const auto advance = [&](std::size_t by) {
+    i += by, phase += by;
+    if (phase >= kPatternPeriod) phase -= kPatternPeriod;
   };
-  std::size_t i = std::min(bytes, misalignment(0, n16));
-  std::memset(dst, 0, i);
-  for (const std::size_t wide = std::min(bytes, i + misalignment(i, n)); i + n16 <= wide; i += n16)
-    hn::Stream(hn::Zero(d16), d16, dst + i);
-  for (; i + n <= bytes; i += n) hn::Stream(hn::Zero(d), d, dst + i);
-  for (; i + n16 <= bytes; i += n16) hn::Stream(hn::Zero(d16), d16, dst + i);
-  std::memset(dst + i, 0, bytes - i);
+  if constexpr (kStream) {
+    const auto misalignment = [dst](std::size_t at, std::size_t to) {
+      return (to - (reinterpret_cast<std::uintptr_t>(dst) + at) % to) % to;
+    };
+    const std::size_t head = std::min(bytes, misalignment(0, n16));
+    std::memcpy(dst, p, head);
+    advance(head);
+    for (const std::size_t wide = std::min(bytes, i + misalignment(i, n)); i + n16 <= wide;)
+      hn::Stream(hn::LoadU(d16, p + phase), d16, dst + i), advance(n16);
+    for (; i + n <= bytes;) hn::Stream(hn::LoadU(d, p + phase), d, dst + i), advance(n);
+    for (; i + n16 <= bytes;) hn::Stream(hn::LoadU(d16, p + phase), d16, dst + i), advance(n16);
+  } else {
+    for (; i + n <= bytes;) hn::StoreU(hn::LoadU(d, p + phase), d, dst + i), advance(n);
+  }
+  std::memcpy(dst + i, p + phase, bytes - i);
 }
 
-// Background for columns [x0, x1) of rows [y0, y1). In a non-temporal frame a row run of
-// at least kStreamRunBytes is streamed (StreamZeros); shorter ones share cache lines with
-// the tiles beside them, and streaming part of a line costs more than reading it.
+// Columns [x0, x1) of rows [y0, y1) all one pixel (out.channels elements of out.type). In a
+// non-temporal frame a row run of at least kStreamRunBytes is streamed (WritePattern);
+// shorter ones share cache lines with the tiles beside them, and streaming part of a line
+// costs more than reading it. Zero bytes go through memset where they are not streamed.
 // PERF: BM_Formula/*/canonical*/16384, where 90% of the frame is the background of tiles
 // without candidates (11 ms with memset, 6 ms streamed), and BM_Ours/random1000 at 4096^2,
 // whose empty tiles are single ones between candidate tiles.
 constexpr std::size_t kStreamRunBytes = 1024;
-void ClearRectImpl(const PixelBuffer& out, int x0, int x1, int y0, int y1) {
+void FillRectImpl(const PixelBuffer& out, int x0, int x1, int y0, int y1,
+                  const std::uint8_t* pixel) {
   const std::size_t elem = out.type == PixelType::kU8 ? 1 : sizeof(float);
   const std::size_t bytes = std::size_t(x1 - x0) * out.channels * elem;
+  const PixelPattern pattern(pixel, out.channels * elem);
   const bool stream = out.non_temporal && bytes >= kStreamRunBytes;
   for (int y = y0; y < y1; ++y) {
-    const std::ptrdiff_t offset = (y - out.y_origin) * out.row_stride + x0 * out.channels;
+    std::uint8_t* row = static_cast<std::uint8_t*>(out.data) +
+                        ((y - out.y_origin) * out.row_stride + x0 * out.channels) * elem;
     if (stream)
-      StreamZeros(static_cast<std::uint8_t*>(out.data) + offset * elem, bytes);
+      WritePattern<true>(row, bytes, pattern);
+    else if (pattern.zero)
+      std::memset(row, 0, bytes);
     else
-      ClearPixels(out, offset, std::size_t(x1 - x0));
+      WritePattern<false>(row, bytes, pattern);
   }
-  if (stream) hwy::FlushStream();  // visible to other threads once cleared
+  if (stream) hwy::FlushStream();  // visible to other threads once written
 }
 
-// Columns [x0, x1) of rows [y0, y1) all the colour of unlit candidate `id`, alpha 1: the
-// first row pixel by pixel, the others copied from it.
-void FillUnlitRect(const FrameConstants& f, const PixelBuffer& out, int x0, int x1, int y0,
-                   int y1, std::uint32_t id) {
-  const std::size_t elem = out.type == PixelType::kU8 ? 1 : sizeof(float);
-  const std::size_t pixel_bytes = std::size_t(out.channels) * elem;
+// The background: zero bytes, in 8-bit and float alike.
+void ClearRectImpl(const PixelBuffer& out, int x0, int x1, int y0, int y1) {
+  const std::uint8_t zero[4 * sizeof(float)] = {};
+  FillRectImpl(out, x0, x1, y0, y1, zero);
+}
+
+// Columns [x0, x1) of rows [y0, y1) all the colour of unlit candidate `id`, alpha 1.
+void FillUnlitRectImpl(const FrameConstants& f, const PixelBuffer& out, int x0, int x1, int y0,
+                       int y1, std::uint32_t id) {
   std::uint8_t pixel[4 * sizeof(float)];
   if (out.type == PixelType::kU8) {
     const std::int32_t rgb = f.unlit_rgb8[id];
@@ -89,15 +136,7 @@ void FillUnlitRect(const FrameConstants& f, const PixelBuffer& out, int x0, int 
     const float p32[4] = {rgb[0], rgb[1], rgb[2], 1.0f};
     std::memcpy(pixel, p32, sizeof p32);
   }
-  auto* base = static_cast<std::uint8_t*>(out.data);
-  const auto row = [&](int y) {
-    return base + ((y - out.y_origin) * out.row_stride + x0 * out.channels) * elem;
-  };
-  std::uint8_t* first = row(y0);
-  const std::size_t row_bytes = std::size_t(x1 - x0) * pixel_bytes;
-  for (std::size_t at = 0; at < row_bytes; at += pixel_bytes)
-    std::memcpy(first + at, pixel, pixel_bytes);
-  for (int y = y0 + 1; y < y1; ++y) std::memcpy(row(y), first, row_bytes);
+  FillRectImpl(out, x0, x1, y0, y1, pixel);
 }
 
 // The scene index of each lane's winner (CandidateBounds::index), -1 where there is none.
@@ -253,7 +292,7 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
     return counts;
   }
   if (job.cover >= 0 && !lit && !job.aux.id) {  // one candidate hits every pixel: its colour
-    FillUnlitRect(f, job.out, job.x0, job.x1, job.y0, job.y1, std::uint32_t(job.cover));
+    FillUnlitRectImpl(f, job.out, job.x0, job.x1, job.y0, job.y1, std::uint32_t(job.cover));
     counts.hits = std::uint64_t(job.x1 - job.x0) * std::uint64_t(job.y1 - job.y0);
     return counts;
   }
@@ -329,7 +368,9 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
       std::uint64_t words[kScanWords];
       const bool any = scan(0, x, x_end, y, y_last + 1, words);
       if (!any && job.num_candidates <= kScanBlock && !job.aux.id) {
-        ClearRectImpl(job.out, x, x_end, y, y_last + 1);
+        for (int row = y; row <= y_last; ++row)
+          ClearPixels(job.out, (row - job.out.y_origin) * job.out.row_stride + x * job.out.channels,
+                      count);
         continue;
       }
       // D = dir00 + x dx + y dy: the packet's first direction in double, then one FMA a lane.
@@ -512,6 +553,7 @@ namespace ell {
 HWY_EXPORT(TraceTileImpl);
 HWY_EXPORT(TargetNameImpl);
 HWY_EXPORT(ClearRectImpl);
+HWY_EXPORT(FillUnlitRectImpl);
 
 // Dispatch once per tile, never per ray or packet.
 TileCounts TraceTileSimd(const FrameConstants& f, const TileJob& job) {
@@ -520,6 +562,11 @@ TileCounts TraceTileSimd(const FrameConstants& f, const TileJob& job) {
 
 void ClearRect(const PixelBuffer& out, int x0, int x1, int y0, int y1) {
   HWY_DYNAMIC_DISPATCH(ClearRectImpl)(out, x0, x1, y0, y1);
+}
+
+void FillUnlitRect(const FrameConstants& f, const PixelBuffer& out, int x0, int x1, int y0,
+                   int y1, std::uint32_t id) {
+  HWY_DYNAMIC_DISPATCH(FillUnlitRectImpl)(f, out, x0, x1, y0, y1, id);
 }
 
 const char* ActiveTargetName() { return HWY_DYNAMIC_DISPATCH(TargetNameImpl)(); }

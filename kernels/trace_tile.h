@@ -33,6 +33,11 @@ TileCounts TraceTileSimd(const FrameConstants& f, const TileJob& job);
 // hit, for the renderer's tiles that have no candidates.
 void ClearRect(const PixelBuffer& out, int x0, int x1, int y0, int y1);
 
+// Columns [x0, x1) of rows [y0, y1) of `out` all the unlit colour of the plan's ellipsoid
+// `id` (alpha 1), the same way: the renderer's covered tiles (TileJob::cover).
+void FillUnlitRect(const FrameConstants& f, const PixelBuffer& out, int x0, int x1, int y0,
+                   int y1, std::uint32_t id);
+
 // Name of the Highway target TraceTileSimd runs now ("AVX3", "AVX2", ...).
 const char* ActiveTargetName();
 

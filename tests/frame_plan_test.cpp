@@ -104,9 +104,16 @@ TEST(FramePlan, EyeSpaceConstants) {
 TEST(FramePlan, TilesCoverTheFrameOnce) {
   for (auto [w, h, t] : {std::tuple{64, 64, 32}, {100, 37, 7}, {1, 1, 32}, {33, 65, 1}}) {
     std::vector<int> covered(std::size_t(w) * h, 0);
-    for (const Tile& tile : MakeTiles(w, h, t))
+    const TileGrid grid(w, h, t);
+    std::size_t k = 0;
+    for (const Tile tile : grid) {
+      ASSERT_EQ(tile.x0, int(k % grid.tiles_x()) * t) << "row-major";
+      ASSERT_EQ(tile.y0, int(k / grid.tiles_x()) * t) << "row-major";
+      ++k;
       for (int y = tile.y0; y < tile.y1; ++y)
         for (int x = tile.x0; x < tile.x1; ++x) ++covered[std::size_t(y) * w + x];
+    }
+    EXPECT_EQ(k, grid.size());
     for (int c : covered) ASSERT_EQ(c, 1) << w << "x" << h << " tile " << t;
   }
 }

@@ -122,7 +122,7 @@ TEST(TileBinning, ListsAreSortedAndHoldExactlyTheOverlappingEllipsoids) {
                                            s.ellipsoids.Axes(i)));
     std::size_t entries = 0;
     for (std::size_t k = 0; k < plan.tiles.size(); ++k) {
-      const Tile& t = plan.tiles[k];
+      const Tile t = plan.tiles[k];
       std::vector<std::uint32_t> want;
       for (std::uint32_t i = 0; i < s.ellipsoids.size(); ++i) {
         const PixelRect& r = bounds[i].rect;

@@ -356,7 +356,7 @@ void TestUnlitCoverageWithoutRoots() {
 }
 
 // An unlit plan marks the tiles one near-only candidate covers entirely (FramePlan::
-// tile_cover), and the kernel fills them with its colour without a ray test: the same bytes
+// tile_cover), and the renderer fills them with its colour without a ray test: the same bytes
 // as the same plan without the marks, in 8-bit and float, with and without alpha, on the
 // canonical scene (many covered tiles at 8 px) and every special kind of ellipsoid.
 void TestCoveredTilesFillTheirColour() {
@@ -367,7 +367,11 @@ void TestCoveredTilesFillTheirColour() {
     for (int tile : {8, 13}) {
       PlanOptions po;
       po.width = 256, po.height = 200, po.mode = ShadeMode::kUnlit, po.tile_size = tile;
+      po.double_records = false;  // a plan for the SIMD kernels: the scalar paths' marks none
       const FramePlan plan = BuildFramePlan(s, po);
+      PlanOptions scalar_po = po;
+      scalar_po.double_records = true;
+      EXPECT_TRUE(BuildFramePlan(s, scalar_po).tile_cover.empty()) << "the scalar paths trace";
       FramePlan unmarked = plan;
       unmarked.tile_cover.clear();
       std::size_t covered = 0;
@@ -386,6 +390,65 @@ void TestCoveredTilesFillTheirColour() {
               << (type == PixelType::kU8 ? "8-bit" : "float");
         }
     }
+}
+
+// The renderer's fills of tiles without ray tests (kernels/trace_tile.h): ClearRect and
+// FillUnlitRect write exactly their rectangle, every pixel the background or the colour,
+// with ordinary stores and with non-temporal ones (runs long enough to stream, starting at
+// every alignment to 64 bytes), in 8-bit and float, 3 and 4 channels.
+void TestFillsWriteExactlyTheirRectangle() {
+  ELL_EXPECT_THIS_TARGET();
+  PlanOptions po;
+  po.width = 64, po.height = 64, po.mode = ShadeMode::kUnlit;
+  const FramePlan plan = BuildFramePlan(test::Canonical(), po);
+  const FrameConstants& f = plan.frame;
+  constexpr int kWidth = 700, kHeight = 5;
+  for (const PixelType type : {PixelType::kU8, PixelType::kF32})
+    for (const int channels : {3, 4})
+      for (const bool non_temporal : {false, true}) {
+        const std::size_t elem = type == PixelType::kU8 ? 1 : sizeof(float);
+        const std::size_t pixel_bytes = channels * elem, row_bytes = kWidth * pixel_bytes;
+        std::vector<std::uint8_t> storage(kHeight * row_bytes + 64);
+        // Rows start at every alignment as x0 moves; the buffer at a 64-byte boundary + 1.
+        auto* base = reinterpret_cast<std::uint8_t*>(
+            (reinterpret_cast<std::uintptr_t>(storage.data()) + 63) / 64 * 64 + 1);
+        PixelBuffer out;
+        out.data = base, out.type = type, out.channels = channels;
+        out.row_stride = std::ptrdiff_t(kWidth) * channels, out.non_temporal = non_temporal;
+        for (int x0 = 0; x0 < 70; x0 += 3)
+          for (const int width : {1, 5, 21, 400, 650 - x0}) {
+            const int x1 = x0 + width, y0 = 1, y1 = 4;
+            const std::uint32_t id = std::uint32_t(x0 % 3);
+            for (const bool clear : {false, true}) {
+              std::fill(storage.begin(), storage.end(), std::uint8_t(0xCD));
+              if (clear)
+                ClearRect(out, x0, x1, y0, y1);
+              else
+                FillUnlitRect(f, out, x0, x1, y0, y1, id);
+              std::uint8_t pixel[16] = {};
+              if (!clear && type == PixelType::kU8) {
+                const std::int32_t rgb = f.unlit_rgb8[id];
+                const std::uint8_t p[4] = {std::uint8_t(rgb), std::uint8_t(rgb >> 8),
+                                           std::uint8_t(rgb >> 16), 255};
+                std::memcpy(pixel, p, 4);
+              } else if (!clear) {
+                const float p[4] = {f.unlit_f[id].rgb[0], f.unlit_f[id].rgb[1],
+                                    f.unlit_f[id].rgb[2], 1.0f};
+                std::memcpy(pixel, p, 16);
+              }
+              std::vector<std::uint8_t> want(kHeight * row_bytes, 0xCD);
+              for (int y = y0; y < y1; ++y)
+                for (std::size_t b = x0 * pixel_bytes; b < x1 * pixel_bytes; ++b)
+                  want[y * row_bytes + b] = pixel[b % pixel_bytes];
+              const auto bad = std::mismatch(want.begin(), want.end(), base).first;
+              ASSERT_TRUE(bad == want.end())
+                  << (clear ? "clear" : "fill") << " x " << x0 << ".." << x1 << ": byte "
+                  << (bad - want.begin()) << ", " << channels << " channels, "
+                  << (type == PixelType::kU8 ? "8-bit" : "float")
+                  << (non_temporal ? ", non-temporal" : "");
+            }
+          }
+      }
 }
 
 // Issue 6: the default formula on every stiff scene (scenes/stiff) against the long-double
@@ -435,6 +498,7 @@ HWY_EXPORT_AND_TEST_P(TraceTileTest, TestTiesGoToTheLowerSceneIndex);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestMissedLanesReadOnlyWinners);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestUnlitCoverageWithoutRoots);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestCoveredTilesFillTheirColour);
+HWY_EXPORT_AND_TEST_P(TraceTileTest, TestFillsWriteExactlyTheirRectangle);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestNearlyCoincidentSurfaces);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestStiffScenes);
 }  // namespace ell

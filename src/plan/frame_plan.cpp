@@ -65,14 +65,6 @@ int ChooseTileSize(int width, int height, int threads) {
   return std::clamp(edge, 8, 32);
 }
 
-std::vector<Tile> MakeTiles(int width, int height, int tile_size) {
-  std::vector<Tile> tiles;
-  for (int y = 0; y < height; y += tile_size)
-    for (int x = 0; x < width; x += tile_size)
-      tiles.push_back({x, y, std::min(x + tile_size, width), std::min(y + tile_size, height)});
-  return tiles;
-}
-
 namespace {
 
 double Ms(std::chrono::steady_clock::time_point since) {
@@ -271,7 +263,7 @@ void MarkCoveredTiles(FramePlan& plan) {
       plan.tile_cover[k] = -1;
       if (plan.NumCandidates(k) != 1) continue;
       const std::uint32_t id = plan.Candidates(k)[0];
-      const Tile& t = plan.tiles[k];
+      const Tile t = plan.tiles[k];
       const CandidateBounds& b = f.bounds[id];
       const PixelQuadricF& p = f.pixel_quadric_f[id];
       if (p.near_only != 0.0f && b.x0 <= t.x0 && t.x1 <= b.x1 && b.y0 <= t.y0 &&
@@ -345,7 +337,7 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
     if (options.tile_size == 0 && plan.tile_size > 16 &&
         entries > kCrowdedTileList * std::uint64_t(tiles_at_size))
       plan.tile_size = 16;
-    plan.tiles = MakeTiles(f.width, f.height, plan.tile_size);
+    plan.tiles = TileGrid(f.width, f.height, plan.tile_size);
     order = TileOrder(plan, f.bounds);
     BigVector<CandidateBounds> ordered(n);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& range) {
@@ -354,7 +346,7 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
     f.bounds.swap(ordered);
     plan.timings.bounds_ms = Ms(clock);
   } else {
-    plan.tiles = MakeTiles(f.width, f.height, plan.tile_size);
+    plan.tiles = TileGrid(f.width, f.height, plan.tile_size);
     // Brute force: every ellipsoid everywhere, nothing skipped, no early exit.
     f.bounds.resize(n);
     for (std::size_t i = 0; i < n; ++i)
@@ -404,7 +396,9 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
 
   if (options.cull) {
     BinIntoTiles(plan);
-    if (f.mode == ShadeMode::kUnlit) MarkCoveredTiles(plan);
+    // Only the SIMD kernels' plans (no double records): the scalar paths stay the reference
+    // that traces every pixel.
+    if (f.mode == ShadeMode::kUnlit && !options.double_records) MarkCoveredTiles(plan);
   }
   return plan;
 }

@@ -2,6 +2,8 @@
 // mapping, per-ellipsoid eye-space constants, the tile grid and each tile's candidates.
 #pragma once
 
+#include <algorithm>
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
@@ -33,6 +35,45 @@ struct Tile {
   int x0, y0, x1, y1;
 };
 
+// The frame's tiles: a grid of `tile_size` px squares, row-major, the last column and row
+// cut by the frame's edges. Computed, not stored: a 16384^2 frame has 262144 tiles, and an
+// array of them cost every plan its page faults (4 MB fresh memory: 10-20 ms on this VM's
+// ~10 us a page, DESIGN.md). PERF: `--stats` plan at 16384^2 canonical
+class TileGrid {
+ public:
+  TileGrid() = default;
+  TileGrid(int width, int height, int tile_size)
+      : width_(width),
+        height_(height),
+        size_(tile_size),
+        tiles_x_(std::size_t((width + tile_size - 1) / tile_size)),
+        tiles_y_(std::size_t((height + tile_size - 1) / tile_size)) {}
+  std::size_t size() const { return tiles_x_ * tiles_y_; }
+  std::size_t tiles_x() const { return tiles_x_; }
+  Tile operator[](std::size_t k) const {
+    const int x0 = int(k % tiles_x_) * size_, y0 = int(k / tiles_x_) * size_;
+    return {x0, y0, std::min(x0 + size_, width_), std::min(y0 + size_, height_)};
+  }
+
+  class Iterator {
+   public:
+    Iterator(const TileGrid* grid, std::size_t k) : grid_(grid), k_(k) {}
+    Tile operator*() const { return (*grid_)[k_]; }
+    Iterator& operator++() { return ++k_, *this; }
+    bool operator!=(const Iterator& o) const { return k_ != o.k_; }
+
+   private:
+    const TileGrid* grid_;
+    std::size_t k_;
+  };
+  Iterator begin() const { return {this, 0}; }
+  Iterator end() const { return {this, size()}; }
+
+ private:
+  int width_ = 0, height_ = 0, size_ = 1;
+  std::size_t tiles_x_ = 0, tiles_y_ = 0;
+};
+
 // Camera basis (SPEC.md "Default view", as glm::lookAt builds it).
 struct ViewBasis {
   glm::dvec3 look;   // normalize(lookat)
@@ -54,7 +95,7 @@ struct FramePlan {
   ViewBasis view;
   bool culled = true;
   int tile_size = 0;
-  std::vector<Tile> tiles;
+  TileGrid tiles;
   // Tile k's candidates are candidates[tile_range[k].begin .. tile_range[k].end), the
   // plan's numbers of the ellipsoids (CandidateBounds: a culled plan numbers them in tile
   // order), sorted by ascending frame.bounds[id].t_min, then number. Brute force: every
@@ -64,9 +105,10 @@ struct FramePlan {
   };
   BigVector<Range> tile_range;
   BigVector<std::uint32_t> candidates;
-  // Unlit culled plans: per tile, the plan's number of its only candidate when that one is
-  // near-only and its float discriminant polynomial is positive at every pixel of the tile
-  // (TileJob::cover), else -1. Empty for other plans.
+  // Unlit culled plans for the SIMD kernels (no double records): per tile, the plan's number
+  // of its only candidate when that one is near-only and its float discriminant polynomial
+  // is positive at every pixel of the tile (TileJob::cover; the renderer fills such tiles
+  // with its colour), else -1. Empty for other plans.
   BigVector<std::int32_t> tile_cover;
 
   std::size_t NumCandidates(std::size_t tile) const {
@@ -98,7 +140,6 @@ inline constexpr std::uint64_t kCrowdedTileList = 48;
 // makes it 16 px when the tile lists would be crowded: kCrowdedTileList).
 int ChooseTileSize(int width, int height, int threads);
 
-std::vector<Tile> MakeTiles(int width, int height, int tile_size);
 
 FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options);
 

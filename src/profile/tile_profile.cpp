@@ -23,11 +23,12 @@ TileProfiler::TileProfiler(const FramePlan& plan, std::string target)
       height_(plan.frame.height),
       target_(std::move(target)) {
   for (std::size_t k = 0; k < records_.size(); ++k) {
-    const Tile& t = plan.tiles[k];
+    const Tile t = plan.tiles[k];
     TileRecord& r = records_[k];
     r.x0 = t.x0, r.y0 = t.y0, r.x1 = t.x1, r.y1 = t.y1;
     r.rays = std::uint64_t(t.x1 - t.x0) * std::uint64_t(t.y1 - t.y0);
     r.candidates = plan.NumCandidates(k);
+    r.hits = plan.TileCover(k) >= 0 ? r.rays : 0;  // filled by the band (render_frame.cpp)
   }
   bands_.resize((plan.frame.height + plan.tile_size - 1) / plan.tile_size);
 }
@@ -39,7 +40,7 @@ void TileProfiler::Finish() {
     const Band& b = bands_[k / std::size_t(tiles_x_)];
     r.thread = b.thread;
     r.start_ns = r.end_ns = b.end_ns;
-    r.tests = r.hits = 0;
+    r.tests = 0;
   }
 }
 
@@ -91,7 +92,7 @@ void WriteTrace(const TileProfiler& p, const std::string& path) {
                         {"rays", t.rays}, {"candidates", t.candidates}, {"tests", t.tests},
                         {"hits", t.hits}, {"target", p.target()}}}});
   }
-  // Background clears: one event a band, on the thread that cleared it.
+  // Band fills (background, covered tiles): one event a band, on the thread that filled it.
   for (std::size_t b = 0; b < p.bands().size(); ++b) {
     const TileProfiler::Band& band = p.bands()[b];
     if (band.thread < 0) continue;
@@ -213,7 +214,8 @@ std::string FormatSummary(const TileProfiler& p, const ProfileSummary& s) {
     out += line;
   }
   std::snprintf(line, sizeof line,
-                "; load imbalance (max/mean) %.3f; background clears %.2f ms outside tiles\n",
+                "; load imbalance (max/mean) %.3f; band fills (background, covered) %.2f ms "
+                "outside tiles\n",
                 s.imbalance, double(p.band_clear_ns()) * 1e-6);
   out += line;
   return out;

@@ -38,12 +38,13 @@ class TileProfiler {
     return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - start_).count();
   }
   TileRecord& operator[](std::size_t tile) { return records_[tile]; }
-  // A band's background clear: how long it took, when it ended, on which thread.
+  // A band's fill of its tiles without ray tests (background, covered): how long it took,
+  // when it ended, on which thread.
   void SetBand(std::size_t band, std::int64_t clear_ns, std::int64_t end_ns, int thread) {
     bands_[band] = {clear_ns, end_ns, thread};
   }
-  // After the frame: tiles that ran no kernel (no candidates; their pixels came with the
-  // band's clear) get a zero-length record at their band's end, on its thread.
+  // After the frame: tiles that ran no kernel (no candidates, or covered: their pixels came
+  // with the band's fill) get a zero-length record at their band's end, on its thread.
   void Finish();
   std::int64_t band_clear_ns() const {
     std::int64_t sum = 0;

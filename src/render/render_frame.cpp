@@ -1,6 +1,7 @@
 #include "src/render/render_frame.h"
 
 #include <algorithm>
+#include <cstdint>
 
 #include <tbb/blocked_range.h>
 #include <tbb/combinable.h>
@@ -14,7 +15,7 @@ namespace ell {
 
 TileJob MakeTileJob(const FramePlan& plan, std::size_t k, const PixelBuffer& out,
                     int y_begin, int y_end) {
-  const Tile& t = plan.tiles[k];
+  const Tile t = plan.tiles[k];
   TileJob job;
   job.x0 = t.x0, job.x1 = t.x1;
   job.y0 = std::max(t.y0, y_begin), job.y1 = std::min(t.y1, y_end);
@@ -27,21 +28,37 @@ TileJob MakeTileJob(const FramePlan& plan, std::size_t k, const PixelBuffer& out
 
 namespace {
 
-// Background of the band's tiles that have no candidates, rows [y0, y1): one ClearRect for
-// each run of such tiles. The other tiles write every pixel of their own, so each byte of
-// the frame is written once.
-void ClearEmptyTiles(const FramePlan& plan, const PixelBuffer& out, std::size_t row_first,
-                     std::size_t tiles_x, int y0, int y1) {
+// What a tile's pixels are without a ray test: kBackground (no candidates), the plan's
+// number of the ellipsoid that covers it (an unlit plan's FramePlan::tile_cover), or
+// kTraced (the kernel's work).
+constexpr std::int64_t kBackground = -2, kTraced = -1;
+std::int64_t PlainContent(const FramePlan& plan, std::size_t k) {
+  return plan.NumCandidates(k) == 0 ? kBackground : plan.TileCover(k);
+}
+
+// The band's tiles that need no ray test, rows [y0, y1): one fill for each run of such
+// tiles with the same content, so a long run's rows are whole cache lines, streamed into a
+// non-temporal frame (ClearRect). The other tiles write every pixel of their own, so each
+// byte of the frame is written once. Returns the covered pixels (hits).
+std::uint64_t FillPlainTiles(const FramePlan& plan, const PixelBuffer& out,
+                             std::size_t row_first, std::size_t tiles_x, int y0, int y1) {
+  std::uint64_t hits = 0;
   for (std::size_t a = row_first, end = row_first + tiles_x; a < end;) {
-    if (plan.NumCandidates(a) != 0) {
-      ++a;
-      continue;
-    }
+    const std::int64_t content = PlainContent(plan, a);
     std::size_t b = a + 1;
-    while (b < end && plan.NumCandidates(b) == 0) ++b;
-    ClearRect(out, plan.tiles[a].x0, plan.tiles[b - 1].x1, y0, y1);
+    if (content != kTraced) {
+      while (b < end && PlainContent(plan, b) == content) ++b;
+      const int x0 = plan.tiles[a].x0, x1 = plan.tiles[b - 1].x1;
+      if (content == kBackground) {
+        ClearRect(out, x0, x1, y0, y1);
+      } else {
+        FillUnlitRect(plan.frame, out, x0, x1, y0, y1, std::uint32_t(content));
+        hits += std::uint64_t(x1 - x0) * std::uint64_t(y1 - y0);
+      }
+    }
     a = b;
   }
+  return hits;
 }
 
 // One tile that has candidates, with its measurements: thread, interval, tests, hits (the
@@ -63,8 +80,8 @@ TileCounts RunProfiled(const FramePlan& plan, TileKernel kernel, const TileJob& 
 
 TileCounts RenderRows(const FramePlan& plan, TileKernel kernel, const PixelBuffer& out,
                       int y_begin, int y_end, Progress* progress, TileProfiler* profile) {
-  // Tiles are row-major; a band is one row of tiles. A band's empty tiles are cleared with
-  // memsets, then its tiles that have candidates run.
+  // Tiles are row-major; a band is one row of tiles. A band's tiles that need no ray test
+  // are filled first, then the others run.
   const int ts = plan.tile_size;
   const std::size_t tiles_x = std::size_t(plan.frame.width + ts - 1) / ts;
   const int band_begin = y_begin / ts, band_end = (y_end + ts - 1) / ts;
@@ -76,7 +93,8 @@ TileCounts RenderRows(const FramePlan& plan, TileKernel kernel, const PixelBuffe
       const int y0 = std::max(band * ts, y_begin);
       const int y1 = std::min(std::min((band + 1) * ts, plan.frame.height), y_end);
       const std::int64_t clear_start = profile ? profile->Now() : 0;
-      ClearEmptyTiles(plan, out, std::size_t(band) * tiles_x, tiles_x, y0, y1);
+      counts.local().hits +=
+          FillPlainTiles(plan, out, std::size_t(band) * tiles_x, tiles_x, y0, y1);
       if (profile) {
         const std::int64_t cleared = profile->Now();
         profile->SetBand(std::size_t(band), cleared - clear_start, cleared,
@@ -89,7 +107,7 @@ TileCounts RenderRows(const FramePlan& plan, TileKernel kernel, const PixelBuffe
                           const int thread = profile ? tbb::this_task_arena::current_thread_index() : -1;
                           std::int64_t clock = -1;
                           for (std::size_t k = range.begin(); k != range.end(); ++k) {
-                            if (plan.NumCandidates(k) == 0) continue;
+                            if (PlainContent(plan, k) != kTraced) continue;
                             const TileJob job = MakeTileJob(plan, k, out, y_begin, y_end);
                             counts.local() +=
                                 profile ? RunProfiled(plan, kernel, job, k, thread, clock, *profile)
