@@ -225,7 +225,8 @@ struct AuxBuffer {
 // goes to the lower scene index whatever the order), and where the pixels go.
 //
 // `cover` >= 0: the tile's only candidate, near-only, whose silhouette covers every pixel of
-// the tile (FramePlan::tile_cover): an unlit kernel fills the tile with its colour.
+// the tile (FramePlan::tile_cover): an unlit kernel fills the tile with its colour, a lit
+// one solves and shades every pixel without a scan, an early-exit test or a miss test.
 struct TileJob {
   int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
   const std::uint32_t* candidates = nullptr;

@@ -296,6 +296,11 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
     counts.hits = std::uint64_t(job.x1 - job.x0) * std::uint64_t(job.y1 - job.y0);
     return counts;
   }
+  // A lit covered tile: every pair's only candidate is the cover, a hit at every pixel (the
+  // t >= 1 test kept all the same), so no scan, no early-exit test and no merge: its roots,
+  // then shading. The cover marks come from kPixel's polynomial (MarkCoveredTiles).
+  // PERF: BM_Frame/avx3/canonical/16384
+  const bool covered = kFormula == Formula::kPixel && job.cover >= 0 && !job.aux.id;
 
   // The tile's candidate rectangles in SoA, a block of kScanBlock list entries at a time:
   // every packet pair scans its tile's list for rectangles that overlap it, and one vector
@@ -366,8 +371,8 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
       const int x_end = x + int(count);
       // The candidates whose rectangle overlaps this packet pair; none: background.
       std::uint64_t words[kScanWords];
-      const bool any = scan(0, x, x_end, y, y_last + 1, words);
-      if (!any && job.num_candidates <= kScanBlock && !job.aux.id) {
+      const bool any = !covered && scan(0, x, x_end, y, y_last + 1, words);
+      if (!covered && !any && job.num_candidates <= kScanBlock && !job.aux.id) {
         for (int row = y; row <= y_last; ++row)
           ClearPixels(job.out, (row - job.out.y_origin) * job.out.row_stride + x * job.out.channels,
                       count);
@@ -423,8 +428,17 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
         id_a = hn::IfThenElse(hn::RebindMask(di, closer_a), vid, id_a);
         id_b = hn::IfThenElse(hn::RebindMask(di, closer_b), vid, id_b);
       };
-      // kPixel's roots of candidate id for both rows from their discriminants.
-      const auto pixel_roots = [&](std::uint32_t id, V disc_a, V disc_b) HWY_ATTR {
+      // kPixel's discriminants of candidate id for both rows: 1 sub + 2 x 2 FMA for the pair.
+      const auto pixel_discs = [&](std::uint32_t id, V& disc_a, V& disc_b) HWY_ATTR {
+        const PixelQuadricF& p = pixel_quadrics[id];
+        const V u = hn::Sub(lane_x, hn::Set(d, p.xe));
+        const float va = row_a - p.ye, vb = row_b - p.ye;
+        disc_a = PixelDisc(d, u, p.quu, p.qu + va * p.quv, p.q0 + va * (p.qv + va * p.qvv));
+        disc_b = PixelDisc(d, u, p.quu, p.qu + vb * p.quv, p.q0 + vb * (p.qv + vb * p.qvv));
+      };
+      // kPixel's candidate roots of candidate id for both rows from their discriminants.
+      const auto pixel_root_pair = [&](std::uint32_t id, V disc_a, V disc_b, V& ta,
+                                       V& tb) HWY_ATTR {
         const PixelQuadricF& p = pixel_quadrics[id];
         // A lane may hit it: its shading records, cold in a big scene, on their way while
         // the packet's other candidates are tested. PERF: BM_Ours/random1000000/lit (131 ->
@@ -439,8 +453,13 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
         const V a_b = QuadraticA(d, bx2, by2, bz2, p.inv2);
         const V nb_a = hn::MulAdd(u, hn::Set(d, p.nbu), hn::Set(d, p.nb0 + va * p.nbv));
         const V nb_b = hn::MulAdd(u, hn::Set(d, p.nbu), hn::Set(d, p.nb0 + vb * p.nbv));
-        merge(id, CandidateRoot<kFormula>(d, a_a, nb_a, disc_a, p.c),
-              CandidateRoot<kFormula>(d, a_b, nb_b, disc_b, p.c));
+        ta = CandidateRoot<kFormula>(d, a_a, nb_a, disc_a, p.c);
+        tb = CandidateRoot<kFormula>(d, a_b, nb_b, disc_b, p.c);
+      };
+      const auto pixel_roots = [&](std::uint32_t id, V disc_a, V disc_b) HWY_ATTR {
+        V ta, tb;
+        pixel_root_pair(id, disc_a, disc_b, ta, tb);
+        merge(id, ta, tb);
       };
       // Unlit kPixel defers the roots of the first candidate that covers a lane when it is
       // near-only (every covered lane a hit): if no other candidate covers a lane of the
@@ -471,16 +490,13 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
         ++tested;
         const V zero = hn::Zero(d);
         if constexpr (kFormula == Formula::kPixel) {
-          // Discriminant from the pixel polynomial: 1 sub + 2 x 2 FMA for the pair; a
-          // pair whose every lane misses costs no more (the common case in a tile list).
-          const PixelQuadricF& p = pixel_quadrics[id];
-          const V u = hn::Sub(lane_x, hn::Set(d, p.xe));
-          const float va = row_a - p.ye, vb = row_b - p.ye;
-          const V disc_a = PixelDisc(d, u, p.quu, p.qu + va * p.quv, p.q0 + va * (p.qv + va * p.qvv));
-          const V disc_b = PixelDisc(d, u, p.quu, p.qu + vb * p.quv, p.q0 + vb * (p.qv + vb * p.qvv));
+          // Discriminant from the pixel polynomial; a pair whose every lane misses costs no
+          // more (the common case in a tile list).
+          V disc_a, disc_b;
+          pixel_discs(id, disc_a, disc_b);
           if (hn::AllFalse(d, hn::Or(hn::Ge(disc_a, zero), hn::Ge(disc_b, zero)))) return true;
           if (deferred != kNone) solve_deferred();
-          if (may_defer && p.near_only != 0.0f &&
+          if (may_defer && pixel_quadrics[id].near_only != 0.0f &&
               hn::AllFalse(d, hn::Lt(hn::Min(t_a, t_b), inf))) {
             deferred = id, deferred_a = disc_a, deferred_b = disc_b;
             return true;
@@ -500,8 +516,16 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
         }
         return true;
       };
+      if (covered) {
+        const std::uint32_t id = std::uint32_t(job.cover);
+        V disc_a, disc_b, ta, tb;
+        pixel_discs(id, disc_a, disc_b);
+        pixel_root_pair(id, disc_a, disc_b, ta, tb);
+        merge(id, ta, tb);
+        tested = 1;
+      }
       // The overlapping entries in list order, block by block (block 0 is scanned above).
-      bool more = true;
+      bool more = !covered;
       for (std::size_t begin = 0; more && begin < job.num_candidates; begin += kScanBlock) {
         if (begin > 0) scan(begin, x, x_end, y, y_last + 1, words);
         for (std::size_t w = 0, used = block_words(begin); more && w < used; ++w)

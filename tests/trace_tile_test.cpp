@@ -355,41 +355,47 @@ void TestUnlitCoverageWithoutRoots() {
     }
 }
 
-// An unlit plan marks the tiles one near-only candidate covers entirely (FramePlan::
-// tile_cover), and the renderer fills them with its colour without a ray test: the same bytes
-// as the same plan without the marks, in 8-bit and float, with and without alpha, on the
-// canonical scene (many covered tiles at 8 px) and every special kind of ellipsoid.
+// A kPixel plan marks the tiles one near-only candidate covers entirely (FramePlan::
+// tile_cover): the renderer fills an unlit frame's with its colour, and the kernel shades a
+// lit frame's without scans, early-exit or miss tests. Either gives the same bytes as the
+// same plan without the marks, in 8-bit and float, with and without alpha, on the canonical
+// scene (many covered tiles at 8 px) and every special kind of ellipsoid. Plans for the
+// scalar paths and for the direction formulas mark none.
 void TestCoveredTilesFillTheirColour() {
   ELL_EXPECT_THIS_TARGET();
   std::vector<Scene> scenes{test::Canonical()};
   for (std::uint32_t seed = 1; seed <= 4; ++seed) scenes.push_back(SpecialScene(seed));
   for (const Scene& s : scenes)
-    for (int tile : {8, 13}) {
-      PlanOptions po;
-      po.width = 256, po.height = 200, po.mode = ShadeMode::kUnlit, po.tile_size = tile;
-      po.double_records = false;  // a plan for the SIMD kernels: the scalar paths' marks none
-      const FramePlan plan = BuildFramePlan(s, po);
-      PlanOptions scalar_po = po;
-      scalar_po.double_records = true;
-      EXPECT_TRUE(BuildFramePlan(s, scalar_po).tile_cover.empty()) << "the scalar paths trace";
-      FramePlan unmarked = plan;
-      unmarked.tile_cover.clear();
-      std::size_t covered = 0;
-      for (std::size_t k = 0; k < plan.tiles.size(); ++k) covered += plan.TileCover(k) >= 0;
-      if (s.source == test::Canonical().source) {
-        EXPECT_GE(covered, 5u) << tile << " px tiles";
-      }
-      for (const PixelType type : {PixelType::kU8, PixelType::kF32})
-        for (const int channels : {3, 4}) {
-          const OutputSpec spec{po.width, po.height, channels, type};
-          Framebuffer a(spec), b(spec);
-          RenderFrame(plan, &TraceTileSimd, a.View(), nullptr);
-          RenderFrame(unmarked, &TraceTileSimd, b.View(), nullptr);
-          ASSERT_EQ(std::memcmp(a.data(), b.data(), a.bytes()), 0)
-              << s.source << ", " << tile << " px tiles, " << channels << " channels, "
-              << (type == PixelType::kU8 ? "8-bit" : "float");
+    for (const ShadeMode mode : {ShadeMode::kUnlit, ShadeMode::kLit})
+      for (int tile : {8, 13}) {
+        PlanOptions po;
+        po.width = 256, po.height = 200, po.mode = mode, po.tile_size = tile;
+        po.double_records = false;  // a plan for the SIMD kernels
+        const FramePlan plan = BuildFramePlan(s, po);
+        PlanOptions scalar_po = po, lagrange_po = po;
+        scalar_po.double_records = true;
+        lagrange_po.formula = Formula::kLagrange;
+        EXPECT_TRUE(BuildFramePlan(s, scalar_po).tile_cover.empty()) << "scalar paths trace";
+        EXPECT_TRUE(BuildFramePlan(s, lagrange_po).tile_cover.empty()) << "marks are kPixel's";
+        FramePlan unmarked = plan;
+        unmarked.tile_cover.clear();
+        std::size_t covered = 0;
+        for (std::size_t k = 0; k < plan.tiles.size(); ++k) covered += plan.TileCover(k) >= 0;
+        if (s.source == test::Canonical().source) {
+          EXPECT_GE(covered, 5u) << tile << " px tiles";
         }
-    }
+        for (const PixelType type : {PixelType::kU8, PixelType::kF32})
+          for (const int channels : {3, 4}) {
+            const OutputSpec spec{po.width, po.height, channels, type};
+            Framebuffer a(spec), b(spec);
+            RenderFrame(plan, &TraceTileSimd, a.View(), nullptr);
+            RenderFrame(unmarked, &TraceTileSimd, b.View(), nullptr);
+            ASSERT_EQ(std::memcmp(a.data(), b.data(), a.bytes()), 0)
+                << s.source << (mode == ShadeMode::kLit ? " lit, " : " unlit, ") << tile
+                << " px tiles, " << channels << " channels, "
+                << (type == PixelType::kU8 ? "8-bit" : "float");
+          }
+      }
 }
 
 // The renderer's fills of tiles without ray tests (kernels/trace_tile.h): ClearRect and

@@ -396,9 +396,9 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
 
   if (options.cull) {
     BinIntoTiles(plan);
-    // Only the SIMD kernels' plans (no double records): the scalar paths stay the reference
-    // that traces every pixel.
-    if (f.mode == ShadeMode::kUnlit && !options.double_records) MarkCoveredTiles(plan);
+    // Only kPixel plans for the SIMD kernels (no double records): the marks come from its
+    // float polynomial, and the scalar paths stay the reference that traces every pixel.
+    if (f.formula == Formula::kPixel && !options.double_records) MarkCoveredTiles(plan);
   }
   return plan;
 }

@@ -105,10 +105,11 @@ struct FramePlan {
   };
   BigVector<Range> tile_range;
   BigVector<std::uint32_t> candidates;
-  // Unlit culled plans for the SIMD kernels (no double records): per tile, the plan's number
-  // of its only candidate when that one is near-only and its float discriminant polynomial
-  // is positive at every pixel of the tile (TileJob::cover; the renderer fills such tiles
-  // with its colour), else -1. Empty for other plans.
+  // Culled kPixel plans for the SIMD kernels (no double records): per tile, the plan's
+  // number of its only candidate when that one is near-only and its float discriminant
+  // polynomial is positive at every pixel of the tile (TileJob::cover: an unlit frame's
+  // renderer fills such tiles with its colour, a lit one's kernel shades them without
+  // tests), else -1. Empty for other plans.
   BigVector<std::int32_t> tile_cover;
 
   std::size_t NumCandidates(std::size_t tile) const {

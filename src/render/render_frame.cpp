@@ -29,11 +29,12 @@ TileJob MakeTileJob(const FramePlan& plan, std::size_t k, const PixelBuffer& out
 namespace {
 
 // What a tile's pixels are without a ray test: kBackground (no candidates), the plan's
-// number of the ellipsoid that covers it (an unlit plan's FramePlan::tile_cover), or
-// kTraced (the kernel's work).
+// number of the ellipsoid that covers it (FramePlan::tile_cover, in an unlit frame), or
+// kTraced (the kernel's work: a lit covered tile's too).
 constexpr std::int64_t kBackground = -2, kTraced = -1;
 std::int64_t PlainContent(const FramePlan& plan, std::size_t k) {
-  return plan.NumCandidates(k) == 0 ? kBackground : plan.TileCover(k);
+  if (plan.NumCandidates(k) == 0) return kBackground;
+  return plan.frame.mode == ShadeMode::kUnlit ? plan.TileCover(k) : kTraced;
 }
 
 // The band's tiles that need no ray test, rows [y0, y1): one fill for each run of such
