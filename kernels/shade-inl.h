@@ -189,11 +189,12 @@ HWY_INLINE void ShadeLit(D d, const FrameConstants& f, const PacketPixels<D>& pi
   // [/doc:simd-light]
 }
 
-// floor(255 c + 0.5) per lane (SPEC.md "Colour"), c already in [0, 1].
+// floor(255 c + 0.5) per lane (SPEC.md "Colour"), c already in [0, 1]: 255 c + 0.5 is then
+// positive, where ConvertTo's truncation toward zero is the floor.
 template <class D, class V = hn::Vec<D>>
 HWY_INLINE hn::Vec<hn::RebindToSigned<D>> Quantize(D d, V c) {
   const hn::RebindToSigned<D> di;
-  return hn::ConvertTo(di, hn::Floor(hn::MulAdd(c, hn::Set(d, 255.0f), hn::Set(d, 0.5f))));
+  return hn::ConvertTo(di, hn::MulAdd(c, hn::Set(d, 255.0f), hn::Set(d, 0.5f)));
 }
 
 // Writes `count` pixels (count <= Lanes) from channel vectors, interleaved. A packet that
