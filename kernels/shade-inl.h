@@ -78,6 +78,126 @@ struct PacketPixels {
   float y;
 };
 
+// A winner's material for shading: its records broadcast (one winner for every hit lane of
+// the packets) or each lane's gathered (one packet).
+template <class D, class V = hn::Vec<D>>
+struct ShadeMaterial {
+  V ambient[3], diffuse[3], specular[3], exponent;
+  float n_uniform;  // the broadcast exponent, -1 when gathered
+};
+
+template <class D, class V = hn::Vec<D>, class VI = hn::Vec<hn::RebindToSigned<D>>>
+HWY_INLINE ShadeMaterial<D> LoadMaterial(D d, const FrameConstants& f, const float* record,
+                                         VI index16) {
+  const float* base = &f.shade_f[0].ox;
+  auto field = [&](int k) {
+    return record ? hn::Set(d, record[k]) : hn::GatherIndex(d, base + k, index16);
+  };
+  ShadeMaterial<D> m;
+  for (int c = 0; c < 3; ++c) {
+    m.ambient[c] = field(kShadeAmbient + c);
+    m.diffuse[c] = field(kShadeDiffuse + c);
+    m.specular[c] = field(kShadeSpecular + c);
+  }
+  m.exponent = field(kShadeN);
+  m.n_uniform = record ? record[kShadeN] : -1.0f;
+  return m;
+}
+
+// The gradient o' + t d' scaled by 1 / A (the unit-space hit), for a well-conditioned
+// winner: `i` the inverse semi-axes, `o` o' (ShadeF).
+template <class D, class V = hn::Vec<D>>
+HWY_INLINE void CheapNormal(V t, V dir_x, V dir_y, V dir_z, V ix, V iy, V iz, V ox, V oy, V oz,
+                            V& nx, V& ny, V& nz) {
+  nx = hn::Mul(hn::MulAdd(t, hn::Mul(dir_x, ix), ox), ix);
+  ny = hn::Mul(hn::MulAdd(t, hn::Mul(dir_y, iy), oy), iy);
+  nz = hn::Mul(hn::MulAdd(t, hn::Mul(dir_z, iz), oz), iz);
+}
+
+// Blinn-Phong of K packets from their (unnormalised) normals, one material for all: N is
+// normalised and turned toward the viewer, V = -D / |D|, then each light adds its diffuse
+// and specular terms. The packets go through every step together (a loop over them per
+// step): each is one long chain of dependent operations (normalise, dot, rsqrt and its
+// Newton step, power), and a second packet in step gives the core independent work while
+// the first waits. PERF: BM_Frame/avx3/canonical/16384 (lit 2 threads 49-54 -> 40 ms)
+template <bool kRefine, std::size_t K, class D, class V = hn::Vec<D>>
+HWY_INLINE void ShadeFromNormals(D d, const FrameConstants& f, const ShadeMaterial<D>& m,
+                                 const V (&dir_x)[K], const V (&dir_y)[K], const V (&dir_z)[K],
+                                 const V (&t)[K], V (&nx)[K], V (&ny)[K], V (&nz)[K],
+                                 V (&red)[K], V (&green)[K], V (&blue)[K]) {
+  const bool integer_n = m.n_uniform >= 0 && m.n_uniform <= 65535.0f &&
+                         m.n_uniform == float(std::uint32_t(m.n_uniform));
+  V vx[K], vy[K], vz[K], inv_n[K], inv_d[K];
+  HWY_UNROLL(4)
+  for (std::size_t p = 0; p < K; ++p) {
+    inv_n[p] = InvLength<kRefine>(d, nx[p], ny[p], nz[p]);
+    // V = normalize(E - S) = normalize(-D).
+    inv_d[p] = hn::Neg(InvLength<kRefine>(d, dir_x[p], dir_y[p], dir_z[p]));
+  }
+  HWY_UNROLL(4)
+  for (std::size_t p = 0; p < K; ++p) {
+    vx[p] = hn::Mul(dir_x[p], inv_d[p]), vy[p] = hn::Mul(dir_y[p], inv_d[p]),
+    vz[p] = hn::Mul(dir_z[p], inv_d[p]);
+    // Normalise N and flip it toward the viewer (the inside surface of a cut ellipsoid).
+    const V n_dot_v_sign = Dot<D>(nx[p], ny[p], nz[p], vx[p], vy[p], vz[p]);
+    const V scale =
+        hn::IfThenElse(hn::Lt(n_dot_v_sign, hn::Zero(d)), hn::Neg(inv_n[p]), inv_n[p]);
+    nx[p] = hn::Mul(nx[p], scale), ny[p] = hn::Mul(ny[p], scale), nz[p] = hn::Mul(nz[p], scale);
+    // Ambient: Ka * sum of La, precomputed per ellipsoid by the plan.
+    red[p] = m.ambient[0], green[p] = m.ambient[1], blue[p] = m.ambient[2];
+  }
+  // [doc:simd-light]
+  for (const LightF& light : f.lights_f) {
+    const V diffuse[3] = {hn::Mul(m.diffuse[0], hn::Set(d, light.diffuse[0])),
+                          hn::Mul(m.diffuse[1], hn::Set(d, light.diffuse[1])),
+                          hn::Mul(m.diffuse[2], hn::Set(d, light.diffuse[2]))};
+    const V specular[3] = {hn::Mul(m.specular[0], hn::Set(d, light.specular[0])),
+                           hn::Mul(m.specular[1], hn::Set(d, light.specular[1])),
+                           hn::Mul(m.specular[2], hn::Set(d, light.specular[2]))};
+    // Each step over every packet before the next (see above).
+    V lx[K], ly[K], lz[K], inv[K], n_dot_l[K], hx[K], hy[K], hz[K], h_len2[K], spec[K];
+    HWY_UNROLL(4)
+    for (std::size_t p = 0; p < K; ++p) {
+      // Light position relative to the eye minus S - E = t D.
+      lx[p] = hn::NegMulAdd(t[p], dir_x[p], hn::Set(d, light.position[0]));
+      ly[p] = hn::NegMulAdd(t[p], dir_y[p], hn::Set(d, light.position[1]));
+      lz[p] = hn::NegMulAdd(t[p], dir_z[p], hn::Set(d, light.position[2]));
+    }
+    HWY_UNROLL(4)
+    for (std::size_t p = 0; p < K; ++p) inv[p] = InvLength<kRefine>(d, lx[p], ly[p], lz[p]);
+    HWY_UNROLL(4)
+    for (std::size_t p = 0; p < K; ++p) {
+      lx[p] = hn::Mul(lx[p], inv[p]), ly[p] = hn::Mul(ly[p], inv[p]), lz[p] = hn::Mul(lz[p], inv[p]);
+      n_dot_l[p] = hn::ZeroIfNegative(Dot<D>(nx[p], ny[p], nz[p], lx[p], ly[p], lz[p]));
+      // H = normalize(L + V); SPEC: L + V = 0 gives no specular term.
+      hx[p] = hn::Add(lx[p], vx[p]), hy[p] = hn::Add(ly[p], vy[p]), hz[p] = hn::Add(lz[p], vz[p]);
+      h_len2[p] = Dot<D>(hx[p], hy[p], hz[p], hx[p], hy[p], hz[p]);
+    }
+    HWY_UNROLL(4)
+    for (std::size_t p = 0; p < K; ++p)
+      inv[p] = Rsqrt<kRefine>(
+          d, hn::IfThenElse(hn::Gt(h_len2[p], hn::Zero(d)), h_len2[p], hn::Set(d, 1.0f)));
+    HWY_UNROLL(4)
+    for (std::size_t p = 0; p < K; ++p) {
+      const V n_dot_h =
+          hn::ZeroIfNegative(hn::Mul(Dot<D>(nx[p], ny[p], nz[p], hx[p], hy[p], hz[p]), inv[p]));
+      spec[p] = integer_n ? PowInteger(d, n_dot_h, std::uint32_t(m.n_uniform))
+                          : PowUnit(d, n_dot_h, m.exponent);
+    }
+    HWY_UNROLL(4)
+    for (std::size_t p = 0; p < K; ++p) {
+      const V s = hn::IfThenElseZero(hn::Gt(h_len2[p], hn::Zero(d)), spec[p]);
+      red[p] = hn::MulAdd(diffuse[0], n_dot_l[p], hn::MulAdd(specular[0], s, red[p]));
+      green[p] = hn::MulAdd(diffuse[1], n_dot_l[p], hn::MulAdd(specular[1], s, green[p]));
+      blue[p] = hn::MulAdd(diffuse[2], n_dot_l[p], hn::MulAdd(specular[2], s, blue[p]));
+    }
+  }
+  HWY_UNROLL(4)
+  for (std::size_t p = 0; p < K; ++p)
+    red[p] = Clamp01(d, red[p]), green[p] = Clamp01(d, green[p]), blue[p] = Clamp01(d, blue[p]);
+  // [/doc:simd-light]
+}
+
 // Lit colour of the lanes in `hit` (other lanes: garbage, masked by the caller). `index16`
 // is 16 * winning index; missing lanes hold a hit lane's winner (FinishPacket). `uniform`
 // >= 0: every hit lane has that winner, so its records are broadcast instead of gathered
@@ -101,10 +221,7 @@ HWY_INLINE void ShadeLit(D d, const FrameConstants& f, const PacketPixels<D>& pi
   auto field = [&](int k) {
     return record ? hn::Set(d, record[k]) : hn::GatherIndex(d, base + k, index16);
   };
-  const float n_uniform = record ? record[kShadeN] : -1.0f;
-  const bool integer_n = n_uniform >= 0 && n_uniform <= 65535.0f &&
-                         n_uniform == float(std::uint32_t(n_uniform));
-  V nx, ny, nz;
+  V nx[1], ny[1], nz[1];
   const float* gbase = &f.shade_geom_f[0].ix;
   const float* grecord = uniform >= 0 ? gbase + 16 * std::size_t(uniform) : nullptr;
   auto geom = [&](int k) {
@@ -132,61 +249,36 @@ HWY_INLINE void ShadeLit(D d, const FrameConstants& f, const PacketPixels<D>& pi
     const V root = hn::Sqrt(disc);
     const V s = hn::IfThenElse(hn::Gt(geom(kGeomFarRoot), hn::Zero(d)),
                                hn::CopySign(root, hn::MulAdd(t, a, b)), hn::Neg(root));
-    nx = hn::Mul(hn::MulAdd(s, px, hn::MulSub(ly, pz, hn::Mul(lz, py))), ix);
-    ny = hn::Mul(hn::MulAdd(s, py, hn::MulSub(lz, px, hn::Mul(lx, pz))), iy);
-    nz = hn::Mul(hn::MulAdd(s, pz, hn::MulSub(lx, py, hn::Mul(ly, px))), iz);
+    nx[0] = hn::Mul(hn::MulAdd(s, px, hn::MulSub(ly, pz, hn::Mul(lz, py))), ix);
+    ny[0] = hn::Mul(hn::MulAdd(s, py, hn::MulSub(lz, px, hn::Mul(lx, pz))), iy);
+    nz[0] = hn::Mul(hn::MulAdd(s, pz, hn::MulSub(lx, py, hn::Mul(ly, px))), iz);
   } else {
-    const V ix = field(kShadeIx), iy = field(kShadeIx + 1), iz = field(kShadeIx + 2);
-    nx = hn::Mul(hn::MulAdd(t, hn::Mul(dir_x, ix), field(kShadeOx)), ix);
-    ny = hn::Mul(hn::MulAdd(t, hn::Mul(dir_y, iy), field(kShadeOx + 1)), iy);
-    nz = hn::Mul(hn::MulAdd(t, hn::Mul(dir_z, iz), field(kShadeOx + 2)), iz);
+    CheapNormal<D>(t, dir_x, dir_y, dir_z, field(kShadeIx), field(kShadeIx + 1),
+                   field(kShadeIx + 2), field(kShadeOx), field(kShadeOx + 1),
+                   field(kShadeOx + 2), nx[0], ny[0], nz[0]);
   }
-  const V inv_n = InvLength<kRefine>(d, nx, ny, nz);
-  // V = normalize(E - S) = normalize(-D).
-  const V inv_d = hn::Neg(InvLength<kRefine>(d, dir_x, dir_y, dir_z));
-  const V vx = hn::Mul(dir_x, inv_d), vy = hn::Mul(dir_y, inv_d), vz = hn::Mul(dir_z, inv_d);
-  // Normalise N and flip it toward the viewer (the inside surface of a cut ellipsoid).
-  const V n_dot_v_sign = Dot<D>(nx, ny, nz, vx, vy, vz);
-  const V scale = hn::IfThenElse(hn::Lt(n_dot_v_sign, hn::Zero(d)), hn::Neg(inv_n), inv_n);
-  nx = hn::Mul(nx, scale), ny = hn::Mul(ny, scale), nz = hn::Mul(nz, scale);
+  const V dx[1] = {dir_x}, dy[1] = {dir_y}, dz[1] = {dir_z}, tt[1] = {t};
+  V r[1], g[1], b[1];
+  ShadeFromNormals<kRefine>(d, f, LoadMaterial(d, f, record, index16), dx, dy, dz, tt, nx, ny,
+                            nz, r, g, b);
+  red = r[0], green = g[0], blue = b[0];
+}
 
-  // Ambient: Ka * sum of La, precomputed per ellipsoid by the plan.
-  red = field(kShadeAmbient), green = field(kShadeAmbient + 1), blue = field(kShadeAmbient + 2);
-  const V kd_r = field(kShadeDiffuse), kd_g = field(kShadeDiffuse + 1),
-          kd_b = field(kShadeDiffuse + 2);
-  const V ks_r = field(kShadeSpecular), ks_g = field(kShadeSpecular + 1),
-          ks_b = field(kShadeSpecular + 2);
-  const V exponent = field(kShadeN);
-  // [doc:simd-light]
-  for (const LightF& light : f.lights_f) {
-    // Light position relative to the eye minus S - E = t D.
-    V lx = hn::NegMulAdd(t, dir_x, hn::Set(d, light.position[0]));
-    V ly = hn::NegMulAdd(t, dir_y, hn::Set(d, light.position[1]));
-    V lz = hn::NegMulAdd(t, dir_z, hn::Set(d, light.position[2]));
-    const V inv_l = InvLength<kRefine>(d, lx, ly, lz);
-    lx = hn::Mul(lx, inv_l), ly = hn::Mul(ly, inv_l), lz = hn::Mul(lz, inv_l);
-    const V n_dot_l = hn::ZeroIfNegative(Dot<D>(nx, ny, nz, lx, ly, lz));
-    // H = normalize(L + V); SPEC: L + V = 0 gives no specular term.
-    const V hx = hn::Add(lx, vx), hy = hn::Add(ly, vy), hz = hn::Add(lz, vz);
-    const V h_len2 = Dot<D>(hx, hy, hz, hx, hy, hz);
-    const auto h_nonzero = hn::Gt(h_len2, hn::Zero(d));
-    const V inv_h = Rsqrt<kRefine>(d, hn::IfThenElse(h_nonzero, h_len2, hn::Set(d, 1.0f)));
-    const V n_dot_h = hn::ZeroIfNegative(hn::Mul(Dot<D>(nx, ny, nz, hx, hy, hz), inv_h));
-    const V specular = hn::IfThenElseZero(
-        h_nonzero, integer_n ? PowInteger(d, n_dot_h, std::uint32_t(n_uniform))
-                             : PowUnit(d, n_dot_h, exponent));
-    const V ld_r = hn::Set(d, light.diffuse[0]), ld_g = hn::Set(d, light.diffuse[1]),
-            ld_b = hn::Set(d, light.diffuse[2]);
-    const V ls_r = hn::Set(d, light.specular[0]), ls_g = hn::Set(d, light.specular[1]),
-            ls_b = hn::Set(d, light.specular[2]);
-    red = hn::MulAdd(hn::Mul(kd_r, ld_r), n_dot_l, hn::MulAdd(hn::Mul(ks_r, ls_r), specular, red));
-    green = hn::MulAdd(hn::Mul(kd_g, ld_g), n_dot_l,
-                       hn::MulAdd(hn::Mul(ks_g, ls_g), specular, green));
-    blue = hn::MulAdd(hn::Mul(kd_b, ld_b), n_dot_l,
-                      hn::MulAdd(hn::Mul(ks_b, ls_b), specular, blue));
-  }
-  red = Clamp01(d, red), green = Clamp01(d, green), blue = Clamp01(d, blue);
-  // [/doc:simd-light]
+// Lit colours of two packets (rows) whose every hit lane has the one winner `id`, a
+// well-conditioned one (the cheap normal): shaded in step (ShadeFromNormals).
+template <bool kRefine, class D, class V = hn::Vec<D>>
+HWY_INLINE void ShadeLitPair(D d, const FrameConstants& f, std::uint32_t id, const V (&dir_x)[2],
+                             const V (&dir_y)[2], const V (&dir_z)[2], const V (&t)[2],
+                             V (&red)[2], V (&green)[2], V (&blue)[2]) {
+  const float* record = &f.shade_f[0].ox + 16 * std::size_t(id);
+  const auto k = [&](int field) { return hn::Set(d, record[field]); };
+  V nx[2], ny[2], nz[2];
+  for (std::size_t p = 0; p < 2; ++p)
+    CheapNormal<D>(t[p], dir_x[p], dir_y[p], dir_z[p], k(kShadeIx), k(kShadeIx + 1),
+                   k(kShadeIx + 2), k(kShadeOx), k(kShadeOx + 1), k(kShadeOx + 2), nx[p], ny[p],
+                   nz[p]);
+  ShadeFromNormals<kRefine>(d, f, LoadMaterial(d, f, record, hn::Zero(hn::RebindToSigned<D>())),
+                            dir_x, dir_y, dir_z, t, nx, ny, nz, red, green, blue);
 }
 
 // floor(255 c + 0.5) per lane (SPEC.md "Colour"), c already in [0, 1]: 255 c + 0.5 is then

@@ -161,6 +161,28 @@ HWY_INLINE int SecondWinner(D d, VI id_best, M hit, int first) {
   return hn::AllFalse(d, rest) ? second : -1;
 }
 
+// Lit colours of `count` pixels to the frame from element `offset`, interleaved: black
+// where no lane hit (`hit_i`), alpha = coverage, quantized for 8-bit frames.
+template <class D, class V = hn::Vec<D>, class MI = hn::Mask<hn::RebindToSigned<D>>>
+HWY_INLINE void StoreLit(D d, const PixelBuffer& out, std::ptrdiff_t offset, std::size_t count,
+                         MI hit_i, V red, V green, V blue) {
+  const hn::RebindToSigned<D> di;
+  const auto hit = hn::RebindMask(d, hit_i);
+  red = hn::IfThenElseZero(hit, red);
+  green = hn::IfThenElseZero(hit, green);
+  blue = hn::IfThenElseZero(hit, blue);
+  if (out.type == PixelType::kU8) {
+    const hn::Rebind<std::uint8_t, D> d8;
+    const auto alpha = hn::IfThenElseZero(hit_i, hn::Set(di, 255));
+    StorePixels(d8, out.channels, count, hn::DemoteTo(d8, Quantize(d, red)),
+                hn::DemoteTo(d8, Quantize(d, green)), hn::DemoteTo(d8, Quantize(d, blue)),
+                hn::DemoteTo(d8, alpha), static_cast<std::uint8_t*>(out.data) + offset);
+  } else {
+    StorePixels(d, out.channels, count, red, green, blue,
+                hn::IfThenElseZero(hit, hn::Set(d, 1.0f)), static_cast<float*>(out.data) + offset);
+  }
+}
+
 // Shades and stores one packet of `count` pixels starting at (x, y), given its closest hits.
 // `sole` >= 0: the only candidate that covered a lane, so every hit lane's winner (known
 // without reading a lane back). Returns how many of its pixels hit.
@@ -227,11 +249,8 @@ HWY_INLINE std::size_t FinishPacket(D d, const FrameConstants& f, const TileJob&
                                   hn::ShiftLeft<4>(index), uniform ? first : -1, red, green,
                                   blue);
     }
-    red = hn::IfThenElseZero(hit, red);
-    green = hn::IfThenElseZero(hit, green);
-    blue = hn::IfThenElseZero(hit, blue);
-    if (out.type == PixelType::kU8)
-      level_r = Quantize(d, red), level_g = Quantize(d, green), level_b = Quantize(d, blue);
+    StoreLit(d, out, offset, count, hit_i, red, green, blue);
+    return hn::CountTrue(d, hn::And(hit, hn::FirstN(d, count)));
   } else if (out.type == PixelType::kU8) {
     // Unlit 8-bit: the plan's double-precision quantized diffuse (SPEC.md "Colour").
     const VI rgb = hn::IfThenElseZero(
@@ -541,6 +560,27 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
       }
       // [/doc:simd-candidates]
       counts.tests += tested * count * (two_rows ? 2 : 1);
+      // A lit pair whose every hit lane has the one, well-conditioned winner `sole`, both
+      // rows with hits (inside an ellipsoid's disc): its two packets shaded in step.
+      if (lit && two_rows && sole >= 0 && !job.aux.id &&
+          (kFormula != Formula::kPixel ||
+           f.shade_geom_f[std::size_t(sole)].kappa < kCheapNormalKappa)) {
+        const auto hit_a = hn::Gt(id_a, hn::Set(di, -1)), hit_b = hn::Gt(id_b, hn::Set(di, -1));
+        if (!hn::AllFalse(di, hit_a) && !hn::AllFalse(di, hit_b)) {
+          const V dir_x[2] = {ax, bx}, dir_y[2] = {ay, by}, dir_z[2] = {az, bz}, t[2] = {t_a, t_b};
+          V red[2], green[2], blue[2];
+          ShadeLitPair<kRefine>(d, f, std::uint32_t(sole), dir_x, dir_y, dir_z, t, red, green,
+                                blue);
+          const PixelBuffer& out = job.out;
+          const std::ptrdiff_t offset = (y - out.y_origin) * out.row_stride + x * out.channels;
+          StoreLit(d, out, offset, count, hit_a, red[0], green[0], blue[0]);
+          StoreLit(d, out, offset + out.row_stride, count, hit_b, red[1], green[1], blue[1]);
+          const auto first_n = hn::FirstN(di, count);
+          counts.hits += hn::CountTrue(di, hn::And(hit_a, first_n)) +
+                         hn::CountTrue(di, hn::And(hit_b, first_n));
+          continue;
+        }
+      }
       counts.hits +=
           FinishPacket<kFormula, kRefine>(d, f, job, x, y, lane_x, count, ax, ay, az, t_a, id_a,
                                           sole);
