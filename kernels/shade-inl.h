@@ -119,7 +119,9 @@ HWY_INLINE void CheapNormal(V t, V dir_x, V dir_y, V dir_z, V ix, V iy, V iz, V 
 // and specular terms. The packets go through every step together (a loop over them per
 // step): each is one long chain of dependent operations (normalise, dot, rsqrt and its
 // Newton step, power), and a second packet in step gives the core independent work while
-// the first waits. PERF: BM_Frame/avx3/canonical/16384 (lit 2 threads 49-54 -> 40 ms)
+// the first waits. Each loop over the packets is unrolled whole (HWY_UNROLL), so the arrays
+// stay in registers. PERF: BM_Frame/avx3/canonical/16384 (lit, 2 threads, medians of three
+// alternating rounds: 51.7 / 53.3 / 55.6 -> 47.0 / 49.5 / 45.6 ms)
 template <bool kRefine, std::size_t K, class D, class V = hn::Vec<D>>
 HWY_INLINE void ShadeFromNormals(D d, const FrameConstants& f, const ShadeMaterial<D>& m,
                                  const V (&dir_x)[K], const V (&dir_y)[K], const V (&dir_z)[K],
@@ -167,7 +169,8 @@ HWY_INLINE void ShadeFromNormals(D d, const FrameConstants& f, const ShadeMateri
     for (std::size_t p = 0; p < K; ++p) inv[p] = InvLength<kRefine>(d, lx[p], ly[p], lz[p]);
     HWY_UNROLL(4)
     for (std::size_t p = 0; p < K; ++p) {
-      lx[p] = hn::Mul(lx[p], inv[p]), ly[p] = hn::Mul(ly[p], inv[p]), lz[p] = hn::Mul(lz[p], inv[p]);
+      lx[p] = hn::Mul(lx[p], inv[p]), ly[p] = hn::Mul(ly[p], inv[p]);
+      lz[p] = hn::Mul(lz[p], inv[p]);
       n_dot_l[p] = hn::ZeroIfNegative(Dot<D>(nx[p], ny[p], nz[p], lx[p], ly[p], lz[p]));
       // H = normalize(L + V); SPEC: L + V = 0 gives no specular term.
       hx[p] = hn::Add(lx[p], vx[p]), hy[p] = hn::Add(ly[p], vy[p]), hz[p] = hn::Add(lz[p], vz[p]);
