@@ -86,6 +86,24 @@ function(ell_add_program suffix compile_flags link_flags)
   target_compile_definitions(ell_kernels${suffix} PUBLIC HWY_COMPILE_ALL_ATTAINABLE)
   target_compile_options(ell_kernels${suffix} PUBLIC ${compile_flags})
   target_link_options(ell_kernels${suffix} PUBLIC ${link_flags})
+  if(compile_flags)
+    # The sanitizer variants leave out SSSE3, which differs from SSE4 in a few emulated ops
+    # (same four lanes, same code): the plain build tests all five targets against the
+    # scalar path, and one target less is a fifth less of the variants' slowest compiles.
+    target_compile_definitions(ell_kernels${suffix} PUBLIC HWY_DISABLED_TARGETS=HWY_SSSE3)
+  endif()
+  if("-fsanitize=address,undefined" IN_LIST compile_flags)
+    # The kernels' translation unit is every Highway target's kernel instantiations, each a
+    # few large functions of inlined vector code. GCC 12 compiled it under ASan + UBSan in
+    # 857 s (CI's critical path; 68 s plain): nearly all of it use-after-scope poisoning of
+    # the many scoped vector locals, and UBSan's null and alignment checks on every pointer.
+    # These are left out of this one file (heap and stack-buffer checks, and every other
+    # UBSan check, stay): a null pointer still faults, Highway's loads and stores are
+    # intrinsics the alignment check never sees, and no kernel takes a local's address
+    # beyond a staging buffer. One target alone: 148 s -> 20 s (ASan), 55 s -> 19 s (UBSan).
+    target_compile_options(ell_kernels${suffix} PRIVATE -fno-sanitize-address-use-after-scope
+                           -fno-sanitize=null,alignment)
+  endif()
 
   # Everything but main: scene -> plan -> render -> image.
   add_library(ell_core${suffix} STATIC

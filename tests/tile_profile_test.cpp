@@ -26,8 +26,8 @@ struct Profiled {
   std::vector<std::uint8_t> pixels;  // RGBA8
 };
 
-Profiled RenderProfiled(const Scene& scene, int w, int h, int tile, int threads) {
-  PlanOptions po;
+Profiled RenderProfiled(const Scene& scene, int w, int h, int tile, int threads,
+                        PlanOptions po = {}) {
   po.width = w, po.height = h, po.tile_size = tile;
   Profiled r{BuildFramePlan(scene, po), nullptr, {}};
   r.profile = std::make_unique<TileProfiler>(r.plan, "test");
@@ -64,6 +64,33 @@ TEST(TileProfile, RecordsCoverTheFrameOnceAndCountHits) {
   for (std::size_t k = 3; k < r.pixels.size(); k += 4) covered_px += r.pixels[k] == 255;
   EXPECT_EQ(hits, covered_px);
   EXPECT_GT(hits, 0u);
+}
+
+// Covered tiles of an unlit frame run no kernel: the band fills them with their ellipsoid's
+// colour. Their records still say every ray hit and none was tested, on the band's thread.
+TEST(TileProfile, CoveredTilesCountEveryRayAsAHitWithoutTests) {
+  PlanOptions po;
+  po.mode = ShadeMode::kUnlit;
+  po.double_records = false;  // the SIMD kernels' plan: the one that marks covered tiles
+  const Profiled r = RenderProfiled(test::Canonical(), 256, 256, 8, 2, po);
+  const auto& recs = r.profile->records();
+  ASSERT_EQ(recs.size(), r.plan.tiles.size());
+  std::size_t covers = 0;
+  std::uint64_t hits = 0;
+  for (std::size_t k = 0; k < recs.size(); ++k) {
+    const TileRecord& t = recs[k];
+    hits += t.hits;
+    if (r.plan.TileCover(k) < 0) continue;
+    ++covers;
+    EXPECT_EQ(t.hits, t.rays) << "tile " << k;
+    EXPECT_EQ(t.tests, 0u) << "tile " << k;
+    EXPECT_GE(t.thread, 0) << "tile " << k;
+    EXPECT_EQ(t.start_ns, t.end_ns) << "tile " << k;
+  }
+  EXPECT_GT(covers, 10u);
+  std::uint64_t covered_px = 0;
+  for (std::size_t k = 3; k < r.pixels.size(); k += 4) covered_px += r.pixels[k] == 255;
+  EXPECT_EQ(hits, covered_px);
 }
 
 TEST(TileProfile, IntervalsOnOneThreadNeverOverlap) {
