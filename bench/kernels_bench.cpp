@@ -9,6 +9,7 @@
 #include "bench/bench_util.h"
 #include "bench/fma_peak.h"
 #include "src/image/image_sink.h"
+#include "src/render/render_frame.h"
 
 namespace ell::bench {
 namespace {
@@ -52,6 +53,45 @@ void BM_Intersect(benchmark::State& state, const std::string& path) {
   state.SetLabel(kernel.name);
 }
 
+// The kernel alone on the canonical 16384^2 frame's traced tiles (every tile with candidates
+// but an unlit covered one: what the renderer hands the kernel), one thread, each tile's
+// pixels written into one band-sized buffer that stays in the caches: the compute part of
+// BM_Frame/*/canonical*/16384 without the memory's noise (this VM's DRAM speed swings 2x
+// within minutes), for A/B comparisons of kernel changes. Items: traced pixels.
+void BM_CanonicalTiles(benchmark::State& state, const std::string& target, ShadeMode mode) {
+  const KernelChoice kernel = SelectKernel(target);
+  constexpr int kSize = 16384;
+  PlanOptions po;
+  po.width = po.height = kSize, po.mode = mode, po.threads = 2;
+  po.double_records = false;  // as the CLI plans for a SIMD kernel (covered tiles marked)
+  const FramePlan plan = BuildFramePlan(Canonical(), po);
+  Framebuffer band(OutputSpec{kSize, plan.tile_size, 4, PixelType::kU8});
+  std::vector<std::size_t> traced;
+  std::uint64_t pixels = 0;
+  for (std::size_t k = 0; k < plan.tiles.size(); ++k) {
+    if (plan.NumCandidates(k) == 0 || (mode == ShadeMode::kUnlit && plan.TileCover(k) >= 0))
+      continue;
+    traced.push_back(k);
+    const Tile t = plan.tiles[k];
+    pixels += std::uint64_t(t.x1 - t.x0) * std::uint64_t(t.y1 - t.y0);
+  }
+  std::uint64_t hits = 0;
+  for (auto _ : state) {
+    hits = 0;
+    for (std::size_t k : traced) {
+      PixelBuffer out = band.View();
+      out.y_origin = plan.tiles[k].y0;
+      hits += kernel.kernel(plan.frame, MakeTileJob(plan, k, out, 0, kSize)).hits;
+    }
+    benchmark::DoNotOptimize(band.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(std::int64_t(state.iterations() * pixels));  // traced pixels
+  state.counters["tiles"] = double(traced.size());
+  state.counters["hit_px"] = double(hits);
+  state.SetLabel(kernel.name);
+}
+
 void BM_FmaPeak(benchmark::State& state, const std::string& target) {
   SelectKernel(target);  // forces the target for FmaPeak's dispatch too
   const std::size_t iterations = 1 << 16;
@@ -70,6 +110,12 @@ int main(int argc, char** argv) {
   benchmark::Initialize(&argc, argv);
   for (const std::string& path : Paths())
     benchmark::RegisterBenchmark(("BM_Intersect/" + path).c_str(), BM_Intersect, path);
+  for (const std::string& path : ell::SupportedTargetNames())
+    for (const auto& [name, mode] : {std::pair{"lit", ell::ShadeMode::kLit},
+                                      std::pair{"unlit", ell::ShadeMode::kUnlit}})
+      benchmark::RegisterBenchmark(("BM_CanonicalTiles/" + path + "/" + name).c_str(),
+                                   BM_CanonicalTiles, path, mode)
+          ->Unit(benchmark::kMillisecond);
   for (const std::string& t : ell::SupportedTargetNames())
     benchmark::RegisterBenchmark(("BM_FmaPeak/" + t).c_str(), BM_FmaPeak, t);
   benchmark::RunSpecifiedBenchmarks();

@@ -8,6 +8,7 @@
 #define ELL_KERNELS_SHADE_INL_H_
 #endif
 
+#include <bit>
 #include <cstdint>
 #include <cstring>
 
@@ -307,6 +308,29 @@ HWY_INLINE void StorePixels(D d, int channels, std::size_t count, V c0, V c1, V 
   else
     hn::StoreInterleaved3(c0, c1, c2, d, dst);
   if (dst == staging) std::memcpy(out, staging, count * channels * sizeof(T));
+}
+
+// RGBA8 pixels one to a 32-bit lane, R in the low byte (every target here is little-
+// endian, so the lane's bytes in memory are R, G, B, A): `count` of them (count <= Lanes)
+// to `out`. One vector store where the interleaving stores of four byte vectors took a
+// dozen shuffles (each channel's demotion to bytes, then the interleave). A packet cut by
+// the tile's edge goes through a stack buffer, as in StorePixels.
+// PERF: BM_Frame/avx3/canonical*/16384
+static_assert(std::endian::native == std::endian::little, "packed RGBA8 lanes");
+inline constexpr std::int32_t kAlpha8 = std::int32_t(0xFF000000u);  // A = 255 in a lane
+template <class DI, class VI = hn::Vec<DI>>
+HWY_INLINE void StorePackedRgba8(DI di, std::size_t count, VI rgba,
+                                 std::uint8_t* HWY_RESTRICT out) {
+#if HWY_TARGET != HWY_SCALAR  // (whose one lane cannot be reinterpreted as four bytes)
+  const hn::Repartition<std::uint8_t, DI> d8;
+  if (count == hn::Lanes(di)) {
+    hn::StoreU(hn::BitCast(d8, rgba), d8, out);
+    return;
+  }
+#endif
+  HWY_ALIGN std::int32_t staging[hn::MaxLanes(di)];
+  hn::Store(rgba, di, staging);
+  std::memcpy(out, staging, count * sizeof(std::int32_t));
 }
 
 }  // namespace ell::HWY_NAMESPACE

@@ -171,7 +171,12 @@ HWY_INLINE void StoreLit(D d, const PixelBuffer& out, std::ptrdiff_t offset, std
   red = hn::IfThenElseZero(hit, red);
   green = hn::IfThenElseZero(hit, green);
   blue = hn::IfThenElseZero(hit, blue);
-  if (out.type == PixelType::kU8) {
+  if (out.type == PixelType::kU8 && out.channels == 4) {
+    const auto rgba = hn::Or(
+        hn::Or(Quantize(d, red), hn::ShiftLeft<8>(Quantize(d, green))),
+        hn::Or(hn::ShiftLeft<16>(Quantize(d, blue)), hn::IfThenElseZero(hit_i, hn::Set(di, kAlpha8))));
+    StorePackedRgba8(di, count, rgba, static_cast<std::uint8_t*>(out.data) + offset);
+  } else if (out.type == PixelType::kU8) {
     const hn::Rebind<std::uint8_t, D> d8;
     const auto alpha = hn::IfThenElseZero(hit_i, hn::Set(di, 255));
     StorePixels(d8, out.channels, count, hn::DemoteTo(d8, Quantize(d, red)),
@@ -256,6 +261,11 @@ HWY_INLINE std::size_t FinishPacket(D d, const FrameConstants& f, const TileJob&
     const VI rgb = hn::IfThenElseZero(
         hit_i, uniform ? hn::Set(di, f.unlit_rgb8[std::size_t(first)])
                        : hn::GatherIndex(di, f.unlit_rgb8.data(), index));
+    if (out.channels == 4) {  // the plan's packed colour is the pixel, bar its alpha
+      StorePackedRgba8(di, count, hn::Or(rgb, hn::IfThenElseZero(hit_i, hn::Set(di, kAlpha8))),
+                       static_cast<std::uint8_t*>(out.data) + offset);
+      return hn::CountTrue(d, hn::And(hit, hn::FirstN(d, count)));
+    }
     const VI byte = hn::Set(di, 0xFF);
     level_r = hn::And(rgb, byte);
     level_g = hn::And(hn::ShiftRight<8>(rgb), byte);

@@ -18,7 +18,7 @@ struct KernelChoice {
 
 // `simd`: "auto" (the best SIMD target this CPU supports), "scalar" (the double-precision
 // reference path), "scalar-float", or a compiled Highway target ("avx3" alias "avx512",
-// "avx2", "sse4", "ssse3", "emu128"), which is then forced for the whole process. Throws
+// "avx2", "sse4", "ssse3", "hwy-scalar"), which is then forced for the whole process. Throws
 // std::invalid_argument for an unknown name or a target this CPU lacks. Call at start-up.
 KernelChoice SelectKernel(const std::string& simd);
 
