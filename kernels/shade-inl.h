@@ -35,16 +35,22 @@ HWY_INLINE V PowUnit(D d, V x, V n) {
                         hn::IfThenElseZero(hn::Gt(x, hn::Zero(d)), positive));
 }
 
-// x^n per lane for a scalar integer n >= 0, by repeated squaring: a few multiplies instead
-// of exp and log (DESIGN.md's measured notes). PERF: BM_Frame/*/canonical/16384
-template <class D, class V = hn::Vec<D>>
-HWY_INLINE V PowInteger(D d, V x, std::uint32_t n) {
-  V result = hn::Set(d, 1.0f);
-  for (V base = x; n != 0; n >>= 1) {
-    if (n & 1) result = hn::Mul(result, base);
-    if (n > 1) base = hn::Mul(base, base);
+// x^n per lane of K packets for a scalar integer n >= 0, by repeated squaring: a few
+// multiplies instead of exp and log (DESIGN.md's measured notes). Each squaring step for
+// every packet before the next, as in ShadeFromNormals: one packet's powers are a chain of
+// dependent multiplies. PERF: BM_CanonicalTiles/avx3/lit
+template <std::size_t K, class D, class V = hn::Vec<D>>
+HWY_INLINE void PowInteger(D d, const V (&x)[K], std::uint32_t n, V (&result)[K]) {
+  V base[K];
+  HWY_UNROLL(4)
+  for (std::size_t p = 0; p < K; ++p) result[p] = hn::Set(d, 1.0f), base[p] = x[p];
+  for (; n != 0; n >>= 1) {
+    HWY_UNROLL(4)
+    for (std::size_t p = 0; p < K; ++p) {
+      if (n & 1) result[p] = hn::Mul(result[p], base[p]);
+      if (n > 1) base[p] = hn::Mul(base[p], base[p]);
+    }
   }
-  return result;
 }
 
 // 1 / sqrt(x) per lane: the approximate reciprocal square root refined by one Newton step,
@@ -181,12 +187,16 @@ HWY_INLINE void ShadeFromNormals(D d, const FrameConstants& f, const ShadeMateri
     for (std::size_t p = 0; p < K; ++p)
       inv[p] = Rsqrt<kRefine>(
           d, hn::IfThenElse(hn::Gt(h_len2[p], hn::Zero(d)), h_len2[p], hn::Set(d, 1.0f)));
+    V n_dot_h[K];
     HWY_UNROLL(4)
-    for (std::size_t p = 0; p < K; ++p) {
-      const V n_dot_h =
+    for (std::size_t p = 0; p < K; ++p)
+      n_dot_h[p] =
           hn::ZeroIfNegative(hn::Mul(Dot<D>(nx[p], ny[p], nz[p], hx[p], hy[p], hz[p]), inv[p]));
-      spec[p] = integer_n ? PowInteger(d, n_dot_h, std::uint32_t(m.n_uniform))
-                          : PowUnit(d, n_dot_h, m.exponent);
+    if (integer_n) {
+      PowInteger(d, n_dot_h, std::uint32_t(m.n_uniform), spec);
+    } else {
+      HWY_UNROLL(4)
+      for (std::size_t p = 0; p < K; ++p) spec[p] = PowUnit(d, n_dot_h[p], m.exponent);
     }
     HWY_UNROLL(4)
     for (std::size_t p = 0; p < K; ++p) {
