@@ -87,6 +87,23 @@ HWY_INLINE V CandidateRoot(D d, V a, V neg_b, V disc, float c) {
 }
 // [/doc:simd-root]
 
+// kPixel's discriminant of candidate `p` for one row of a packet: u = lane x - xe per lane,
+// v = row y - ye.
+template <class D, class V = hn::Vec<D>>
+HWY_INLINE V PixelRowDisc(D d, const PixelQuadricF& p, V u, float v) {
+  return PixelDisc(d, u, p.quu, p.qu + v * p.quv, p.q0 + v * (p.qv + v * p.qvv));
+}
+
+// kPixel's candidate root (CandidateRoot) of `p` for that row from its discriminant and the
+// squared components of the packet's directions.
+template <Formula kFormula, class D, class V = hn::Vec<D>>
+HWY_INLINE V PixelRowRoot(D d, const PixelQuadricF& p, V u, float v, V dir2_x, V dir2_y,
+                          V dir2_z, V disc) {
+  const V a = QuadraticA(d, dir2_x, dir2_y, dir2_z, p.inv2);
+  const V neg_b = hn::MulAdd(u, hn::Set(d, p.nbu), hn::Set(d, p.nb0 + v * p.nbv));
+  return CandidateRoot<kFormula>(d, a, neg_b, disc, p.c);
+}
+
 }  // namespace ell::HWY_NAMESPACE
 HWY_AFTER_NAMESPACE();
 

@@ -278,16 +278,17 @@ HWY_INLINE void ShadeLit(D d, const FrameConstants& f, const PacketPixels<D>& pi
   red = r[0], green = g[0], blue = b[0];
 }
 
-// Lit colours of two packets (rows) whose every hit lane has the one winner `id`, a
-// well-conditioned one (the cheap normal): shaded in step (ShadeFromNormals).
-template <bool kRefine, class D, class V = hn::Vec<D>>
-HWY_INLINE void ShadeLitPair(D d, const FrameConstants& f, std::uint32_t id, const V (&dir_x)[2],
-                             const V (&dir_y)[2], const V (&dir_z)[2], const V (&t)[2],
-                             V (&red)[2], V (&green)[2], V (&blue)[2]) {
+// Lit colours of K packets whose every hit lane has the one winner `id`, a well-conditioned
+// one (the cheap normal): shaded in step (ShadeFromNormals).
+template <bool kRefine, std::size_t K, class D, class V = hn::Vec<D>>
+HWY_INLINE void ShadeLitSole(D d, const FrameConstants& f, std::uint32_t id, const V (&dir_x)[K],
+                             const V (&dir_y)[K], const V (&dir_z)[K], const V (&t)[K],
+                             V (&red)[K], V (&green)[K], V (&blue)[K]) {
   const float* record = &f.shade_f[0].ox + 16 * std::size_t(id);
   const auto k = [&](int field) { return hn::Set(d, record[field]); };
-  V nx[2], ny[2], nz[2];
-  for (std::size_t p = 0; p < 2; ++p)
+  V nx[K], ny[K], nz[K];
+  HWY_UNROLL(4)
+  for (std::size_t p = 0; p < K; ++p)
     CheapNormal<D>(t[p], dir_x[p], dir_y[p], dir_z[p], k(kShadeIx), k(kShadeIx + 1),
                    k(kShadeIx + 2), k(kShadeOx), k(kShadeOx + 1), k(kShadeOx + 2), nx[p], ny[p],
                    nz[p]);

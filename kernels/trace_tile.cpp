@@ -392,7 +392,61 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
     return any != 0;
   };
 
-  for (int y = job.y0; y < job.y1; y += 2) {
+  // A packet's directions from its first one: D = dir00 + x dx + y dy in double, then one
+  // FMA a lane.
+  const auto directions = [&](const glm::dvec3& first, V& dir_x, V& dir_y, V& dir_z) HWY_ATTR {
+    dir_x = hn::MulAdd(lane_index, step_x, hn::Set(d, float(first.x)));
+    dir_y = hn::MulAdd(lane_index, step_y, hn::Set(d, float(first.y)));
+    dir_z = hn::MulAdd(lane_index, step_z, hn::Set(d, float(first.z)));
+  };
+  // A lit covered tile whose cover is well conditioned (the cheap normal), four rows at a
+  // time: every packet's only candidate is the cover and every pixel a hit (the t >= 1
+  // test kept all the same), so a packet is its root, its shading and its store, and four
+  // packets are shaded in step (ShadeLitSole) where the pair loop below has two. The same
+  // arithmetic per pixel as that loop (rows paired the same way: the second row's first
+  // direction is the first's plus dy), so the same bytes. The rows left over (a tile cut
+  // by the frame's edge or a band) go to that loop. PERF: BM_CanonicalTiles/avx3/lit
+  // (medians of three alternating rounds: 53.9 / 54.1 / 54.1 -> 40.5 / 40.8 / 40.9 ms)
+  int y_pairs = job.y0;  // where the pair loop begins
+  if (covered && lit && f.shade_geom_f[std::size_t(job.cover)].kappa < kCheapNormalKappa) {
+    constexpr std::size_t kRows = 4;
+    const std::uint32_t id = std::uint32_t(job.cover);
+    const PixelQuadricF& p = pixel_quadrics[id];
+    const PixelBuffer& out = job.out;
+    for (; y_pairs + int(kRows) <= job.y1; y_pairs += int(kRows)) {
+      for (int x = job.x0; x < job.x1; x += int(lanes)) {
+        const std::size_t count = std::min<std::size_t>(lanes, std::size_t(job.x1 - x));
+        const V u = hn::Sub(hn::Add(lane_index, hn::Set(d, float(x))), hn::Set(d, p.xe));
+        V dir_x[kRows], dir_y[kRows], dir_z[kRows], t[kRows], red[kRows], green[kRows],
+            blue[kRows];
+        glm::dvec3 first;
+        HWY_UNROLL(4)
+        for (std::size_t r = 0; r < kRows; ++r) {
+          const int y = y_pairs + int(r);
+          first = r % 2 == 0 ? f.dir00 + double(x) * f.dir_dx + double(y) * f.dir_dy
+                             : first + f.dir_dy;
+          directions(first, dir_x[r], dir_y[r], dir_z[r]);
+          const float v = float(y) - p.ye;
+          const V root = PixelRowRoot<kFormula>(
+              d, p, u, v, hn::Mul(dir_x[r], dir_x[r]), hn::Mul(dir_y[r], dir_y[r]),
+              hn::Mul(dir_z[r], dir_z[r]), PixelRowDisc(d, p, u, v));
+          t[r] = hn::IfThenElse(hn::Ge(root, one), root, inf);
+        }
+        ShadeLitSole<kRefine, kRows>(d, f, id, dir_x, dir_y, dir_z, t, red, green, blue);
+        const auto first_n = hn::FirstN(di, count);
+        HWY_UNROLL(4)
+        for (std::size_t r = 0; r < kRows; ++r) {
+          const auto hit = hn::RebindMask(di, hn::Lt(t[r], inf));
+          StoreLit(d, out, (y_pairs + int(r) - out.y_origin) * out.row_stride + x * out.channels,
+                   count, hit, red[r], green[r], blue[r]);
+          counts.hits += hn::CountTrue(di, hn::And(hit, first_n));
+        }
+        counts.tests += kRows * count;
+      }
+    }
+  }
+
+  for (int y = y_pairs; y < job.y1; y += 2) {
     const bool two_rows = y + 1 < job.y1;  // else packet B repeats A and is not stored
     const int y_last = two_rows ? y + 1 : y;
     for (int x = job.x0; x < job.x1; x += int(lanes)) {
@@ -410,12 +464,9 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
       // D = dir00 + x dx + y dy: the packet's first direction in double, then one FMA a lane.
       const glm::dvec3 first_a = f.dir00 + double(x) * f.dir_dx + double(y) * f.dir_dy;
       const glm::dvec3 first_b = two_rows ? first_a + f.dir_dy : first_a;
-      const V ax = hn::MulAdd(lane_index, step_x, hn::Set(d, float(first_a.x)));
-      const V ay = hn::MulAdd(lane_index, step_y, hn::Set(d, float(first_a.y)));
-      const V az = hn::MulAdd(lane_index, step_z, hn::Set(d, float(first_a.z)));
-      const V bx = hn::MulAdd(lane_index, step_x, hn::Set(d, float(first_b.x)));
-      const V by = hn::MulAdd(lane_index, step_y, hn::Set(d, float(first_b.y)));
-      const V bz = hn::MulAdd(lane_index, step_z, hn::Set(d, float(first_b.z)));
+      V ax, ay, az, bx, by, bz;
+      directions(first_a, ax, ay, az);
+      directions(first_b, bx, by, bz);
       const V ax2 = hn::Mul(ax, ax), ay2 = hn::Mul(ay, ay), az2 = hn::Mul(az, az);
       const V bx2 = hn::Mul(bx, bx), by2 = hn::Mul(by, by), bz2 = hn::Mul(bz, bz);
       const V lane_x = hn::Add(lane_index, hn::Set(d, float(x)));  // exact: x < 2^24
@@ -461,9 +512,8 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
       const auto pixel_discs = [&](std::uint32_t id, V& disc_a, V& disc_b) HWY_ATTR {
         const PixelQuadricF& p = pixel_quadrics[id];
         const V u = hn::Sub(lane_x, hn::Set(d, p.xe));
-        const float va = row_a - p.ye, vb = row_b - p.ye;
-        disc_a = PixelDisc(d, u, p.quu, p.qu + va * p.quv, p.q0 + va * (p.qv + va * p.qvv));
-        disc_b = PixelDisc(d, u, p.quu, p.qu + vb * p.quv, p.q0 + vb * (p.qv + vb * p.qvv));
+        disc_a = PixelRowDisc(d, p, u, row_a - p.ye);
+        disc_b = PixelRowDisc(d, p, u, row_b - p.ye);
       };
       // kPixel's candidate roots of candidate id for both rows from their discriminants.
       const auto pixel_root_pair = [&](std::uint32_t id, V disc_a, V disc_b, V& ta,
@@ -477,13 +527,8 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
           hwy::Prefetch(&f.shade_geom_f[id]);
         }
         const V u = hn::Sub(lane_x, hn::Set(d, p.xe));
-        const float va = row_a - p.ye, vb = row_b - p.ye;
-        const V a_a = QuadraticA(d, ax2, ay2, az2, p.inv2);
-        const V a_b = QuadraticA(d, bx2, by2, bz2, p.inv2);
-        const V nb_a = hn::MulAdd(u, hn::Set(d, p.nbu), hn::Set(d, p.nb0 + va * p.nbv));
-        const V nb_b = hn::MulAdd(u, hn::Set(d, p.nbu), hn::Set(d, p.nb0 + vb * p.nbv));
-        ta = CandidateRoot<kFormula>(d, a_a, nb_a, disc_a, p.c);
-        tb = CandidateRoot<kFormula>(d, a_b, nb_b, disc_b, p.c);
+        ta = PixelRowRoot<kFormula>(d, p, u, row_a - p.ye, ax2, ay2, az2, disc_a);
+        tb = PixelRowRoot<kFormula>(d, p, u, row_b - p.ye, bx2, by2, bz2, disc_b);
       };
       const auto pixel_roots = [&](std::uint32_t id, V disc_a, V disc_b) HWY_ATTR {
         V ta, tb;
@@ -579,7 +624,7 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
         if (!hn::AllFalse(di, hit_a) && !hn::AllFalse(di, hit_b)) {
           const V dir_x[2] = {ax, bx}, dir_y[2] = {ay, by}, dir_z[2] = {az, bz}, t[2] = {t_a, t_b};
           V red[2], green[2], blue[2];
-          ShadeLitPair<kRefine>(d, f, std::uint32_t(sole), dir_x, dir_y, dir_z, t, red, green,
+          ShadeLitSole<kRefine, 2>(d, f, std::uint32_t(sole), dir_x, dir_y, dir_z, t, red, green,
                                 blue);
           const PixelBuffer& out = job.out;
           const std::ptrdiff_t offset = (y - out.y_origin) * out.row_stride + x * out.channels;
