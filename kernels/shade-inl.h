@@ -325,19 +325,27 @@ HWY_INLINE void StorePixels(D d, int channels, std::size_t count, V c0, V c1, V 
 // endian, so the lane's bytes in memory are R, G, B, A): `count` of them (count <= Lanes)
 // to `out`. One vector store where the interleaving stores of four byte vectors took a
 // dozen shuffles (each channel's demotion to bytes, then the interleave). A packet cut by
-// the tile's edge goes through a stack buffer, as in StorePixels.
-// PERF: BM_Frame/avx3/canonical*/16384
+// the tile's edge goes through a stack buffer, as in StorePixels. `stream` (a non-temporal
+// frame): a packet that is one whole, aligned cache line (16 lanes) is written with a non-
+// temporal store, which does not read the line from memory first as an ordinary store
+// does; the caller ends with hwy::FlushStream(). PERF: BM_Frame/avx3/canonical*/16384
 static_assert(std::endian::native == std::endian::little, "packed RGBA8 lanes");
 inline constexpr std::int32_t kAlpha8 = std::int32_t(0xFF000000u);  // A = 255 in a lane
 template <class DI, class VI = hn::Vec<DI>>
-HWY_INLINE void StorePackedRgba8(DI di, std::size_t count, VI rgba,
+HWY_INLINE void StorePackedRgba8(DI di, std::size_t count, VI rgba, bool stream,
                                  std::uint8_t* HWY_RESTRICT out) {
 #if HWY_TARGET != HWY_SCALAR  // (whose one lane cannot be reinterpreted as four bytes)
   const hn::Repartition<std::uint8_t, DI> d8;
   if (count == hn::Lanes(di)) {
-    hn::StoreU(hn::BitCast(d8, rgba), d8, out);
+    constexpr std::size_t kLine = 64;
+    if (hn::MaxLanes(d8) == kLine && stream && reinterpret_cast<std::uintptr_t>(out) % kLine == 0)
+      hn::Stream(hn::BitCast(d8, rgba), d8, out);
+    else
+      hn::StoreU(hn::BitCast(d8, rgba), d8, out);
     return;
   }
+#else
+  (void)stream;
 #endif
   HWY_ALIGN std::int32_t staging[hn::MaxLanes(di)];
   hn::Store(rgba, di, staging);

@@ -175,7 +175,8 @@ HWY_INLINE void StoreLit(D d, const PixelBuffer& out, std::ptrdiff_t offset, std
     const auto rgba = hn::Or(
         hn::Or(Quantize(d, red), hn::ShiftLeft<8>(Quantize(d, green))),
         hn::Or(hn::ShiftLeft<16>(Quantize(d, blue)), hn::IfThenElseZero(hit_i, hn::Set(di, kAlpha8))));
-    StorePackedRgba8(di, count, rgba, static_cast<std::uint8_t*>(out.data) + offset);
+    StorePackedRgba8(di, count, rgba, out.non_temporal,
+                     static_cast<std::uint8_t*>(out.data) + offset);
   } else if (out.type == PixelType::kU8) {
     const hn::Rebind<std::uint8_t, D> d8;
     const auto alpha = hn::IfThenElseZero(hit_i, hn::Set(di, 255));
@@ -263,7 +264,7 @@ HWY_INLINE std::size_t FinishPacket(D d, const FrameConstants& f, const TileJob&
                        : hn::GatherIndex(di, f.unlit_rgb8.data(), index));
     if (out.channels == 4) {  // the plan's packed colour is the pixel, bar its alpha
       StorePackedRgba8(di, count, hn::Or(rgb, hn::IfThenElseZero(hit_i, hn::Set(di, kAlpha8))),
-                       static_cast<std::uint8_t*>(out.data) + offset);
+                       out.non_temporal, static_cast<std::uint8_t*>(out.data) + offset);
       return hn::CountTrue(d, hn::And(hit, hn::FirstN(d, count)));
     }
     const VI byte = hn::Set(di, 0xFF);
@@ -644,6 +645,7 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
                                                        by, bz, t_b, id_b, sole);
     }
   }
+  if (job.out.non_temporal) hwy::FlushStream();  // StorePackedRgba8's streamed lines
   return counts;
 }
 
