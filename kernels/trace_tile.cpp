@@ -24,8 +24,10 @@ namespace hn = hwy::HWY_NAMESPACE;
 const char* TargetNameImpl() { return hwy::TargetName(HWY_TARGET); }
 
 // Background (zero bytes, in 8-bit and float alike) for `count` pixels from element
-// `offset` of the frame, with ordinary stores (see StorePixels): vector stores in line, no
-// call (a memset call spills the packet's vectors around it). PERF: BM_Frame/*/canonical*/16384
+// `offset` of the frame: vector stores in line, no call (a memset call spills the packet's
+// vectors around it). In a non-temporal frame whole aligned cache lines (64-byte vectors)
+// are streamed, as StorePackedRgba8 streams its pixels: an ordinary store reads the line
+// from memory first; the kernel ends with hwy::FlushStream(). PERF: BM_Frame/*/canonical*/16384
 HWY_INLINE void ClearPixels(const PixelBuffer& out, std::ptrdiff_t offset, std::size_t count) {
   const std::size_t elem = out.type == PixelType::kU8 ? 1 : sizeof(float);
   const std::size_t bytes = count * out.channels * elem;
@@ -33,6 +35,10 @@ HWY_INLINE void ClearPixels(const PixelBuffer& out, std::ptrdiff_t offset, std::
   const hn::ScalableTag<std::uint8_t> d;
   const hn::CappedTag<std::uint8_t, 16> d16;
   std::size_t i = 0;
+  constexpr std::size_t kLine = 64;
+  if (hn::MaxLanes(d) == kLine && out.non_temporal &&
+      reinterpret_cast<std::uintptr_t>(dst) % kLine == 0)
+    for (; i + kLine <= bytes; i += kLine) hn::Stream(hn::Zero(d), d, dst + i);
   for (; i + hn::Lanes(d) <= bytes; i += hn::Lanes(d)) hn::StoreU(hn::Zero(d), d, dst + i);
   for (; i + hn::Lanes(d16) <= bytes; i += hn::Lanes(d16)) hn::StoreU(hn::Zero(d16), d16, dst + i);
   if (i < bytes) std::memset(dst + i, 0, bytes - i);  // a packet cut by the tile's edge
