@@ -100,7 +100,8 @@ function(ell_add_program suffix compile_flags link_flags)
     # These are left out of this one file (heap and stack-buffer checks, and every other
     # UBSan check, stay): a null pointer still faults, Highway's loads and stores are
     # intrinsics the alignment check never sees, and no kernel takes a local's address
-    # beyond a staging buffer. One target alone: 148 s -> 20 s (ASan), 55 s -> 19 s (UBSan).
+    # beyond a staging buffer. ASan alone on one target: 148 s -> 20 s without use-after-
+    # scope; the whole file under both, with SSSE3 left out as above: 857 s -> 160 s.
     target_compile_options(ell_kernels${suffix} PRIVATE -fno-sanitize-address-use-after-scope
                            -fno-sanitize=null,alignment)
   endif()

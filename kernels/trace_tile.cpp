@@ -178,9 +178,9 @@ HWY_INLINE void StoreLit(D d, const PixelBuffer& out, std::ptrdiff_t offset, std
   green = hn::IfThenElseZero(hit, green);
   blue = hn::IfThenElseZero(hit, blue);
   if (out.type == PixelType::kU8 && out.channels == 4) {
-    const auto rgba = hn::Or(
-        hn::Or(Quantize(d, red), hn::ShiftLeft<8>(Quantize(d, green))),
-        hn::Or(hn::ShiftLeft<16>(Quantize(d, blue)), hn::IfThenElseZero(hit_i, hn::Set(di, kAlpha8))));
+    const auto alpha = hn::IfThenElseZero(hit_i, hn::Set(di, kAlpha8));
+    const auto rgba = hn::Or(hn::Or(Quantize(d, red), hn::ShiftLeft<8>(Quantize(d, green))),
+                             hn::Or(hn::ShiftLeft<16>(Quantize(d, blue)), alpha));
     StorePackedRgba8(di, count, rgba, out.non_temporal,
                      static_cast<std::uint8_t*>(out.data) + offset);
   } else if (out.type == PixelType::kU8) {
@@ -631,8 +631,8 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
         if (!hn::AllFalse(di, hit_a) && !hn::AllFalse(di, hit_b)) {
           const V dir_x[2] = {ax, bx}, dir_y[2] = {ay, by}, dir_z[2] = {az, bz}, t[2] = {t_a, t_b};
           V red[2], green[2], blue[2];
-          ShadeLitSole<kRefine, 2>(d, f, std::uint32_t(sole), dir_x, dir_y, dir_z, t, red, green,
-                                blue);
+          ShadeLitSole<kRefine, 2>(d, f, std::uint32_t(sole), dir_x, dir_y, dir_z, t, red,
+                                   green, blue);
           const PixelBuffer& out = job.out;
           const std::ptrdiff_t offset = (y - out.y_origin) * out.row_stride + x * out.channels;
           StoreLit(d, out, offset, count, hit_a, red[0], green[0], blue[0]);
@@ -651,7 +651,7 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
                                                        by, bz, t_b, id_b, sole);
     }
   }
-  if (job.out.non_temporal) hwy::FlushStream();  // StorePackedRgba8's streamed lines
+  if (job.out.non_temporal) hwy::FlushStream();  // lines streamed by StorePackedRgba8, ClearPixels
   return counts;
 }
 
