@@ -51,7 +51,10 @@ std::string Element(std::mt19937& rng, bool odd_numbers) {
     }
   };
   auto pos = [&](double v) { char b[64]; std::snprintf(b, 64, "%.17g", v); return std::string(b); };
-  auto colour = [&] { return "[" + pos(u(rng)) + " ,\n" + pos(u(rng)) + "," + pos(u(rng)) + "]"; };
+  // std::string("[") first: GCC 12 warns falsely (-Wrestrict) on "literal" + std::string&&.
+  auto colour = [&] {
+    return std::string("[") + pos(u(rng)) + " ,\n" + pos(u(rng)) + "," + pos(u(rng)) + "]";
+  };
   return "{ \"x\":" + num(u(rng)) + ",\"y\" : " + num(u(rng) - 0.5) + ",\t\"z\":" +
          num(u(rng) * 100) + ",\"a\":" + pos(0.01 + u(rng)) + ",\"b\":" + pos(0.5 + u(rng)) +
          ",\"c\":" + pos(1e-5 + u(rng)) + ",\"n\":" + std::to_string(rng() % 40) +

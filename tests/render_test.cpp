@@ -104,9 +104,10 @@ TEST(Render, ManyEllipsoidsCustomCameraAndLightsMatchOracle) {
   auto u = [] { return double(std::rand()) / RAND_MAX; };
   for (int k = 0; k < 40; ++k) {
     if (k) json += ",";
+    // std::string("[") first: GCC 12 warns falsely (-Wrestrict) on "literal" + std::string&&.
     json += test::Element(u(), u(), u(), 0.02 + 0.2 * u(), 0.02 + 0.2 * u(), 0.02 + 0.2 * u(),
-                          "[" + std::to_string(u()) + "," + std::to_string(u()) + "," +
-                              std::to_string(u()) + "]",
+                          std::string("[") + std::to_string(u()) + "," + std::to_string(u()) +
+                              "," + std::to_string(u()) + "]",
                           double(k % 12));
   }
   json += "]}";
