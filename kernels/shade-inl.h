@@ -93,13 +93,18 @@ struct ShadeMaterial {
   float n_uniform;  // the broadcast exponent, -1 when gathered
 };
 
+// Field k of the shading records (ShadeF): `record`'s broadcast, or with no record each
+// lane's own, gathered by `index16` (16 * winning index).
+template <class D, class VI = hn::Vec<hn::RebindToSigned<D>>>
+HWY_INLINE hn::Vec<D> ShadeField(D d, const FrameConstants& f, const float* record, VI index16,
+                                 int k) {
+  return record ? hn::Set(d, record[k]) : hn::GatherIndex(d, &f.shade_f[0].ox + k, index16);
+}
+
 template <class D, class V = hn::Vec<D>, class VI = hn::Vec<hn::RebindToSigned<D>>>
 HWY_INLINE ShadeMaterial<D> LoadMaterial(D d, const FrameConstants& f, const float* record,
                                          VI index16) {
-  const float* base = &f.shade_f[0].ox;
-  auto field = [&](int k) {
-    return record ? hn::Set(d, record[k]) : hn::GatherIndex(d, base + k, index16);
-  };
+  auto field = [&](int k) { return ShadeField(d, f, record, index16, k); };
   ShadeMaterial<D> m;
   for (int c = 0; c < 3; ++c) {
     m.ambient[c] = field(kShadeAmbient + c);
@@ -230,11 +235,8 @@ template <Formula kFormula, bool kRefine, class D, class V = hn::Vec<D>,
 HWY_INLINE void ShadeLit(D d, const FrameConstants& f, const PacketPixels<D>& pixels, V dir_x,
                          V dir_y, V dir_z, V t, VI index16, int uniform, V& red, V& green,
                          V& blue) {
-  const float* base = &f.shade_f[0].ox;
-  const float* record = uniform >= 0 ? base + 16 * std::size_t(uniform) : nullptr;
-  auto field = [&](int k) {
-    return record ? hn::Set(d, record[k]) : hn::GatherIndex(d, base + k, index16);
-  };
+  const float* record = uniform >= 0 ? &f.shade_f[0].ox + 16 * std::size_t(uniform) : nullptr;
+  auto field = [&](int k) { return ShadeField(d, f, record, index16, k); };
   V nx[1], ny[1], nz[1];
   const float* gbase = &f.shade_geom_f[0].ix;
   const float* grecord = uniform >= 0 ? gbase + 16 * std::size_t(uniform) : nullptr;
@@ -331,14 +333,25 @@ HWY_INLINE void StorePixels(D d, int channels, std::size_t count, V c0, V c1, V 
 // does; the caller ends with hwy::FlushStream(). PERF: BM_Frame/avx3/canonical*/16384
 static_assert(std::endian::native == std::endian::little, "packed RGBA8 lanes");
 inline constexpr std::int32_t kAlpha8 = std::int32_t(0xFF000000u);  // A = 255 in a lane
+
+// Whether a vector of byte tag `d8` stored at `dst` in a non-temporal frame (`stream`) is
+// one whole cache line, aligned: then it is streamed (StorePackedRgba8, ClearPixels), which
+// does not read the line from memory first. Only 64-byte vectors (AVX-512): a shorter
+// packet writes part of a line, and streaming parts costs more than reading the line.
+inline constexpr std::size_t kCacheLine = 64;
+template <class D8>
+HWY_INLINE bool StreamsWholeLine(D8 d8, bool stream, const std::uint8_t* dst) {
+  return hn::MaxLanes(d8) == kCacheLine && stream &&
+         reinterpret_cast<std::uintptr_t>(dst) % kCacheLine == 0;
+}
+
 template <class DI, class VI = hn::Vec<DI>>
 HWY_INLINE void StorePackedRgba8(DI di, std::size_t count, VI rgba, bool stream,
                                  std::uint8_t* HWY_RESTRICT out) {
 #if HWY_TARGET != HWY_SCALAR  // (whose one lane cannot be reinterpreted as four bytes)
   const hn::Repartition<std::uint8_t, DI> d8;
   if (count == hn::Lanes(di)) {
-    constexpr std::size_t kLine = 64;
-    if (hn::MaxLanes(d8) == kLine && stream && reinterpret_cast<std::uintptr_t>(out) % kLine == 0)
+    if (StreamsWholeLine(d8, stream, out))
       hn::Stream(hn::BitCast(d8, rgba), d8, out);
     else
       hn::StoreU(hn::BitCast(d8, rgba), d8, out);

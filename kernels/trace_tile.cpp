@@ -35,10 +35,8 @@ HWY_INLINE void ClearPixels(const PixelBuffer& out, std::ptrdiff_t offset, std::
   const hn::ScalableTag<std::uint8_t> d;
   const hn::CappedTag<std::uint8_t, 16> d16;
   std::size_t i = 0;
-  constexpr std::size_t kLine = 64;
-  if (hn::MaxLanes(d) == kLine && out.non_temporal &&
-      reinterpret_cast<std::uintptr_t>(dst) % kLine == 0)
-    for (; i + kLine <= bytes; i += kLine) hn::Stream(hn::Zero(d), d, dst + i);
+  if (StreamsWholeLine(d, out.non_temporal, dst))
+    for (; i + kCacheLine <= bytes; i += kCacheLine) hn::Stream(hn::Zero(d), d, dst + i);
   for (; i + hn::Lanes(d) <= bytes; i += hn::Lanes(d)) hn::StoreU(hn::Zero(d), d, dst + i);
   for (; i + hn::Lanes(d16) <= bytes; i += hn::Lanes(d16)) hn::StoreU(hn::Zero(d16), d16, dst + i);
   if (i < bytes) std::memset(dst + i, 0, bytes - i);  // a packet cut by the tile's edge
