@@ -104,6 +104,17 @@ HWY_INLINE V PixelRowRoot(D d, const PixelQuadricF& p, V u, float v, V dir2_x, V
   return CandidateRoot<kFormula>(d, a, neg_b, disc, p.c);
 }
 
+// The near root c / q, q = -b + sqrt(disc), of near-only candidate `p` (PixelQuadricF::
+// near_only: eye outside, so c > 0, and both roots beyond the window, so -b > 0) at lanes
+// where disc > 0: CandidateRoot without the far root, its comparisons or the t >= 1 test
+// (the far root is never seen, and a near root is >= 1 by kNearOnlyMargin). 1 sqrt, 1 add,
+// 1 div.
+template <class D, class V = hn::Vec<D>>
+HWY_INLINE V NearRoot(D d, const PixelQuadricF& p, V u, float v, V disc) {
+  const V neg_b = hn::MulAdd(u, hn::Set(d, p.nbu), hn::Set(d, p.nb0 + v * p.nbv));
+  return hn::Div(hn::Set(d, p.c), hn::Add(neg_b, hn::Sqrt(disc)));
+}
+
 }  // namespace ell::HWY_NAMESPACE
 HWY_AFTER_NAMESPACE();
 

@@ -62,8 +62,7 @@ template <bool kRefine, class D, class V = hn::Vec<D>>
 HWY_INLINE V Rsqrt(D d, V x) {
   const V r = hn::ApproximateReciprocalSqrt(x);
   if constexpr (!kRefine) return r;
-  const V half_x_r2 = hn::Mul(hn::Mul(hn::Set(d, 0.5f), x), hn::Mul(r, r));
-  return hn::Mul(r, hn::Sub(hn::Set(d, 1.5f), half_x_r2));
+  return hn::Mul(r, hn::NegMulAdd(hn::Mul(hn::Set(d, 0.5f), x), hn::Mul(r, r), hn::Set(d, 1.5f)));
 }
 
 template <class D, class V = hn::Vec<D>>
@@ -116,14 +115,25 @@ HWY_INLINE ShadeMaterial<D> LoadMaterial(D d, const FrameConstants& f, const flo
   return m;
 }
 
-// The gradient o' + t d' scaled by 1 / A (the unit-space hit), for a well-conditioned
-// winner: `i` the inverse semi-axes, `o` o' (ShadeF).
+// The gradient (o' + t d') / A = t D / A^2 + o' / A (the unit-space hit scaled by 1 / A)
+// for a well-conditioned winner, from its `i2` = 1 / A^2 and `oi` = o' / A: 1 mul + 1 FMA a
+// component. PERF: BM_CanonicalTiles/avx3/lit
 template <class D, class V = hn::Vec<D>>
-HWY_INLINE void CheapNormal(V t, V dir_x, V dir_y, V dir_z, V ix, V iy, V iz, V ox, V oy, V oz,
+HWY_INLINE void CheapNormal(V t, V dir_x, V dir_y, V dir_z, const V (&i2)[3], const V (&oi)[3],
                             V& nx, V& ny, V& nz) {
-  nx = hn::Mul(hn::MulAdd(t, hn::Mul(dir_x, ix), ox), ix);
-  ny = hn::Mul(hn::MulAdd(t, hn::Mul(dir_y, iy), oy), iy);
-  nz = hn::Mul(hn::MulAdd(t, hn::Mul(dir_z, iz), oz), iz);
+  nx = hn::MulAdd(t, hn::Mul(dir_x, i2[0]), oi[0]);
+  ny = hn::MulAdd(t, hn::Mul(dir_y, i2[1]), oi[1]);
+  nz = hn::MulAdd(t, hn::Mul(dir_z, i2[2]), oi[2]);
+}
+
+// CheapNormal's per-ellipsoid factors from a winner's ShadeF fields (`field(k)` its field k:
+// broadcast, or gathered per lane).
+template <class D, class V = hn::Vec<D>, class Field>
+HWY_INLINE void CheapNormalFactors(const Field& field, V (&i2)[3], V (&oi)[3]) {
+  for (int k = 0; k < 3; ++k) {
+    const V i = field(kShadeIx + k);
+    i2[k] = hn::Mul(i, i), oi[k] = hn::Mul(field(kShadeOx + k), i);
+  }
 }
 
 // Blinn-Phong of K packets from their (unnormalised) normals, one material for all: N is
@@ -134,7 +144,7 @@ HWY_INLINE void CheapNormal(V t, V dir_x, V dir_y, V dir_z, V ix, V iy, V iz, V 
 // the first waits. Each loop over the packets is unrolled whole (HWY_UNROLL), so the arrays
 // stay in registers. PERF: BM_Frame/avx3/canonical/16384 (lit, 2 threads, medians of three
 // alternating rounds: 51.7 / 53.3 / 55.6 -> 47.0 / 49.5 / 45.6 ms)
-template <bool kRefine, std::size_t K, class D, class V = hn::Vec<D>>
+template <bool kRefine, bool kFacing, std::size_t K, class D, class V = hn::Vec<D>>
 HWY_INLINE void ShadeFromNormals(D d, const FrameConstants& f, const ShadeMaterial<D>& m,
                                  const V (&dir_x)[K], const V (&dir_y)[K], const V (&dir_z)[K],
                                  const V (&t)[K], V (&nx)[K], V (&ny)[K], V (&nz)[K],
@@ -152,10 +162,13 @@ HWY_INLINE void ShadeFromNormals(D d, const FrameConstants& f, const ShadeMateri
   for (std::size_t p = 0; p < K; ++p) {
     vx[p] = hn::Mul(dir_x[p], inv_d[p]), vy[p] = hn::Mul(dir_y[p], inv_d[p]),
     vz[p] = hn::Mul(dir_z[p], inv_d[p]);
-    // Normalise N and flip it toward the viewer (the inside surface of a cut ellipsoid).
-    const V n_dot_v_sign = Dot<D>(nx[p], ny[p], nz[p], vx[p], vy[p], vz[p]);
-    const V scale =
-        hn::IfThenElse(hn::Lt(n_dot_v_sign, hn::Zero(d)), hn::Neg(inv_n[p]), inv_n[p]);
+    // Normalise N and flip it toward the viewer (the inside surface of a cut ellipsoid);
+    // kFacing: every hit is a near root seen from outside, whose N faces the viewer.
+    V scale = inv_n[p];
+    if constexpr (!kFacing) {
+      const V n_dot_v_sign = Dot<D>(nx[p], ny[p], nz[p], vx[p], vy[p], vz[p]);
+      scale = hn::IfThenElse(hn::Lt(n_dot_v_sign, hn::Zero(d)), hn::Neg(inv_n[p]), inv_n[p]);
+    }
     nx[p] = hn::Mul(nx[p], scale), ny[p] = hn::Mul(ny[p], scale), nz[p] = hn::Mul(nz[p], scale);
     // Ambient: Ka * sum of La, precomputed per ellipsoid by the plan.
     red[p] = m.ambient[0], green[p] = m.ambient[1], blue[p] = m.ambient[2];
@@ -269,32 +282,31 @@ HWY_INLINE void ShadeLit(D d, const FrameConstants& f, const PacketPixels<D>& pi
     ny[0] = hn::Mul(hn::MulAdd(s, py, hn::MulSub(lz, px, hn::Mul(lx, pz))), iy);
     nz[0] = hn::Mul(hn::MulAdd(s, pz, hn::MulSub(lx, py, hn::Mul(ly, px))), iz);
   } else {
-    CheapNormal<D>(t, dir_x, dir_y, dir_z, field(kShadeIx), field(kShadeIx + 1),
-                   field(kShadeIx + 2), field(kShadeOx), field(kShadeOx + 1),
-                   field(kShadeOx + 2), nx[0], ny[0], nz[0]);
+    V i2[3], oi[3];
+    CheapNormalFactors<D>(field, i2, oi);
+    CheapNormal<D>(t, dir_x, dir_y, dir_z, i2, oi, nx[0], ny[0], nz[0]);
   }
   const V dx[1] = {dir_x}, dy[1] = {dir_y}, dz[1] = {dir_z}, tt[1] = {t};
   V r[1], g[1], b[1];
-  ShadeFromNormals<kRefine>(d, f, LoadMaterial(d, f, record, index16), dx, dy, dz, tt, nx, ny,
+  ShadeFromNormals<kRefine, false>(d, f, LoadMaterial(d, f, record, index16), dx, dy, dz, tt, nx, ny,
                             nz, r, g, b);
   red = r[0], green = g[0], blue = b[0];
 }
 
 // Lit colours of K packets whose every hit lane has the one winner `id`, a well-conditioned
 // one (the cheap normal): shaded in step (ShadeFromNormals).
-template <bool kRefine, std::size_t K, class D, class V = hn::Vec<D>>
+template <bool kRefine, bool kFacing, std::size_t K, class D, class V = hn::Vec<D>>
 HWY_INLINE void ShadeLitSole(D d, const FrameConstants& f, std::uint32_t id, const V (&dir_x)[K],
                              const V (&dir_y)[K], const V (&dir_z)[K], const V (&t)[K],
                              V (&red)[K], V (&green)[K], V (&blue)[K]) {
   const float* record = &f.shade_f[0].ox + 16 * std::size_t(id);
-  const auto k = [&](int field) { return hn::Set(d, record[field]); };
+  V i2[3], oi[3];  // scalar products, broadcast
+  CheapNormalFactors<D>([&](int k) { return hn::Set(d, record[k]); }, i2, oi);
   V nx[K], ny[K], nz[K];
   HWY_UNROLL(4)
   for (std::size_t p = 0; p < K; ++p)
-    CheapNormal<D>(t[p], dir_x[p], dir_y[p], dir_z[p], k(kShadeIx), k(kShadeIx + 1),
-                   k(kShadeIx + 2), k(kShadeOx), k(kShadeOx + 1), k(kShadeOx + 2), nx[p], ny[p],
-                   nz[p]);
-  ShadeFromNormals<kRefine>(d, f, LoadMaterial(d, f, record, hn::Zero(hn::RebindToSigned<D>())),
+    CheapNormal<D>(t[p], dir_x[p], dir_y[p], dir_z[p], i2, oi, nx[p], ny[p], nz[p]);
+  ShadeFromNormals<kRefine, kFacing>(d, f, LoadMaterial(d, f, record, hn::Zero(hn::RebindToSigned<D>())),
                             dir_x, dir_y, dir_z, t, nx, ny, nz, red, green, blue);
 }
 

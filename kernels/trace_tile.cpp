@@ -167,16 +167,21 @@ HWY_INLINE int SecondWinner(D d, VI id_best, M hit, int first) {
 
 // Lit colours of `count` pixels to the frame from element `offset`, interleaved: black
 // where no lane hit (`hit_i`), alpha = coverage, quantized for 8-bit frames.
-template <class D, class V = hn::Vec<D>, class MI = hn::Mask<hn::RebindToSigned<D>>>
+// kAllHit: every lane hit (a covered tile), so no lane is masked.
+template <bool kAllHit = false, class D, class V = hn::Vec<D>,
+          class MI = hn::Mask<hn::RebindToSigned<D>>>
 HWY_INLINE void StoreLit(D d, const PixelBuffer& out, std::ptrdiff_t offset, std::size_t count,
                          MI hit_i, V red, V green, V blue) {
   const hn::RebindToSigned<D> di;
   const auto hit = hn::RebindMask(d, hit_i);
-  red = hn::IfThenElseZero(hit, red);
-  green = hn::IfThenElseZero(hit, green);
-  blue = hn::IfThenElseZero(hit, blue);
+  if constexpr (!kAllHit) {
+    red = hn::IfThenElseZero(hit, red);
+    green = hn::IfThenElseZero(hit, green);
+    blue = hn::IfThenElseZero(hit, blue);
+  }
   if (out.type == PixelType::kU8 && out.channels == 4) {
-    const auto alpha = hn::IfThenElseZero(hit_i, hn::Set(di, kAlpha8));
+    const auto alpha =
+        kAllHit ? hn::Set(di, kAlpha8) : hn::IfThenElseZero(hit_i, hn::Set(di, kAlpha8));
     const auto rgba = hn::Or(hn::Or(Quantize(d, red), hn::ShiftLeft<8>(Quantize(d, green))),
                              hn::Or(hn::ShiftLeft<16>(Quantize(d, blue)), alpha));
     StorePackedRgba8(di, count, rgba, out.non_temporal,
@@ -418,6 +423,7 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
     const std::uint32_t id = std::uint32_t(job.cover);
     const PixelQuadricF& p = pixel_quadrics[id];
     const PixelBuffer& out = job.out;
+    const auto all_hit = hn::FirstN(di, lanes);
     for (; y_pairs + int(kRows) <= job.y1; y_pairs += int(kRows)) {
       for (int x = job.x0; x < job.x1; x += int(lanes)) {
         const std::size_t count = std::min<std::size_t>(lanes, std::size_t(job.x1 - x));
@@ -432,21 +438,15 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
                              : first + f.dir_dy;
           directions(first, dir_x[r], dir_y[r], dir_z[r]);
           const float v = float(y) - p.ye;
-          const V root = PixelRowRoot<kFormula>(
-              d, p, u, v, hn::Mul(dir_x[r], dir_x[r]), hn::Mul(dir_y[r], dir_y[r]),
-              hn::Mul(dir_z[r], dir_z[r]), PixelRowDisc(d, p, u, v));
-          t[r] = hn::IfThenElse(hn::Ge(root, one), root, inf);
+          t[r] = NearRoot(d, p, u, v, PixelRowDisc(d, p, u, v));
         }
-        ShadeLitSole<kRefine, kRows>(d, f, id, dir_x, dir_y, dir_z, t, red, green, blue);
-        const auto first_n = hn::FirstN(di, count);
+        ShadeLitSole<kRefine, true, kRows>(d, f, id, dir_x, dir_y, dir_z, t, red, green, blue);
         HWY_UNROLL(4)
-        for (std::size_t r = 0; r < kRows; ++r) {
-          const auto hit = hn::RebindMask(di, hn::Lt(t[r], inf));
-          StoreLit(d, out, (y_pairs + int(r) - out.y_origin) * out.row_stride + x * out.channels,
-                   count, hit, red[r], green[r], blue[r]);
-          counts.hits += hn::CountTrue(di, hn::And(hit, first_n));
-        }
-        counts.tests += kRows * count;
+        for (std::size_t r = 0; r < kRows; ++r)
+          StoreLit<true>(d, out,
+                         (y_pairs + int(r) - out.y_origin) * out.row_stride + x * out.channels,
+                         count, all_hit, red[r], green[r], blue[r]);
+        counts.tests += kRows * count, counts.hits += kRows * count;
       }
     }
   }
@@ -629,7 +629,7 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
         if (!hn::AllFalse(di, hit_a) && !hn::AllFalse(di, hit_b)) {
           const V dir_x[2] = {ax, bx}, dir_y[2] = {ay, by}, dir_z[2] = {az, bz}, t[2] = {t_a, t_b};
           V red[2], green[2], blue[2];
-          ShadeLitSole<kRefine, 2>(d, f, std::uint32_t(sole), dir_x, dir_y, dir_z, t, red,
+          ShadeLitSole<kRefine, false, 2>(d, f, std::uint32_t(sole), dir_x, dir_y, dir_z, t, red,
                                    green, blue);
           const PixelBuffer& out = job.out;
           const std::ptrdiff_t offset = (y - out.y_origin) * out.row_stride + x * out.channels;
