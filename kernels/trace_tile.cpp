@@ -410,13 +410,14 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
     dir_z = hn::MulAdd(lane_index, step_z, hn::Set(d, float(first.z)));
   };
   // A lit covered tile whose cover is well conditioned (the cheap normal), four rows at a
-  // time: every packet's only candidate is the cover and every pixel a hit (the t >= 1
-  // test kept all the same), so a packet is its root, its shading and its store, and four
-  // packets are shaded in step (ShadeLitSole) where the pair loop below has two. The same
-  // arithmetic per pixel as that loop (rows paired the same way: the second row's first
-  // direction is the first's plus dy), so the same bytes. The rows left over (a tile cut
-  // by the frame's edge or a band) go to that loop. PERF: BM_CanonicalTiles/avx3/lit
-  // (medians of three alternating rounds: 53.9 / 54.1 / 54.1 -> 40.5 / 40.8 / 40.9 ms)
+  // time: every packet's only candidate is the cover, near-only, and every pixel a hit at
+  // its near root, so a packet is that root (NearRoot: no far root, no t >= 1 test), its
+  // shading with the normal facing the viewer (no flip) and its store (no masks), and four
+  // packets are shaded in step (ShadeLitSole) where the pair loop below has two. The rows
+  // left over (a tile cut by the frame's edge or a band) go to that loop, which tests and
+  // flips as for any tile. PERF: BM_CanonicalTiles/avx3/lit (medians of three alternating
+  // rounds: 53.9 / 54.1 / 54.1 -> 40.5 / 40.8 / 40.9 ms; the near root alone and no flip
+  // 41.4 / 41.1 -> 37.0 / 36.8)
   int y_pairs = job.y0;  // where the pair loop begins
   if (covered && lit && f.shade_geom_f[std::size_t(job.cover)].kappa < kCheapNormalKappa) {
     constexpr std::size_t kRows = 4;

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <random>
 
@@ -15,6 +16,8 @@
 
 namespace ell {
 namespace {
+
+void ExpectListsLeaveOutOnlyMissedTiles(const FramePlan& full, const FramePlan& lean);
 
 glm::dvec3 RayPoint(const FramePlan& p, int i, int j) {
   return p.frame.eye + p.frame.dir00 + double(i) * p.frame.dir_dx + double(j) * p.frame.dir_dy;
@@ -219,9 +222,46 @@ TEST(FramePlan, LeanPlansKeepTheSameFloatRecords) {
     EXPECT_EQ(b.shade_f.size(), lit);
     EXPECT_EQ(b.unlit_rgb8.size(), unlit);
     EXPECT_EQ(b.unlit_f.size(), unlit);
-    EXPECT_TRUE(same_bytes(full.candidates, lean.candidates));
     EXPECT_GT(lean.candidates.size(), 0u);
+    ExpectListsLeaveOutOnlyMissedTiles(full, lean);
   }
+}
+
+// The discriminant of candidate `id` at pixel (x, y) as the SIMD kernels evaluate it
+// (PixelRowDisc: float, the row's terms folded first, two FMAs).
+float KernelDisc(const PixelQuadricF& p, int x, int y) {
+  const float u = float(x) - p.xe, v = float(y) - p.ye;
+  const float s1 = p.qu + v * p.quv, s0 = p.q0 + v * (p.qv + v * p.qvv);
+  return std::fma(u, std::fma(u, p.quu, s1), s0);
+}
+
+// Another plan's lists without double records (`lean`) against the full one's: the same
+// entries in the same order but for candidates left out of tiles where they miss every
+// pixel as the kernels evaluate them (disc < 0).
+void ExpectListsLeaveOutOnlyMissedTiles(const FramePlan& full, const FramePlan& lean) {
+  ASSERT_EQ(full.tiles.size(), lean.tiles.size());
+  std::size_t dropped = 0;
+  for (std::size_t k = 0; k < full.tiles.size(); ++k) {
+    const std::uint32_t *a = full.Candidates(k), *b = lean.Candidates(k);
+    const std::size_t na = full.NumCandidates(k), nb = lean.NumCandidates(k);
+    const Tile t = full.tiles[k];
+    std::size_t j = 0;
+    for (std::size_t i = 0; i < na; ++i) {
+      if (j < nb && b[j] == a[i]) {
+        ++j;
+        continue;
+      }
+      ++dropped;
+      const PixelQuadricF& p = lean.frame.pixel_quadric_f[a[i]];
+      for (int y = t.y0; y < t.y1; ++y)
+        for (int x = t.x0; x < t.x1; ++x)
+          ASSERT_LT(KernelDisc(p, x, y), 0.0f)
+              << "candidate " << a[i] << " left out of tile " << k << " hits (" << x << ", "
+              << y << ")";
+    }
+    EXPECT_EQ(j, nb) << "tile " << k << ": the lean list holds an entry the full one lacks";
+  }
+  EXPECT_GT(dropped, 0u) << "rectangle corners outside the silhouettes";
 }
 
 // The records are formed a SIMD vector of ellipsoids at a time (src/plan/plan_vectors.cpp)

@@ -204,23 +204,27 @@ Scene SpecialScene(std::uint32_t seed) {
 }
 
 // Culling (screen rectangles, tile lists, depth-ordered early exit) changes no pixel and no
-// winner: the same bytes as brute force, for scenes with every kind of special ellipsoid.
+// winner: the same bytes as brute force, for scenes with every kind of special ellipsoid;
+// also for the SIMD kernels' own plan (no double records), whose lists leave a candidate out
+// of the tiles its silhouette misses.
 void TestCulledEqualsBruteForce() {
   ELL_EXPECT_THIS_TARGET();
   for (std::uint32_t seed = 1; seed <= 4; ++seed) {
     const Scene s = SpecialScene(seed);
     const int w = seed == 3 ? 150 : 100, h = seed == 4 ? 130 : 90;
-    for (ShadeMode mode : {ShadeMode::kLit, ShadeMode::kUnlit}) {
-      PlanOptions po;
-      po.width = w, po.height = h, po.mode = mode, po.tile_size = seed == 1 ? 8 : 0;
-      const FramePlan culled = BuildFramePlan(s, po);
-      po.cull = false;
-      const FramePlan brute = BuildFramePlan(s, po);
-      const test::FrameResult a = test::RenderWithIds(culled, &TraceTileSimd, true);
-      const test::FrameResult b = test::RenderWithIds(brute, &TraceTileSimd, true);
-      ASSERT_EQ(a.ids, b.ids) << "seed " << seed;
-      ASSERT_EQ(a.pixels, b.pixels) << "seed " << seed;
-    }
+    for (ShadeMode mode : {ShadeMode::kLit, ShadeMode::kUnlit})
+      for (const bool lean : {false, true}) {
+        PlanOptions po;
+        po.width = w, po.height = h, po.mode = mode, po.tile_size = seed == 1 ? 8 : 0;
+        po.double_records = !lean;
+        const FramePlan culled = BuildFramePlan(s, po);
+        po.cull = false;
+        const FramePlan brute = BuildFramePlan(s, po);
+        const test::FrameResult a = test::RenderWithIds(culled, &TraceTileSimd, true);
+        const test::FrameResult b = test::RenderWithIds(brute, &TraceTileSimd, true);
+        ASSERT_EQ(a.ids, b.ids) << "seed " << seed << (lean ? " lean" : "");
+        ASSERT_EQ(a.pixels, b.pixels) << "seed " << seed << (lean ? " lean" : "");
+      }
   }
 }
 

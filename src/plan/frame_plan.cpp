@@ -161,7 +161,8 @@ void BinItems(std::size_t n, std::size_t num_bins, const ForEachBin& for_each_bi
   });
 }
 
-// Calls fn(t) for every tile of plan's grid that rectangle r overlaps.
+// Calls fn(k, tx, ty) for every tile of plan's grid that rectangle r overlaps: its index and
+// its column and row in the grid.
 template <class Fn>
 void ForEachTile(const FramePlan& plan, const TileDivider& tile, const CandidateBounds& r,
                  const Fn& fn) {
@@ -169,7 +170,7 @@ void ForEachTile(const FramePlan& plan, const TileDivider& tile, const Candidate
   // Locals: fn's stores may alias r (int and unsigned), which would reload and divide again.
   const int tx0 = tile(r.x0), tx1 = tile(r.x1 - 1), ty0 = tile(r.y0), ty1 = tile(r.y1 - 1);
   for (int ty = ty0; ty <= ty1; ++ty)
-    for (int tx = tx0; tx <= tx1; ++tx) fn(std::size_t(ty) * tiles_x + std::size_t(tx));
+    for (int tx = tx0; tx <= tx1; ++tx) fn(std::size_t(ty) * tiles_x + std::size_t(tx), tx, ty);
 }
 
 // The plan's order of a culled frame's ellipsoids: by the tile that holds the top-left
@@ -192,21 +193,103 @@ BigVector<std::uint32_t> TileOrder(const FramePlan& plan, const BigVector<Candid
   return order;
 }
 
+// Margin, relative to the sum of its terms' magnitudes, by which a candidate's discriminant
+// polynomial must be positive at a tile's pixels for it to cover the tile, or negative for it
+// to miss the tile: the kernels evaluate it in float (offsets u, v with relative error 2^-24,
+// a few rounded FMAs), an error of a few 1e-7 of that sum.
+constexpr double kCoverMargin = 1e-5;
+
+// A candidate's discriminant polynomial (PixelQuadricF) in double, at pixel offsets (u, v).
+struct PixelPolynomial {
+  double q0, qu, qv, quu, quv, qvv;
+  explicit PixelPolynomial(const PixelQuadricF& p)
+      : q0(p.q0), qu(p.qu), qv(p.qv), quu(p.quu), quv(p.quv), qvv(p.qvv) {}
+  double At(double u, double v) const {
+    return q0 + u * qu + v * qv + u * u * quu + u * v * quv + v * v * qvv;
+  }
+  // The sum of the terms' magnitudes at any (u, v) with |u| <= u_max, |v| <= v_max.
+  double Size(double u_max, double v_max) const {
+    return std::abs(q0) + u_max * std::abs(qu) + v_max * std::abs(qv) +
+           u_max * u_max * std::abs(quu) + u_max * v_max * std::abs(quv) +
+           v_max * v_max * std::abs(qvv);
+  }
+};
+
+// Whether the polynomial's quadratic part is negative definite: a bounded silhouette (an
+// ellipse on the screen), whose disc is largest at one point and falls away from it.
+bool BoundedSilhouette(const PixelQuadricF& p) {
+  return p.quu < 0 && p.qvv < 0 && 4.0 * double(p.quu) * double(p.qvv) - double(p.quv) * p.quv > 0;
+}
+
+// Whether candidate p's float polynomial is positive at every pixel of tile t as the kernels
+// evaluate it, so each is a hit. Bounded silhouette: its smallest value over the tile's
+// rectangle of pixel centres is at one of the four corner pixels.
+bool CoversTile(const PixelQuadricF& p, const Tile& t) {
+  if (!BoundedSilhouette(p)) return false;
+  const PixelPolynomial poly(p);
+  for (const int x : {t.x0, t.x1 - 1})
+    for (const int y : {t.y0, t.y1 - 1}) {
+      const double u = double(x) - double(p.xe), v = double(y) - double(p.ye);
+      if (!(poly.At(u, v) > kCoverMargin * poly.Size(std::abs(u), std::abs(v)))) return false;
+    }
+  return true;
+}
+
+// Whether candidate p's float polynomial is negative at every pixel of tile t as the kernels
+// evaluate it, so no ray of the tile can hit it (a tile of its rectangle outside its
+// silhouette). Bounded silhouette (BoundedSilhouette, the caller's test): the polynomial's
+// largest value over the tile's rectangle of pixel centres is at its peak when that lies
+// inside, else on an edge, at that edge's own peak clamped to the edge.
+bool MissesTile(const PixelQuadricF& p, const Tile& t) {
+  const PixelPolynomial poly(p);
+  const double u0 = double(t.x0) - double(p.xe), u1 = double(t.x1 - 1) - double(p.xe);
+  const double v0 = double(t.y0) - double(p.ye), v1 = double(t.y1 - 1) - double(p.ye);
+  // The peak: the gradient's zero.
+  const double det = 4.0 * poly.quu * poly.qvv - poly.quv * poly.quv;
+  const double u_peak = (poly.quv * poly.qv - 2.0 * poly.qvv * poly.qu) / det;
+  const double v_peak = (poly.quv * poly.qu - 2.0 * poly.quu * poly.qv) / det;
+  if (u0 <= u_peak && u_peak <= u1 && v0 <= v_peak && v_peak <= v1) return false;
+  double most = -std::numeric_limits<double>::infinity();
+  for (const double v : {v0, v1}) {  // rows: peak in u at -(qu + quv v) / (2 quu)
+    const double u = std::clamp(-(poly.qu + poly.quv * v) / (2.0 * poly.quu), u0, u1);
+    most = std::max(most, poly.At(u, v));
+  }
+  for (const double u : {u0, u1}) {  // columns: peak in v at -(qv + quv u) / (2 qvv)
+    const double v = std::clamp(-(poly.qv + poly.quv * u) / (2.0 * poly.qvv), v0, v1);
+    most = std::max(most, poly.At(u, v));
+  }
+  const double size = poly.Size(std::max(std::abs(u0), std::abs(u1)),
+                                std::max(std::abs(v0), std::abs(v1)));
+  return most < -kCoverMargin * size;
+}
+
 // The tiles' candidate lists from the screen bounds (an ellipsoid whose rectangle is empty
 // is hidden), each sorted by (t_min, number) on packed 64-bit keys, (float bits of t_min,
 // which is positive) << 32 | number, which the lists are binned as: the bounds are read in
 // order, once per ellipsoid. PERF: BM_Plan/random1000000 (the sort's comparator read
 // bounds[] at random; then the keys' formation, from the lists, did).
-void BinIntoTiles(FramePlan& plan) {
+//
+// `miss_test` (kPixel plans for the SIMD kernels): a tile of an ellipsoid's rectangle that
+// its silhouette misses (MissesTile: the rectangle's corners) is left out of its list.
+// PERF: BM_CanonicalTiles/avx3/*, BM_Frame/avx3/canonical*/16384
+void BinIntoTiles(FramePlan& plan, bool miss_test) {
   FrameConstants& f = plan.frame;
   const std::size_t num_tiles = plan.tiles.size();
   const TileDivider tile(plan.tile_size);
+  const int size = plan.tile_size;
   auto clock = std::chrono::steady_clock::now();
   BigVector<std::uint64_t> keys;
   BinItems(
       f.bounds.size(), num_tiles,
       [&](std::size_t i, auto&& emit) {
-        if (!Hidden(f.bounds[i])) ForEachTile(plan, tile, f.bounds[i], emit);
+        if (Hidden(f.bounds[i])) return;
+        const PixelQuadricF& p = f.pixel_quadric_f[i];
+        const bool test = miss_test && BoundedSilhouette(p);
+        ForEachTile(plan, tile, f.bounds[i], [&](std::size_t k, int tx, int ty) {
+          const Tile t{tx * size, ty * size, std::min(tx * size + size, f.width),
+                       std::min(ty * size + size, f.height)};
+          if (!test || !MissesTile(p, t)) emit(k);
+        });
       },
       [&](std::size_t i) {
         std::uint32_t bits;
@@ -226,30 +309,6 @@ void BinIntoTiles(FramePlan& plan) {
     }
   });
   plan.timings.sort_ms = Ms(clock);
-}
-
-// Margin, relative to the sum of its terms' magnitudes, by which a covering candidate's
-// discriminant polynomial must be positive at a tile's corner pixels: the kernels evaluate
-// it in float (offsets u, v with relative error 2^-24, a few rounded FMAs), an error of a
-// few 1e-7 of that sum.
-constexpr double kCoverMargin = 1e-5;
-
-// Whether candidate p's float polynomial (PixelQuadricF) is positive at every pixel of tile
-// t as the kernels evaluate it, so each is a hit. The polynomial's quadratic part is negative
-// definite (a bounded silhouette), so its smallest value over the tile's rectangle of pixel
-// centres is at one of the four corner pixels.
-bool CoversTile(const PixelQuadricF& p, const Tile& t) {
-  const double quu = p.quu, quv = p.quv, qvv = p.qvv;
-  if (!(quu < 0 && qvv < 0 && 4 * quu * qvv - quv * quv > 0)) return false;
-  for (const int x : {t.x0, t.x1 - 1})
-    for (const int y : {t.y0, t.y1 - 1}) {
-      const double u = double(x) - double(p.xe), v = double(y) - double(p.ye);
-      const double terms[6] = {p.q0, u * p.qu, v * p.qv, u * u * quu, u * v * quv, v * v * qvv};
-      double disc = 0, size = 0;
-      for (const double term : terms) disc += term, size += std::abs(term);
-      if (!(disc > kCoverMargin * size)) return false;
-    }
-  return true;
 }
 
 // FramePlan::tile_cover: tiles with one candidate that is near-only (every lane it covers
@@ -395,10 +454,11 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   plan.timings.constants_ms = Ms(t_constants);
 
   if (options.cull) {
-    BinIntoTiles(plan);
+    const bool simd_pixel = f.formula == Formula::kPixel && !options.double_records;
+    BinIntoTiles(plan, simd_pixel);
     // Only kPixel plans for the SIMD kernels (no double records): the marks come from its
     // float polynomial, and the scalar paths stay the reference that traces every pixel.
-    if (f.formula == Formula::kPixel && !options.double_records) MarkCoveredTiles(plan);
+    if (simd_pixel) MarkCoveredTiles(plan);
   }
   return plan;
 }
