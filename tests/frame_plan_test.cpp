@@ -17,7 +17,7 @@
 namespace ell {
 namespace {
 
-void ExpectListsLeaveOutOnlyMissedTiles(const FramePlan& full, const FramePlan& lean);
+std::size_t ExpectListsLeaveOutOnlyMissedTiles(const FramePlan& full, const FramePlan& lean);
 
 glm::dvec3 RayPoint(const FramePlan& p, int i, int j) {
   return p.frame.eye + p.frame.dir00 + double(i) * p.frame.dir_dx + double(j) * p.frame.dir_dy;
@@ -227,6 +227,19 @@ TEST(FramePlan, LeanPlansKeepTheSameFloatRecords) {
   }
 }
 
+// The canonical scene's big ellipsoids on 8 px tiles: the lean plan leaves them out of the
+// corner tiles of their rectangles, and only of tiles they miss.
+TEST(FramePlan, LeanListsLeaveOutTilesTheSilhouetteMisses) {
+  for (ShadeMode mode : {ShadeMode::kLit, ShadeMode::kUnlit}) {
+    PlanOptions po;
+    po.width = 256, po.height = 200, po.mode = mode, po.tile_size = 8;
+    const FramePlan full = BuildFramePlan(test::Canonical(), po);
+    po.double_records = false;
+    const FramePlan lean = BuildFramePlan(test::Canonical(), po);
+    EXPECT_GT(ExpectListsLeaveOutOnlyMissedTiles(full, lean), 20u);
+  }
+}
+
 // The discriminant of candidate `id` at pixel (x, y) as the SIMD kernels evaluate it
 // (PixelRowDisc: float, the row's terms folded first, two FMAs).
 float KernelDisc(const PixelQuadricF& p, int x, int y) {
@@ -237,9 +250,10 @@ float KernelDisc(const PixelQuadricF& p, int x, int y) {
 
 // Another plan's lists without double records (`lean`) against the full one's: the same
 // entries in the same order but for candidates left out of tiles where they miss every
-// pixel as the kernels evaluate them (disc < 0).
-void ExpectListsLeaveOutOnlyMissedTiles(const FramePlan& full, const FramePlan& lean) {
-  ASSERT_EQ(full.tiles.size(), lean.tiles.size());
+// pixel as the kernels evaluate them (disc < 0). Returns how many entries it left out.
+std::size_t ExpectListsLeaveOutOnlyMissedTiles(const FramePlan& full, const FramePlan& lean) {
+  EXPECT_EQ(full.tiles.size(), lean.tiles.size());
+  if (full.tiles.size() != lean.tiles.size()) return 0;
   std::size_t dropped = 0;
   for (std::size_t k = 0; k < full.tiles.size(); ++k) {
     const std::uint32_t *a = full.Candidates(k), *b = lean.Candidates(k);
@@ -255,13 +269,13 @@ void ExpectListsLeaveOutOnlyMissedTiles(const FramePlan& full, const FramePlan& 
       const PixelQuadricF& p = lean.frame.pixel_quadric_f[a[i]];
       for (int y = t.y0; y < t.y1; ++y)
         for (int x = t.x0; x < t.x1; ++x)
-          ASSERT_LT(KernelDisc(p, x, y), 0.0f)
+          EXPECT_LT(KernelDisc(p, x, y), 0.0f)
               << "candidate " << a[i] << " left out of tile " << k << " hits (" << x << ", "
               << y << ")";
     }
     EXPECT_EQ(j, nb) << "tile " << k << ": the lean list holds an entry the full one lacks";
   }
-  EXPECT_GT(dropped, 0u) << "rectangle corners outside the silhouettes";
+  return dropped;
 }
 
 // The records are formed a SIMD vector of ellipsoids at a time (src/plan/plan_vectors.cpp)

@@ -235,33 +235,42 @@ bool CoversTile(const PixelQuadricF& p, const Tile& t) {
   return true;
 }
 
-// Whether candidate p's float polynomial is negative at every pixel of tile t as the kernels
+// Whether candidate p's float polynomial is negative at every pixel of a tile as the kernels
 // evaluate it, so no ray of the tile can hit it (a tile of its rectangle outside its
-// silhouette). Bounded silhouette (BoundedSilhouette, the caller's test): the polynomial's
-// largest value over the tile's rectangle of pixel centres is at its peak when that lies
-// inside, else on an edge, at that edge's own peak clamped to the edge.
-bool MissesTile(const PixelQuadricF& p, const Tile& t) {
-  const PixelPolynomial poly(p);
-  const double u0 = double(t.x0) - double(p.xe), u1 = double(t.x1 - 1) - double(p.xe);
-  const double v0 = double(t.y0) - double(p.ye), v1 = double(t.y1 - 1) - double(p.ye);
-  // The peak: the gradient's zero.
-  const double det = 4.0 * poly.quu * poly.qvv - poly.quv * poly.quv;
-  const double u_peak = (poly.quv * poly.qv - 2.0 * poly.qvv * poly.qu) / det;
-  const double v_peak = (poly.quv * poly.qu - 2.0 * poly.quu * poly.qv) / det;
-  if (u0 <= u_peak && u_peak <= u1 && v0 <= v_peak && v_peak <= v1) return false;
-  double most = -std::numeric_limits<double>::infinity();
-  for (const double v : {v0, v1}) {  // rows: peak in u at -(qu + quv v) / (2 quu)
-    const double u = std::clamp(-(poly.qu + poly.quv * v) / (2.0 * poly.quu), u0, u1);
-    most = std::max(most, poly.At(u, v));
+// silhouette). For a bounded silhouette (BoundedSilhouette) only: the polynomial's largest
+// value over a tile's rectangle of pixel centres is at its peak when that lies inside, else
+// on an edge, at that edge's own peak clamped to the edge. The per-ellipsoid terms are
+// formed once, for every tile of its rectangle.
+class SilhouetteMiss {
+ public:
+  explicit SilhouetteMiss(const PixelQuadricF& p)
+      : poly_(p), xe_(p.xe), ye_(p.ye), inv_2quu_(0.5 / poly_.quu), inv_2qvv_(0.5 / poly_.qvv) {
+    const double det = 4.0 * poly_.quu * poly_.qvv - poly_.quv * poly_.quv;
+    u_peak_ = (poly_.quv * poly_.qv - 2.0 * poly_.qvv * poly_.qu) / det;  // the gradient's zero
+    v_peak_ = (poly_.quv * poly_.qu - 2.0 * poly_.quu * poly_.qv) / det;
   }
-  for (const double u : {u0, u1}) {  // columns: peak in v at -(qv + quv u) / (2 qvv)
-    const double v = std::clamp(-(poly.qv + poly.quv * u) / (2.0 * poly.qvv), v0, v1);
-    most = std::max(most, poly.At(u, v));
+  bool Misses(const Tile& t) const {
+    const double u0 = double(t.x0) - xe_, u1 = double(t.x1 - 1) - xe_;
+    const double v0 = double(t.y0) - ye_, v1 = double(t.y1 - 1) - ye_;
+    if (u0 <= u_peak_ && u_peak_ <= u1 && v0 <= v_peak_ && v_peak_ <= v1) return false;
+    double most = -std::numeric_limits<double>::infinity();
+    for (const double v : {v0, v1}) {  // rows: the peak in u at -(qu + quv v) / (2 quu)
+      const double u = std::clamp(-(poly_.qu + poly_.quv * v) * inv_2quu_, u0, u1);
+      most = std::max(most, poly_.At(u, v));
+    }
+    for (const double u : {u0, u1}) {  // columns: the peak in v at -(qv + quv u) / (2 qvv)
+      const double v = std::clamp(-(poly_.qv + poly_.quv * u) * inv_2qvv_, v0, v1);
+      most = std::max(most, poly_.At(u, v));
+    }
+    const double size = poly_.Size(std::max(std::abs(u0), std::abs(u1)),
+                                   std::max(std::abs(v0), std::abs(v1)));
+    return most < -kCoverMargin * size;
   }
-  const double size = poly.Size(std::max(std::abs(u0), std::abs(u1)),
-                                std::max(std::abs(v0), std::abs(v1)));
-  return most < -kCoverMargin * size;
-}
+
+ private:
+  PixelPolynomial poly_;
+  double xe_, ye_, inv_2quu_, inv_2qvv_, u_peak_ = 0, v_peak_ = 0;
+};
 
 // The tiles' candidate lists from the screen bounds (an ellipsoid whose rectangle is empty
 // is hidden), each sorted by (t_min, number) on packed 64-bit keys, (float bits of t_min,
@@ -270,7 +279,7 @@ bool MissesTile(const PixelQuadricF& p, const Tile& t) {
 // bounds[] at random; then the keys' formation, from the lists, did).
 //
 // `miss_test` (kPixel plans for the SIMD kernels): a tile of an ellipsoid's rectangle that
-// its silhouette misses (MissesTile: the rectangle's corners) is left out of its list.
+// its silhouette misses (SilhouetteMiss: the rectangle's corners) is left out of its list.
 // PERF: BM_CanonicalTiles/avx3/*, BM_Frame/avx3/canonical*/16384
 void BinIntoTiles(FramePlan& plan, bool miss_test) {
   FrameConstants& f = plan.frame;
@@ -282,13 +291,21 @@ void BinIntoTiles(FramePlan& plan, bool miss_test) {
   BinItems(
       f.bounds.size(), num_tiles,
       [&](std::size_t i, auto&& emit) {
-        if (Hidden(f.bounds[i])) return;
+        const CandidateBounds& b = f.bounds[i];
+        if (Hidden(b)) return;
         const PixelQuadricF& p = f.pixel_quadric_f[i];
-        const bool test = miss_test && BoundedSilhouette(p);
-        ForEachTile(plan, tile, f.bounds[i], [&](std::size_t k, int tx, int ty) {
+        // A rectangle one tile wide or high has no tile its silhouette misses (the silhouette
+        // spans the rectangle, so it crosses every tile of a single column or row), and one
+        // two tiles wide or high few: only rectangles of at least 3 x 3 tiles are tested.
+        // PERF: BM_Plan/random1000000 (every 2 x 2 rectangle tested: lists 33 -> 83 ms)
+        if (!miss_test || tile(b.x1 - 1) - tile(b.x0) < 2 || tile(b.y1 - 1) - tile(b.y0) < 2 ||
+            !BoundedSilhouette(p))
+          return ForEachTile(plan, tile, b, [&](std::size_t k, int, int) { emit(k); });
+        const SilhouetteMiss miss(p);
+        ForEachTile(plan, tile, b, [&](std::size_t k, int tx, int ty) {
           const Tile t{tx * size, ty * size, std::min(tx * size + size, f.width),
                        std::min(ty * size + size, f.height)};
-          if (!test || !MissesTile(p, t)) emit(k);
+          if (!miss.Misses(t)) emit(k);
         });
       },
       [&](std::size_t i) {
