@@ -136,40 +136,35 @@ HWY_INLINE void CheapNormalFactors(const Field& field, V (&i2)[3], V (&oi)[3]) {
   }
 }
 
-// Blinn-Phong of K packets from their (unnormalised) normals, one material for all: N is
-// normalised and turned toward the viewer, V = -D / |D|, then each light adds its diffuse
-// and specular terms. The packets go through every step together (a loop over them per
-// step): each is one long chain of dependent operations (normalise, dot, rsqrt and its
-// Newton step, power), and a second packet in step gives the core independent work while
-// the first waits. Each loop over the packets is unrolled whole (HWY_UNROLL), so the arrays
-// stay in registers. PERF: BM_Frame/avx3/canonical/16384 (lit, 2 threads, medians of three
-// alternating rounds: 51.7 / 53.3 / 55.6 -> 47.0 / 49.5 / 45.6 ms)
+// Blinn-Phong of K packets from their (unnormalised) normals N, one material for all. N is
+// left unnormalised: its dot products are scaled by 1 / |N| instead, negated where N faces
+// away from the viewer (N.D > 0: N.V < 0 with V = -D / |D|; kFacing, every hit a near root
+// seen from outside, skips the test). V enters only H = L + V = L - D / |D|, so it is never
+// formed. Then each light adds its diffuse and specular terms. The packets go through
+// every step together (a loop over them per step): each is one long chain of dependent
+// operations (normalise, dot, rsqrt and its Newton step, power), and a second packet in
+// step gives the core independent work while the first waits. Each loop over the packets
+// is unrolled whole (HWY_UNROLL), so the arrays stay in registers. PERF:
+// BM_Frame/avx3/canonical/16384 (lit, 2 threads, medians of three alternating rounds:
+// 51.7 / 53.3 / 55.6 -> 47.0 / 49.5 / 45.6 ms); BM_CanonicalTiles/avx3/lit (N and V
+// unformed)
 template <bool kRefine, bool kFacing, std::size_t K, class D, class V = hn::Vec<D>>
 HWY_INLINE void ShadeFromNormals(D d, const FrameConstants& f, const ShadeMaterial<D>& m,
                                  const V (&dir_x)[K], const V (&dir_y)[K], const V (&dir_z)[K],
-                                 const V (&t)[K], V (&nx)[K], V (&ny)[K], V (&nz)[K],
-                                 V (&red)[K], V (&green)[K], V (&blue)[K]) {
+                                 const V (&t)[K], const V (&nx)[K], const V (&ny)[K],
+                                 const V (&nz)[K], V (&red)[K], V (&green)[K], V (&blue)[K]) {
   const bool integer_n = m.n_uniform >= 0 && m.n_uniform <= 65535.0f &&
                          m.n_uniform == float(std::uint32_t(m.n_uniform));
-  V vx[K], vy[K], vz[K], inv_n[K], inv_d[K];
+  V inv_n[K], inv_d[K];
   HWY_UNROLL(4)
   for (std::size_t p = 0; p < K; ++p) {
     inv_n[p] = InvLength<kRefine>(d, nx[p], ny[p], nz[p]);
-    // V = normalize(E - S) = normalize(-D).
-    inv_d[p] = hn::Neg(InvLength<kRefine>(d, dir_x[p], dir_y[p], dir_z[p]));
-  }
-  HWY_UNROLL(4)
-  for (std::size_t p = 0; p < K; ++p) {
-    vx[p] = hn::Mul(dir_x[p], inv_d[p]), vy[p] = hn::Mul(dir_y[p], inv_d[p]),
-    vz[p] = hn::Mul(dir_z[p], inv_d[p]);
-    // Normalise N and flip it toward the viewer (the inside surface of a cut ellipsoid);
-    // kFacing: every hit is a near root seen from outside, whose N faces the viewer.
-    V scale = inv_n[p];
+    inv_d[p] = InvLength<kRefine>(d, dir_x[p], dir_y[p], dir_z[p]);
+    // Turn N toward the viewer (the inside surface of a cut ellipsoid).
     if constexpr (!kFacing) {
-      const V n_dot_v_sign = Dot<D>(nx[p], ny[p], nz[p], vx[p], vy[p], vz[p]);
-      scale = hn::IfThenElse(hn::Lt(n_dot_v_sign, hn::Zero(d)), hn::Neg(inv_n[p]), inv_n[p]);
+      const V n_dot_d = Dot<D>(nx[p], ny[p], nz[p], dir_x[p], dir_y[p], dir_z[p]);
+      inv_n[p] = hn::IfThenElse(hn::Gt(n_dot_d, hn::Zero(d)), hn::Neg(inv_n[p]), inv_n[p]);
     }
-    nx[p] = hn::Mul(nx[p], scale), ny[p] = hn::Mul(ny[p], scale), nz[p] = hn::Mul(nz[p], scale);
     // Ambient: Ka * sum of La, precomputed per ellipsoid by the plan.
     red[p] = m.ambient[0], green[p] = m.ambient[1], blue[p] = m.ambient[2];
   }
@@ -196,9 +191,12 @@ HWY_INLINE void ShadeFromNormals(D d, const FrameConstants& f, const ShadeMateri
     for (std::size_t p = 0; p < K; ++p) {
       lx[p] = hn::Mul(lx[p], inv[p]), ly[p] = hn::Mul(ly[p], inv[p]);
       lz[p] = hn::Mul(lz[p], inv[p]);
-      n_dot_l[p] = hn::ZeroIfNegative(Dot<D>(nx[p], ny[p], nz[p], lx[p], ly[p], lz[p]));
-      // H = normalize(L + V); SPEC: L + V = 0 gives no specular term.
-      hx[p] = hn::Add(lx[p], vx[p]), hy[p] = hn::Add(ly[p], vy[p]), hz[p] = hn::Add(lz[p], vz[p]);
+      n_dot_l[p] =
+          hn::ZeroIfNegative(hn::Mul(Dot<D>(nx[p], ny[p], nz[p], lx[p], ly[p], lz[p]), inv_n[p]));
+      // H = normalize(L + V), L + V = L - D / |D|; SPEC: L + V = 0 gives no specular term.
+      hx[p] = hn::NegMulAdd(dir_x[p], inv_d[p], lx[p]);
+      hy[p] = hn::NegMulAdd(dir_y[p], inv_d[p], ly[p]);
+      hz[p] = hn::NegMulAdd(dir_z[p], inv_d[p], lz[p]);
       h_len2[p] = Dot<D>(hx[p], hy[p], hz[p], hx[p], hy[p], hz[p]);
     }
     HWY_UNROLL(4)
@@ -208,8 +206,8 @@ HWY_INLINE void ShadeFromNormals(D d, const FrameConstants& f, const ShadeMateri
     V n_dot_h[K];
     HWY_UNROLL(4)
     for (std::size_t p = 0; p < K; ++p)
-      n_dot_h[p] =
-          hn::ZeroIfNegative(hn::Mul(Dot<D>(nx[p], ny[p], nz[p], hx[p], hy[p], hz[p]), inv[p]));
+      n_dot_h[p] = hn::ZeroIfNegative(
+          hn::Mul(Dot<D>(nx[p], ny[p], nz[p], hx[p], hy[p], hz[p]), hn::Mul(inv[p], inv_n[p])));
     if (integer_n) {
       PowInteger(d, n_dot_h, std::uint32_t(m.n_uniform), spec);
     } else {
