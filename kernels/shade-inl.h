@@ -42,10 +42,10 @@ HWY_INLINE V PowUnit(D d, V x, V n) {
 template <std::size_t K, class D, class V = hn::Vec<D>>
 HWY_INLINE void PowInteger(D d, const V (&x)[K], std::uint32_t n, V (&result)[K]) {
   V base[K];
-  HWY_UNROLL(4)
+  HWY_UNROLL(8)
   for (std::size_t p = 0; p < K; ++p) result[p] = hn::Set(d, 1.0f), base[p] = x[p];
   for (; n != 0; n >>= 1) {
-    HWY_UNROLL(4)
+    HWY_UNROLL(8)
     for (std::size_t p = 0; p < K; ++p) {
       if (n & 1) result[p] = hn::Mul(result[p], base[p]);
       if (n > 1) base[p] = hn::Mul(base[p], base[p]);
@@ -144,7 +144,8 @@ HWY_INLINE void CheapNormalFactors(const Field& field, V (&i2)[3], V (&oi)[3]) {
 // every step together (a loop over them per step): each is one long chain of dependent
 // operations (normalise, dot, rsqrt and its Newton step, power), and a second packet in
 // step gives the core independent work while the first waits. Each loop over the packets
-// is unrolled whole (HWY_UNROLL), so the arrays stay in registers. PERF:
+// is unrolled whole (HWY_UNROLL(8): K <= 8), so the arrays live in registers, what of
+// them the compiler does not spill. PERF:
 // BM_Frame/avx3/canonical/16384 (lit, 2 threads, medians of three alternating rounds:
 // 51.7 / 53.3 / 55.6 -> 47.0 / 49.5 / 45.6 ms); BM_CanonicalTiles/avx3/lit (N and V
 // unformed)
@@ -156,7 +157,7 @@ HWY_INLINE void ShadeFromNormals(D d, const FrameConstants& f, const ShadeMateri
   const bool integer_n = m.n_uniform >= 0 && m.n_uniform <= 65535.0f &&
                          m.n_uniform == float(std::uint32_t(m.n_uniform));
   V inv_n[K], inv_d[K];
-  HWY_UNROLL(4)
+  HWY_UNROLL(8)
   for (std::size_t p = 0; p < K; ++p) {
     inv_n[p] = InvLength<kRefine>(d, nx[p], ny[p], nz[p]);
     inv_d[p] = InvLength<kRefine>(d, dir_x[p], dir_y[p], dir_z[p]);
@@ -178,16 +179,16 @@ HWY_INLINE void ShadeFromNormals(D d, const FrameConstants& f, const ShadeMateri
                            hn::Mul(m.specular[2], hn::Set(d, light.specular[2]))};
     // Each step over every packet before the next (see above).
     V lx[K], ly[K], lz[K], inv[K], n_dot_l[K], hx[K], hy[K], hz[K], h_len2[K], spec[K];
-    HWY_UNROLL(4)
+    HWY_UNROLL(8)
     for (std::size_t p = 0; p < K; ++p) {
       // Light position relative to the eye minus S - E = t D.
       lx[p] = hn::NegMulAdd(t[p], dir_x[p], hn::Set(d, light.position[0]));
       ly[p] = hn::NegMulAdd(t[p], dir_y[p], hn::Set(d, light.position[1]));
       lz[p] = hn::NegMulAdd(t[p], dir_z[p], hn::Set(d, light.position[2]));
     }
-    HWY_UNROLL(4)
+    HWY_UNROLL(8)
     for (std::size_t p = 0; p < K; ++p) inv[p] = InvLength<kRefine>(d, lx[p], ly[p], lz[p]);
-    HWY_UNROLL(4)
+    HWY_UNROLL(8)
     for (std::size_t p = 0; p < K; ++p) {
       lx[p] = hn::Mul(lx[p], inv[p]), ly[p] = hn::Mul(ly[p], inv[p]);
       lz[p] = hn::Mul(lz[p], inv[p]);
@@ -199,22 +200,22 @@ HWY_INLINE void ShadeFromNormals(D d, const FrameConstants& f, const ShadeMateri
       hz[p] = hn::NegMulAdd(dir_z[p], inv_d[p], lz[p]);
       h_len2[p] = Dot<D>(hx[p], hy[p], hz[p], hx[p], hy[p], hz[p]);
     }
-    HWY_UNROLL(4)
+    HWY_UNROLL(8)
     for (std::size_t p = 0; p < K; ++p)
       inv[p] = Rsqrt<kRefine>(
           d, hn::IfThenElse(hn::Gt(h_len2[p], hn::Zero(d)), h_len2[p], hn::Set(d, 1.0f)));
     V n_dot_h[K];
-    HWY_UNROLL(4)
+    HWY_UNROLL(8)
     for (std::size_t p = 0; p < K; ++p)
       n_dot_h[p] = hn::ZeroIfNegative(
           hn::Mul(Dot<D>(nx[p], ny[p], nz[p], hx[p], hy[p], hz[p]), hn::Mul(inv[p], inv_n[p])));
     if (integer_n) {
       PowInteger(d, n_dot_h, std::uint32_t(m.n_uniform), spec);
     } else {
-      HWY_UNROLL(4)
+      HWY_UNROLL(8)
       for (std::size_t p = 0; p < K; ++p) spec[p] = PowUnit(d, n_dot_h[p], m.exponent);
     }
-    HWY_UNROLL(4)
+    HWY_UNROLL(8)
     for (std::size_t p = 0; p < K; ++p) {
       const V s = hn::IfThenElseZero(hn::Gt(h_len2[p], hn::Zero(d)), spec[p]);
       red[p] = hn::MulAdd(diffuse[0], n_dot_l[p], hn::MulAdd(specular[0], s, red[p]));
@@ -222,7 +223,7 @@ HWY_INLINE void ShadeFromNormals(D d, const FrameConstants& f, const ShadeMateri
       blue[p] = hn::MulAdd(diffuse[2], n_dot_l[p], hn::MulAdd(specular[2], s, blue[p]));
     }
   }
-  HWY_UNROLL(4)
+  HWY_UNROLL(8)
   for (std::size_t p = 0; p < K; ++p)
     red[p] = Clamp01(d, red[p]), green[p] = Clamp01(d, green[p]), blue[p] = Clamp01(d, blue[p]);
   // [/doc:simd-light]
@@ -301,7 +302,7 @@ HWY_INLINE void ShadeLitSole(D d, const FrameConstants& f, std::uint32_t id, con
   V i2[3], oi[3];  // scalar products, broadcast
   CheapNormalFactors<D>([&](int k) { return hn::Set(d, record[k]); }, i2, oi);
   V nx[K], ny[K], nz[K];
-  HWY_UNROLL(4)
+  HWY_UNROLL(8)
   for (std::size_t p = 0; p < K; ++p)
     CheapNormal<D>(t[p], dir_x[p], dir_y[p], dir_z[p], i2, oi, nx[p], ny[p], nz[p]);
   ShadeFromNormals<kRefine, kFacing>(d, f, LoadMaterial(d, f, record, hn::Zero(hn::RebindToSigned<D>())),

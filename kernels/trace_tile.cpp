@@ -409,18 +409,20 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
     dir_y = hn::MulAdd(lane_index, step_y, hn::Set(d, float(first.y)));
     dir_z = hn::MulAdd(lane_index, step_z, hn::Set(d, float(first.z)));
   };
-  // A lit covered tile whose cover is well conditioned (the cheap normal), four rows at a
+  // A lit covered tile whose cover is well conditioned (the cheap normal), eight rows at a
   // time: every packet's only candidate is the cover, near-only, and every pixel a hit at
   // its near root, so a packet is that root (NearRoot: no far root, no t >= 1 test), its
-  // shading with the normal facing the viewer (no flip) and its store (no masks), and four
+  // shading with the normal facing the viewer (no flip) and its store (no masks), and eight
   // packets are shaded in step (ShadeLitSole) where the pair loop below has two. The rows
   // left over (a tile cut by the frame's edge or a band) go to that loop, which tests and
-  // flips as for any tile. PERF: BM_CanonicalTiles/avx3/lit (medians of three alternating
-  // rounds: 53.9 / 54.1 / 54.1 -> 40.5 / 40.8 / 40.9 ms; the near root alone and no flip
-  // 41.4 / 41.1 -> 37.0 / 36.8)
+  // flips as for any tile. PERF: BM_CanonicalTiles/*/lit (four rows in step: 53.9 / 54.1 /
+  // 54.1 -> 40.5 / 40.8 / 40.9 ms, medians of three alternating rounds; the near root alone
+  // and no flip 41.4 / 41.1 -> 37.0 / 36.8; eight rows, once N and V were left unformed:
+  // avx3 34.6 / 33.1 -> 30.4 / 29.5 (min), avx2 67.4 / 66.7 -> 56.8 / 54.6, sse4 148 / 142
+  // -> 141 / 134; sixteen spill: 35.9 / 35.7, 67.3 / 65.8, 202 / 201)
   int y_pairs = job.y0;  // where the pair loop begins
   if (covered && lit && f.shade_geom_f[std::size_t(job.cover)].kappa < kCheapNormalKappa) {
-    constexpr std::size_t kRows = 4;
+    constexpr std::size_t kRows = 8;
     const std::uint32_t id = std::uint32_t(job.cover);
     const PixelQuadricF& p = pixel_quadrics[id];
     const PixelBuffer& out = job.out;
@@ -432,7 +434,7 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
         V dir_x[kRows], dir_y[kRows], dir_z[kRows], t[kRows], red[kRows], green[kRows],
             blue[kRows];
         glm::dvec3 first;
-        HWY_UNROLL(4)
+        HWY_UNROLL(8)
         for (std::size_t r = 0; r < kRows; ++r) {
           const int y = y_pairs + int(r);
           first = r % 2 == 0 ? f.dir00 + double(x) * f.dir_dx + double(y) * f.dir_dy
@@ -442,7 +444,7 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
           t[r] = NearRoot(d, p, u, v, PixelRowDisc(d, p, u, v));
         }
         ShadeLitSole<kRefine, true, kRows>(d, f, id, dir_x, dir_y, dir_z, t, red, green, blue);
-        HWY_UNROLL(4)
+        HWY_UNROLL(8)
         for (std::size_t r = 0; r < kRows; ++r)
           StoreLit<true>(d, out,
                          (y_pairs + int(r) - out.y_origin) * out.row_stride + x * out.channels,
