@@ -287,8 +287,8 @@ HWY_INLINE void ShadeLit(D d, const FrameConstants& f, const PacketPixels<D>& pi
   }
   const V dx[1] = {dir_x}, dy[1] = {dir_y}, dz[1] = {dir_z}, tt[1] = {t};
   V r[1], g[1], b[1];
-  ShadeFromNormals<kRefine, false>(d, f, LoadMaterial(d, f, record, index16), dx, dy, dz, tt, nx, ny,
-                            nz, r, g, b);
+  ShadeFromNormals<kRefine, false>(d, f, LoadMaterial(d, f, record, index16), dx, dy, dz, tt,
+                                   nx, ny, nz, r, g, b);
   red = r[0], green = g[0], blue = b[0];
 }
 
@@ -305,8 +305,9 @@ HWY_INLINE void ShadeLitSole(D d, const FrameConstants& f, std::uint32_t id, con
   HWY_UNROLL(8)
   for (std::size_t p = 0; p < K; ++p)
     CheapNormal<D>(t[p], dir_x[p], dir_y[p], dir_z[p], i2, oi, nx[p], ny[p], nz[p]);
-  ShadeFromNormals<kRefine, kFacing>(d, f, LoadMaterial(d, f, record, hn::Zero(hn::RebindToSigned<D>())),
-                            dir_x, dir_y, dir_z, t, nx, ny, nz, red, green, blue);
+  const ShadeMaterial<D> m = LoadMaterial(d, f, record, hn::Zero(hn::RebindToSigned<D>()));
+  ShadeFromNormals<kRefine, kFacing>(d, f, m, dir_x, dir_y, dir_z, t, nx, ny, nz, red, green,
+                                     blue);
 }
 
 // floor(255 c + 0.5) per lane (SPEC.md "Colour"), c already in [0, 1]: 255 c + 0.5 is then

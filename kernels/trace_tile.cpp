@@ -632,8 +632,8 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
         if (!hn::AllFalse(di, hit_a) && !hn::AllFalse(di, hit_b)) {
           const V dir_x[2] = {ax, bx}, dir_y[2] = {ay, by}, dir_z[2] = {az, bz}, t[2] = {t_a, t_b};
           V red[2], green[2], blue[2];
-          ShadeLitSole<kRefine, false, 2>(d, f, std::uint32_t(sole), dir_x, dir_y, dir_z, t, red,
-                                   green, blue);
+          ShadeLitSole<kRefine, false, 2>(d, f, std::uint32_t(sole), dir_x, dir_y, dir_z, t,
+                                          red, green, blue);
           const PixelBuffer& out = job.out;
           const std::ptrdiff_t offset = (y - out.y_origin) * out.row_stride + x * out.channels;
           StoreLit(d, out, offset, count, hit_a, red[0], green[0], blue[0]);

@@ -98,8 +98,10 @@ struct FramePlan {
   TileGrid tiles;
   // Tile k's candidates are candidates[tile_range[k].begin .. tile_range[k].end), the
   // plan's numbers of the ellipsoids (CandidateBounds: a culled plan numbers them in tile
-  // order), sorted by ascending frame.bounds[id].t_min, then number. Brute force: every
-  // tile shares one list of every ellipsoid, in the scene's order.
+  // order), sorted by ascending frame.bounds[id].t_min, then number: the ellipsoids whose
+  // screen rectangle overlaps the tile, less (in kPixel plans for the SIMD kernels, no double
+  // records) those whose float polynomial is negative at every pixel of it. Brute force:
+  // every tile shares one list of every ellipsoid, in the scene's order.
   struct Range {
     std::uint32_t begin, end;
   };
