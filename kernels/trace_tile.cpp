@@ -209,7 +209,12 @@ HWY_INLINE std::size_t FinishPacket(D d, const FrameConstants& f, const TileJob&
   const hn::RebindToSigned<D> di;
   const hn::Rebind<std::uint8_t, D> d8;
   const PixelBuffer& out = job.out;
-  const auto hit_i = hn::Gt(id_best, hn::Set(di, -1));  // 1.0.3 has no integer Ge
+  // Lanes past `count` (a packet cut by the tile's edge) are not this tile's pixels: they
+  // count as misses, so only the tile's own pixels decide how the packet is shaded (its
+  // winners broadcast or gathered, which normal). Else a culled frame, whose extra lanes see
+  // only the tile's candidates, and brute force, whose see every ellipsoid, could shade a
+  // pixel by different paths, a rounding apart. 1.0.3 has no integer Ge.
+  const auto hit_i = hn::And(hn::Gt(id_best, hn::Set(di, -1)), hn::FirstN(di, count));
   const auto hit = hn::RebindMask(d, hit_i);
 
   if (job.aux.id) {  // winners by scene index (CandidateBounds::index)

@@ -226,6 +226,26 @@ void TestCulledEqualsBruteForce() {
         ASSERT_EQ(a.pixels, b.pixels) << "seed " << seed << (lean ? " lean" : "");
       }
   }
+  // A crowd on 8 px tiles: every packet of 16 lanes (AVX-512) is cut by its tile's edge, and
+  // its lanes past the edge see only the tile's candidates when culled but every ellipsoid
+  // in brute force; they must not sway how the tile's own pixels are shaded. Rendered by the
+  // renderer itself (no winner ids: the id-less paths, which shade in their own ways).
+  // Seeds whose frames differed on AVX-512 while those lanes still counted.
+  RandomSceneOptions o;
+  o.min_radius = 0.0063, o.max_radius = 0.038;  // bench_util.h's RandomUnitBox(1000)
+  for (const std::uint32_t seed : {5u, 9u, 15u}) {
+    const Scene s = RandomScene(seed, 1000, o);
+    PlanOptions po;
+    po.width = 160, po.height = 120, po.tile_size = 8, po.double_records = false;
+    const FramePlan culled = BuildFramePlan(s, po);
+    po.cull = false;
+    const FramePlan brute = BuildFramePlan(s, po);
+    const OutputSpec spec{po.width, po.height, 4, PixelType::kU8};
+    Framebuffer a(spec), b(spec);
+    RenderFrame(culled, &TraceTileSimd, a.View(), nullptr);
+    RenderFrame(brute, &TraceTileSimd, b.View(), nullptr);
+    ASSERT_EQ(std::memcmp(a.data(), b.data(), a.bytes()), 0) << "crowd, seed " << seed;
+  }
 }
 
 // Tile lists longer than the kernel's scan block (512 entries, scanned block by block for
