@@ -55,9 +55,10 @@ void BM_Intersect(benchmark::State& state, const std::string& path) {
 
 // The kernel alone on the canonical 16384^2 frame's traced tiles (every tile with candidates
 // but an unlit covered one: what the renderer hands the kernel), one thread, each tile's
-// pixels written into one band-sized buffer that stays in the caches: the compute part of
-// BM_Frame/*/canonical*/16384 without the memory's noise (this VM's DRAM speed swings 2x
-// within minutes), for A/B comparisons of kernel changes. Items: traced pixels.
+// pixels written into one band-sized buffer that stays in the caches, RGB8 as that frame
+// (RGBA8 before 2026-12-13): the compute part of BM_Frame/*/canonical*/16384 without the
+// memory's noise (this VM's DRAM speed swings 2x within minutes), for A/B comparisons of
+// kernel changes. Items: traced pixels.
 void BM_CanonicalTiles(benchmark::State& state, const std::string& target, ShadeMode mode) {
   const KernelChoice kernel = SelectKernel(target);
   constexpr int kSize = 16384;
@@ -65,7 +66,7 @@ void BM_CanonicalTiles(benchmark::State& state, const std::string& target, Shade
   po.width = po.height = kSize, po.mode = mode, po.threads = 2;
   po.double_records = false;  // as the CLI plans for a SIMD kernel (covered tiles marked)
   const FramePlan plan = BuildFramePlan(Canonical(), po);
-  Framebuffer band(OutputSpec{kSize, plan.tile_size, 4, PixelType::kU8});
+  Framebuffer band(OutputSpec{kSize, plan.tile_size, 3, PixelType::kU8});
   std::vector<std::size_t> traced;
   std::uint64_t pixels = 0;
   for (std::size_t k = 0; k < plan.tiles.size(); ++k) {

@@ -377,6 +377,50 @@ HWY_INLINE void StorePackedRgba8(DI di, std::size_t count, VI rgba, bool stream,
   std::memcpy(out, staging, count * sizeof(std::int32_t));
 }
 
+// RGB8 pixels from lanes packed as R | G << 8 | B << 16 (as StorePackedRgba8, without
+// alpha): each lane's low three bytes, `count` pixels one after another. A byte shuffle in
+// each 16-byte block moves its four pixels into the block's first 12 bytes, a 32-bit lane
+// permutation closes the gaps between blocks, and a masked store writes the 3 x Lanes bytes
+// and none beyond (a neighbour's pixels, maybe another thread's): 2 shuffles and a store
+// where StoreInterleaved3 of three byte vectors took a dozen, after each channel's demotion
+// to bytes. A packet cut by the tile's edge goes through a stack buffer, as in StorePixels.
+// PERF: BM_Frame/avx3/canonical*/16384 (RGB8 frames)
+template <std::size_t kLanes>
+struct Rgb8Tables {
+  // Byte j of a block: source byte j / 3 * 4 + j % 3 for the first 12, zero (0x80) after.
+  // Lane i: source lane i / 3 * 4 + i % 3 for the first 3 / 4 of them, the rest unused.
+  std::uint8_t bytes[kLanes * 4];
+  std::int32_t lanes[kLanes];
+  constexpr Rgb8Tables() : bytes(), lanes() {
+    for (std::size_t j = 0; j < kLanes * 4; ++j)
+      bytes[j] = j % 16 < 12 ? std::uint8_t(j % 16 / 3 * 4 + j % 16 % 3) : std::uint8_t(0x80);
+    const std::size_t words = kLanes * 3 / 4;
+    for (std::size_t i = 0; i < kLanes; ++i)
+      lanes[i] = std::int32_t(i < words ? i / 3 * 4 + i % 3 : (i - words) * 4 + 3);
+  }
+};
+
+template <class DI, class VI = hn::Vec<DI>>
+HWY_INLINE void StorePackedRgb8(DI di, std::size_t count, VI rgb, std::uint8_t* HWY_RESTRICT out) {
+  constexpr std::size_t kMax = hn::MaxLanes(di);
+  if constexpr (kMax >= 4) {  // whole blocks of four pixels (not HWY_SCALAR's one)
+    if (count == hn::Lanes(di)) {
+      const hn::Repartition<std::uint8_t, DI> d8;
+      static constexpr Rgb8Tables<kMax> kTables;
+      VI words = hn::BitCast(
+          di, hn::TableLookupBytesOr0(hn::BitCast(d8, rgb), hn::LoadU(d8, kTables.bytes)));
+      if constexpr (kMax > 4)
+        words = hn::TableLookupLanes(words, hn::SetTableIndices(di, kTables.lanes));
+      hn::BlendedStore(words, hn::FirstN(di, count * 3 / 4), di,
+                       reinterpret_cast<std::int32_t*>(out));
+      return;
+    }
+  }
+  HWY_ALIGN std::int32_t staging[kMax];
+  hn::Store(rgb, di, staging);
+  for (std::size_t i = 0; i < count; ++i) std::memcpy(out + 3 * i, staging + i, 3);
+}
+
 }  // namespace ell::HWY_NAMESPACE
 HWY_AFTER_NAMESPACE();
 

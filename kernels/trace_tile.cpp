@@ -167,8 +167,10 @@ HWY_INLINE int SecondWinner(D d, VI id_best, M hit, int first) {
 
 // Lit colours of `count` pixels to the frame from element `offset`, interleaved: black
 // where no lane hit (`hit_i`), alpha = coverage, quantized for 8-bit frames.
-// kAllHit: every lane hit (a covered tile), so no lane is masked.
-template <bool kAllHit = false, class D, class V = hn::Vec<D>,
+// kAllHit: every lane hit (a covered tile), so no lane is masked. kU8Channels 3 or 4: the
+// frame is known to be 8-bit with that many channels, so only that store is compiled in
+// (a loop that stores no other way holds no other store's constants); 0: as `out` says.
+template <bool kAllHit = false, int kU8Channels = 0, class D, class V = hn::Vec<D>,
           class MI = hn::Mask<hn::RebindToSigned<D>>>
 HWY_INLINE void StoreLit(D d, const PixelBuffer& out, std::ptrdiff_t offset, std::size_t count,
                          MI hit_i, V red, V green, V blue) {
@@ -179,19 +181,17 @@ HWY_INLINE void StoreLit(D d, const PixelBuffer& out, std::ptrdiff_t offset, std
     green = hn::IfThenElseZero(hit, green);
     blue = hn::IfThenElseZero(hit, blue);
   }
-  if (out.type == PixelType::kU8 && out.channels == 4) {
-    const auto alpha =
-        kAllHit ? hn::Set(di, kAlpha8) : hn::IfThenElseZero(hit_i, hn::Set(di, kAlpha8));
-    const auto rgba = hn::Or(hn::Or(Quantize(d, red), hn::ShiftLeft<8>(Quantize(d, green))),
-                             hn::Or(hn::ShiftLeft<16>(Quantize(d, blue)), alpha));
-    StorePackedRgba8(di, count, rgba, out.non_temporal,
-                     static_cast<std::uint8_t*>(out.data) + offset);
-  } else if (out.type == PixelType::kU8) {
-    const hn::Rebind<std::uint8_t, D> d8;
-    const auto alpha = hn::IfThenElseZero(hit_i, hn::Set(di, 255));
-    StorePixels(d8, out.channels, count, hn::DemoteTo(d8, Quantize(d, red)),
-                hn::DemoteTo(d8, Quantize(d, green)), hn::DemoteTo(d8, Quantize(d, blue)),
-                hn::DemoteTo(d8, alpha), static_cast<std::uint8_t*>(out.data) + offset);
+  if (kU8Channels != 0 || out.type == PixelType::kU8) {  // packed R | G << 8 | B << 16
+    const auto rgb = hn::Or(hn::Or(Quantize(d, red), hn::ShiftLeft<8>(Quantize(d, green))),
+                            hn::ShiftLeft<16>(Quantize(d, blue)));
+    std::uint8_t* dst = static_cast<std::uint8_t*>(out.data) + offset;
+    if (kU8Channels == 0 ? out.channels == 4 : kU8Channels == 4)
+      StorePackedRgba8(di, count,
+                       hn::Or(rgb, kAllHit ? hn::Set(di, kAlpha8)
+                                           : hn::IfThenElseZero(hit_i, hn::Set(di, kAlpha8))),
+                       out.non_temporal, dst);
+    else
+      StorePackedRgb8(di, count, rgb, dst);
   } else {
     StorePixels(d, out.channels, count, red, green, blue,
                 hn::IfThenElseZero(hit, hn::Set(d, 1.0f)), static_cast<float*>(out.data) + offset);
@@ -207,7 +207,6 @@ HWY_INLINE std::size_t FinishPacket(D d, const FrameConstants& f, const TileJob&
                                     int y, V lane_x, std::size_t count, V dir_x, V dir_y,
                                     V dir_z, V t_best, VI id_best, int sole) {
   const hn::RebindToSigned<D> di;
-  const hn::Rebind<std::uint8_t, D> d8;
   const PixelBuffer& out = job.out;
   // Lanes past `count` (a packet cut by the tile's edge) are not this tile's pixels: they
   // count as misses, so only the tile's own pixels decide how the packet is shaded (its
@@ -236,7 +235,6 @@ HWY_INLINE std::size_t FinishPacket(D d, const FrameConstants& f, const TileJob&
 
   // Colour of the lanes that hit; black elsewhere.
   V red = hn::Zero(d), green = hn::Zero(d), blue = hn::Zero(d);
-  VI level_r = hn::Zero(di), level_g = hn::Zero(di), level_b = hn::Zero(di);
   // One winner for every hit lane (the common case inside an ellipsoid's disc)? Then its
   // record is broadcast instead of gathered. Reading a lane back costs a store-forwarding
   // stall: only when the candidate loop does not know. PERF: BM_Formula/*/canonical*/16384
@@ -276,15 +274,14 @@ HWY_INLINE std::size_t FinishPacket(D d, const FrameConstants& f, const TileJob&
     const VI rgb = hn::IfThenElseZero(
         hit_i, uniform ? hn::Set(di, f.unlit_rgb8[std::size_t(first)])
                        : hn::GatherIndex(di, f.unlit_rgb8.data(), index));
-    if (out.channels == 4) {  // the plan's packed colour is the pixel, bar its alpha
+    // The plan's packed colour is the pixel, bar its alpha.
+    std::uint8_t* dst = static_cast<std::uint8_t*>(out.data) + offset;
+    if (out.channels == 4)
       StorePackedRgba8(di, count, hn::Or(rgb, hn::IfThenElseZero(hit_i, hn::Set(di, kAlpha8))),
-                       out.non_temporal, static_cast<std::uint8_t*>(out.data) + offset);
-      return hn::CountTrue(d, hn::And(hit, hn::FirstN(d, count)));
-    }
-    const VI byte = hn::Set(di, 0xFF);
-    level_r = hn::And(rgb, byte);
-    level_g = hn::And(hn::ShiftRight<8>(rgb), byte);
-    level_b = hn::ShiftRight<16>(rgb);
+                       out.non_temporal, dst);
+    else
+      StorePackedRgb8(di, count, rgb, dst);
+    return hn::CountTrue(d, hn::And(hit, hn::FirstN(d, count)));
   } else {
     // Unlit float: the plan's float diffuse.
     const float* base = &f.unlit_f[0].rgb[0];
@@ -294,18 +291,68 @@ HWY_INLINE std::size_t FinishPacket(D d, const FrameConstants& f, const TileJob&
     blue = hn::IfThenElseZero(hit, hn::GatherIndex(d, base + 2, index4));
   }
 
-  // Interleaved stores, alpha = coverage.
-  if (out.type == PixelType::kU8) {
-    const VI alpha = hn::IfThenElseZero(hit_i, hn::Set(di, 255));
-    StorePixels(d8, out.channels, count, hn::DemoteTo(d8, level_r), hn::DemoteTo(d8, level_g),
-                hn::DemoteTo(d8, level_b), hn::DemoteTo(d8, alpha),
-                static_cast<std::uint8_t*>(out.data) + offset);
-  } else {
-    const V alpha = hn::IfThenElseZero(hit, hn::Set(d, 1.0f));
-    StorePixels(d, out.channels, count, red, green, blue, alpha,
-                static_cast<float*>(out.data) + offset);
-  }
+  // Float: interleaved stores, alpha = coverage.
+  StorePixels(d, out.channels, count, red, green, blue, hn::IfThenElseZero(hit, hn::Set(d, 1.0f)),
+              static_cast<float*>(out.data) + offset);
   return hn::CountTrue(d, hn::And(hit, hn::FirstN(d, count)));
+}
+
+// A lit covered tile whose cover is well conditioned (the cheap normal), eight rows at a
+// time: every packet's only candidate is the cover, near-only, and every pixel a hit at
+// its near root, so a packet is that root (NearRoot: no far root, no t >= 1 test), its
+// shading with the normal facing the viewer (no flip) and its store (no masks), and eight
+// packets are shaded in step (ShadeLitSole) where the pair loop below has two. The rows
+// left over (a tile cut by the frame's edge or a band) go to that loop, which tests and
+// flips as for any tile. PERF: BM_CanonicalTiles/*/lit (four rows in step: 53.9 / 54.1 /
+// 54.1 -> 40.5 / 40.8 / 40.9 ms, medians of three alternating rounds; the near root alone
+// and no flip 41.4 / 41.1 -> 37.0 / 36.8; eight rows, once N and V were left unformed:
+// avx3 34.6 / 33.1 -> 30.4 / 29.5 (min), avx2 67.4 / 66.7 -> 56.8 / 54.6, sse4 148 / 142
+// -> 141 / 134; sixteen spill: 35.9 / 35.7, 67.3 / 65.8, 202 / 201)
+// kU8Channels: the 8-bit frame's channels (3 or 4), a template argument so that the loop
+// holds only its own store (StoreLit). Returns the first row left over.
+template <bool kRefine, int kU8Channels>
+HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, TileCounts& counts) {
+  constexpr std::size_t kRows = 8;
+  const hn::ScalableTag<float> d;
+  using V = hn::Vec<decltype(d)>;
+  const hn::RebindToSigned<decltype(d)> di;
+  const std::size_t lanes = hn::Lanes(d);
+  const V lane_index = hn::Iota(d, 0.0f);
+  const V step_x = hn::Set(d, float(f.dir_dx.x)), step_y = hn::Set(d, float(f.dir_dx.y)),
+          step_z = hn::Set(d, float(f.dir_dx.z));
+  const std::uint32_t id = std::uint32_t(job.cover);
+  const PixelQuadricF& p = f.pixel_quadric_f[id];
+  const PixelBuffer& out = job.out;
+  const auto all_hit = hn::FirstN(di, lanes);
+  int y0 = job.y0;
+  for (; y0 + int(kRows) <= job.y1; y0 += int(kRows)) {
+    for (int x = job.x0; x < job.x1; x += int(lanes)) {
+      const std::size_t count = std::min<std::size_t>(lanes, std::size_t(job.x1 - x));
+      const V u = hn::Sub(hn::Add(lane_index, hn::Set(d, float(x))), hn::Set(d, p.xe));
+      V dir_x[kRows], dir_y[kRows], dir_z[kRows], t[kRows], red[kRows], green[kRows],
+          blue[kRows];
+      glm::dvec3 first;  // as TraceTileT's directions: D = dir00 + x dx + y dy, then a row on
+      HWY_UNROLL(8)
+      for (std::size_t r = 0; r < kRows; ++r) {
+        const int y = y0 + int(r);
+        first = r % 2 == 0 ? f.dir00 + double(x) * f.dir_dx + double(y) * f.dir_dy
+                           : first + f.dir_dy;
+        dir_x[r] = hn::MulAdd(lane_index, step_x, hn::Set(d, float(first.x)));
+        dir_y[r] = hn::MulAdd(lane_index, step_y, hn::Set(d, float(first.y)));
+        dir_z[r] = hn::MulAdd(lane_index, step_z, hn::Set(d, float(first.z)));
+        const float v = float(y) - p.ye;
+        t[r] = NearRoot(d, p, u, v, PixelRowDisc(d, p, u, v));
+      }
+      ShadeLitSole<kRefine, true, kRows>(d, f, id, dir_x, dir_y, dir_z, t, red, green, blue);
+      HWY_UNROLL(8)
+      for (std::size_t r = 0; r < kRows; ++r)
+        StoreLit<true, kU8Channels>(d, out,
+                                    (y0 + int(r) - out.y_origin) * out.row_stride + x * kU8Channels,
+                                    count, all_hit, red[r], green[r], blue[r]);
+      counts.tests += kRows * count, counts.hits += kRows * count;
+    }
+  }
+  return y0;
 }
 
 // One tile in packets of Lanes(d) consecutive pixels of a row (SoA: one vector per
@@ -414,50 +461,13 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
     dir_y = hn::MulAdd(lane_index, step_y, hn::Set(d, float(first.y)));
     dir_z = hn::MulAdd(lane_index, step_z, hn::Set(d, float(first.z)));
   };
-  // A lit covered tile whose cover is well conditioned (the cheap normal), eight rows at a
-  // time: every packet's only candidate is the cover, near-only, and every pixel a hit at
-  // its near root, so a packet is that root (NearRoot: no far root, no t >= 1 test), its
-  // shading with the normal facing the viewer (no flip) and its store (no masks), and eight
-  // packets are shaded in step (ShadeLitSole) where the pair loop below has two. The rows
-  // left over (a tile cut by the frame's edge or a band) go to that loop, which tests and
-  // flips as for any tile. PERF: BM_CanonicalTiles/*/lit (four rows in step: 53.9 / 54.1 /
-  // 54.1 -> 40.5 / 40.8 / 40.9 ms, medians of three alternating rounds; the near root alone
-  // and no flip 41.4 / 41.1 -> 37.0 / 36.8; eight rows, once N and V were left unformed:
-  // avx3 34.6 / 33.1 -> 30.4 / 29.5 (min), avx2 67.4 / 66.7 -> 56.8 / 54.6, sse4 148 / 142
-  // -> 141 / 134; sixteen spill: 35.9 / 35.7, 67.3 / 65.8, 202 / 201)
+  // A lit covered tile whose cover is well conditioned: eight rows at a time in an 8-bit
+  // frame (ShadeCoveredRows); the rows left over, and float frames, go to the pair loop.
   int y_pairs = job.y0;  // where the pair loop begins
-  if (covered && lit && f.shade_geom_f[std::size_t(job.cover)].kappa < kCheapNormalKappa) {
-    constexpr std::size_t kRows = 8;
-    const std::uint32_t id = std::uint32_t(job.cover);
-    const PixelQuadricF& p = pixel_quadrics[id];
-    const PixelBuffer& out = job.out;
-    const auto all_hit = hn::FirstN(di, lanes);
-    for (; y_pairs + int(kRows) <= job.y1; y_pairs += int(kRows)) {
-      for (int x = job.x0; x < job.x1; x += int(lanes)) {
-        const std::size_t count = std::min<std::size_t>(lanes, std::size_t(job.x1 - x));
-        const V u = hn::Sub(hn::Add(lane_index, hn::Set(d, float(x))), hn::Set(d, p.xe));
-        V dir_x[kRows], dir_y[kRows], dir_z[kRows], t[kRows], red[kRows], green[kRows],
-            blue[kRows];
-        glm::dvec3 first;
-        HWY_UNROLL(8)
-        for (std::size_t r = 0; r < kRows; ++r) {
-          const int y = y_pairs + int(r);
-          first = r % 2 == 0 ? f.dir00 + double(x) * f.dir_dx + double(y) * f.dir_dy
-                             : first + f.dir_dy;
-          directions(first, dir_x[r], dir_y[r], dir_z[r]);
-          const float v = float(y) - p.ye;
-          t[r] = NearRoot(d, p, u, v, PixelRowDisc(d, p, u, v));
-        }
-        ShadeLitSole<kRefine, true, kRows>(d, f, id, dir_x, dir_y, dir_z, t, red, green, blue);
-        HWY_UNROLL(8)
-        for (std::size_t r = 0; r < kRows; ++r)
-          StoreLit<true>(d, out,
-                         (y_pairs + int(r) - out.y_origin) * out.row_stride + x * out.channels,
-                         count, all_hit, red[r], green[r], blue[r]);
-        counts.tests += kRows * count, counts.hits += kRows * count;
-      }
-    }
-  }
+  if (covered && lit && job.out.type == PixelType::kU8 &&
+      f.shade_geom_f[std::size_t(job.cover)].kappa < kCheapNormalKappa)
+    y_pairs = job.out.channels == 3 ? ShadeCoveredRows<kRefine, 3>(f, job, counts)
+                                    : ShadeCoveredRows<kRefine, 4>(f, job, counts);
 
   for (int y = y_pairs; y < job.y1; y += 2) {
     const bool two_rows = y + 1 < job.y1;  // else packet B repeats A and is not stored

@@ -78,7 +78,8 @@ void TestRowWidthsAroundLanes() {
   }
 }
 
-// Embree's inactive-rays idea: pixels outside the tile, and row padding, stay untouched.
+// Embree's inactive-rays idea: pixels outside the tile, and row padding, stay untouched,
+// whether the tile's rows end in a cut packet or a whole one (whose store ends at the edge).
 void TestWritesOnlyItsTile() {
   ELL_EXPECT_THIS_TARGET();
   const int lanes = int(hn::Lanes(hn::ScalableTag<float>()));
@@ -86,27 +87,28 @@ void TestWritesOnlyItsTile() {
   PlanOptions po;
   po.width = 3 * lanes + 5, po.height = 16;
   const FramePlan plan = BuildFramePlan(scene, po);
-  for (PixelType type : {PixelType::kU8, PixelType::kF32})
-    for (int channels : {3, 4}) {
-      const std::size_t elem = type == PixelType::kU8 ? 1 : 4;
-      const std::ptrdiff_t stride = std::ptrdiff_t(po.width) * channels + 7;  // padded rows
-      std::vector<std::uint8_t> bytes(std::size_t(stride) * po.height * elem, 0xAB);
-      TileJob job;
-      job.x0 = lanes - 1, job.x1 = 2 * lanes + 2, job.y0 = 3, job.y1 = 11;
-      job.candidates = plan.candidates.data();
-      job.num_candidates = plan.candidates.size();
-      job.out = {bytes.data(), type, channels, stride, 0};
-      TraceTileSimd(plan.frame, job);
-      for (int y = 0; y < po.height; ++y)
-        for (std::ptrdiff_t e = 0; e < stride; ++e) {
-          const bool inside = y >= job.y0 && y < job.y1 && e >= job.x0 * channels &&
-                              e < job.x1 * channels;
-          if (inside) continue;
-          for (std::size_t b = 0; b < elem; ++b)
-            ASSERT_EQ(bytes[(std::size_t(y) * stride + e) * elem + b], 0xAB)
-                << "row " << y << " element " << e << " channels " << channels;
-        }
-    }
+  for (int x1 : {2 * lanes + 2, 3 * lanes - 1})
+    for (PixelType type : {PixelType::kU8, PixelType::kF32})
+      for (int channels : {3, 4}) {
+        const std::size_t elem = type == PixelType::kU8 ? 1 : 4;
+        const std::ptrdiff_t stride = std::ptrdiff_t(po.width) * channels + 7;  // padded rows
+        std::vector<std::uint8_t> bytes(std::size_t(stride) * po.height * elem, 0xAB);
+        TileJob job;
+        job.x0 = lanes - 1, job.x1 = x1, job.y0 = 3, job.y1 = 11;
+        job.candidates = plan.candidates.data();
+        job.num_candidates = plan.candidates.size();
+        job.out = {bytes.data(), type, channels, stride, 0};
+        TraceTileSimd(plan.frame, job);
+        for (int y = 0; y < po.height; ++y)
+          for (std::ptrdiff_t e = 0; e < stride; ++e) {
+            const bool inside = y >= job.y0 && y < job.y1 && e >= job.x0 * channels &&
+                                e < job.x1 * channels;
+            if (inside) continue;
+            for (std::size_t b = 0; b < elem; ++b)
+              ASSERT_EQ(bytes[(std::size_t(y) * stride + e) * elem + b], 0xAB)
+                  << "row " << y << " element " << e << " channels " << channels << " x1 " << x1;
+          }
+      }
 }
 
 // The scalar tests' edge cases, pixel for pixel: tangent, window cut, eye inside, tie,
