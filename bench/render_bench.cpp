@@ -2,6 +2,8 @@
 // touched before timing), for the scalar paths and every SIMD target, 1 and 2 threads.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cstring>
 #include <map>
 #include <memory>
@@ -62,19 +64,31 @@ void BM_Formula(benchmark::State& state, Formula formula, bool refine, const Fra
 }
 
 // The memory-write floor: the same bytes into the same already-touched buffer, in row bands
-// over the same threads (DESIGN.md "Performance model"). `value` 0 is the background's
+// over the arena's threads (DESIGN.md "Performance model"). `value` 0 is the background's
 // bytes, most of a sparse frame; this VM writes zero bytes faster than others, so
 // BM_WriteFloorPattern writes 0x5A for comparison; BM_WriteFloorStream writes the zero
 // bytes as the renderer writes a run of empty tiles (ClearRect: non-temporal vector stores).
+void MemsetFrame(Framebuffer& frame, std::uint8_t value) {
+  auto* bytes = static_cast<std::uint8_t*>(frame.View().data);
+  const int rows = frame.View().row_stride > 0 ? int(frame.bytes() / frame.View().row_stride) : 0;
+  const std::size_t row = frame.bytes() / std::size_t(rows);
+  tbb::parallel_for(tbb::blocked_range<int>(0, rows, 32), [&](const auto& r) {
+    std::memset(bytes + row * r.begin(), value, row * (r.end() - r.begin()));
+  });
+}
+void StreamZeros(Framebuffer& frame) {
+  const PixelBuffer view = frame.View();
+  const int rows = int(frame.bytes() / view.row_stride), width = int(view.row_stride / view.channels);
+  tbb::parallel_for(tbb::blocked_range<int>(0, rows, 32), [&](const auto& r) {
+    ClearRect(view, 0, width, r.begin(), r.end());
+  });
+}
+
 void BM_WriteFloorStream(benchmark::State& state, int size, int threads) {
   Framebuffer& frame = TouchedFrame(size, size);
   tbb::task_arena arena(threads);
   for (auto _ : state) {
-    arena.execute([&] {
-      tbb::parallel_for(tbb::blocked_range<int>(0, size, 32), [&](const auto& r) {
-        ClearRect(frame.View(), 0, size, r.begin(), r.end());
-      });
-    });
+    arena.execute([&] { StreamZeros(frame); });
     benchmark::ClobberMemory();
   }
   state.SetItemsProcessed(state.iterations() * std::int64_t(size) * size);
@@ -83,19 +97,46 @@ void BM_WriteFloorStream(benchmark::State& state, int size, int threads) {
 
 void BM_WriteFloor(benchmark::State& state, int size, int threads, std::uint8_t value) {
   Framebuffer& frame = TouchedFrame(size, size);
-  auto* bytes = static_cast<std::uint8_t*>(frame.View().data);
-  const std::size_t row = frame.bytes() / size;
   tbb::task_arena arena(threads);
   for (auto _ : state) {
-    arena.execute([&] {
-      tbb::parallel_for(tbb::blocked_range<int>(0, size, 32), [&](const auto& r) {
-        std::memset(bytes + row * r.begin(), value, row * (r.end() - r.begin()));
-      });
-    });
+    arena.execute([&] { MemsetFrame(frame, value); });
     benchmark::ClobberMemory();
   }
   state.SetItemsProcessed(state.iterations() * std::int64_t(size) * size);
   state.SetBytesProcessed(state.iterations() * std::int64_t(frame.bytes()));
+}
+
+// The 16384^2 canonical frame against its floor, measured in pairs: each iteration renders
+// the frame, then writes its bytes as zeros with memset and with streamed stores (the
+// floors above), all on the same threads, so the memory's swings (this VM's write speed
+// changes ~3x within minutes) move both sides of each ratio alike. Reported: the frame's
+// time (the iteration time), the faster floor's, and the mean per-iteration ratio of the
+// frame to that floor (#9's targets: lit <= 2.5, unlit <= 1.5).
+void BM_FrameOverFloor(benchmark::State& state, ShadeMode mode, int threads) {
+  constexpr int kSize = 16384;
+  const KernelChoice kernel = SelectKernel("auto");
+  const FramePlan plan = Plan(SceneFor(false), kSize, kSize, mode, threads);
+  Framebuffer& frame = TouchedFrame(kSize, kSize);
+  tbb::task_arena arena(threads);
+  using Clock = std::chrono::steady_clock;
+  const auto timed = [&](const auto& work) {
+    const Clock::time_point start = Clock::now();
+    arena.execute(work);
+    benchmark::ClobberMemory();
+    return std::chrono::duration<double>(Clock::now() - start).count();
+  };
+  double floor_sum = 0, ratio_sum = 0;
+  for (auto _ : state) {
+    const double render = timed([&] { RenderFrame(plan, kernel.kernel, frame.View(), nullptr); });
+    const double floor = std::min(timed([&] { MemsetFrame(frame, 0); }),
+                                  timed([&] { StreamZeros(frame); }));
+    state.SetIterationTime(render);
+    floor_sum += floor, ratio_sum += render / floor;
+  }
+  const double n = double(state.iterations());
+  state.counters["floor_ms"] = 1e3 * floor_sum / n;
+  state.counters["ratio"] = ratio_sum / n;
+  state.SetLabel(kernel.name);
 }
 
 // The plan alone (per-ellipsoid records, screen bounds, tile lists) for DESIGN.md's random
@@ -189,6 +230,16 @@ int main(int argc, char** argv) {
         ->UseRealTime()
         ->Unit(benchmark::kMillisecond);
   }
+  for (ell::ShadeMode mode : {ell::ShadeMode::kLit, ell::ShadeMode::kUnlit})
+    for (int threads : {1, 2}) {
+      const std::string name = std::string("BM_FrameOverFloor/canonical") +
+                               (mode == ell::ShadeMode::kLit ? "" : "-unlit") +
+                               "/16384/threads:" + std::to_string(threads);
+      benchmark::RegisterBenchmark(name.c_str(), BM_FrameOverFloor, mode, threads)
+          ->UseManualTime()
+          ->Iterations(8)
+          ->Unit(benchmark::kMillisecond);
+    }
   for (std::size_t count : {100000, 1000000})
     for (ell::ShadeMode mode : {ell::ShadeMode::kLit, ell::ShadeMode::kUnlit})
       for (int threads : {1, 2}) {

@@ -297,6 +297,25 @@ HWY_INLINE std::size_t FinishPacket(D d, const FrameConstants& f, const TileJob&
   return hn::CountTrue(d, hn::And(hit, hn::FirstN(d, count)));
 }
 
+// Asks for the lines of rows [y0, y1) x columns [x0, x1) of a frame beyond the caches
+// (non-temporal) ahead of their stores: an ordinary store there first reads its line from
+// memory, and once the store queue is full of such misses the core waits; a write
+// prefetch a row group ahead overlaps those reads with the group's shading.
+// PERF: BM_FrameOverFloor/canonical/16384
+HWY_INLINE void PrefetchRows(const PixelBuffer& out, int x0, int x1, int y0, int y1) {
+  if (!out.non_temporal) return;
+  const std::size_t elem = out.type == PixelType::kU8 ? 1 : sizeof(float);
+  for (int y = y0; y < y1; ++y) {
+    const auto* row = static_cast<const std::uint8_t*>(out.data) +
+                      ((y - out.y_origin) * out.row_stride + x0 * out.channels) * elem;
+    const std::size_t bytes = std::size_t(x1 - x0) * out.channels * elem;
+    const std::uintptr_t first = reinterpret_cast<std::uintptr_t>(row) / kCacheLine;
+    const std::uintptr_t last = (reinterpret_cast<std::uintptr_t>(row) + bytes - 1) / kCacheLine;
+    for (std::uintptr_t line = first; line <= last; ++line)
+      __builtin_prefetch(reinterpret_cast<const void*>(line * kCacheLine), 1);
+  }
+}
+
 // A lit covered tile whose cover is well conditioned (the cheap normal), eight rows at a
 // time: every packet's only candidate is the cover, near-only, and every pixel a hit at
 // its near root, so a packet is that root (NearRoot: no far root, no t >= 1 test), its
@@ -325,7 +344,9 @@ HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, Til
   const PixelBuffer& out = job.out;
   const auto all_hit = hn::FirstN(di, lanes);
   int y0 = job.y0;
+  PrefetchRows(out, job.x0, job.x1, y0, std::min(y0 + int(kRows), job.y1));
   for (; y0 + int(kRows) <= job.y1; y0 += int(kRows)) {
+    PrefetchRows(out, job.x0, job.x1, y0 + int(kRows), std::min(y0 + 2 * int(kRows), job.y1));
     for (int x = job.x0; x < job.x1; x += int(lanes)) {
       const std::size_t count = std::min<std::size_t>(lanes, std::size_t(job.x1 - x));
       const V u = hn::Sub(hn::Add(lane_index, hn::Set(d, float(x))), hn::Set(d, p.xe));
@@ -469,7 +490,9 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
     y_pairs = job.out.channels == 3 ? ShadeCoveredRows<kRefine, 3>(f, job, counts)
                                     : ShadeCoveredRows<kRefine, 4>(f, job, counts);
 
+  if (y_pairs < job.y1) PrefetchRows(job.out, job.x0, job.x1, y_pairs, std::min(y_pairs + 2, job.y1));
   for (int y = y_pairs; y < job.y1; y += 2) {
+    if (y + 2 < job.y1) PrefetchRows(job.out, job.x0, job.x1, y + 2, std::min(y + 4, job.y1));
     const bool two_rows = y + 1 < job.y1;  // else packet B repeats A and is not stored
     const int y_last = two_rows ? y + 1 : y;
     for (int x = job.x0; x < job.x1; x += int(lanes)) {
