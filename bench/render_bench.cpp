@@ -68,17 +68,18 @@ void BM_Formula(benchmark::State& state, Formula formula, bool refine, const Fra
 // bytes, most of a sparse frame; this VM writes zero bytes faster than others, so
 // BM_WriteFloorPattern writes 0x5A for comparison; BM_WriteFloorStream writes the zero
 // bytes as the renderer writes a run of empty tiles (ClearRect: non-temporal vector stores).
+// TouchedFrame's 8-bit frames: a row's stride is its bytes.
 void MemsetFrame(Framebuffer& frame, std::uint8_t value) {
   auto* bytes = static_cast<std::uint8_t*>(frame.View().data);
-  const int rows = frame.View().row_stride > 0 ? int(frame.bytes() / frame.View().row_stride) : 0;
-  const std::size_t row = frame.bytes() / std::size_t(rows);
-  tbb::parallel_for(tbb::blocked_range<int>(0, rows, 32), [&](const auto& r) {
+  const std::size_t row = std::size_t(frame.View().row_stride);
+  tbb::parallel_for(tbb::blocked_range<int>(0, int(frame.bytes() / row), 32), [&](const auto& r) {
     std::memset(bytes + row * r.begin(), value, row * (r.end() - r.begin()));
   });
 }
 void StreamZeros(Framebuffer& frame) {
   const PixelBuffer view = frame.View();
-  const int rows = int(frame.bytes() / view.row_stride), width = int(view.row_stride / view.channels);
+  const int rows = int(frame.bytes() / view.row_stride);
+  const int width = int(view.row_stride / view.channels);
   tbb::parallel_for(tbb::blocked_range<int>(0, rows, 32), [&](const auto& r) {
     ClearRect(view, 0, width, r.begin(), r.end());
   });
@@ -110,8 +111,8 @@ void BM_WriteFloor(benchmark::State& state, int size, int threads, std::uint8_t 
 // the frame, then writes its bytes as zeros with memset and with streamed stores (the
 // floors above), all on the same threads, so the memory's swings (this VM's write speed
 // changes ~3x within minutes) move both sides of each ratio alike. Reported: the frame's
-// time (the iteration time), the faster floor's, and the mean per-iteration ratio of the
-// frame to that floor (#9's targets: lit <= 2.5, unlit <= 1.5).
+// time (the iteration time), each floor's, the faster one's, and the mean per-iteration
+// ratio of the frame to that faster floor (#9's targets: lit <= 2.5, unlit <= 1.5).
 void BM_FrameOverFloor(benchmark::State& state, ShadeMode mode, int threads) {
   constexpr int kSize = 16384;
   const KernelChoice kernel = SelectKernel("auto");
@@ -125,15 +126,18 @@ void BM_FrameOverFloor(benchmark::State& state, ShadeMode mode, int threads) {
     benchmark::ClobberMemory();
     return std::chrono::duration<double>(Clock::now() - start).count();
   };
-  double floor_sum = 0, ratio_sum = 0;
+  double memset_sum = 0, stream_sum = 0, floor_sum = 0, ratio_sum = 0;
   for (auto _ : state) {
     const double render = timed([&] { RenderFrame(plan, kernel.kernel, frame.View(), nullptr); });
-    const double floor = std::min(timed([&] { MemsetFrame(frame, 0); }),
-                                  timed([&] { StreamZeros(frame); }));
+    const double memset = timed([&] { MemsetFrame(frame, 0); });
+    const double stream = timed([&] { StreamZeros(frame); });
     state.SetIterationTime(render);
-    floor_sum += floor, ratio_sum += render / floor;
+    memset_sum += memset, stream_sum += stream, floor_sum += std::min(memset, stream);
+    ratio_sum += render / std::min(memset, stream);
   }
   const double n = double(state.iterations());
+  state.counters["memset_ms"] = 1e3 * memset_sum / n;
+  state.counters["stream_ms"] = 1e3 * stream_sum / n;
   state.counters["floor_ms"] = 1e3 * floor_sum / n;
   state.counters["ratio"] = ratio_sum / n;
   state.SetLabel(kernel.name);

@@ -490,7 +490,8 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
     y_pairs = job.out.channels == 3 ? ShadeCoveredRows<kRefine, 3>(f, job, counts)
                                     : ShadeCoveredRows<kRefine, 4>(f, job, counts);
 
-  if (y_pairs < job.y1) PrefetchRows(job.out, job.x0, job.x1, y_pairs, std::min(y_pairs + 2, job.y1));
+  if (y_pairs < job.y1)
+    PrefetchRows(job.out, job.x0, job.x1, y_pairs, std::min(y_pairs + 2, job.y1));
   for (int y = y_pairs; y < job.y1; y += 2) {
     if (y + 2 < job.y1) PrefetchRows(job.out, job.x0, job.x1, y + 2, std::min(y + 4, job.y1));
     const bool two_rows = y + 1 < job.y1;  // else packet B repeats A and is not stored
