@@ -76,6 +76,48 @@ HWY_INLINE V InvLength(D d, V x, V y, V z) {
   return Rsqrt<kRefine>(d, Dot<D>(x, y, z, x, y, z));
 }
 
+// The ray directions D of K packets, each component per lane: any camera.
+template <class D, std::size_t K, class V = hn::Vec<D>>
+struct LaneDirs {
+  V x[K], y[K], z[K];
+  V X(std::size_t p) const { return x[p]; }
+  V Y(D, std::size_t p) const { return y[p]; }
+  V Z(D, std::size_t p) const { return z[p]; }
+  V Len2(D, std::size_t p) const { return Dot<D>(x[p], y[p], z[p], x[p], y[p], z[p]); }
+  // D's y (k = 1) or z (k = 2) times a per-ellipsoid factor `s` (`s_scalar`: the same, when
+  // it is one value, for AxisDirs).
+  V Scaled(D, std::size_t p, int k, V s, float /*s_scalar*/) const {
+    return hn::Mul(k == 1 ? y[p] : z[p], s);
+  }
+};
+
+// The same for K packets of one column range in K rows under a camera whose pixel grid
+// follows the axes (SPEC's default: dir_dx = (dx, 0, 0), dir_dy = (0, dy, 0)): D's x depends
+// on the column alone and its y and z on the row alone, so the packets share one x vector
+// and each has one y and one z. What is made of y and z alone is scalar (|D|^2 = Dx^2 +
+// (Dy^2 + Dz^2), the normal's Dy / Ay^2 and Dz / Az^2), and no vector is held for them:
+// 8 vector operations a packet fewer than LaneDirs and 3 K - 1 vectors fewer live, the same
+// bits (each scalar is the lanes' common value, formed by the target's own operations).
+template <class D, std::size_t K, class V = hn::Vec<D>>
+struct AxisDirs {
+  V x;
+  float y[K], z[K];
+  float yz2[K];  // y^2 + z^2 as Dot forms it (MulAdd: fused or not, as the target's)
+  V X(std::size_t) const { return x; }
+  V Y(D d, std::size_t p) const { return hn::Set(d, y[p]); }
+  V Z(D d, std::size_t p) const { return hn::Set(d, z[p]); }
+  V Len2(D d, std::size_t p) const { return hn::MulAdd(x, x, hn::Set(d, yz2[p])); }
+  V Scaled(D d, std::size_t p, int k, V /*s*/, float s_scalar) const {
+    return hn::Set(d, (k == 1 ? y[p] : z[p]) * s_scalar);
+  }
+  void SetRow(std::size_t p, float row_y, float row_z) {
+    const hn::CappedTag<float, 1> d1;
+    const auto vy = hn::Set(d1, row_y), vz = hn::Set(d1, row_z);
+    y[p] = row_y, z[p] = row_z;
+    yz2[p] = hn::GetLane(hn::MulAdd(vy, vy, hn::Mul(vz, vz)));
+  }
+};
+
 // Where a packet's lanes are: pixel column of each lane (exact small integers in float)
 // and the row, for kPixel's offsets from an ellipsoid's expansion point.
 template <class D, class V = hn::Vec<D>>
@@ -116,14 +158,15 @@ HWY_INLINE ShadeMaterial<D> LoadMaterial(D d, const FrameConstants& f, const flo
 }
 
 // The gradient (o' + t d') / A = t D / A^2 + o' / A (the unit-space hit scaled by 1 / A)
-// for a well-conditioned winner, from its `i2` = 1 / A^2 and `oi` = o' / A: 1 mul + 1 FMA a
-// component. PERF: BM_CanonicalTiles/avx3/lit
-template <class D, class V = hn::Vec<D>>
-HWY_INLINE void CheapNormal(V t, V dir_x, V dir_y, V dir_z, const V (&i2)[3], const V (&oi)[3],
-                            V& nx, V& ny, V& nz) {
-  nx = hn::MulAdd(t, hn::Mul(dir_x, i2[0]), oi[0]);
-  ny = hn::MulAdd(t, hn::Mul(dir_y, i2[1]), oi[1]);
-  nz = hn::MulAdd(t, hn::Mul(dir_z, i2[2]), oi[2]);
+// of packet p of `dirs` for a well-conditioned winner, from its `i2` = 1 / A^2 (broadcast
+// or gathered; `i2_scalar`: the same as scalars, for AxisDirs, when there is one winner) and
+// `oi` = o' / A: 1 mul + 1 FMA a component. PERF: BM_CanonicalTiles/avx3/lit
+template <class D, class Dirs, class V = hn::Vec<D>>
+HWY_INLINE void CheapNormal(D d, const Dirs& dirs, std::size_t p, V t, const V (&i2)[3],
+                            const float* i2_scalar, const V (&oi)[3], V& nx, V& ny, V& nz) {
+  nx = hn::MulAdd(t, hn::Mul(dirs.X(p), i2[0]), oi[0]);
+  ny = hn::MulAdd(t, dirs.Scaled(d, p, 1, i2[1], i2_scalar ? i2_scalar[1] : 0.0f), oi[1]);
+  nz = hn::MulAdd(t, dirs.Scaled(d, p, 2, i2[2], i2_scalar ? i2_scalar[2] : 0.0f), oi[2]);
 }
 
 // CheapNormal's per-ellipsoid factors from a winner's ShadeF fields (`field(k)` its field k:
@@ -149,21 +192,21 @@ HWY_INLINE void CheapNormalFactors(const Field& field, V (&i2)[3], V (&oi)[3]) {
 // BM_Frame/avx3/canonical/16384 (lit, 2 threads, medians of three alternating rounds:
 // 51.7 / 53.3 / 55.6 -> 47.0 / 49.5 / 45.6 ms); BM_CanonicalTiles/avx3/lit (N and V
 // unformed)
-template <bool kRefine, bool kFacing, std::size_t K, class D, class V = hn::Vec<D>>
+template <bool kRefine, bool kFacing, std::size_t K, class D, class Dirs, class V = hn::Vec<D>>
 HWY_INLINE void ShadeFromNormals(D d, const FrameConstants& f, const ShadeMaterial<D>& m,
-                                 const V (&dir_x)[K], const V (&dir_y)[K], const V (&dir_z)[K],
-                                 const V (&t)[K], const V (&nx)[K], const V (&ny)[K],
-                                 const V (&nz)[K], V (&red)[K], V (&green)[K], V (&blue)[K]) {
+                                 const Dirs& dirs, const V (&t)[K], const V (&nx)[K],
+                                 const V (&ny)[K], const V (&nz)[K], V (&red)[K], V (&green)[K],
+                                 V (&blue)[K]) {
   const bool integer_n = m.n_uniform >= 0 && m.n_uniform <= 65535.0f &&
                          m.n_uniform == float(std::uint32_t(m.n_uniform));
   V inv_n[K], inv_d[K];
   HWY_UNROLL(8)
   for (std::size_t p = 0; p < K; ++p) {
     inv_n[p] = InvLength<kRefine>(d, nx[p], ny[p], nz[p]);
-    inv_d[p] = InvLength<kRefine>(d, dir_x[p], dir_y[p], dir_z[p]);
+    inv_d[p] = Rsqrt<kRefine>(d, dirs.Len2(d, p));
     // Turn N toward the viewer (the inside surface of a cut ellipsoid).
     if constexpr (!kFacing) {
-      const V n_dot_d = Dot<D>(nx[p], ny[p], nz[p], dir_x[p], dir_y[p], dir_z[p]);
+      const V n_dot_d = Dot<D>(nx[p], ny[p], nz[p], dirs.X(p), dirs.Y(d, p), dirs.Z(d, p));
       inv_n[p] = hn::IfThenElse(hn::Gt(n_dot_d, hn::Zero(d)), hn::Neg(inv_n[p]), inv_n[p]);
     }
     // Ambient: Ka * sum of La, precomputed per ellipsoid by the plan.
@@ -182,9 +225,9 @@ HWY_INLINE void ShadeFromNormals(D d, const FrameConstants& f, const ShadeMateri
     HWY_UNROLL(8)
     for (std::size_t p = 0; p < K; ++p) {
       // Light position relative to the eye minus S - E = t D.
-      lx[p] = hn::NegMulAdd(t[p], dir_x[p], hn::Set(d, light.position[0]));
-      ly[p] = hn::NegMulAdd(t[p], dir_y[p], hn::Set(d, light.position[1]));
-      lz[p] = hn::NegMulAdd(t[p], dir_z[p], hn::Set(d, light.position[2]));
+      lx[p] = hn::NegMulAdd(t[p], dirs.X(p), hn::Set(d, light.position[0]));
+      ly[p] = hn::NegMulAdd(t[p], dirs.Y(d, p), hn::Set(d, light.position[1]));
+      lz[p] = hn::NegMulAdd(t[p], dirs.Z(d, p), hn::Set(d, light.position[2]));
     }
     HWY_UNROLL(8)
     for (std::size_t p = 0; p < K; ++p) inv[p] = InvLength<kRefine>(d, lx[p], ly[p], lz[p]);
@@ -195,9 +238,9 @@ HWY_INLINE void ShadeFromNormals(D d, const FrameConstants& f, const ShadeMateri
       n_dot_l[p] =
           hn::ZeroIfNegative(hn::Mul(Dot<D>(nx[p], ny[p], nz[p], lx[p], ly[p], lz[p]), inv_n[p]));
       // H = normalize(L + V), L + V = L - D / |D|; SPEC: L + V = 0 gives no specular term.
-      hx[p] = hn::NegMulAdd(dir_x[p], inv_d[p], lx[p]);
-      hy[p] = hn::NegMulAdd(dir_y[p], inv_d[p], ly[p]);
-      hz[p] = hn::NegMulAdd(dir_z[p], inv_d[p], lz[p]);
+      hx[p] = hn::NegMulAdd(dirs.X(p), inv_d[p], lx[p]);
+      hy[p] = hn::NegMulAdd(dirs.Y(d, p), inv_d[p], ly[p]);
+      hz[p] = hn::NegMulAdd(dirs.Z(d, p), inv_d[p], lz[p]);
       h_len2[p] = Dot<D>(hx[p], hy[p], hz[p], hx[p], hy[p], hz[p]);
     }
     HWY_UNROLL(8)
@@ -249,6 +292,7 @@ HWY_INLINE void ShadeLit(D d, const FrameConstants& f, const PacketPixels<D>& pi
                          V& blue) {
   const float* record = uniform >= 0 ? &f.shade_f[0].ox + 16 * std::size_t(uniform) : nullptr;
   auto field = [&](int k) { return ShadeField(d, f, record, index16, k); };
+  const LaneDirs<D, 1> dirs{{dir_x}, {dir_y}, {dir_z}};
   V nx[1], ny[1], nz[1];
   const float* gbase = &f.shade_geom_f[0].ix;
   const float* grecord = uniform >= 0 ? gbase + 16 * std::size_t(uniform) : nullptr;
@@ -283,31 +327,31 @@ HWY_INLINE void ShadeLit(D d, const FrameConstants& f, const PacketPixels<D>& pi
   } else {
     V i2[3], oi[3];
     CheapNormalFactors<D>(field, i2, oi);
-    CheapNormal<D>(t, dir_x, dir_y, dir_z, i2, oi, nx[0], ny[0], nz[0]);
+    CheapNormal(d, dirs, 0, t, i2, nullptr, oi, nx[0], ny[0], nz[0]);
   }
-  const V dx[1] = {dir_x}, dy[1] = {dir_y}, dz[1] = {dir_z}, tt[1] = {t};
+  const V tt[1] = {t};
   V r[1], g[1], b[1];
-  ShadeFromNormals<kRefine, false>(d, f, LoadMaterial(d, f, record, index16), dx, dy, dz, tt,
-                                   nx, ny, nz, r, g, b);
+  ShadeFromNormals<kRefine, false, 1>(d, f, LoadMaterial(d, f, record, index16), dirs, tt, nx,
+                                      ny, nz, r, g, b);
   red = r[0], green = g[0], blue = b[0];
 }
 
-// Lit colours of K packets whose every hit lane has the one winner `id`, a well-conditioned
-// one (the cheap normal): shaded in step (ShadeFromNormals).
-template <bool kRefine, bool kFacing, std::size_t K, class D, class V = hn::Vec<D>>
-HWY_INLINE void ShadeLitSole(D d, const FrameConstants& f, std::uint32_t id, const V (&dir_x)[K],
-                             const V (&dir_y)[K], const V (&dir_z)[K], const V (&t)[K],
-                             V (&red)[K], V (&green)[K], V (&blue)[K]) {
+// Lit colours of K packets (`dirs`: LaneDirs or AxisDirs) whose every hit lane has the one
+// winner `id`, a well-conditioned one (the cheap normal): shaded in step (ShadeFromNormals).
+template <bool kRefine, bool kFacing, std::size_t K, class D, class Dirs, class V = hn::Vec<D>>
+HWY_INLINE void ShadeLitSole(D d, const FrameConstants& f, std::uint32_t id, const Dirs& dirs,
+                             const V (&t)[K], V (&red)[K], V (&green)[K], V (&blue)[K]) {
   const float* record = &f.shade_f[0].ox + 16 * std::size_t(id);
   V i2[3], oi[3];  // scalar products, broadcast
   CheapNormalFactors<D>([&](int k) { return hn::Set(d, record[k]); }, i2, oi);
+  float i2_scalar[3];  // as CheapNormalFactors forms them
+  for (int k = 0; k < 3; ++k) i2_scalar[k] = record[kShadeIx + k] * record[kShadeIx + k];
   V nx[K], ny[K], nz[K];
   HWY_UNROLL(8)
   for (std::size_t p = 0; p < K; ++p)
-    CheapNormal<D>(t[p], dir_x[p], dir_y[p], dir_z[p], i2, oi, nx[p], ny[p], nz[p]);
+    CheapNormal(d, dirs, p, t[p], i2, i2_scalar, oi, nx[p], ny[p], nz[p]);
   const ShadeMaterial<D> m = LoadMaterial(d, f, record, hn::Zero(hn::RebindToSigned<D>()));
-  ShadeFromNormals<kRefine, kFacing>(d, f, m, dir_x, dir_y, dir_z, t, nx, ny, nz, red, green,
-                                     blue);
+  ShadeFromNormals<kRefine, kFacing, K>(d, f, m, dirs, t, nx, ny, nz, red, green, blue);
 }
 
 // floor(255 c + 0.5) per lane (SPEC.md "Colour"), c already in [0, 1]: 255 c + 0.5 is then

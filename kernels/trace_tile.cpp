@@ -7,6 +7,7 @@
 #include <cstring>
 #include <limits>
 #include <stdexcept>
+#include <type_traits>
 
 #undef HWY_TARGET_INCLUDE
 #define HWY_TARGET_INCLUDE "kernels/trace_tile.cpp"  // relative to the include path
@@ -316,6 +317,20 @@ HWY_INLINE void PrefetchRows(const PixelBuffer& out, int x0, int x1, int y0, int
   }
 }
 
+// Whether the camera's pixel grid follows the axes: D's x depends on the column alone, its
+// y and z on the row alone (AxisDirs), as for SPEC's default camera.
+inline bool AxisCamera(const FrameConstants& f) {
+  return f.dir_dx.y == 0.0 && f.dir_dx.z == 0.0 && f.dir_dy.x == 0.0;
+}
+
+// Whether covered tiles take AxisDirs under such a camera: on targets with 16 vector
+// registers, where the 23 vectors it does not hold spill otherwise; AVX-512's 32 hold
+// them, and there it is no faster. PERF: BM_CanonicalTiles/*/lit (kernel alone, 1 thread,
+// min of 7 or 9, alternating rounds: avx2 54.8 / 53.9 / 56.1 -> 53.3 / 51.5 / 51.9 ms and
+// 53.0 / 53.1 -> 50.3 / 50.2, sse4 134 / 132 -> 120 / 117; avx3 with AxisDirs 27.3 / 27.3
+// -> 28.5 / 28.6, so LaneDirs there)
+constexpr bool kAxisDirs = HWY_TARGET > HWY_AVX3;
+
 // A lit covered tile whose cover is well conditioned (the cheap normal), eight rows at a
 // time: every packet's only candidate is the cover, near-only, and every pixel a hit at
 // its near root, so a packet is that root (NearRoot: no far root, no t >= 1 test), its
@@ -328,8 +343,10 @@ HWY_INLINE void PrefetchRows(const PixelBuffer& out, int x0, int x1, int y0, int
 // avx3 34.6 / 33.1 -> 30.4 / 29.5 (min), avx2 67.4 / 66.7 -> 56.8 / 54.6, sse4 148 / 142
 // -> 141 / 134; sixteen spill: 35.9 / 35.7, 67.3 / 65.8, 202 / 201)
 // kU8Channels: the 8-bit frame's channels (3 or 4), a template argument so that the loop
-// holds only its own store (StoreLit). Returns the first row left over.
-template <bool kRefine, int kU8Channels>
+// holds only its own store (StoreLit). kAxis: the camera's pixel grid follows the axes
+// (AxisCamera), so the eight packets' directions are AxisDirs. Returns the first row left
+// over.
+template <bool kRefine, int kU8Channels, bool kAxis>
 HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, TileCounts& counts) {
   constexpr std::size_t kRows = 8;
   const hn::ScalableTag<float> d;
@@ -343,28 +360,45 @@ HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, Til
   const PixelQuadricF& p = f.pixel_quadric_f[id];
   const PixelBuffer& out = job.out;
   const auto all_hit = hn::FirstN(di, lanes);
+  // Packet r's first direction, as TraceTileT's: D = dir00 + x dx + y dy in double for even
+  // rows, the row above's + dy for odd ones.
+  const auto first_direction = [&](int x, int y, std::size_t r, const glm::dvec3& above) {
+    return r % 2 == 0 ? f.dir00 + double(x) * f.dir_dx + double(y) * f.dir_dy : above + f.dir_dy;
+  };
+  using Dirs =
+      std::conditional_t<kAxis, AxisDirs<decltype(d), kRows>, LaneDirs<decltype(d), kRows>>;
   int y0 = job.y0;
   PrefetchRows(out, job.x0, job.x1, y0, std::min(y0 + int(kRows), job.y1));
   for (; y0 + int(kRows) <= job.y1; y0 += int(kRows)) {
     PrefetchRows(out, job.x0, job.x1, y0 + int(kRows), std::min(y0 + 2 * int(kRows), job.y1));
+    Dirs dirs;
+    if constexpr (kAxis) {  // each row's y and z, the same at every column
+      glm::dvec3 first;
+      for (std::size_t r = 0; r < kRows; ++r) {
+        first = first_direction(job.x0, y0 + int(r), r, first);
+        dirs.SetRow(r, float(first.y), float(first.z));
+      }
+    }
     for (int x = job.x0; x < job.x1; x += int(lanes)) {
       const std::size_t count = std::min<std::size_t>(lanes, std::size_t(job.x1 - x));
       const V u = hn::Sub(hn::Add(lane_index, hn::Set(d, float(x))), hn::Set(d, p.xe));
-      V dir_x[kRows], dir_y[kRows], dir_z[kRows], t[kRows], red[kRows], green[kRows],
-          blue[kRows];
-      glm::dvec3 first;  // as TraceTileT's directions: D = dir00 + x dx + y dy, then a row on
+      V t[kRows], red[kRows], green[kRows], blue[kRows];
+      if constexpr (kAxis)  // x the same in every row
+        dirs.x = hn::MulAdd(lane_index, step_x, hn::Set(d, float(first_direction(x, y0, 0, {}).x)));
+      glm::dvec3 first;
       HWY_UNROLL(8)
       for (std::size_t r = 0; r < kRows; ++r) {
         const int y = y0 + int(r);
-        first = r % 2 == 0 ? f.dir00 + double(x) * f.dir_dx + double(y) * f.dir_dy
-                           : first + f.dir_dy;
-        dir_x[r] = hn::MulAdd(lane_index, step_x, hn::Set(d, float(first.x)));
-        dir_y[r] = hn::MulAdd(lane_index, step_y, hn::Set(d, float(first.y)));
-        dir_z[r] = hn::MulAdd(lane_index, step_z, hn::Set(d, float(first.z)));
+        if constexpr (!kAxis) {
+          first = first_direction(x, y, r, first);
+          dirs.x[r] = hn::MulAdd(lane_index, step_x, hn::Set(d, float(first.x)));
+          dirs.y[r] = hn::MulAdd(lane_index, step_y, hn::Set(d, float(first.y)));
+          dirs.z[r] = hn::MulAdd(lane_index, step_z, hn::Set(d, float(first.z)));
+        }
         const float v = float(y) - p.ye;
         t[r] = NearRoot(d, p, u, v, PixelRowDisc(d, p, u, v));
       }
-      ShadeLitSole<kRefine, true, kRows>(d, f, id, dir_x, dir_y, dir_z, t, red, green, blue);
+      ShadeLitSole<kRefine, true, kRows>(d, f, id, dirs, t, red, green, blue);
       HWY_UNROLL(8)
       for (std::size_t r = 0; r < kRows; ++r)
         StoreLit<true, kU8Channels>(d, out,
@@ -486,9 +520,17 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
   // frame (ShadeCoveredRows); the rows left over, and float frames, go to the pair loop.
   int y_pairs = job.y0;  // where the pair loop begins
   if (covered && lit && job.out.type == PixelType::kU8 &&
-      f.shade_geom_f[std::size_t(job.cover)].kappa < kCheapNormalKappa)
-    y_pairs = job.out.channels == 3 ? ShadeCoveredRows<kRefine, 3>(f, job, counts)
-                                    : ShadeCoveredRows<kRefine, 4>(f, job, counts);
+      f.shade_geom_f[std::size_t(job.cover)].kappa < kCheapNormalKappa) {
+    const auto rows = [&](auto axis) HWY_ATTR {
+      constexpr bool kAxis = decltype(axis)::value;
+      return job.out.channels == 3 ? ShadeCoveredRows<kRefine, 3, kAxis>(f, job, counts)
+                                   : ShadeCoveredRows<kRefine, 4, kAxis>(f, job, counts);
+    };
+    if constexpr (kAxisDirs)
+      y_pairs = AxisCamera(f) ? rows(std::true_type()) : rows(std::false_type());
+    else
+      y_pairs = rows(std::false_type());
+  }
 
   if (y_pairs < job.y1)
     PrefetchRows(job.out, job.x0, job.x1, y_pairs, std::min(y_pairs + 2, job.y1));
@@ -669,10 +711,10 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
            f.shade_geom_f[std::size_t(sole)].kappa < kCheapNormalKappa)) {
         const auto hit_a = hn::Gt(id_a, hn::Set(di, -1)), hit_b = hn::Gt(id_b, hn::Set(di, -1));
         if (!hn::AllFalse(di, hit_a) && !hn::AllFalse(di, hit_b)) {
-          const V dir_x[2] = {ax, bx}, dir_y[2] = {ay, by}, dir_z[2] = {az, bz}, t[2] = {t_a, t_b};
+          const LaneDirs<decltype(d), 2> dirs{{ax, bx}, {ay, by}, {az, bz}};
+          const V t[2] = {t_a, t_b};
           V red[2], green[2], blue[2];
-          ShadeLitSole<kRefine, false, 2>(d, f, std::uint32_t(sole), dir_x, dir_y, dir_z, t,
-                                          red, green, blue);
+          ShadeLitSole<kRefine, false, 2>(d, f, std::uint32_t(sole), dirs, t, red, green, blue);
           const PixelBuffer& out = job.out;
           const std::ptrdiff_t offset = (y - out.y_origin) * out.row_stride + x * out.channels;
           StoreLit(d, out, offset, count, hit_a, red[0], green[0], blue[0]);

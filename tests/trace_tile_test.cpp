@@ -389,7 +389,12 @@ void TestUnlitCoverageWithoutRoots() {
 // scalar paths and for the direction formulas mark none.
 void TestCoveredTilesFillTheirColour() {
   ELL_EXPECT_THIS_TARGET();
-  std::vector<Scene> scenes{test::Canonical()};
+  // The canonical scene under the default camera (its pixel grid on the axes: AxisDirs on
+  // targets that take them) and a rolled one (LaneDirs everywhere), both with covered tiles.
+  Scene rolled = test::Canonical();
+  rolled.camera.up = {0.2, -1.0, 0.1};
+  rolled.source += " (rolled camera)";
+  std::vector<Scene> scenes{test::Canonical(), rolled};
   for (std::uint32_t seed = 1; seed <= 4; ++seed) scenes.push_back(SpecialScene(seed));
   for (const Scene& s : scenes)
     for (const ShadeMode mode : {ShadeMode::kUnlit, ShadeMode::kLit})
@@ -407,8 +412,8 @@ void TestCoveredTilesFillTheirColour() {
         unmarked.tile_cover.clear();
         std::size_t covered = 0;
         for (std::size_t k = 0; k < plan.tiles.size(); ++k) covered += plan.TileCover(k) >= 0;
-        if (s.source == test::Canonical().source) {
-          EXPECT_GE(covered, 5u) << tile << " px tiles";
+        if (s.source.rfind(test::Canonical().source, 0) == 0) {
+          EXPECT_GE(covered, 5u) << s.source << ", " << tile << " px tiles";
         }
         for (const PixelType type : {PixelType::kU8, PixelType::kF32})
           for (const int channels : {3, 4}) {
