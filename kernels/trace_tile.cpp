@@ -300,9 +300,10 @@ HWY_INLINE std::size_t FinishPacket(D d, const FrameConstants& f, const TileJob&
 
 // Asks for the lines of rows [y0, y1) x columns [x0, x1) of a frame beyond the caches
 // (non-temporal) ahead of their stores: an ordinary store there first reads its line from
-// memory, and once the store queue is full of such misses the core waits; a write
-// prefetch a row group ahead overlaps those reads with the group's shading.
-// PERF: BM_FrameOverFloor/canonical/16384
+// memory, and once the store queue is full of such misses the core waits; a prefetch
+// (hwy::Prefetch, prefetcht0: the line comes in exclusive when no other core holds it, so
+// the store needs no second request) a row group ahead overlaps those reads with the
+// group's shading. PERF: BM_FrameOverFloor/canonical/16384
 HWY_INLINE void PrefetchRows(const PixelBuffer& out, int x0, int x1, int y0, int y1) {
   if (!out.non_temporal) return;
   const std::size_t elem = out.type == PixelType::kU8 ? 1 : sizeof(float);
@@ -313,7 +314,7 @@ HWY_INLINE void PrefetchRows(const PixelBuffer& out, int x0, int x1, int y0, int
     const std::uintptr_t first = reinterpret_cast<std::uintptr_t>(row) / kCacheLine;
     const std::uintptr_t last = (reinterpret_cast<std::uintptr_t>(row) + bytes - 1) / kCacheLine;
     for (std::uintptr_t line = first; line <= last; ++line)
-      __builtin_prefetch(reinterpret_cast<const void*>(line * kCacheLine), 1);
+      hwy::Prefetch(reinterpret_cast<const std::uint8_t*>(line * kCacheLine));
   }
 }
 
