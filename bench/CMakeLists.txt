@@ -14,7 +14,8 @@ if(ELL_BUILD_TESTS)
   add_test(NAME bench_smoke_kernels
            COMMAND kernels_bench --benchmark_min_time=0.01)
   add_test(NAME bench_smoke_render
-           COMMAND render_bench --benchmark_min_time=0.01 --benchmark_filter=/512/)
+           COMMAND render_bench --benchmark_min_time=0.01
+                   "--benchmark_filter=/512/|BM_FrameOverFloor/canonical-unlit/16384/threads:2")
   add_test(NAME bench_smoke_image
            COMMAND image_bench --benchmark_min_time=0.01 --benchmark_filter=/1024)
 endif()
