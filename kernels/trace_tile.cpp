@@ -318,6 +318,23 @@ HWY_INLINE void PrefetchRows(const PixelBuffer& out, int x0, int x1, int y0, int
   }
 }
 
+// The direction through pixel (x, y), a packet's first lane: D = dir00 + x dx + y dy in
+// double (FrameConstants); the row below's is this + dir_dy.
+inline glm::dvec3 PixelDirection(const FrameConstants& f, int x, int y) {
+  return f.dir00 + double(x) * f.dir_dx + double(y) * f.dir_dy;
+}
+
+// A packet's directions from its first one, `first`: one FMA a lane with the step dir_dx in
+// float.
+template <class D, class V = hn::Vec<D>>
+HWY_INLINE void PacketDirections(D d, const FrameConstants& f, const glm::dvec3& first, V& x,
+                                 V& y, V& z) {
+  const V lane = hn::Iota(d, 0.0f);
+  x = hn::MulAdd(lane, hn::Set(d, float(f.dir_dx.x)), hn::Set(d, float(first.x)));
+  y = hn::MulAdd(lane, hn::Set(d, float(f.dir_dx.y)), hn::Set(d, float(first.y)));
+  z = hn::MulAdd(lane, hn::Set(d, float(f.dir_dx.z)), hn::Set(d, float(first.z)));
+}
+
 // Whether the camera's pixel grid follows the axes: D's x depends on the column alone, its
 // y and z on the row alone (AxisDirs), as for SPEC's default camera.
 inline bool AxisCamera(const FrameConstants& f) {
@@ -355,16 +372,14 @@ HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, Til
   const hn::RebindToSigned<decltype(d)> di;
   const std::size_t lanes = hn::Lanes(d);
   const V lane_index = hn::Iota(d, 0.0f);
-  const V step_x = hn::Set(d, float(f.dir_dx.x)), step_y = hn::Set(d, float(f.dir_dx.y)),
-          step_z = hn::Set(d, float(f.dir_dx.z));
   const std::uint32_t id = std::uint32_t(job.cover);
   const PixelQuadricF& p = f.pixel_quadric_f[id];
   const PixelBuffer& out = job.out;
   const auto all_hit = hn::FirstN(di, lanes);
-  // Packet r's first direction, as TraceTileT's: D = dir00 + x dx + y dy in double for even
-  // rows, the row above's + dy for odd ones.
+  // Packet r's first direction, as the pair loop's: PixelDirection for even rows, the row
+  // above's + dy for odd ones.
   const auto first_direction = [&](int x, int y, std::size_t r, const glm::dvec3& above) {
-    return r % 2 == 0 ? f.dir00 + double(x) * f.dir_dx + double(y) * f.dir_dy : above + f.dir_dy;
+    return r % 2 == 0 ? PixelDirection(f, x, y) : above + f.dir_dy;
   };
   using Dirs =
       std::conditional_t<kAxis, AxisDirs<decltype(d), kRows>, LaneDirs<decltype(d), kRows>>;
@@ -384,17 +399,17 @@ HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, Til
       const std::size_t count = std::min<std::size_t>(lanes, std::size_t(job.x1 - x));
       const V u = hn::Sub(hn::Add(lane_index, hn::Set(d, float(x))), hn::Set(d, p.xe));
       V t[kRows], red[kRows], green[kRows], blue[kRows];
-      if constexpr (kAxis)  // x the same in every row
-        dirs.x = hn::MulAdd(lane_index, step_x, hn::Set(d, float(first_direction(x, y0, 0, {}).x)));
+      if constexpr (kAxis) {  // x the same in every row (y and z ignored: found above)
+        V unused_y, unused_z;
+        PacketDirections(d, f, PixelDirection(f, x, y0), dirs.x, unused_y, unused_z);
+      }
       glm::dvec3 first;
       HWY_UNROLL(8)
       for (std::size_t r = 0; r < kRows; ++r) {
         const int y = y0 + int(r);
         if constexpr (!kAxis) {
           first = first_direction(x, y, r, first);
-          dirs.x[r] = hn::MulAdd(lane_index, step_x, hn::Set(d, float(first.x)));
-          dirs.y[r] = hn::MulAdd(lane_index, step_y, hn::Set(d, float(first.y)));
-          dirs.z[r] = hn::MulAdd(lane_index, step_z, hn::Set(d, float(first.z)));
+          PacketDirections(d, f, first, dirs.x[r], dirs.y[r], dirs.z[r]);
         }
         const float v = float(y) - p.ye;
         t[r] = NearRoot(d, p, u, v, PixelRowDisc(d, p, u, v));
@@ -426,8 +441,6 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
   const std::size_t lanes = hn::Lanes(d);
   const V lane_index = hn::Iota(d, 0.0f);
   const V inf = hn::Set(d, std::numeric_limits<float>::infinity());
-  const V step_x = hn::Set(d, float(f.dir_dx.x)), step_y = hn::Set(d, float(f.dir_dx.y)),
-          step_z = hn::Set(d, float(f.dir_dx.z));
   const QuadricF* quadrics = f.quadric_f.data();
   const PixelQuadricF* pixel_quadrics = f.pixel_quadric_f.data();
   const CandidateBounds* bounds = f.bounds.data();
@@ -510,13 +523,6 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
     return any != 0;
   };
 
-  // A packet's directions from its first one: D = dir00 + x dx + y dy in double, then one
-  // FMA a lane.
-  const auto directions = [&](const glm::dvec3& first, V& dir_x, V& dir_y, V& dir_z) HWY_ATTR {
-    dir_x = hn::MulAdd(lane_index, step_x, hn::Set(d, float(first.x)));
-    dir_y = hn::MulAdd(lane_index, step_y, hn::Set(d, float(first.y)));
-    dir_z = hn::MulAdd(lane_index, step_z, hn::Set(d, float(first.z)));
-  };
   // A lit covered tile whose cover is well conditioned: eight rows at a time in an 8-bit
   // frame (ShadeCoveredRows); the rows left over, and float frames, go to the pair loop.
   int y_pairs = job.y0;  // where the pair loop begins
@@ -551,12 +557,11 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
                       count);
         continue;
       }
-      // D = dir00 + x dx + y dy: the packet's first direction in double, then one FMA a lane.
-      const glm::dvec3 first_a = f.dir00 + double(x) * f.dir_dx + double(y) * f.dir_dy;
+      const glm::dvec3 first_a = PixelDirection(f, x, y);
       const glm::dvec3 first_b = two_rows ? first_a + f.dir_dy : first_a;
       V ax, ay, az, bx, by, bz;
-      directions(first_a, ax, ay, az);
-      directions(first_b, bx, by, bz);
+      PacketDirections(d, f, first_a, ax, ay, az);
+      PacketDirections(d, f, first_b, bx, by, bz);
       const V ax2 = hn::Mul(ax, ax), ay2 = hn::Mul(ay, ay), az2 = hn::Mul(az, az);
       const V bx2 = hn::Mul(bx, bx), by2 = hn::Mul(by, by), bz2 = hn::Mul(bz, bz);
       const V lane_x = hn::Add(lane_index, hn::Set(d, float(x)));  // exact: x < 2^24
