@@ -7,6 +7,7 @@
 #include <cstring>
 #include <map>
 #include <memory>
+#include <vector>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -113,11 +114,24 @@ void BM_WriteFloor(benchmark::State& state, int size, int threads, std::uint8_t 
 // changes ~3x within minutes) move both sides of each ratio alike. Reported: the frame's
 // time (the iteration time), each floor's, the faster one's, and the mean per-iteration
 // ratio of the frame to that faster floor (#9's targets: lit <= 2.5, unlit <= 1.5).
+// The frame's anatomy, timed in the same iterations: `kernel_ms`, the kernel alone over the
+// tiles it renders (NeedsKernel), the fills left out; `fill_share`, the pixels the band fills
+// write; `kernel_over_floor`, the mean ratio of the kernel alone to the floor. On this VM a
+// core's streamed fills and its kernel do not overlap (docs/benchmarks/latest.md), so the
+// ratio is about fill_share x stream / floor + kernel_over_floor: the kernel's part is what
+// a faster kernel can win.
 void BM_FrameOverFloor(benchmark::State& state, ShadeMode mode, int threads) {
   constexpr int kSize = 16384;
   const KernelChoice kernel = SelectKernel("auto");
   const FramePlan plan = Plan(SceneFor(false), kSize, kSize, mode, threads);
   Framebuffer& frame = TouchedFrame(kSize, kSize);
+  std::vector<std::size_t> traced;
+  std::uint64_t traced_pixels = 0;
+  for (std::size_t k = 0; k < plan.tiles.size(); ++k)
+    if (NeedsKernel(plan, k)) {
+      const Tile& t = plan.tiles[k];
+      traced.push_back(k), traced_pixels += std::uint64_t(t.x1 - t.x0) * std::uint64_t(t.y1 - t.y0);
+    }
   tbb::task_arena arena(threads);
   using Clock = std::chrono::steady_clock;
   const auto timed = [&](const auto& work) {
@@ -126,20 +140,33 @@ void BM_FrameOverFloor(benchmark::State& state, ShadeMode mode, int threads) {
     benchmark::ClobberMemory();
     return std::chrono::duration<double>(Clock::now() - start).count();
   };
+  const auto kernel_alone = [&] {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, traced.size(), 1), [&](const auto& r) {
+      for (std::size_t i = r.begin(); i != r.end(); ++i)
+        kernel.kernel(plan.frame, MakeTileJob(plan, traced[i], frame.View(), 0, kSize));
+    });
+  };
   double memset_sum = 0, stream_sum = 0, floor_sum = 0, ratio_sum = 0;
+  double kernel_sum = 0, kernel_ratio_sum = 0;
   for (auto _ : state) {
     const double render = timed([&] { RenderFrame(plan, kernel.kernel, frame.View(), nullptr); });
     const double memset = timed([&] { MemsetFrame(frame, 0); });
     const double stream = timed([&] { StreamZeros(frame); });
+    const double alone = timed(kernel_alone);
     state.SetIterationTime(render);
-    memset_sum += memset, stream_sum += stream, floor_sum += std::min(memset, stream);
-    ratio_sum += render / std::min(memset, stream);
+    const double floor = std::min(memset, stream);
+    memset_sum += memset, stream_sum += stream, floor_sum += floor;
+    ratio_sum += render / floor;
+    kernel_sum += alone, kernel_ratio_sum += alone / floor;
   }
   const double n = double(state.iterations());
   state.counters["memset_ms"] = 1e3 * memset_sum / n;
   state.counters["stream_ms"] = 1e3 * stream_sum / n;
   state.counters["floor_ms"] = 1e3 * floor_sum / n;
   state.counters["ratio"] = ratio_sum / n;
+  state.counters["kernel_ms"] = 1e3 * kernel_sum / n;
+  state.counters["kernel_over_floor"] = kernel_ratio_sum / n;
+  state.counters["fill_share"] = 1.0 - double(traced_pixels) / (double(kSize) * kSize);
   state.SetLabel(kernel.name);
 }
 

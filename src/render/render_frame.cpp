@@ -37,6 +37,12 @@ std::int64_t PlainContent(const FramePlan& plan, std::size_t k) {
   return plan.frame.mode == ShadeMode::kUnlit ? plan.TileCover(k) : kTraced;
 }
 
+}  // namespace
+
+bool NeedsKernel(const FramePlan& plan, std::size_t k) { return PlainContent(plan, k) == kTraced; }
+
+namespace {
+
 // The band's tiles that need no ray test, rows [y0, y1): one fill for each run of such
 // tiles with the same content, so a long run's rows are whole cache lines, streamed into a
 // non-temporal frame (ClearRect). The other tiles write every pixel of their own, so each
@@ -108,7 +114,7 @@ TileCounts RenderRows(const FramePlan& plan, TileKernel kernel, const PixelBuffe
                           const int thread = profile ? tbb::this_task_arena::current_thread_index() : -1;
                           std::int64_t clock = -1;
                           for (std::size_t k = range.begin(); k != range.end(); ++k) {
-                            if (PlainContent(plan, k) != kTraced) continue;
+                            if (!NeedsKernel(plan, k)) continue;
                             const TileJob job = MakeTileJob(plan, k, out, y_begin, y_end);
                             counts.local() +=
                                 profile ? RunProfiled(plan, kernel, job, k, thread, clock, *profile)

@@ -16,6 +16,11 @@ class TileProfiler;
 TileJob MakeTileJob(const FramePlan& plan, std::size_t k, const PixelBuffer& out,
                     int y_begin, int y_end);
 
+// Whether tile k is the kernel's work (a ray test per pixel), or else written by a band's
+// fill without one: no candidates (background), or covered in an unlit frame (the cover's
+// colour). A lit covered tile is the kernel's: its shading varies per pixel.
+bool NeedsKernel(const FramePlan& plan, std::size_t k);
+
 // Renders rows [y_begin, y_end) of the frame into `out` (whose y_origin is usually
 // y_begin, or 0 for a whole frame). `progress` and `profile` may be null; without a
 // profiler no clock is read (with one, its clock must have been started: StartFrame).
