@@ -20,10 +20,13 @@ HWY_BEFORE_NAMESPACE();
 namespace ell::HWY_NAMESPACE {
 namespace hn = hwy::HWY_NAMESPACE;
 
+// A colour clamped to [0, 1] (SPEC.md "Colour"). It is never negative: every term is a
+// product of SPEC's non-negative inputs (materials in [0, 1], lights >= 0) and of
+// max(0, .) or a power of one, so only the upper bound is applied. (A NaN, never produced
+// by valid scenes, comes out as 1 on x86: Min returns its second operand.)
 template <class D, class V = hn::Vec<D>>
 HWY_INLINE V Clamp01(D d, V c) {
-  // Max/Min order makes NaN (never produced by valid scenes) come out as a number in [0,1].
-  return hn::Min(hn::Max(c, hn::Zero(d)), hn::Set(d, 1.0f));
+  return hn::Min(c, hn::Set(d, 1.0f));
 }
 
 // x^n per lane for x in [0, 1], n >= 0, with x^0 = 1 (0^0 included, as SPEC asks).
@@ -356,10 +359,27 @@ HWY_INLINE void ShadeLitSole(D d, const FrameConstants& f, std::uint32_t id, con
 
 // floor(255 c + 0.5) per lane (SPEC.md "Colour"), c already in [0, 1]: 255 c + 0.5 is then
 // positive, where ConvertTo's truncation toward zero is the floor.
+// On x86 the bare truncating conversion: Highway's ConvertTo adds four operations a vector
+// to saturate values beyond int32's range, which 255 c + 0.5 never is (12 operations a
+// packet of the lit kernel's ~200). PERF: BM_FrameOverFloor/canonical/16384 (kernel_ms)
+#if HWY_ARCH_X86 && HWY_TARGET <= HWY_SSSE3
+HWY_INLINE __m128i TruncateInRange(__m128 v) { return _mm_cvttps_epi32(v); }
+#if HWY_TARGET <= HWY_AVX2
+HWY_INLINE __m256i TruncateInRange(__m256 v) { return _mm256_cvttps_epi32(v); }
+#endif
+#if HWY_TARGET <= HWY_AVX3
+HWY_INLINE __m512i TruncateInRange(__m512 v) { return _mm512_cvttps_epi32(v); }
+#endif
+#endif
 template <class D, class V = hn::Vec<D>>
 HWY_INLINE hn::Vec<hn::RebindToSigned<D>> Quantize(D d, V c) {
   const hn::RebindToSigned<D> di;
-  return hn::ConvertTo(di, hn::MulAdd(c, hn::Set(d, 255.0f), hn::Set(d, 0.5f)));
+  const V scaled = hn::MulAdd(c, hn::Set(d, 255.0f), hn::Set(d, 0.5f));
+#if HWY_ARCH_X86 && HWY_TARGET <= HWY_SSSE3
+  return hn::Vec<decltype(di)>{TruncateInRange(scaled.raw)};
+#else
+  return hn::ConvertTo(di, scaled);
+#endif
 }
 
 // Writes `count` pixels (count <= Lanes) from channel vectors, interleaved. A packet that
