@@ -358,10 +358,10 @@ HWY_INLINE void ShadeLitSole(D d, const FrameConstants& f, std::uint32_t id, con
 }
 
 // floor(255 c + 0.5) per lane (SPEC.md "Colour"), c already in [0, 1]: 255 c + 0.5 is then
-// positive, where ConvertTo's truncation toward zero is the floor.
-// On x86 the bare truncating conversion: Highway's ConvertTo adds four operations a vector
-// to saturate values beyond int32's range, which 255 c + 0.5 never is (12 operations a
-// packet of the lit kernel's ~200). PERF: BM_FrameOverFloor/canonical/16384 (kernel_ms)
+// in [0.5, 255.5], where truncation toward zero is the floor. On x86 that is the bare
+// truncating conversion (TruncateInRange): Highway's ConvertTo adds four operations a vector
+// to saturate values beyond int32's range, which this never is (12 operations a packet of
+// the lit kernel's ~200). PERF: BM_FrameOverFloor/canonical/16384 (kernel_ms)
 #if HWY_ARCH_X86 && HWY_TARGET <= HWY_SSSE3
 HWY_INLINE __m128i TruncateInRange(__m128 v) { return _mm_cvttps_epi32(v); }
 #if HWY_TARGET <= HWY_AVX2
