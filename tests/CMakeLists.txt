@@ -48,5 +48,15 @@ if(ELLIPSOIDS_SANITIZER_TESTS)
 endif()
 
 # The excerpts in docs/ and README.md match the code they quote (tools/doc_excerpts.py).
+# Debian's python3 first: tools/install_deps.sh installs its matplotlib, which a pyenv or
+# venv python3 earlier on PATH does not have.
+find_program(ELL_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
 find_program(ELL_PYTHON3 python3 REQUIRED)
 add_test(NAME docs_excerpts COMMAND ${ELL_PYTHON3} ${PROJECT_SOURCE_DIR}/tools/doc_excerpts.py --check)
+
+# tools/floor_ratio.py reads the committed BM_FrameOverFloor points, fits its model and
+# plots them (into the build tree): the CSV and the script stay in step.
+add_test(NAME floor_ratio_from_csv
+         COMMAND ${ELL_PYTHON3} ${PROJECT_SOURCE_DIR}/tools/floor_ratio.py --from-csv
+                 --csv ${PROJECT_SOURCE_DIR}/docs/benchmarks/frame_over_floor.csv
+                 --png ${CMAKE_CURRENT_BINARY_DIR}/frame_over_floor.png)
