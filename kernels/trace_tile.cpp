@@ -86,6 +86,20 @@ HWY_INLINE void WritePattern(std::uint8_t* HWY_RESTRICT dst, std::size_t bytes,
     advance(head);
     for (const std::size_t wide = std::min(bytes, i + misalignment(i, n)); i + n16 <= wide;)
       hn::Stream(hn::LoadU(d16, p + phase), d16, dst + i), advance(n16);
+    // Whole periods: their vectors loaded once, then only stores (on AVX3 a period is three
+    // lines, seven instructions a loop, where the loop below takes about seven a line: a
+    // load, the store and the phase's update). In a slow phase of this VM's CPU the old
+    // loop alone made the streamed fills run 20% behind memset. PERF:
+    // BM_FrameOverFloor/canonical-unlit/16384/threads:1 (stream_ms / memset_ms in the same
+    // iterations, medians of 16 alternating runs: 0.900 -> 0.836)
+    constexpr std::size_t kVectors = kPatternPeriod / hn::MaxLanes(d);  // 3, 6 or 12
+    if constexpr (kVectors <= 12) {  // (not HWY_SCALAR's one-byte vectors)
+      hn::Vec<decltype(d)> period[kVectors];
+      for (std::size_t k = 0; k < kVectors; ++k)
+        period[k] = hn::LoadU(d, p + (phase + k * n) % kPatternPeriod);
+      for (; i + kPatternPeriod <= bytes; i += kPatternPeriod)  // (phase unchanged)
+        for (std::size_t k = 0; k < kVectors; ++k) hn::Stream(period[k], d, dst + i + k * n);
+    }
     for (; i + n <= bytes;) hn::Stream(hn::LoadU(d, p + phase), d, dst + i), advance(n);
     for (; i + n16 <= bytes;) hn::Stream(hn::LoadU(d16, p + phase), d16, dst + i), advance(n16);
   } else {
