@@ -47,11 +47,12 @@ if(ELLIPSOIDS_SANITIZER_TESTS)
                 PROPERTIES ENVIRONMENT "TSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/tsan.supp")
 endif()
 
-# The excerpts in docs/ and README.md match the code they quote (tools/doc_excerpts.py).
 # Debian's python3 first: tools/install_deps.sh installs its matplotlib, which a pyenv or
 # venv python3 earlier on PATH does not have.
 find_program(ELL_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
 find_program(ELL_PYTHON3 python3 REQUIRED)
+
+# The excerpts in docs/ and README.md match the code they quote (tools/doc_excerpts.py).
 add_test(NAME docs_excerpts COMMAND ${ELL_PYTHON3} ${PROJECT_SOURCE_DIR}/tools/doc_excerpts.py --check)
 
 # tools/floor_ratio.py reads the committed BM_FrameOverFloor points, fits its model and
