@@ -84,6 +84,17 @@ def read_csv(path):
     return rows
 
 
+def write_csv(path, rows):
+    """Whole or not at all: a temporary file beside it, then renamed over it."""
+    tmp = path + ".tmp"
+    with open(tmp, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=FIELDS)
+        w.writeheader()
+        w.writerows(rows)
+    os.replace(tmp, path)
+    print(f"wrote {path} ({len(rows)} rows)", file=sys.stderr)
+
+
 def model(points):
     """a (fills + overhead, in floors) and the kernel's ms: medians over the points."""
     a = statistics.median(p["ratio"] - p["kernel_over_floor"] for p in points)
@@ -163,11 +174,7 @@ def main():
             if i and args.gap:
                 time.sleep(args.gap)
             rows += run_once(binary, args.repetitions, args.label)
-        with open(args.csv, "w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=FIELDS)
-            w.writeheader()
-            w.writerows(rows)
-        print(f"wrote {args.csv} ({len(rows)} rows)", file=sys.stderr)
+            write_csv(args.csv, rows)  # after every run: a long series stopped keeps its points
     if not rows:
         sys.exit(f"{args.csv}: no rows")
     summary(rows)
