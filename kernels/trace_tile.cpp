@@ -88,8 +88,8 @@ HWY_INLINE void WritePattern(std::uint8_t* HWY_RESTRICT dst, std::size_t bytes,
       hn::Stream(hn::LoadU(d16, p + phase), d16, dst + i), advance(n16);
     // Whole periods: their vectors loaded once, then only stores (on AVX3 a period is three
     // lines, seven instructions a loop, where the loop below takes about seven a line: a
-    // load, the store and the phase's update). In a slow phase of this VM's CPU the old
-    // loop alone made the streamed fills run 20% behind memset. PERF:
+    // load, the store and the phase's update). In a slow phase of this VM's CPU the
+    // streamed fills had run 20% behind memset. PERF:
     // BM_FrameOverFloor/canonical-unlit/16384/threads:1 (stream_ms / memset_ms in the same
     // iterations, medians of 16 alternating runs: 0.900 -> 0.836)
     constexpr std::size_t kVectors = kPatternPeriod / hn::MaxLanes(d);  // 3, 6 or 12
