@@ -18,6 +18,14 @@ if(ELL_BUILD_TESTS)
                    "--benchmark_filter=/512/|BM_FrameOverFloor/canonical-unlit/16384/threads:2")
   add_test(NAME bench_smoke_image
            COMMAND image_bench --benchmark_min_time=0.01 --benchmark_filter=/1024)
+  # tools/floor_ratio.py's run path on one case, into the build tree: it reads
+  # BM_FrameOverFloor's JSON counters, so a renamed counter or case fails here.
+  add_test(NAME floor_ratio_run
+           COMMAND ${ELL_PYTHON3} ${PROJECT_SOURCE_DIR}/tools/floor_ratio.py
+                   --build ${CMAKE_BINARY_DIR} --runs 1 --repetitions 1
+                   --cases canonical-unlit/16384/threads:2
+                   --csv ${CMAKE_CURRENT_BINARY_DIR}/frame_over_floor_run.csv
+                   --png ${CMAKE_CURRENT_BINARY_DIR}/frame_over_floor_run.png)
 endif()
 
 # The Embree comparison, when Debian's libembree-dev is installed (apt-get install

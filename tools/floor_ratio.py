@@ -2,7 +2,7 @@
 """Issue 9's 16384² targets against the memory the machine has: BM_FrameOverFloor, run again
 and again, each repetition one point (floor, ratio), plotted with the model the points follow.
 
-    tools/floor_ratio.py [--build build] [--runs 3] [--repetitions 3] [--gap 0]
+    tools/floor_ratio.py [--build build] [--runs 3] [--repetitions 3] [--gap 0] [--cases RE]
                          [--csv docs/benchmarks/frame_over_floor.csv] [--append]
                          [--png docs/images/frame_over_floor.png] [--from-csv] [--label L]
 
@@ -48,12 +48,16 @@ def commit():
     return out.stdout.strip() or "?"
 
 
-def run_once(binary, repetitions, label):
-    """One process: each repetition of each BM_FrameOverFloor case as a CSV row."""
-    cmd = [binary, "--benchmark_filter=BM_FrameOverFloor", "--benchmark_format=json",
+def run_once(binary, repetitions, label, cases):
+    """One process: each repetition of each BM_FrameOverFloor case (matching the regex
+    `cases`, all four when empty) as a CSV row."""
+    cmd = [binary, f"--benchmark_filter=BM_FrameOverFloor/.*{cases}", "--benchmark_format=json",
            f"--benchmark_repetitions={repetitions}"]
     print("$ " + " ".join(cmd), file=sys.stderr)
-    report = json.loads(subprocess.run(cmd, check=True, capture_output=True, text=True).stdout)
+    out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
+    if not out.strip():  # Google Benchmark prints nothing on stdout when no case matches
+        sys.exit(f"no BM_FrameOverFloor case matches {cases!r}")
+    report = json.loads(out)
     stamp = datetime.datetime.now().strftime("%Y-%m-%d %H:%M")
     head = commit()
     rows = []
@@ -95,6 +99,15 @@ def write_csv(path, rows):
     print(f"wrote {path} ({len(rows)} rows)", file=sys.stderr)
 
 
+def cases(rows):
+    """(mode, threads, the points of that case) for each case present in rows."""
+    for mode in ("lit", "unlit"):
+        for threads in sorted({r["threads"] for r in rows}):
+            pts = [r for r in rows if r["mode"] == mode and r["threads"] == threads]
+            if pts:
+                yield mode, threads, pts
+
+
 def model(points):
     """a (fills + overhead, in floors) and the kernel's ms: medians over the points."""
     a = statistics.median(p["ratio"] - p["kernel_over_floor"] for p in points)
@@ -105,37 +118,34 @@ def summary(rows):
     print("| mode | threads | points | floor ms | ratio | kernel ms (median) | a | "
           "target | floor needed, ms | points meeting it |")
     print("|---|---:|---:|---|---|---:|---:|---:|---:|---:|")
-    for mode in ("lit", "unlit"):
-        for threads in (1, 2):
-            pts = [r for r in rows if r["mode"] == mode and r["threads"] == threads]
-            if not pts:
-                continue
-            a, kernel = model(pts)
-            target = TARGETS[mode]
-            needed = kernel / (target - a) if target > a else float("inf")
-            met = sum(1 for p in pts if p["ratio"] <= target)
-            floors = [p["floor_ms"] for p in pts]
-            ratios = [p["ratio"] for p in pts]
-            print(f"| {mode} | {threads} | {len(pts)} | {min(floors):.1f}-{max(floors):.1f} | "
-                  f"{min(ratios):.2f}-{max(ratios):.2f} | {kernel:.1f} | {a:.2f} | {target} | "
-                  f"{needed:.1f} | {met} / {len(pts)} |")
+    for mode, threads, pts in cases(rows):
+        a, kernel = model(pts)
+        target = TARGETS[mode]
+        needed = kernel / (target - a) if target > a else float("inf")
+        met = sum(1 for p in pts if p["ratio"] <= target)
+        floors = [p["floor_ms"] for p in pts]
+        ratios = [p["ratio"] for p in pts]
+        print(f"| {mode} | {threads} | {len(pts)} | {min(floors):.1f}-{max(floors):.1f} | "
+              f"{min(ratios):.2f}-{max(ratios):.2f} | {kernel:.1f} | {a:.2f} | {target} | "
+              f"{needed:.1f} | {met} / {len(pts)} |")
 
 
 def plot(rows, path):
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.3))
-    for ax, mode in zip(axes, ("lit", "unlit")):
-        for threads, colour in ((1, "tab:blue"), (2, "tab:orange")):
-            pts = [r for r in rows if r["mode"] == mode and r["threads"] == threads]
-            if not pts:
-                continue
-            xs = [p["floor_ms"] for p in pts]
-            ax.scatter(xs, [p["ratio"] for p in pts], s=14, color=colour,
-                       label=f"{threads} thread{'s' if threads > 1 else ''}")
-            a, kernel = model(pts)
-            lo, hi = 0.8 * min(xs), 1.2 * max(xs)
-            grid = [lo + (hi - lo) * i / 100 for i in range(101)]
-            ax.plot(grid, [a + kernel / x for x in grid], color=colour, linewidth=1,
-                    label=f"{a:.2f} + {kernel:.1f} ms / floor")
+    panel = dict(zip(("lit", "unlit"), axes))
+    colours = iter(plt.rcParams["axes.prop_cycle"].by_key()["color"] * 2)
+    colour_of = {}
+    for mode, threads, pts in cases(rows):
+        ax, colour = panel[mode], colour_of.setdefault(threads, next(colours))
+        xs = [p["floor_ms"] for p in pts]
+        ax.scatter(xs, [p["ratio"] for p in pts], s=14, color=colour,
+                   label=f"{threads} thread{'s' if threads > 1 else ''}")
+        a, kernel = model(pts)
+        lo, hi = 0.8 * min(xs), 1.2 * max(xs)
+        grid = [lo + (hi - lo) * i / 100 for i in range(101)]
+        ax.plot(grid, [a + kernel / x for x in grid], color=colour, linewidth=1,
+                label=f"{a:.2f} + {kernel:.1f} ms / floor")
+    for mode, ax in panel.items():
         ax.axhline(TARGETS[mode], color="black", linestyle="--", linewidth=1,
                    label=f"target {TARGETS[mode]}")
         ax.set_title(f"canonical 16384², {mode}")
@@ -158,6 +168,8 @@ def main():
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--repetitions", type=int, default=3)
     ap.add_argument("--gap", type=float, default=0.0, help="seconds between runs")
+    ap.add_argument("--cases", default="", help="regex for the cases (default: all four), "
+                    "e.g. canonical-unlit/16384/threads:2")
     ap.add_argument("--csv", default=os.path.join(ROOT, "docs/benchmarks/frame_over_floor.csv"))
     ap.add_argument("--png", default=os.path.join(ROOT, "docs/images/frame_over_floor.png"))
     ap.add_argument("--append", action="store_true", help="keep the CSV's earlier rows")
@@ -173,7 +185,7 @@ def main():
         for i in range(args.runs):
             if i and args.gap:
                 time.sleep(args.gap)
-            rows += run_once(binary, args.repetitions, args.label)
+            rows += run_once(binary, args.repetitions, args.label, args.cases)
             write_csv(args.csv, rows)  # after every run: a long series stopped keeps its points
     if not rows:
         sys.exit(f"{args.csv}: no rows")
