@@ -1,6 +1,6 @@
 find_package(benchmark REQUIRED)
 
-add_library(ell_bench_util STATIC fma_peak.cpp)
+add_library(ell_bench_util STATIC fma_peak.cpp store_probe.cpp)
 target_link_libraries(ell_bench_util PUBLIC ell_core benchmark::benchmark)
 target_compile_definitions(ell_bench_util PUBLIC ELL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
@@ -15,7 +15,7 @@ if(ELL_BUILD_TESTS)
            COMMAND kernels_bench --benchmark_min_time=0.01)
   add_test(NAME bench_smoke_render
            COMMAND render_bench --benchmark_min_time=0.01
-                   "--benchmark_filter=/512/|BM_FrameOverFloor/canonical-unlit/16384/threads:2")
+                   "--benchmark_filter=/512/|BM_FrameOverFloor/canonical-unlit/16384/threads:2|BM_StoreOverlap/stream")
   add_test(NAME bench_smoke_image
            COMMAND image_bench --benchmark_min_time=0.01 --benchmark_filter=/1024)
   # tools/floor_ratio.py's run path on one case, into the build tree: it reads

@@ -14,6 +14,8 @@
 #include <tbb/task_arena.h>
 
 #include "bench/bench_util.h"
+#include "bench/fma_peak.h"
+#include "bench/store_probe.h"
 #include "src/image/image_sink.h"
 #include "src/profile/tile_profile.h"
 #include "src/render/render_frame.h"
@@ -65,11 +67,14 @@ void BM_Formula(benchmark::State& state, Formula formula, bool refine, const Fra
 }
 
 // The memory-write floor: the same bytes into the same already-touched buffer, in row bands
-// over the arena's threads (DESIGN.md "Performance model"). `value` 0 is the background's
-// bytes, most of a sparse frame; this VM writes zero bytes faster than others, so
-// BM_WriteFloorPattern writes 0x5A for comparison; BM_WriteFloorStream writes the zero
-// bytes as the renderer writes a run of empty tiles (ClearRect: non-temporal vector stores).
-// TouchedFrame's 8-bit frames: a row's stride is its bytes.
+// over the arena's threads (DESIGN.md "Performance model"), each way of writing them that
+// can be the fastest: memset (`MemsetZeros`; glibc's, rep stosb at this size), the renderer's
+// streamed stores (`StreamZeros`: ClearRect, as a run of empty tiles is written) and ordinary
+// vector stores (`PlainZeros`, which read each line before writing it; on this VM the faster
+// of the three in some of its phases, docs/benchmarks/latest.md). Zero bytes are the
+// background's, most of a sparse frame; this VM writes zero bytes faster than others, so
+// BM_WriteFloorPattern memsets 0x5A for comparison. TouchedFrame's 8-bit frames: a row's
+// stride is its bytes.
 void MemsetFrame(Framebuffer& frame, std::uint8_t value) {
   auto* bytes = static_cast<std::uint8_t*>(frame.View().data);
   const std::size_t row = std::size_t(frame.View().row_stride);
@@ -77,6 +82,8 @@ void MemsetFrame(Framebuffer& frame, std::uint8_t value) {
     std::memset(bytes + row * r.begin(), value, row * (r.end() - r.begin()));
   });
 }
+void MemsetZeros(Framebuffer& frame) { MemsetFrame(frame, 0); }
+void MemsetPattern(Framebuffer& frame) { MemsetFrame(frame, 0x5A); }
 void StreamZeros(Framebuffer& frame) {
   const PixelBuffer view = frame.View();
   const int rows = int(frame.bytes() / view.row_stride);
@@ -85,35 +92,32 @@ void StreamZeros(Framebuffer& frame) {
     ClearRect(view, 0, width, r.begin(), r.end());
   });
 }
+void PlainZeros(Framebuffer& frame) {
+  auto* bytes = static_cast<std::uint8_t*>(frame.View().data);
+  const std::size_t row = std::size_t(frame.View().row_stride);
+  tbb::parallel_for(tbb::blocked_range<int>(0, int(frame.bytes() / row), 32), [&](const auto& r) {
+    StoreZeros(bytes + row * r.begin(), row * (r.end() - r.begin()), StoreKind::kPlain, nullptr);
+  });
+}
+using FloorWriter = void (*)(Framebuffer&);
 
-void BM_WriteFloorStream(benchmark::State& state, int size, int threads) {
+void BM_WriteFloor(benchmark::State& state, int size, int threads, FloorWriter write) {
   Framebuffer& frame = TouchedFrame(size, size);
   tbb::task_arena arena(threads);
   for (auto _ : state) {
-    arena.execute([&] { StreamZeros(frame); });
+    arena.execute([&] { write(frame); });
     benchmark::ClobberMemory();
   }
   state.SetItemsProcessed(state.iterations() * std::int64_t(size) * size);
   state.SetBytesProcessed(state.iterations() * std::int64_t(frame.bytes()));
 }
 
-void BM_WriteFloor(benchmark::State& state, int size, int threads, std::uint8_t value) {
-  Framebuffer& frame = TouchedFrame(size, size);
-  tbb::task_arena arena(threads);
-  for (auto _ : state) {
-    arena.execute([&] { MemsetFrame(frame, value); });
-    benchmark::ClobberMemory();
-  }
-  state.SetItemsProcessed(state.iterations() * std::int64_t(size) * size);
-  state.SetBytesProcessed(state.iterations() * std::int64_t(frame.bytes()));
-}
-
-// The 16384^2 canonical frame against its floor, measured in pairs: each iteration renders
-// the frame, then writes its bytes as zeros with memset and with streamed stores (the
-// floors above), all on the same threads, so the memory's swings (this VM's write speed
+// The 16384^2 canonical frame against its floor, measured together: each iteration renders
+// the frame, then writes its bytes as zeros with memset, streamed stores and ordinary stores
+// (the floors above), all on the same threads, so the memory's swings (this VM's write speed
 // changes ~3x within minutes) move both sides of each ratio alike. Reported: the frame's
-// time (the iteration time), each floor's, the faster one's, and the mean per-iteration
-// ratio of the frame to that faster floor (#9's targets: lit <= 2.5, unlit <= 1.5).
+// time (the iteration time), each floor's, the fastest one's, and the mean per-iteration
+// ratio of the frame to that fastest floor (#9's targets: lit <= 2.5, unlit <= 1.5).
 // The frame's anatomy, timed in the same iterations: `kernel_ms`, the kernel alone over the
 // tiles it renders (NeedsKernel), the fills left out; `fill_share`, the pixels the band fills
 // write; `kernel_over_floor`, the mean ratio of the kernel alone to the floor. On this VM a
@@ -146,28 +150,85 @@ void BM_FrameOverFloor(benchmark::State& state, ShadeMode mode, int threads) {
         kernel.kernel(plan.frame, MakeTileJob(plan, traced[i], frame.View(), 0, kSize));
     });
   };
-  double memset_sum = 0, stream_sum = 0, floor_sum = 0, ratio_sum = 0;
+  double memset_sum = 0, stream_sum = 0, plain_sum = 0, floor_sum = 0, ratio_sum = 0;
   double kernel_sum = 0, kernel_ratio_sum = 0;
   for (auto _ : state) {
     const double render = timed([&] { RenderFrame(plan, kernel.kernel, frame.View(), nullptr); });
     const double memset = timed([&] { MemsetFrame(frame, 0); });
     const double stream = timed([&] { StreamZeros(frame); });
+    const double plain = timed([&] { PlainZeros(frame); });
     const double alone = timed(kernel_alone);
     state.SetIterationTime(render);
-    const double floor = std::min(memset, stream);
-    memset_sum += memset, stream_sum += stream, floor_sum += floor;
+    const double floor = std::min({memset, stream, plain});
+    memset_sum += memset, stream_sum += stream, plain_sum += plain, floor_sum += floor;
     ratio_sum += render / floor;
     kernel_sum += alone, kernel_ratio_sum += alone / floor;
   }
   const double n = double(state.iterations());
   state.counters["memset_ms"] = 1e3 * memset_sum / n;
   state.counters["stream_ms"] = 1e3 * stream_sum / n;
+  state.counters["plain_ms"] = 1e3 * plain_sum / n;
   state.counters["floor_ms"] = 1e3 * floor_sum / n;
   state.counters["ratio"] = ratio_sum / n;
   state.counters["kernel_ms"] = 1e3 * kernel_sum / n;
   state.counters["kernel_over_floor"] = kernel_ratio_sum / n;
   state.counters["fill_share"] = 1.0 - double(traced_pixels) / (double(kSize) * kSize);
   state.SetLabel(kernel.name);
+}
+
+// Whether a core hides its stores to memory behind arithmetic, as interleaving the
+// renderer's fills with its kernel would need (BM_FrameOverFloor's frame is the two one
+// after the other). One thread, the 16384^2 frame's bytes (touched before): `stores_ms`
+// zeroes them by `kind` in chunks of kChunkBytes; `compute_ms` runs FmaPeak's register-only
+// FMA chains as many times, sized once so that the two take about as long; `mixed_ms`
+// (the iteration time) interleaves them, a chunk of each in turn. `hidden` = (compute +
+// stores - mixed) / min(compute, stores), mean per iteration: 1 when one hides the other
+// whole, 0 when their times add, below 0 when the mix is slower than both in a row.
+void BM_StoreOverlap(benchmark::State& state, StoreKind kind) {
+  constexpr std::size_t kChunkBytes = 4096;
+  Framebuffer& frame = TouchedFrame(16384, 16384);
+  auto* bytes = static_cast<std::uint8_t*>(frame.View().data);
+  const std::size_t chunks = frame.bytes() / kChunkBytes;
+  const std::uint8_t* end = bytes + chunks * kChunkBytes;
+  using Clock = std::chrono::steady_clock;
+  const auto seconds = [](const auto& work) {
+    const Clock::time_point start = Clock::now();
+    work();
+    benchmark::ClobberMemory();
+    return std::chrono::duration<double>(Clock::now() - start).count();
+  };
+  const auto stores = [&] {
+    for (std::size_t c = 0; c < chunks; ++c)
+      StoreZeros(bytes + c * kChunkBytes, kChunkBytes, kind, end);
+    StoreFence();
+  };
+  constexpr std::size_t kProbe = std::size_t(1) << 20;
+  const double fma_s = seconds([] { FmaPeak(kProbe); }) / double(kProbe);
+  const std::size_t rounds =
+      std::max<std::size_t>(1, std::size_t(seconds(stores) / fma_s / double(chunks)));
+  const auto compute = [&] {
+    for (std::size_t c = 0; c < chunks; ++c) FmaPeak(rounds);
+  };
+  const auto mixed = [&] {
+    for (std::size_t c = 0; c < chunks; ++c) {
+      FmaPeak(rounds);
+      StoreZeros(bytes + c * kChunkBytes, kChunkBytes, kind, end);
+    }
+    StoreFence();
+  };
+  double compute_sum = 0, stores_sum = 0, mixed_sum = 0, hidden_sum = 0;
+  for (auto _ : state) {
+    const double c = seconds(compute), s = seconds(stores), m = seconds(mixed);
+    state.SetIterationTime(m);
+    compute_sum += c, stores_sum += s, mixed_sum += m;
+    hidden_sum += (c + s - m) / std::min(c, s);
+  }
+  const double n = double(state.iterations());
+  state.counters["compute_ms"] = 1e3 * compute_sum / n;
+  state.counters["stores_ms"] = 1e3 * stores_sum / n;
+  state.counters["mixed_ms"] = 1e3 * mixed_sum / n;
+  state.counters["hidden"] = hidden_sum / n;
+  state.SetLabel(std::string(FmaTargetName()) + ", " + std::to_string(rounds) + " FMA rounds a chunk");
 }
 
 // The plan alone (per-ellipsoid records, screen bounds, tile lists) for DESIGN.md's random
@@ -248,18 +309,16 @@ int main(int argc, char** argv) {
       b->UseRealTime()->Unit(benchmark::kMillisecond);
     }
   for (int threads : {1, 2}) {
-    for (const auto& [floor, value] : {std::pair{"BM_WriteFloor", 0}, {"BM_WriteFloorPattern", 0x5A}}) {
-      const std::string name = std::string(floor) + "/16384/threads:" + std::to_string(threads);
-      benchmark::RegisterBenchmark(name.c_str(), BM_WriteFloor, 16384, threads,
-                                   std::uint8_t(value))
+    const std::pair<const char*, FloorWriter> floors[] = {{"BM_WriteFloor", MemsetZeros},
+                                                          {"BM_WriteFloorPattern", MemsetPattern},
+                                                          {"BM_WriteFloorStream", StreamZeros},
+                                                          {"BM_WriteFloorPlain", PlainZeros}};
+    for (const auto& [floor, write] : floors)
+      benchmark::RegisterBenchmark(
+          (std::string(floor) + "/16384/threads:" + std::to_string(threads)).c_str(),
+          BM_WriteFloor, 16384, threads, write)
           ->UseRealTime()
           ->Unit(benchmark::kMillisecond);
-    }
-    benchmark::RegisterBenchmark(
-        ("BM_WriteFloorStream/16384/threads:" + std::to_string(threads)).c_str(),
-        BM_WriteFloorStream, 16384, threads)
-        ->UseRealTime()
-        ->Unit(benchmark::kMillisecond);
   }
   for (ell::ShadeMode mode : {ell::ShadeMode::kLit, ell::ShadeMode::kUnlit})
     for (int threads : {1, 2}) {
@@ -271,6 +330,13 @@ int main(int argc, char** argv) {
           ->Iterations(8)
           ->Unit(benchmark::kMillisecond);
     }
+  for (StoreKind kind : {StoreKind::kStream, StoreKind::kPlain, StoreKind::kPlainPrefetch})
+    benchmark::RegisterBenchmark(
+        (std::string("BM_StoreOverlap/") + StoreKindName(kind) + "/16384/threads:1").c_str(),
+        BM_StoreOverlap, kind)
+        ->UseManualTime()
+        ->Iterations(5)
+        ->Unit(benchmark::kMillisecond);
   for (std::size_t count : {100000, 1000000})
     for (ell::ShadeMode mode : {ell::ShadeMode::kLit, ell::ShadeMode::kUnlit})
       for (int threads : {1, 2}) {

@@ -39,7 +39,11 @@ from error_vs_time import machine  # "CPU model, N CPUs" (tools/ is on sys.path)
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 TARGETS = {"lit": 2.5, "unlit": 1.5}  # issue 9: frame / floor, render only
 FIELDS = ["date", "commit", "machine", "mode", "threads", "frame_ms", "floor_ms", "stream_ms",
-          "kernel_ms", "ratio", "kernel_over_floor", "fill_share"]
+          "kernel_ms", "ratio", "kernel_over_floor", "fill_share", "memset_ms", "plain_ms"]
+# The floor is the fastest of the ways BM_FrameOverFloor writes the frame's bytes. Rows with
+# no plain_ms predate ordinary stores among them (floor = min of memset and streamed, which
+# on this VM is up to ~20% above the ordinary stores' in some phases): the summary and the
+# model leave them out, the plot shows them apart.
 
 
 def commit():
@@ -74,6 +78,7 @@ def run_once(binary, repetitions, label, cases):
             "kernel_ms": round(b["kernel_ms"], 3), "ratio": round(b["ratio"], 4),
             "kernel_over_floor": round(b["kernel_over_floor"], 4),
             "fill_share": round(b["fill_share"], 4),
+            "memset_ms": round(b["memset_ms"], 3), "plain_ms": round(b["plain_ms"], 3),
         })
     return rows
 
@@ -84,8 +89,13 @@ def read_csv(path):
     for r in rows:
         r["threads"] = int(r["threads"])
         for k in FIELDS[5:]:
-            r[k] = float(r[k])
+            r[k] = float(r[k]) if r.get(k) not in (None, "") else None
     return rows
+
+
+def split(rows):
+    """(rows floored with every writer, earlier rows floored without ordinary stores)."""
+    return [r for r in rows if r["plain_ms"] is not None], [r for r in rows if r["plain_ms"] is None]
 
 
 def write_csv(path, rows):
@@ -115,6 +125,10 @@ def model(points):
 
 
 def summary(rows):
+    current, earlier = split(rows)
+    if current and earlier:
+        print(f"({len(earlier)} earlier points, floored without ordinary stores, left out)")
+    rows = current or earlier
     print("| mode | threads | points | floor ms | ratio | kernel ms (median) | a | "
           "target | floor needed, ms | points meeting it |")
     print("|---|---:|---:|---|---|---:|---:|---:|---:|---:|")
@@ -135,7 +149,13 @@ def plot(rows, path):
     panel = dict(zip(("lit", "unlit"), axes))
     colours = iter(plt.rcParams["axes.prop_cycle"].by_key()["color"] * 2)
     colour_of = {}
-    for mode, threads, pts in cases(rows):
+    current, earlier = split(rows)
+    if current and earlier:
+        for mode, threads, pts in cases(earlier):
+            panel[mode].scatter([p["floor_ms"] for p in pts], [p["ratio"] for p in pts], s=12,
+                                facecolors="none", edgecolors="0.6", linewidths=0.7,
+                                label=f"{threads}T, floor without ordinary stores")
+    for mode, threads, pts in cases(current or earlier):
         ax, colour = panel[mode], colour_of.setdefault(threads, next(colours))
         xs = [p["floor_ms"] for p in pts]
         ax.scatter(xs, [p["ratio"] for p in pts], s=14, color=colour,
@@ -149,7 +169,8 @@ def plot(rows, path):
         ax.axhline(TARGETS[mode], color="black", linestyle="--", linewidth=1,
                    label=f"target {TARGETS[mode]}")
         ax.set_title(f"canonical 16384², {mode}")
-        ax.set_xlabel("memory-write floor of the frame, ms (min of memset, streamed)")
+        ax.set_xlabel("memory-write floor of the frame, ms (fastest of memset, streamed, "
+                      "ordinary stores)")
         ax.set_ylabel("frame / floor")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)

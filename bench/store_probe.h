@@ -1,0 +1,25 @@
+// How a core's stores to memory beyond the caches share it with arithmetic: the probe behind
+// BM_StoreOverlap (bench/render_bench.cpp), which asks whether the renderer could hide its
+// fills behind the kernel's shading by interleaving the two on one core.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+namespace ell::bench {
+
+enum class StoreKind {
+  kStream,          // non-temporal vector stores, as the renderer's fills (no fence here)
+  kPlain,           // ordinary vector stores: each line is read before it is written
+  kPlainPrefetch,   // ordinary stores, each line prefetched kPrefetchAhead bytes before
+};
+inline constexpr std::size_t kPrefetchAhead = 8192;
+const char* StoreKindName(StoreKind kind);
+
+// Zero bytes [dst, dst + bytes) by `kind` (bytes a multiple of 64, dst 64-byte aligned);
+// a prefetch never reaches past `end`.
+void StoreZeros(std::uint8_t* dst, std::size_t bytes, StoreKind kind, const std::uint8_t* end);
+// Waits until every streamed store is visible (hwy::FlushStream).
+void StoreFence();
+
+}  // namespace ell::bench
