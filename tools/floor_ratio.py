@@ -169,15 +169,15 @@ def plot(rows, path):
         ax.axhline(TARGETS[mode], color="black", linestyle="--", linewidth=1,
                    label=f"target {TARGETS[mode]}")
         ax.set_title(f"canonical 16384², {mode}")
-        ax.set_xlabel("memory-write floor of the frame, ms (fastest of memset, streamed, "
-                      "ordinary stores)")
+        ax.set_xlabel("write floor of the frame, ms (fastest writer)")
         ax.set_ylabel("frame / floor")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=7, framealpha=0.5)
     dates = sorted(r["date"] for r in rows)
     machines = sorted({r["machine"] for r in rows})
     fig.suptitle(f"BM_FrameOverFloor, one point a repetition: {dates[0]} to {dates[-1]}, "
-                 f"{'; '.join(machines)}", fontsize=9)
+                 f"{'; '.join(machines)}\nfloor: the fastest of memset, streamed and ordinary "
+                 "stores writing the frame's bytes", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     print(f"wrote {path}", file=sys.stderr)
