@@ -75,6 +75,15 @@ void BM_Formula(benchmark::State& state, Formula formula, bool refine, const Fra
 // background's, most of a sparse frame; this VM writes zero bytes faster than others, so
 // BM_WriteFloorPattern memsets 0x5A for comparison. TouchedFrame's 8-bit frames: a row's
 // stride is its bytes.
+// Wall-clock seconds of `work`, its memory writes done (benchmark::ClobberMemory).
+template <class Work>
+double Seconds(const Work& work) {
+  const auto start = std::chrono::steady_clock::now();
+  work();
+  benchmark::ClobberMemory();
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
 void MemsetFrame(Framebuffer& frame, std::uint8_t value) {
   auto* bytes = static_cast<std::uint8_t*>(frame.View().data);
   const std::size_t row = std::size_t(frame.View().row_stride);
@@ -137,13 +146,7 @@ void BM_FrameOverFloor(benchmark::State& state, ShadeMode mode, int threads) {
       traced.push_back(k), traced_pixels += std::uint64_t(t.x1 - t.x0) * std::uint64_t(t.y1 - t.y0);
     }
   tbb::task_arena arena(threads);
-  using Clock = std::chrono::steady_clock;
-  const auto timed = [&](const auto& work) {
-    const Clock::time_point start = Clock::now();
-    arena.execute(work);
-    benchmark::ClobberMemory();
-    return std::chrono::duration<double>(Clock::now() - start).count();
-  };
+  const auto timed = [&](const auto& work) { return Seconds([&] { arena.execute(work); }); };
   const auto kernel_alone = [&] {
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, traced.size(), 1), [&](const auto& r) {
       for (std::size_t i = r.begin(); i != r.end(); ++i)
@@ -154,7 +157,7 @@ void BM_FrameOverFloor(benchmark::State& state, ShadeMode mode, int threads) {
   double kernel_sum = 0, kernel_ratio_sum = 0;
   for (auto _ : state) {
     const double render = timed([&] { RenderFrame(plan, kernel.kernel, frame.View(), nullptr); });
-    const double memset = timed([&] { MemsetFrame(frame, 0); });
+    const double memset = timed([&] { MemsetZeros(frame); });
     const double stream = timed([&] { StreamZeros(frame); });
     const double plain = timed([&] { PlainZeros(frame); });
     const double alone = timed(kernel_alone);
@@ -190,22 +193,15 @@ void BM_StoreOverlap(benchmark::State& state, StoreKind kind) {
   auto* bytes = static_cast<std::uint8_t*>(frame.View().data);
   const std::size_t chunks = frame.bytes() / kChunkBytes;
   const std::uint8_t* end = bytes + chunks * kChunkBytes;
-  using Clock = std::chrono::steady_clock;
-  const auto seconds = [](const auto& work) {
-    const Clock::time_point start = Clock::now();
-    work();
-    benchmark::ClobberMemory();
-    return std::chrono::duration<double>(Clock::now() - start).count();
-  };
   const auto stores = [&] {
     for (std::size_t c = 0; c < chunks; ++c)
       StoreZeros(bytes + c * kChunkBytes, kChunkBytes, kind, end);
     StoreFence();
   };
   constexpr std::size_t kProbe = std::size_t(1) << 20;
-  const double fma_s = seconds([] { FmaPeak(kProbe); }) / double(kProbe);
+  const double fma_s = Seconds([] { FmaPeak(kProbe); }) / double(kProbe);
   const std::size_t rounds =
-      std::max<std::size_t>(1, std::size_t(seconds(stores) / fma_s / double(chunks)));
+      std::max<std::size_t>(1, std::size_t(Seconds(stores) / fma_s / double(chunks)));
   const auto compute = [&] {
     for (std::size_t c = 0; c < chunks; ++c) FmaPeak(rounds);
   };
@@ -218,7 +214,7 @@ void BM_StoreOverlap(benchmark::State& state, StoreKind kind) {
   };
   double compute_sum = 0, stores_sum = 0, mixed_sum = 0, hidden_sum = 0;
   for (auto _ : state) {
-    const double c = seconds(compute), s = seconds(stores), m = seconds(mixed);
+    const double c = Seconds(compute), s = Seconds(stores), m = Seconds(mixed);
     state.SetIterationTime(m);
     compute_sum += c, stores_sum += s, mixed_sum += m;
     hidden_sum += (c + s - m) / std::min(c, s);
