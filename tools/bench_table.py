@@ -106,13 +106,19 @@ def main():
             ratio = f"{base2 / t2:.1f}x" if base2 and t2 else "-"
             print(f"| {scene} {size}² | {path} | {t1 or 0:.2f} | {t2 or 0:.2f} | {scale} | {ratio} |")
 
-    floor = {int(m.group(1)): b["real_time"] for name, b in fm.items()
-             if (m := re.match(r"BM_WriteFloor/16384/threads:(\d+)", name))}
+    # The floor: the fastest of the writers of zero bytes (memset, streamed, ordinary stores),
+    # as BM_FrameOverFloor takes it.
+    floor, writer = {}, {}
+    for name, b in fm.items():
+        m = re.match(r"BM_WriteFloor(|Stream|Plain)/16384/threads:(\d+)", name)
+        if m and (int(m.group(2)) not in floor or b["real_time"] < floor[int(m.group(2))]):
+            floor[int(m.group(2))] = b["real_time"]
+            writer[int(m.group(2))] = {"": "memset", "Stream": "streamed", "Plain": "ordinary"}[m.group(1)]
     if floor:
         print("\nThe 16384² frame against the time to write the same bytes (RGB8, already-touched "
-              "buffer, same threads):\n")
-        print("| frame | threads | render ms | write floor ms | ratio |")
-        print("|---|---:|---:|---:|---:|")
+              "buffer, same threads; the floor is the fastest writer's median):\n")
+        print("| frame | threads | render ms | write floor ms | fastest writer | ratio |")
+        print("|---|---:|---:|---:|---|---:|")
         best = next((p for p in ("avx3", "avx2", "sse4") if ("canonical", 16384) in rows
                      and (p, 2) in rows[("canonical", 16384)]), None)
         for scene in ("canonical", "canonical-unlit"):
@@ -121,7 +127,7 @@ def main():
                 t = by.get((best, threads))
                 if t and threads in floor:
                     print(f"| {scene} ({best}) | {threads} | {t:.2f} | {floor[threads]:.2f} | "
-                          f"{t / floor[threads]:.2f}x |")
+                          f"{writer[threads]} | {t / floor[threads]:.2f}x |")
 
     prof = {}
     for name, b in fm.items():
