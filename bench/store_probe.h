@@ -16,8 +16,9 @@ enum class StoreKind {
 inline constexpr std::size_t kPrefetchAhead = 8192;
 const char* StoreKindName(StoreKind kind);
 
-// Zero bytes [dst, dst + bytes) by `kind` (bytes a multiple of 64, dst 64-byte aligned);
-// a prefetch never reaches past `end`.
+// Zero bytes [dst, dst + bytes) by `kind`: dst aligned to 64 bytes (whole vectors on every
+// target), a tail shorter than a vector written byte by byte; a prefetch never reaches past
+// `end` (unused but by kPlainPrefetch).
 void StoreZeros(std::uint8_t* dst, std::size_t bytes, StoreKind kind, const std::uint8_t* end);
 // Waits until every streamed store is visible (hwy::FlushStream).
 void StoreFence();
