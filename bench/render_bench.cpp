@@ -66,15 +66,6 @@ void BM_Formula(benchmark::State& state, Formula formula, bool refine, const Fra
   state.SetLabel(kernel.name);
 }
 
-// The memory-write floor: the same bytes into the same already-touched buffer, in row bands
-// over the arena's threads (DESIGN.md "Performance model"), each way of writing them that
-// can be the fastest: memset (`MemsetZeros`; glibc's, rep stosb at this size), the renderer's
-// streamed stores (`StreamZeros`: ClearRect, as a run of empty tiles is written) and ordinary
-// vector stores (`PlainZeros`, which read each line before writing it; on this VM the faster
-// of the three in some of its phases, docs/benchmarks/latest.md). Zero bytes are the
-// background's, most of a sparse frame; this VM writes zero bytes faster than others, so
-// BM_WriteFloorPattern memsets 0x5A for comparison. TouchedFrame's 8-bit frames: a row's
-// stride is its bytes.
 // Wall-clock seconds of `work`, its memory writes done (benchmark::ClobberMemory).
 template <class Work>
 double Seconds(const Work& work) {
@@ -84,28 +75,38 @@ double Seconds(const Work& work) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
-void MemsetFrame(Framebuffer& frame, std::uint8_t value) {
+// The memory-write floor: the same bytes into the same already-touched buffer, in row bands
+// over the arena's threads (DESIGN.md "Performance model"), each way of writing them that
+// can be the fastest: memset (`MemsetZeros`; glibc's, rep stosb at this size), the renderer's
+// streamed stores (`StreamZeros`: ClearRect, as a run of empty tiles is written) and ordinary
+// vector stores (`PlainZeros`, which read each line before writing it; on this VM the faster
+// of the three in some of its phases, docs/benchmarks/latest.md). Zero bytes are the
+// background's, most of a sparse frame; this VM writes zero bytes faster than others, so
+// BM_WriteFloorPattern memsets 0x5A for comparison. TouchedFrame's 8-bit frames: a row's
+// stride is its bytes.
+//
+// `write(first_byte, bytes, y0, y1)` for each band of 32 rows, over the arena's threads.
+template <class Write>
+void InRowBands(Framebuffer& frame, const Write& write) {
   auto* bytes = static_cast<std::uint8_t*>(frame.View().data);
   const std::size_t row = std::size_t(frame.View().row_stride);
   tbb::parallel_for(tbb::blocked_range<int>(0, int(frame.bytes() / row), 32), [&](const auto& r) {
-    std::memset(bytes + row * r.begin(), value, row * (r.end() - r.begin()));
+    write(bytes + row * r.begin(), row * (r.end() - r.begin()), r.begin(), r.end());
   });
+}
+void MemsetFrame(Framebuffer& frame, std::uint8_t value) {
+  InRowBands(frame, [&](std::uint8_t* first, std::size_t n, int, int) { std::memset(first, value, n); });
 }
 void MemsetZeros(Framebuffer& frame) { MemsetFrame(frame, 0); }
 void MemsetPattern(Framebuffer& frame) { MemsetFrame(frame, 0x5A); }
 void StreamZeros(Framebuffer& frame) {
   const PixelBuffer view = frame.View();
-  const int rows = int(frame.bytes() / view.row_stride);
   const int width = int(view.row_stride / view.channels);
-  tbb::parallel_for(tbb::blocked_range<int>(0, rows, 32), [&](const auto& r) {
-    ClearRect(view, 0, width, r.begin(), r.end());
-  });
+  InRowBands(frame, [&](std::uint8_t*, std::size_t, int y0, int y1) { ClearRect(view, 0, width, y0, y1); });
 }
 void PlainZeros(Framebuffer& frame) {
-  auto* bytes = static_cast<std::uint8_t*>(frame.View().data);
-  const std::size_t row = std::size_t(frame.View().row_stride);
-  tbb::parallel_for(tbb::blocked_range<int>(0, int(frame.bytes() / row), 32), [&](const auto& r) {
-    StoreZeros(bytes + row * r.begin(), row * (r.end() - r.begin()), StoreKind::kPlain, nullptr);
+  InRowBands(frame, [](std::uint8_t* first, std::size_t n, int, int) {
+    StoreZeros(first, n, StoreKind::kPlain, nullptr);
   });
 }
 using FloorWriter = void (*)(Framebuffer&);

@@ -111,9 +111,12 @@ def main():
     floor, writer = {}, {}
     for name, b in fm.items():
         m = re.match(r"BM_WriteFloor(|Stream|Plain)/16384/threads:(\d+)", name)
-        if m and (int(m.group(2)) not in floor or b["real_time"] < floor[int(m.group(2))]):
-            floor[int(m.group(2))] = b["real_time"]
-            writer[int(m.group(2))] = {"": "memset", "Stream": "streamed", "Plain": "ordinary"}[m.group(1)]
+        if not m:
+            continue
+        threads = int(m.group(2))
+        if threads not in floor or b["real_time"] < floor[threads]:
+            floor[threads] = b["real_time"]
+            writer[threads] = {"": "memset", "Stream": "streamed", "Plain": "ordinary"}[m.group(1)]
     if floor:
         print("\nThe 16384² frame against the time to write the same bytes (RGB8, already-touched "
               "buffer, same threads; the floor is the fastest writer's median):\n")

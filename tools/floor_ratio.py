@@ -6,9 +6,10 @@ and again, each repetition one point (floor, ratio), plotted with the model the 
                          [--csv docs/benchmarks/frame_over_floor.csv] [--append]
                          [--png docs/images/frame_over_floor.png] [--from-csv] [--label L]
 
-The frame is the band fills at about the floor's rate plus the kernel, which do not overlap
-on a core (docs/benchmarks/latest.md), so ratio = frame / floor ~ a + kernel_ms / floor_ms,
-where a (the fills and the frame's own overhead, in floors) is a little above fill_share, kernel_ms
+The frame is the band fills plus the kernel, which do not overlap on a core
+(docs/benchmarks/latest.md), so ratio = frame / floor ~ a + kernel_ms / floor_ms, where a
+(the fills and the frame's own overhead, in floors) is fill_share times the streamed fills'
+time over the floor's (above 1 where ordinary stores are the faster writer), kernel_ms
 is the kernel alone over the tiles it renders, timed in the same iterations. The kernel's time
 is set by the CPU, the floor's by the memory: on a machine whose memory writes fast the same
 kernel is a larger ratio. The target (lit 2.5, unlit 1.5) holds where floor_ms >=
