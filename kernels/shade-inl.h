@@ -56,6 +56,23 @@ HWY_INLINE void PowInteger(D d, const V (&x)[K], std::uint32_t n, V (&result)[K]
   }
 }
 
+// `p`, after which the compiler must assume that what it points to may have changed: reads
+// through the result are made again, where they are used, instead of being kept in
+// registers from a read before. A loop that calls this each iteration keeps no per-tile
+// broadcast in a register across iterations. That matters on AVX-512 with eight packets in
+// step: the broadcasts took about 20 of the 32 vector registers, so the packets' own
+// vectors were spilled, and on this project's machine (AMD Zen 5) a 64-byte store costs
+// about as much as two FMAs (a loop of 32 FMAs and 16 stores takes as long as the two
+// apart). A broadcast read from memory is a load, which does not compete with the FMAs.
+// PERF: BM_CanonicalTiles/avx3/lit
+template <class T>
+HWY_INLINE const T* Reread(const T* p) {
+#if defined(__GNUC__)  // (and Clang)
+  asm volatile("" : "+r"(p));
+#endif
+  return p;
+}
+
 // 1 / sqrt(x) per lane: the approximate reciprocal square root refined by one Newton step,
 // r' = r (1.5 - 0.5 x r^2), which leaves a relative error near 1e-7 (float's own), inside
 // tests/tolerances.h's 1 LSB. kRefine = false keeps the bare approximation (relative error
@@ -130,11 +147,28 @@ struct PacketPixels {
 };
 
 // A winner's material for shading: its records broadcast (one winner for every hit lane of
-// the packets) or each lane's gathered (one packet).
+// the packets) or each lane's gathered (one packet). ShadeFromNormals reads it through
+// Ambient() and the rest, as it does RecordMaterial.
 template <class D, class V = hn::Vec<D>>
 struct ShadeMaterial {
   V ambient[3], diffuse[3], specular[3], exponent;
   float n_uniform;  // the broadcast exponent, -1 when gathered
+  V Ambient(D, int c) const { return ambient[c]; }
+  V Diffuse(D, int c) const { return diffuse[c]; }
+  V Specular(D, int c) const { return specular[c]; }
+  V Exponent(D) const { return exponent; }
+};
+
+// One winner's material read from its ShadeF record where it is used (a broadcast from
+// memory; see Reread).
+template <class D, class V = hn::Vec<D>>
+struct RecordMaterial {
+  const float* record;
+  float n_uniform;  // record[kShadeN]
+  V Ambient(D d, int c) const { return hn::Set(d, record[kShadeAmbient + c]); }
+  V Diffuse(D d, int c) const { return hn::Set(d, record[kShadeDiffuse + c]); }
+  V Specular(D d, int c) const { return hn::Set(d, record[kShadeSpecular + c]); }
+  V Exponent(D d) const { return hn::Set(d, record[kShadeN]); }
 };
 
 // Field k of the shading records (ShadeF): `record`'s broadcast, or with no record each
@@ -182,7 +216,73 @@ HWY_INLINE void CheapNormalFactors(const Field& field, V (&i2)[3], V (&oi)[3]) {
   }
 }
 
-// Blinn-Phong of K packets from their (unnormalised) normals N, one material for all. N is
+// One light's diffuse and specular terms of K packets added to their colours (the first
+// light's to the ambient term: Ka * sum of La, precomputed per ellipsoid by the plan), for
+// ShadeFromNormals.
+template <bool kRefine, bool kFirst, std::size_t K, class D, class Dirs, class Material,
+          class V = hn::Vec<D>>
+HWY_INLINE void AddLight(D d, const LightF& light, const Material& m, bool integer_n,
+                         const Dirs& dirs, const V (&t)[K], const V (&nx)[K], const V (&ny)[K],
+                         const V (&nz)[K], const V (&inv_n)[K], const V (&inv_d)[K],
+                         V (&red)[K], V (&green)[K], V (&blue)[K]) {
+  // [doc:simd-light]
+  // Each step over every packet before the next (see ShadeFromNormals).
+  V lx[K], ly[K], lz[K], inv[K], n_dot_l[K], hx[K], hy[K], hz[K], h_len2[K], spec[K];
+  HWY_UNROLL(8)
+  for (std::size_t p = 0; p < K; ++p) {
+    // Light position relative to the eye minus S - E = t D.
+    lx[p] = hn::NegMulAdd(t[p], dirs.X(p), hn::Set(d, light.position[0]));
+    ly[p] = hn::NegMulAdd(t[p], dirs.Y(d, p), hn::Set(d, light.position[1]));
+    lz[p] = hn::NegMulAdd(t[p], dirs.Z(d, p), hn::Set(d, light.position[2]));
+  }
+  HWY_UNROLL(8)
+  for (std::size_t p = 0; p < K; ++p) inv[p] = InvLength<kRefine>(d, lx[p], ly[p], lz[p]);
+  HWY_UNROLL(8)
+  for (std::size_t p = 0; p < K; ++p) {
+    lx[p] = hn::Mul(lx[p], inv[p]), ly[p] = hn::Mul(ly[p], inv[p]);
+    lz[p] = hn::Mul(lz[p], inv[p]);
+    n_dot_l[p] =
+        hn::ZeroIfNegative(hn::Mul(Dot<D>(nx[p], ny[p], nz[p], lx[p], ly[p], lz[p]), inv_n[p]));
+    // H = normalize(L + V), L + V = L - D / |D|; SPEC: L + V = 0 gives no specular term.
+    hx[p] = hn::NegMulAdd(dirs.X(p), inv_d[p], lx[p]);
+    hy[p] = hn::NegMulAdd(dirs.Y(d, p), inv_d[p], ly[p]);
+    hz[p] = hn::NegMulAdd(dirs.Z(d, p), inv_d[p], lz[p]);
+    h_len2[p] = Dot<D>(hx[p], hy[p], hz[p], hx[p], hy[p], hz[p]);
+  }
+  HWY_UNROLL(8)
+  for (std::size_t p = 0; p < K; ++p)
+    inv[p] = Rsqrt<kRefine>(
+        d, hn::IfThenElse(hn::Gt(h_len2[p], hn::Zero(d)), h_len2[p], hn::Set(d, 1.0f)));
+  V n_dot_h[K];
+  HWY_UNROLL(8)
+  for (std::size_t p = 0; p < K; ++p)
+    n_dot_h[p] = hn::ZeroIfNegative(
+        hn::Mul(Dot<D>(nx[p], ny[p], nz[p], hx[p], hy[p], hz[p]), hn::Mul(inv[p], inv_n[p])));
+  if (integer_n) {
+    PowInteger(d, n_dot_h, std::uint32_t(m.n_uniform), spec);
+  } else {
+    HWY_UNROLL(8)
+    for (std::size_t p = 0; p < K; ++p) spec[p] = PowUnit(d, n_dot_h[p], m.Exponent(d));
+  }
+  V diffuse[3], specular[3];
+  for (int c = 0; c < 3; ++c)
+    diffuse[c] = hn::Mul(m.Diffuse(d, c), hn::Set(d, light.diffuse[c])),
+    specular[c] = hn::Mul(m.Specular(d, c), hn::Set(d, light.specular[c]));
+  HWY_UNROLL(8)
+  for (std::size_t p = 0; p < K; ++p) {
+    const V s = hn::IfThenElseZero(hn::Gt(h_len2[p], hn::Zero(d)), spec[p]);
+    red[p] = hn::MulAdd(diffuse[0], n_dot_l[p],
+                        hn::MulAdd(specular[0], s, kFirst ? m.Ambient(d, 0) : red[p]));
+    green[p] = hn::MulAdd(diffuse[1], n_dot_l[p],
+                          hn::MulAdd(specular[1], s, kFirst ? m.Ambient(d, 1) : green[p]));
+    blue[p] = hn::MulAdd(diffuse[2], n_dot_l[p],
+                         hn::MulAdd(specular[2], s, kFirst ? m.Ambient(d, 2) : blue[p]));
+  }
+  // [/doc:simd-light]
+}
+
+// Blinn-Phong of K packets from their (unnormalised) normals N, one material for all (`m`:
+// ShadeMaterial or RecordMaterial). N is
 // left unnormalised: its dot products are scaled by 1 / |N| instead, negated where N faces
 // away from the viewer (N.D > 0: N.V < 0 with V = -D / |D|; kFacing, every hit a near root
 // seen from outside, skips the test). V enters only H = L + V = L - D / |D|, so it is never
@@ -194,9 +294,10 @@ HWY_INLINE void CheapNormalFactors(const Field& field, V (&i2)[3], V (&oi)[3]) {
 // them the compiler does not spill. PERF:
 // BM_Frame/avx3/canonical/16384 (lit, 2 threads, medians of three alternating rounds:
 // 51.7 / 53.3 / 55.6 -> 47.0 / 49.5 / 45.6 ms); BM_CanonicalTiles/avx3/lit (N and V
-// unformed)
-template <bool kRefine, bool kFacing, std::size_t K, class D, class Dirs, class V = hn::Vec<D>>
-HWY_INLINE void ShadeFromNormals(D d, const FrameConstants& f, const ShadeMaterial<D>& m,
+// unformed). The lights are read through Reread, as RecordMaterial's fields.
+template <bool kRefine, bool kFacing, std::size_t K, class D, class Dirs, class Material,
+          class V = hn::Vec<D>>
+HWY_INLINE void ShadeFromNormals(D d, const FrameConstants& f, const Material& m,
                                  const Dirs& dirs, const V (&t)[K], const V (&nx)[K],
                                  const V (&ny)[K], const V (&nz)[K], V (&red)[K], V (&green)[K],
                                  V (&blue)[K]) {
@@ -212,67 +313,26 @@ HWY_INLINE void ShadeFromNormals(D d, const FrameConstants& f, const ShadeMateri
       const V n_dot_d = Dot<D>(nx[p], ny[p], nz[p], dirs.X(p), dirs.Y(d, p), dirs.Z(d, p));
       inv_n[p] = hn::IfThenElse(hn::Gt(n_dot_d, hn::Zero(d)), hn::Neg(inv_n[p]), inv_n[p]);
     }
-    // Ambient: Ka * sum of La, precomputed per ellipsoid by the plan.
-    red[p] = m.ambient[0], green[p] = m.ambient[1], blue[p] = m.ambient[2];
   }
-  // [doc:simd-light]
-  for (const LightF& light : f.lights_f) {
-    const V diffuse[3] = {hn::Mul(m.diffuse[0], hn::Set(d, light.diffuse[0])),
-                          hn::Mul(m.diffuse[1], hn::Set(d, light.diffuse[1])),
-                          hn::Mul(m.diffuse[2], hn::Set(d, light.diffuse[2]))};
-    const V specular[3] = {hn::Mul(m.specular[0], hn::Set(d, light.specular[0])),
-                           hn::Mul(m.specular[1], hn::Set(d, light.specular[1])),
-                           hn::Mul(m.specular[2], hn::Set(d, light.specular[2]))};
-    // Each step over every packet before the next (see above).
-    V lx[K], ly[K], lz[K], inv[K], n_dot_l[K], hx[K], hy[K], hz[K], h_len2[K], spec[K];
-    HWY_UNROLL(8)
-    for (std::size_t p = 0; p < K; ++p) {
-      // Light position relative to the eye minus S - E = t D.
-      lx[p] = hn::NegMulAdd(t[p], dirs.X(p), hn::Set(d, light.position[0]));
-      ly[p] = hn::NegMulAdd(t[p], dirs.Y(d, p), hn::Set(d, light.position[1]));
-      lz[p] = hn::NegMulAdd(t[p], dirs.Z(d, p), hn::Set(d, light.position[2]));
-    }
-    HWY_UNROLL(8)
-    for (std::size_t p = 0; p < K; ++p) inv[p] = InvLength<kRefine>(d, lx[p], ly[p], lz[p]);
-    HWY_UNROLL(8)
-    for (std::size_t p = 0; p < K; ++p) {
-      lx[p] = hn::Mul(lx[p], inv[p]), ly[p] = hn::Mul(ly[p], inv[p]);
-      lz[p] = hn::Mul(lz[p], inv[p]);
-      n_dot_l[p] =
-          hn::ZeroIfNegative(hn::Mul(Dot<D>(nx[p], ny[p], nz[p], lx[p], ly[p], lz[p]), inv_n[p]));
-      // H = normalize(L + V), L + V = L - D / |D|; SPEC: L + V = 0 gives no specular term.
-      hx[p] = hn::NegMulAdd(dirs.X(p), inv_d[p], lx[p]);
-      hy[p] = hn::NegMulAdd(dirs.Y(d, p), inv_d[p], ly[p]);
-      hz[p] = hn::NegMulAdd(dirs.Z(d, p), inv_d[p], lz[p]);
-      h_len2[p] = Dot<D>(hx[p], hy[p], hz[p], hx[p], hy[p], hz[p]);
-    }
+  // Each light adds its terms to the colour (AddLight), the first to the ambient term. The
+  // first is taken apart from the loop over the others, so that with one light no colour is
+  // held through a light's steps (three vectors a packet, which spilled).
+  const LightF* lights = Reread(f.lights_f.data());
+  const std::size_t num_lights = f.lights_f.size();
+  if (num_lights == 0) {
     HWY_UNROLL(8)
     for (std::size_t p = 0; p < K; ++p)
-      inv[p] = Rsqrt<kRefine>(
-          d, hn::IfThenElse(hn::Gt(h_len2[p], hn::Zero(d)), h_len2[p], hn::Set(d, 1.0f)));
-    V n_dot_h[K];
-    HWY_UNROLL(8)
-    for (std::size_t p = 0; p < K; ++p)
-      n_dot_h[p] = hn::ZeroIfNegative(
-          hn::Mul(Dot<D>(nx[p], ny[p], nz[p], hx[p], hy[p], hz[p]), hn::Mul(inv[p], inv_n[p])));
-    if (integer_n) {
-      PowInteger(d, n_dot_h, std::uint32_t(m.n_uniform), spec);
-    } else {
-      HWY_UNROLL(8)
-      for (std::size_t p = 0; p < K; ++p) spec[p] = PowUnit(d, n_dot_h[p], m.exponent);
-    }
-    HWY_UNROLL(8)
-    for (std::size_t p = 0; p < K; ++p) {
-      const V s = hn::IfThenElseZero(hn::Gt(h_len2[p], hn::Zero(d)), spec[p]);
-      red[p] = hn::MulAdd(diffuse[0], n_dot_l[p], hn::MulAdd(specular[0], s, red[p]));
-      green[p] = hn::MulAdd(diffuse[1], n_dot_l[p], hn::MulAdd(specular[1], s, green[p]));
-      blue[p] = hn::MulAdd(diffuse[2], n_dot_l[p], hn::MulAdd(specular[2], s, blue[p]));
-    }
+      red[p] = m.Ambient(d, 0), green[p] = m.Ambient(d, 1), blue[p] = m.Ambient(d, 2);
+  } else {
+    AddLight<kRefine, true>(d, lights[0], m, integer_n, dirs, t, nx, ny, nz, inv_n, inv_d, red,
+                            green, blue);
+    for (std::size_t i = 1; i < num_lights; ++i)
+      AddLight<kRefine, false>(d, lights[i], m, integer_n, dirs, t, nx, ny, nz, inv_n, inv_d,
+                               red, green, blue);
   }
   HWY_UNROLL(8)
   for (std::size_t p = 0; p < K; ++p)
     red[p] = Clamp01(d, red[p]), green[p] = Clamp01(d, green[p]), blue[p] = Clamp01(d, blue[p]);
-  // [/doc:simd-light]
 }
 
 // Lit colour of the lanes in `hit` (other lanes: garbage, masked by the caller). `index16`
@@ -339,21 +399,36 @@ HWY_INLINE void ShadeLit(D d, const FrameConstants& f, const PacketPixels<D>& pi
   red = r[0], green = g[0], blue = b[0];
 }
 
+// A sole winner's shading scalars: its ShadeF record and CheapNormal's factors, formed once
+// (for a covered tile) as CheapNormalFactors forms them, so ShadeLitSole reads them from
+// memory where it uses them.
+struct SoleShade {
+  const float* record;
+  float i2[3], oi[3];
+  SoleShade(const FrameConstants& f, std::uint32_t id)
+      : record(&f.shade_f[0].ox + 16 * std::size_t(id)) {
+    for (int k = 0; k < 3; ++k) {
+      const float i = record[kShadeIx + k];
+      i2[k] = i * i, oi[k] = record[kShadeOx + k] * i;
+    }
+  }
+};
+
 // Lit colours of K packets (`dirs`: LaneDirs or AxisDirs) whose every hit lane has the one
-// winner `id`, a well-conditioned one (the cheap normal): shaded in step (ShadeFromNormals).
+// winner `sole`, a well-conditioned one (the cheap normal): shaded in step
+// (ShadeFromNormals), every per-ellipsoid value read where it is used (Reread).
 template <bool kRefine, bool kFacing, std::size_t K, class D, class Dirs, class V = hn::Vec<D>>
-HWY_INLINE void ShadeLitSole(D d, const FrameConstants& f, std::uint32_t id, const Dirs& dirs,
-                             const V (&t)[K], V (&red)[K], V (&green)[K], V (&blue)[K]) {
-  const float* record = &f.shade_f[0].ox + 16 * std::size_t(id);
-  V i2[3], oi[3];  // scalar products, broadcast
-  CheapNormalFactors<D>([&](int k) { return hn::Set(d, record[k]); }, i2, oi);
-  float i2_scalar[3];  // as CheapNormalFactors forms them
-  for (int k = 0; k < 3; ++k) i2_scalar[k] = record[kShadeIx + k] * record[kShadeIx + k];
+HWY_INLINE void ShadeLitSole(D d, const FrameConstants& f, const SoleShade& sole,
+                             const Dirs& dirs, const V (&t)[K], V (&red)[K], V (&green)[K],
+                             V (&blue)[K]) {
+  const SoleShade* s = Reread(&sole);
+  V i2[3], oi[3];
+  for (int k = 0; k < 3; ++k) i2[k] = hn::Set(d, s->i2[k]), oi[k] = hn::Set(d, s->oi[k]);
   V nx[K], ny[K], nz[K];
   HWY_UNROLL(8)
   for (std::size_t p = 0; p < K; ++p)
-    CheapNormal(d, dirs, p, t[p], i2, i2_scalar, oi, nx[p], ny[p], nz[p]);
-  const ShadeMaterial<D> m = LoadMaterial(d, f, record, hn::Zero(hn::RebindToSigned<D>()));
+    CheapNormal(d, dirs, p, t[p], i2, s->i2, oi, nx[p], ny[p], nz[p]);
+  const RecordMaterial<D> m{s->record, s->record[kShadeN]};
   ShadeFromNormals<kRefine, kFacing, K>(d, f, m, dirs, t, nx, ny, nz, red, green, blue);
 }
 

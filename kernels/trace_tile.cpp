@@ -355,13 +355,13 @@ inline bool AxisCamera(const FrameConstants& f) {
   return f.dir_dx.y == 0.0 && f.dir_dx.z == 0.0 && f.dir_dy.x == 0.0;
 }
 
-// Whether covered tiles take AxisDirs under such a camera: on targets with 16 vector
-// registers, where the 23 vectors it does not hold spill otherwise; AVX-512's 32 hold
-// them, and there it is no faster. PERF: BM_CanonicalTiles/*/lit (kernel alone, 1 thread,
-// min of 7 or 9, alternating rounds: avx2 54.8 / 53.9 / 56.1 -> 53.3 / 51.5 / 51.9 ms and
-// 53.0 / 53.1 -> 50.3 / 50.2, sse4 134 / 132 -> 120 / 117; avx3 with AxisDirs 27.3 / 27.3
-// -> 28.5 / 28.6, so LaneDirs there)
-constexpr bool kAxisDirs = HWY_TARGET > HWY_AVX3;
+// Covered tiles take AxisDirs under such a camera, on every target: it holds 23 vectors
+// fewer than LaneDirs, which on targets with 16 vector registers spilled. PERF:
+// BM_CanonicalTiles/*/lit (kernel alone, 1 thread, min of 7 or 9, alternating rounds: avx2
+// 54.8 / 53.9 / 56.1 -> 53.3 / 51.5 / 51.9 ms and 53.0 / 53.1 -> 50.3 / 50.2, sse4 134 /
+// 132 -> 120 / 117). On AVX3 it was no faster (27.3 / 27.3 -> 28.5 / 28.6) until the
+// shading read its per-ellipsoid values where it uses them (Reread), which left the
+// registers it frees to the packets.
 
 // A lit covered tile whose cover is well conditioned (the cheap normal), eight rows at a
 // time: every packet's only candidate is the cover, near-only, and every pixel a hit at
@@ -387,6 +387,7 @@ HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, Til
   const std::size_t lanes = hn::Lanes(d);
   const V lane_index = hn::Iota(d, 0.0f);
   const std::uint32_t id = std::uint32_t(job.cover);
+  const SoleShade sole(f, id);  // read where used, not held in registers (Reread)
   const PixelQuadricF& p = f.pixel_quadric_f[id];
   const PixelBuffer& out = job.out;
   const auto all_hit = hn::FirstN(di, lanes);
@@ -428,7 +429,7 @@ HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, Til
         const float v = float(y) - p.ye;
         t[r] = NearRoot(d, p, u, v, PixelRowDisc(d, p, u, v));
       }
-      ShadeLitSole<kRefine, true, kRows>(d, f, id, dirs, t, red, green, blue);
+      ShadeLitSole<kRefine, true, kRows>(d, f, sole, dirs, t, red, green, blue);
       HWY_UNROLL(8)
       for (std::size_t r = 0; r < kRows; ++r)
         StoreLit<true, kU8Channels>(d, out,
@@ -547,10 +548,7 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
       return job.out.channels == 3 ? ShadeCoveredRows<kRefine, 3, kAxis>(f, job, counts)
                                    : ShadeCoveredRows<kRefine, 4, kAxis>(f, job, counts);
     };
-    if constexpr (kAxisDirs)
-      y_pairs = AxisCamera(f) ? rows(std::true_type()) : rows(std::false_type());
-    else
-      y_pairs = rows(std::false_type());
+    y_pairs = AxisCamera(f) ? rows(std::true_type()) : rows(std::false_type());
   }
 
   if (y_pairs < job.y1)
@@ -734,7 +732,8 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
           const LaneDirs<decltype(d), 2> dirs{{ax, bx}, {ay, by}, {az, bz}};
           const V t[2] = {t_a, t_b};
           V red[2], green[2], blue[2];
-          ShadeLitSole<kRefine, false, 2>(d, f, std::uint32_t(sole), dirs, t, red, green, blue);
+          ShadeLitSole<kRefine, false, 2>(d, f, SoleShade(f, std::uint32_t(sole)), dirs, t, red,
+                                          green, blue);
           const PixelBuffer& out = job.out;
           const std::ptrdiff_t offset = (y - out.y_origin) * out.row_stride + x * out.channels;
           StoreLit(d, out, offset, count, hit_a, red[0], green[0], blue[0]);
