@@ -295,8 +295,8 @@ HWY_INLINE void AddLight(D d, const LightF& light, const Material& m, bool integ
 // BM_Frame/avx3/canonical/16384 (lit, 2 threads, medians of three alternating rounds:
 // 51.7 / 53.3 / 55.6 -> 47.0 / 49.5 / 45.6 ms); BM_CanonicalTiles/avx3/lit (N and V
 // unformed). The lights are read through Reread, as RecordMaterial's fields.
-template <bool kRefine, bool kFacing, std::size_t K, class D, class Dirs, class Material,
-          class V = hn::Vec<D>>
+template <bool kRefine, bool kFacing, std::size_t K, bool kOneLight = false, class D, class Dirs,
+          class Material, class V = hn::Vec<D>>
 HWY_INLINE void ShadeFromNormals(D d, const FrameConstants& f, const Material& m,
                                  const Dirs& dirs, const V (&t)[K], const V (&nx)[K],
                                  const V (&ny)[K], const V (&nz)[K], V (&red)[K], V (&green)[K],
@@ -316,17 +316,19 @@ HWY_INLINE void ShadeFromNormals(D d, const FrameConstants& f, const Material& m
   }
   // Each light adds its terms to the colour (AddLight), the first to the ambient term. The
   // first is taken apart from the loop over the others, so that with one light no colour is
-  // held through a light's steps (three vectors a packet, which spilled).
+  // held through a light's steps (three vectors a packet, which spilled); kOneLight (the
+  // frame has exactly one) leaves that loop out, whose colours held across it still cost
+  // registers where it never ran. PERF: BM_CanonicalTiles/avx3/lit
   const LightF* lights = Reread(f.lights_f.data());
   const std::size_t num_lights = f.lights_f.size();
-  if (num_lights == 0) {
+  if (!kOneLight && num_lights == 0) {
     HWY_UNROLL(8)
     for (std::size_t p = 0; p < K; ++p)
       red[p] = m.Ambient(d, 0), green[p] = m.Ambient(d, 1), blue[p] = m.Ambient(d, 2);
   } else {
     AddLight<kRefine, true>(d, lights[0], m, integer_n, dirs, t, nx, ny, nz, inv_n, inv_d, red,
                             green, blue);
-    for (std::size_t i = 1; i < num_lights; ++i)
+    for (std::size_t i = 1; !kOneLight && i < num_lights; ++i)
       AddLight<kRefine, false>(d, lights[i], m, integer_n, dirs, t, nx, ny, nz, inv_n, inv_d,
                                red, green, blue);
   }
@@ -417,7 +419,8 @@ struct SoleShade {
 // Lit colours of K packets (`dirs`: LaneDirs or AxisDirs) whose every hit lane has the one
 // winner `sole`, a well-conditioned one (the cheap normal): shaded in step
 // (ShadeFromNormals), every per-ellipsoid value read where it is used (Reread).
-template <bool kRefine, bool kFacing, std::size_t K, class D, class Dirs, class V = hn::Vec<D>>
+template <bool kRefine, bool kFacing, std::size_t K, bool kOneLight = false, class D, class Dirs,
+          class V = hn::Vec<D>>
 HWY_INLINE void ShadeLitSole(D d, const FrameConstants& f, const SoleShade& sole,
                              const Dirs& dirs, const V (&t)[K], V (&red)[K], V (&green)[K],
                              V (&blue)[K]) {
@@ -429,7 +432,8 @@ HWY_INLINE void ShadeLitSole(D d, const FrameConstants& f, const SoleShade& sole
   for (std::size_t p = 0; p < K; ++p)
     CheapNormal(d, dirs, p, t[p], i2, s->i2, oi, nx[p], ny[p], nz[p]);
   const RecordMaterial<D> m{s->record, s->record[kShadeN]};
-  ShadeFromNormals<kRefine, kFacing, K>(d, f, m, dirs, t, nx, ny, nz, red, green, blue);
+  ShadeFromNormals<kRefine, kFacing, K, kOneLight>(d, f, m, dirs, t, nx, ny, nz, red, green,
+                                                   blue);
 }
 
 // floor(255 c + 0.5) per lane (SPEC.md "Colour"), c already in [0, 1]: 255 c + 0.5 is then

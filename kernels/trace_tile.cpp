@@ -376,9 +376,10 @@ inline bool AxisCamera(const FrameConstants& f) {
 // -> 141 / 134; sixteen spill: 35.9 / 35.7, 67.3 / 65.8, 202 / 201)
 // kU8Channels: the 8-bit frame's channels (3 or 4), a template argument so that the loop
 // holds only its own store (StoreLit). kAxis: the camera's pixel grid follows the axes
-// (AxisCamera), so the eight packets' directions are AxisDirs. Returns the first row left
-// over.
-template <bool kRefine, int kU8Channels, bool kAxis>
+// (AxisCamera), so the eight packets' directions are AxisDirs. kOneLight: the frame has
+// exactly one light (ShadeFromNormals; only with kAxis, SPEC's default view, so that the
+// other cameras do not double the variants). Returns the first row left over.
+template <bool kRefine, int kU8Channels, bool kAxis, bool kOneLight>
 HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, TileCounts& counts) {
   constexpr std::size_t kRows = 8;
   const hn::ScalableTag<float> d;
@@ -429,7 +430,7 @@ HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, Til
         const float v = float(y) - p.ye;
         t[r] = NearRoot(d, p, u, v, PixelRowDisc(d, p, u, v));
       }
-      ShadeLitSole<kRefine, true, kRows>(d, f, sole, dirs, t, red, green, blue);
+      ShadeLitSole<kRefine, true, kRows, kOneLight>(d, f, sole, dirs, t, red, green, blue);
       HWY_UNROLL(8)
       for (std::size_t r = 0; r < kRows; ++r)
         StoreLit<true, kU8Channels>(d, out,
@@ -543,12 +544,18 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
   int y_pairs = job.y0;  // where the pair loop begins
   if (covered && lit && job.out.type == PixelType::kU8 &&
       f.shade_geom_f[std::size_t(job.cover)].kappa < kCheapNormalKappa) {
-    const auto rows = [&](auto axis) HWY_ATTR {
-      constexpr bool kAxis = decltype(axis)::value;
-      return job.out.channels == 3 ? ShadeCoveredRows<kRefine, 3, kAxis>(f, job, counts)
-                                   : ShadeCoveredRows<kRefine, 4, kAxis>(f, job, counts);
+    const auto rows = [&](auto axis, auto one_light) HWY_ATTR {
+      constexpr bool kAxis = decltype(axis)::value, kOneLight = decltype(one_light)::value;
+      return job.out.channels == 3
+                 ? ShadeCoveredRows<kRefine, 3, kAxis, kOneLight>(f, job, counts)
+                 : ShadeCoveredRows<kRefine, 4, kAxis, kOneLight>(f, job, counts);
     };
-    y_pairs = AxisCamera(f) ? rows(std::true_type()) : rows(std::false_type());
+    if (!AxisCamera(f))
+      y_pairs = rows(std::false_type(), std::false_type());
+    else if (f.lights_f.size() == 1)
+      y_pairs = rows(std::true_type(), std::true_type());
+    else
+      y_pairs = rows(std::true_type(), std::false_type());
   }
 
   if (y_pairs < job.y1)
