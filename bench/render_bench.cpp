@@ -188,15 +188,20 @@ void BM_FrameOverFloor(benchmark::State& state, ShadeMode mode, int threads) {
 // (the iteration time) interleaves them, a chunk of each in turn. `hidden` = (compute +
 // stores - mixed) / min(compute, stores), mean per iteration: 1 when one hides the other
 // whole, 0 when their times add, below 0 when the mix is slower than both in a row.
+// kCached writes every chunk into one 4 KiB buffer instead, which stays in L1: whether a
+// store that never leaves the core (a spilled register) takes issue slots from the FMAs.
 void BM_StoreOverlap(benchmark::State& state, StoreKind kind) {
   constexpr std::size_t kChunkBytes = 4096;
   Framebuffer& frame = TouchedFrame(16384, 16384);
   auto* bytes = static_cast<std::uint8_t*>(frame.View().data);
   const std::size_t chunks = frame.bytes() / kChunkBytes;
   const std::uint8_t* end = bytes + chunks * kChunkBytes;
+  alignas(64) static std::uint8_t cached[kChunkBytes];
+  const auto chunk = [&](std::size_t c) {
+    return kind == StoreKind::kCached ? cached : bytes + c * kChunkBytes;
+  };
   const auto stores = [&] {
-    for (std::size_t c = 0; c < chunks; ++c)
-      StoreZeros(bytes + c * kChunkBytes, kChunkBytes, kind, end);
+    for (std::size_t c = 0; c < chunks; ++c) StoreZeros(chunk(c), kChunkBytes, kind, end);
     StoreFence();
   };
   constexpr std::size_t kProbe = std::size_t(1) << 20;
@@ -209,7 +214,7 @@ void BM_StoreOverlap(benchmark::State& state, StoreKind kind) {
   const auto mixed = [&] {
     for (std::size_t c = 0; c < chunks; ++c) {
       FmaPeak(rounds);
-      StoreZeros(bytes + c * kChunkBytes, kChunkBytes, kind, end);
+      StoreZeros(chunk(c), kChunkBytes, kind, end);
     }
     StoreFence();
   };
@@ -327,7 +332,8 @@ int main(int argc, char** argv) {
           ->Iterations(8)
           ->Unit(benchmark::kMillisecond);
     }
-  for (StoreKind kind : {StoreKind::kStream, StoreKind::kPlain, StoreKind::kPlainPrefetch})
+  for (StoreKind kind :
+       {StoreKind::kStream, StoreKind::kPlain, StoreKind::kPlainPrefetch, StoreKind::kCached})
     benchmark::RegisterBenchmark(
         (std::string("BM_StoreOverlap/") + StoreKindName(kind) + "/16384/threads:1").c_str(),
         BM_StoreOverlap, kind)

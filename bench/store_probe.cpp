@@ -23,6 +23,7 @@ void StoreZerosImpl(std::uint8_t* HWY_RESTRICT dst, std::size_t bytes, StoreKind
       for (; i + n <= bytes; i += n) hn::Stream(zero, d, dst + i);
       break;
     case StoreKind::kPlain:
+    case StoreKind::kCached:
       for (; i + n <= bytes; i += n) hn::Store(zero, d, dst + i);
       break;
     case StoreKind::kPlainPrefetch:
@@ -46,7 +47,13 @@ void StoreZeros(std::uint8_t* dst, std::size_t bytes, StoreKind kind, const std:
 }
 void StoreFence() { hwy::FlushStream(); }
 const char* StoreKindName(StoreKind kind) {
-  return kind == StoreKind::kStream ? "stream" : kind == StoreKind::kPlain ? "plain" : "plain-prefetch";
+  switch (kind) {
+    case StoreKind::kStream: return "stream";
+    case StoreKind::kPlain: return "plain";
+    case StoreKind::kPlainPrefetch: return "plain-prefetch";
+    case StoreKind::kCached: return "cached";
+  }
+  return "?";
 }
 }  // namespace ell::bench
 #endif

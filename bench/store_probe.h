@@ -1,6 +1,7 @@
-// How a core's stores to memory beyond the caches share it with arithmetic: the probe behind
-// BM_StoreOverlap (bench/render_bench.cpp), which asks whether the renderer could hide its
-// fills behind the kernel's shading by interleaving the two on one core.
+// How a core's stores share it with arithmetic: the probe behind BM_StoreOverlap
+// (bench/render_bench.cpp), which asks whether the renderer could hide its fills (stores to
+// memory beyond the caches) behind the kernel's shading by interleaving the two on one core,
+// and what a store to L1 (a spilled register) costs beside FMAs.
 #pragma once
 
 #include <cstddef>
@@ -12,6 +13,8 @@ enum class StoreKind {
   kStream,          // non-temporal vector stores, as the renderer's fills (no fence here)
   kPlain,           // ordinary vector stores: each line is read before it is written
   kPlainPrefetch,   // ordinary stores, each line prefetched kPrefetchAhead bytes before
+  kCached,          // ordinary stores, but BM_StoreOverlap rewrites one 4 KiB buffer that
+                    // stays in L1: the cost of a spilled vector register
 };
 inline constexpr std::size_t kPrefetchAhead = 8192;
 const char* StoreKindName(StoreKind kind);
