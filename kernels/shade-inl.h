@@ -216,10 +216,10 @@ HWY_INLINE void CheapNormalFactors(const Field& field, V (&i2)[3], V (&oi)[3]) {
   }
 }
 
-// One light's diffuse and specular terms of K packets added to their colours (the first
-// light's to the ambient term: Ka * sum of La, precomputed per ellipsoid by the plan), for
-// ShadeFromNormals.
-template <bool kRefine, bool kFirst, std::size_t K, class D, class Dirs, class Material,
+// One light's diffuse and specular terms of K packets added to their colours, or with
+// kOntoAmbient to the ambient term (Ka * sum of La, precomputed per ellipsoid by the plan),
+// for ShadeFromNormals.
+template <bool kRefine, bool kOntoAmbient, std::size_t K, class D, class Dirs, class Material,
           class V = hn::Vec<D>>
 HWY_INLINE void AddLight(D d, const LightF& light, const Material& m, bool integer_n,
                          const Dirs& dirs, const V (&t)[K], const V (&nx)[K], const V (&ny)[K],
@@ -272,11 +272,11 @@ HWY_INLINE void AddLight(D d, const LightF& light, const Material& m, bool integ
   for (std::size_t p = 0; p < K; ++p) {
     const V s = hn::IfThenElseZero(hn::Gt(h_len2[p], hn::Zero(d)), spec[p]);
     red[p] = hn::MulAdd(diffuse[0], n_dot_l[p],
-                        hn::MulAdd(specular[0], s, kFirst ? m.Ambient(d, 0) : red[p]));
+                        hn::MulAdd(specular[0], s, kOntoAmbient ? m.Ambient(d, 0) : red[p]));
     green[p] = hn::MulAdd(diffuse[1], n_dot_l[p],
-                          hn::MulAdd(specular[1], s, kFirst ? m.Ambient(d, 1) : green[p]));
+                          hn::MulAdd(specular[1], s, kOntoAmbient ? m.Ambient(d, 1) : green[p]));
     blue[p] = hn::MulAdd(diffuse[2], n_dot_l[p],
-                         hn::MulAdd(specular[2], s, kFirst ? m.Ambient(d, 2) : blue[p]));
+                         hn::MulAdd(specular[2], s, kOntoAmbient ? m.Ambient(d, 2) : blue[p]));
   }
   // [/doc:simd-light]
 }
@@ -314,21 +314,19 @@ HWY_INLINE void ShadeFromNormals(D d, const FrameConstants& f, const Material& m
       inv_n[p] = hn::IfThenElse(hn::Gt(n_dot_d, hn::Zero(d)), hn::Neg(inv_n[p]), inv_n[p]);
     }
   }
-  // Each light adds its terms to the colour (AddLight), the first to the ambient term. The
-  // first is taken apart from the loop over the others, so that with one light no colour is
-  // held through a light's steps (three vectors a packet, which spilled); kOneLight (the
-  // frame has exactly one) leaves that loop out, whose colours held across it still cost
-  // registers where it never ran. PERF: BM_CanonicalTiles/avx3/lit
+  // Each light adds its terms to the colour (AddLight). kOneLight (the frame has exactly one)
+  // adds them straight onto the ambient term, with no loop: the colours held across a loop
+  // over the lights, three vectors a packet, cost registers even where it runs once.
+  // PERF: BM_CanonicalTiles/avx3/lit
   const LightF* lights = Reread(f.lights_f.data());
-  const std::size_t num_lights = f.lights_f.size();
-  if (!kOneLight && num_lights == 0) {
+  if constexpr (kOneLight) {
+    AddLight<kRefine, true>(d, lights[0], m, integer_n, dirs, t, nx, ny, nz, inv_n, inv_d, red,
+                            green, blue);
+  } else {
     HWY_UNROLL(8)
     for (std::size_t p = 0; p < K; ++p)
       red[p] = m.Ambient(d, 0), green[p] = m.Ambient(d, 1), blue[p] = m.Ambient(d, 2);
-  } else {
-    AddLight<kRefine, true>(d, lights[0], m, integer_n, dirs, t, nx, ny, nz, inv_n, inv_d, red,
-                            green, blue);
-    for (std::size_t i = 1; !kOneLight && i < num_lights; ++i)
+    for (std::size_t i = 0; i < f.lights_f.size(); ++i)
       AddLight<kRefine, false>(d, lights[i], m, integer_n, dirs, t, nx, ny, nz, inv_n, inv_d,
                                red, green, blue);
   }
