@@ -63,8 +63,8 @@ HWY_INLINE void PowInteger(D d, const V (&x)[K], std::uint32_t n, V (&result)[K]
 // step: the broadcasts took about 20 of the 32 vector registers, so the packets' own
 // vectors were spilled, and on this project's machine (AMD Zen 5) a 64-byte store costs
 // about as much as two FMAs (a loop of 32 FMAs and 16 stores takes as long as the two
-// apart). A broadcast read from memory is a load, which does not compete with the FMAs.
-// PERF: BM_CanonicalTiles/avx3/lit
+// apart; BM_StoreOverlap/cached). A broadcast read from memory is a load, which does not
+// compete with the FMAs. PERF: BM_CanonicalTiles/avx3/lit
 template <class T>
 HWY_INLINE const T* Reread(const T* p) {
 #if defined(__GNUC__)  // (and Clang)
@@ -282,11 +282,11 @@ HWY_INLINE void AddLight(D d, const LightF& light, const Material& m, bool integ
 }
 
 // Blinn-Phong of K packets from their (unnormalised) normals N, one material for all (`m`:
-// ShadeMaterial or RecordMaterial). N is
-// left unnormalised: its dot products are scaled by 1 / |N| instead, negated where N faces
-// away from the viewer (N.D > 0: N.V < 0 with V = -D / |D|; kFacing, every hit a near root
-// seen from outside, skips the test). V enters only H = L + V = L - D / |D|, so it is never
-// formed. Then each light adds its diffuse and specular terms. The packets go through
+// ShadeMaterial or RecordMaterial). N is left unnormalised: its dot products are scaled by
+// 1 / |N| instead, negated where N faces away from the viewer (N.D > 0: N.V < 0 with
+// V = -D / |D|; kFacing, every hit a near root seen from outside, skips the test). V enters
+// only H = L + V = L - D / |D|, so it is never formed. Then each light adds its diffuse and
+// specular terms (AddLight). The packets go through
 // every step together (a loop over them per step): each is one long chain of dependent
 // operations (normalise, dot, rsqrt and its Newton step, power), and a second packet in
 // step gives the core independent work while the first waits. Each loop over the packets

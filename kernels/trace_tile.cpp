@@ -362,7 +362,7 @@ inline bool AxisCamera(const FrameConstants& f) {
 // 132 -> 120 / 117). On AVX3 it was no faster (27.3 / 27.3 -> 28.5 / 28.6) until the
 // shading read its per-ellipsoid values where it uses them (Reread), which left the
 // registers it frees to the packets.
-
+//
 // A lit covered tile whose cover is well conditioned (the cheap normal), eight rows at a
 // time: every packet's only candidate is the cover, near-only, and every pixel a hit at
 // its near root, so a packet is that root (NearRoot: no far root, no t >= 1 test), its
