@@ -153,6 +153,7 @@ template <class D, class V = hn::Vec<D>>
 struct ShadeMaterial {
   V ambient[3], diffuse[3], specular[3], exponent;
   float n_uniform;  // the broadcast exponent, -1 when gathered
+  float NUniform() const { return n_uniform; }
   V Ambient(D, int c) const { return ambient[c]; }
   V Diffuse(D, int c) const { return diffuse[c]; }
   V Specular(D, int c) const { return specular[c]; }
@@ -164,7 +165,7 @@ struct ShadeMaterial {
 template <class D, class V = hn::Vec<D>>
 struct RecordMaterial {
   const float* record;
-  float n_uniform;  // record[kShadeN]
+  float NUniform() const { return record[kShadeN]; }
   V Ambient(D d, int c) const { return hn::Set(d, record[kShadeAmbient + c]); }
   V Diffuse(D d, int c) const { return hn::Set(d, record[kShadeDiffuse + c]); }
   V Specular(D d, int c) const { return hn::Set(d, record[kShadeSpecular + c]); }
@@ -259,7 +260,7 @@ HWY_INLINE void AddLight(D d, const LightF& light, const Material& m, bool integ
     n_dot_h[p] = hn::ZeroIfNegative(
         hn::Mul(Dot<D>(nx[p], ny[p], nz[p], hx[p], hy[p], hz[p]), hn::Mul(inv[p], inv_n[p])));
   if (integer_n) {
-    PowInteger(d, n_dot_h, std::uint32_t(m.n_uniform), spec);
+    PowInteger(d, n_dot_h, std::uint32_t(m.NUniform()), spec);
   } else {
     HWY_UNROLL(8)
     for (std::size_t p = 0; p < K; ++p) spec[p] = PowUnit(d, n_dot_h[p], m.Exponent(d));
@@ -301,8 +302,8 @@ HWY_INLINE void ShadeFromNormals(D d, const FrameConstants& f, const Material& m
                                  const Dirs& dirs, const V (&t)[K], const V (&nx)[K],
                                  const V (&ny)[K], const V (&nz)[K], V (&red)[K], V (&green)[K],
                                  V (&blue)[K]) {
-  const bool integer_n = m.n_uniform >= 0 && m.n_uniform <= 65535.0f &&
-                         m.n_uniform == float(std::uint32_t(m.n_uniform));
+  const float n = m.NUniform();
+  const bool integer_n = n >= 0 && n <= 65535.0f && n == float(std::uint32_t(n));
   V inv_n[K], inv_d[K];
   HWY_UNROLL(8)
   for (std::size_t p = 0; p < K; ++p) {
@@ -429,7 +430,7 @@ HWY_INLINE void ShadeLitSole(D d, const FrameConstants& f, const SoleShade& sole
   HWY_UNROLL(8)
   for (std::size_t p = 0; p < K; ++p)
     CheapNormal(d, dirs, p, t[p], i2, s->i2, oi, nx[p], ny[p], nz[p]);
-  const RecordMaterial<D> m{s->record, s->record[kShadeN]};
+  const RecordMaterial<D> m{s->record};
   ShadeFromNormals<kRefine, kFacing, K, kOneLight>(d, f, m, dirs, t, nx, ny, nz, red, green,
                                                    blue);
 }
