@@ -64,6 +64,34 @@ void TestRandomScenes() {
   }
 }
 
+// The canonical scene with its light and then up to two more, `count` in all (0 to 3).
+Scene CanonicalWithLights(std::size_t count) {
+  Scene s = test::Canonical();
+  const PointLight all[3] = {
+      s.lights.at(0),
+      {{-0.5, 1.5, -1.0}, {0.1, 0.0, 0.2}, {0.3, 0.6, 0.2}, {0.8, 0.4, 0.9}},
+      {{0.9, 0.1, -0.2}, {0.0, 0.1, 0.0}, {0.2, 0.2, 0.5}, {0.5, 0.5, 0.5}}};
+  s.lights.assign(all, all + count);
+  s.source += " (" + std::to_string(count) + " lights)";
+  return s;
+}
+
+// The lit kernels against the scalar reference by the frame's light count: none, one and
+// several, each through the loop over the lights (the ids this comparison asks for keep
+// covered tiles on the pair loop; TestCoveredTilesFillTheirColour holds their one-light and
+// many-light variants to it), with and without alpha.
+void TestLightCounts() {
+  ELL_EXPECT_THIS_TARGET();
+  for (std::size_t count : {0, 1, 2, 3}) {
+    const Scene s = CanonicalWithLights(count);
+    for (bool alpha : {false, true}) {
+      test::RenderSettings rs;
+      rs.width = 256, rs.height = 256, rs.mode = ShadeMode::kLit, rs.alpha = alpha;
+      ExpectAgreement(s, rs, s.source.c_str());
+    }
+  }
+}
+
 // Row widths around the packet size: the tail packet must write exactly its pixels.
 void TestRowWidthsAroundLanes() {
   ELL_EXPECT_THIS_TARGET();
@@ -389,12 +417,14 @@ void TestUnlitCoverageWithoutRoots() {
 // scalar paths and for the direction formulas mark none.
 void TestCoveredTilesFillTheirColour() {
   ELL_EXPECT_THIS_TARGET();
-  // The canonical scene under the default camera (its pixel grid on the axes: AxisDirs on
-  // targets that take them) and a rolled one (LaneDirs everywhere), both with covered tiles.
+  // The canonical scene under the default camera (its pixel grid on the axes: AxisDirs),
+  // with one light (the covered rows' kOneLight variant), none and two (their loop over the
+  // lights), and a rolled one (LaneDirs), all with covered tiles.
   Scene rolled = test::Canonical();
   rolled.camera.up = {0.2, -1.0, 0.1};
   rolled.source += " (rolled camera)";
-  std::vector<Scene> scenes{test::Canonical(), rolled};
+  std::vector<Scene> scenes{test::Canonical(), CanonicalWithLights(0), CanonicalWithLights(2),
+                            rolled};
   for (std::uint32_t seed = 1; seed <= 4; ++seed) scenes.push_back(SpecialScene(seed));
   for (const Scene& s : scenes)
     for (const ShadeMode mode : {ShadeMode::kUnlit, ShadeMode::kLit})
@@ -525,6 +555,7 @@ namespace ell {
 HWY_BEFORE_TEST(TraceTileTest);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestCanonical);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestRandomScenes);
+HWY_EXPORT_AND_TEST_P(TraceTileTest, TestLightCounts);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestRowWidthsAroundLanes);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestWritesOnlyItsTile);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestEdgeCases);
