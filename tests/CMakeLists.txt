@@ -61,3 +61,15 @@ add_test(NAME floor_ratio_from_csv
          COMMAND ${ELL_PYTHON3} ${PROJECT_SOURCE_DIR}/tools/floor_ratio.py --from-csv
                  --csv ${PROJECT_SOURCE_DIR}/docs/benchmarks/frame_over_floor.csv
                  --png ${CMAKE_CURRENT_BINARY_DIR}/frame_over_floor.png)
+# --since keeps one series (the 2026-12-17 22:30 VM's), and refuses a selection with no rows.
+add_test(NAME floor_ratio_since
+         COMMAND ${ELL_PYTHON3} ${PROJECT_SOURCE_DIR}/tools/floor_ratio.py --from-csv
+                 --since "2026-12-17 22:54"
+                 --csv ${PROJECT_SOURCE_DIR}/docs/benchmarks/frame_over_floor.csv
+                 --png ${CMAKE_CURRENT_BINARY_DIR}/frame_over_floor_since.png)
+set_tests_properties(floor_ratio_since PROPERTIES PASS_REGULAR_EXPRESSION "\\| lit \\| 1 \\| 24 \\|")
+add_test(NAME floor_ratio_since_empty
+         COMMAND ${ELL_PYTHON3} ${PROJECT_SOURCE_DIR}/tools/floor_ratio.py --from-csv --since 9999
+                 --csv ${PROJECT_SOURCE_DIR}/docs/benchmarks/frame_over_floor.csv
+                 --png ${CMAKE_CURRENT_BINARY_DIR}/frame_over_floor_empty.png)
+set_tests_properties(floor_ratio_since_empty PROPERTIES WILL_FAIL TRUE)

@@ -5,6 +5,7 @@ and again, each repetition one point (floor, ratio), plotted with the model the 
     tools/floor_ratio.py [--build build] [--runs 3] [--repetitions 3] [--gap 0] [--cases RE]
                          [--csv docs/benchmarks/frame_over_floor.csv] [--append]
                          [--png docs/images/frame_over_floor.png] [--from-csv] [--label L]
+                         [--since "YYYY-MM-DD HH:MM"]
 
 The frame is the band fills plus the kernel, which do not overlap on a core
 (docs/benchmarks/latest.md), so ratio = frame / floor ~ a + kernel_ms / floor_ms, where a
@@ -18,7 +19,9 @@ many of the points meet the target.
 
 Each run is one process (`render_bench --benchmark_filter=BM_FrameOverFloor`), `--gap`
 seconds apart to sample more of the machine's phases; `--append` adds to the CSV's earlier
-rows (other days, other machines) instead of replacing them. Needs Debian's
+rows (other days, other machines) instead of replacing them; the summary then prints this
+series' points apart before all of them. `--since` summarises and plots only the rows from
+that date and time on (the CSV keeps every row). Needs Debian's
 python3-matplotlib (tools/install_deps.sh).
 """
 import argparse
@@ -29,6 +32,7 @@ import os
 import statistics
 import subprocess
 import sys
+import textwrap
 import time
 
 import matplotlib
@@ -125,7 +129,9 @@ def model(points):
     return a, statistics.median(p["kernel_ms"] for p in points)
 
 
-def summary(rows):
+def summary(rows, title=None):
+    if title:
+        print(title)
     current, earlier = split(rows)
     if current and earlier:
         print(f"({len(earlier)} earlier points, floored without ordinary stores, left out)")
@@ -176,9 +182,10 @@ def plot(rows, path):
         ax.legend(fontsize=7, framealpha=0.5)
     dates = sorted(r["date"] for r in rows)
     machines = sorted({r["machine"] for r in rows})
-    fig.suptitle(f"BM_FrameOverFloor, one point a repetition: {dates[0]} to {dates[-1]}, "
-                 f"{'; '.join(machines)}\nfloor: the fastest of memset, streamed and ordinary "
-                 "stores writing the frame's bytes", fontsize=9)
+    title = (f"BM_FrameOverFloor, one point a repetition: {dates[0]} to {dates[-1]}, "
+             f"{'; '.join(machines)}")
+    fig.suptitle(textwrap.fill(title, 140) + "\nfloor: the fastest of memset, streamed and "
+                 "ordinary stores writing the frame's bytes", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     print(f"wrote {path}", file=sys.stderr)
@@ -197,9 +204,12 @@ def main():
     ap.add_argument("--append", action="store_true", help="keep the CSV's earlier rows")
     ap.add_argument("--label", default=machine(), help="the machine column (default: CPU, count)")
     ap.add_argument("--from-csv", action="store_true", help="no runs: plot and summarise the CSV")
+    ap.add_argument("--since", default="", help='summarise and plot only rows dated from this '
+                    'on ("YYYY-MM-DD HH:MM", or a prefix: "2026-12-17")')
     args = ap.parse_args()
 
     rows = read_csv(args.csv) if (args.append or args.from_csv) and os.path.exists(args.csv) else []
+    kept = len(rows)
     if not args.from_csv:
         binary = os.path.join(args.build, "bench", "render_bench")
         if not os.path.exists(binary):
@@ -209,10 +219,14 @@ def main():
                 time.sleep(args.gap)
             rows += run_once(binary, args.repetitions, args.label, args.cases)
             write_csv(args.csv, rows)  # after every run: a long series stopped keeps its points
-    if not rows:
-        sys.exit(f"{args.csv}: no rows")
-    summary(rows)
-    plot(rows, args.png)
+    if not args.from_csv and 0 < kept < len(rows):
+        summary(rows[kept:], f"this series ({len(rows) - kept} points):")
+        print()
+    shown = [r for r in rows if r["date"] >= args.since]  # ISO dates sort as strings
+    if not shown:
+        sys.exit(f"{args.csv}: no rows" + (f" from {args.since}" if args.since else ""))
+    summary(shown, f"from {args.since}:" if args.since else None)
+    plot(shown, args.png)
 
 
 if __name__ == "__main__":
