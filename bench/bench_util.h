@@ -39,10 +39,10 @@ inline Scene RandomUnitBox(std::size_t n, std::uint32_t seed = 1) {
 // A plan as the CLI builds it for a SIMD kernel (`double_records`: for a scalar path).
 inline FramePlan Plan(const Scene& s, int w, int h, ShadeMode mode = ShadeMode::kLit,
                       int threads = 1, Formula formula = Formula::kPixel,
-                      bool refine_rsqrt = true, bool double_records = false) {
+                      RsqrtMode rsqrt = RsqrtMode::kAuto, bool double_records = false) {
   PlanOptions o;
   o.width = w, o.height = h, o.mode = mode, o.threads = threads;
-  o.formula = formula, o.refine_rsqrt = refine_rsqrt, o.double_records = double_records;
+  o.formula = formula, o.rsqrt = rsqrt, o.double_records = double_records;
   return BuildFramePlan(s, o);
 }
 

@@ -4,6 +4,8 @@
 #include <benchmark/benchmark.h>
 
 #include <cstring>
+#include <string>
+#include <tuple>
 #include <vector>
 
 #include "bench/bench_util.h"
@@ -59,11 +61,12 @@ void BM_Intersect(benchmark::State& state, const std::string& path) {
 // (RGBA8 before 2026-12-13): the compute part of BM_Frame/*/canonical*/16384 without the
 // memory's noise (this VM's DRAM speed swings 2x within minutes), for A/B comparisons of
 // kernel changes. Items: traced pixels.
-void BM_CanonicalTiles(benchmark::State& state, const std::string& target, ShadeMode mode) {
+void BM_CanonicalTiles(benchmark::State& state, const std::string& target, ShadeMode mode,
+                       RsqrtMode rsqrt) {
   const KernelChoice kernel = SelectKernel(target);
   constexpr int kSize = 16384;
   PlanOptions po;
-  po.width = po.height = kSize, po.mode = mode, po.threads = 2;
+  po.width = po.height = kSize, po.mode = mode, po.threads = 2, po.rsqrt = rsqrt;
   po.double_records = false;  // as the CLI plans for a SIMD kernel (covered tiles marked)
   const FramePlan plan = BuildFramePlan(Canonical(), po);
   Framebuffer band(OutputSpec{kSize, plan.tile_size, 3, PixelType::kU8});
@@ -90,7 +93,9 @@ void BM_CanonicalTiles(benchmark::State& state, const std::string& target, Shade
   state.SetItemsProcessed(std::int64_t(state.iterations() * pixels));  // traced pixels
   state.counters["tiles"] = double(traced.size());
   state.counters["hit_px"] = double(hits);
-  state.SetLabel(kernel.name);
+  state.SetLabel(kernel.name + (mode == ShadeMode::kLit && UseApproxRsqrt(plan.frame, ApproxRsqrtError())
+                                    ? ", approximate 1/sqrt"
+                                    : ""));
 }
 
 void BM_FmaPeak(benchmark::State& state, const std::string& target) {
@@ -112,10 +117,12 @@ int main(int argc, char** argv) {
   for (const std::string& path : Paths())
     benchmark::RegisterBenchmark(("BM_Intersect/" + path).c_str(), BM_Intersect, path);
   for (const std::string& path : ell::SupportedTargetNames())
-    for (const auto& [name, mode] : {std::pair{"lit", ell::ShadeMode::kLit},
-                                      std::pair{"unlit", ell::ShadeMode::kUnlit}})
+    for (const auto& [name, mode, rsqrt] :
+         {std::tuple{"lit", ell::ShadeMode::kLit, ell::RsqrtMode::kAuto},
+          std::tuple{"lit-newton", ell::ShadeMode::kLit, ell::RsqrtMode::kNewton},
+          std::tuple{"unlit", ell::ShadeMode::kUnlit, ell::RsqrtMode::kAuto}})
       benchmark::RegisterBenchmark(("BM_CanonicalTiles/" + path + "/" + name).c_str(),
-                                   BM_CanonicalTiles, path, mode)
+                                   BM_CanonicalTiles, path, mode, rsqrt)
           ->Unit(benchmark::kMillisecond);
   for (const std::string& t : ell::SupportedTargetNames())
     benchmark::RegisterBenchmark(("BM_FmaPeak/" + t).c_str(), BM_FmaPeak, t);

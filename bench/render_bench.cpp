@@ -41,7 +41,7 @@ void BM_Frame(benchmark::State& state, const std::string& path, const FrameCase&
   const KernelChoice kernel = SelectKernel(path);
   const bool scalar_path = path.rfind("scalar", 0) == 0;
   const FramePlan plan = Plan(SceneFor(c.random1000), c.size, c.size, c.mode, threads,
-                              Formula::kPixel, true, scalar_path);
+                              Formula::kPixel, RsqrtMode::kAuto, scalar_path);
   Framebuffer& frame = TouchedFrame(c.size, c.size);
   tbb::task_arena arena(threads);
   for (auto _ : state) {
@@ -53,9 +53,9 @@ void BM_Frame(benchmark::State& state, const std::string& path, const FrameCase&
 }
 
 // The SIMD formulas (ell::Formula) on the best target, 2 threads: what accuracy costs.
-void BM_Formula(benchmark::State& state, Formula formula, bool refine, const FrameCase& c) {
+void BM_Formula(benchmark::State& state, Formula formula, RsqrtMode rsqrt, const FrameCase& c) {
   const KernelChoice kernel = SelectKernel("auto");
-  const FramePlan plan = Plan(SceneFor(c.random1000), c.size, c.size, c.mode, 2, formula, refine);
+  const FramePlan plan = Plan(SceneFor(c.random1000), c.size, c.size, c.mode, 2, formula, rsqrt);
   Framebuffer& frame = TouchedFrame(c.size, c.size);
   tbb::task_arena arena(2);
   for (auto _ : state) {
@@ -297,11 +297,12 @@ int main(int argc, char** argv) {
         b->UseRealTime()->Unit(benchmark::kMillisecond);
         if (c.size >= 16384) b->Iterations(1);  // seconds per frame on the scalar paths
       }
-  const std::pair<const char*, std::pair<ell::Formula, bool>> formulas[] = {
-      {"pixel", {ell::Formula::kPixel, true}},
-      {"pixel-approx-rsqrt", {ell::Formula::kPixel, false}},
-      {"lagrange", {ell::Formula::kLagrange, true}},
-      {"textbook", {ell::Formula::kTextbook, true}}};
+  const std::pair<const char*, std::pair<ell::Formula, ell::RsqrtMode>> formulas[] = {
+      {"pixel", {ell::Formula::kPixel, ell::RsqrtMode::kAuto}},
+      {"pixel-newton", {ell::Formula::kPixel, ell::RsqrtMode::kNewton}},
+      {"pixel-approx-rsqrt", {ell::Formula::kPixel, ell::RsqrtMode::kApprox}},
+      {"lagrange", {ell::Formula::kLagrange, ell::RsqrtMode::kAuto}},
+      {"textbook", {ell::Formula::kTextbook, ell::RsqrtMode::kAuto}}};
   for (const FrameCase& c : {cases[1], cases[2], cases[3], cases[4]})
     for (const auto& [label, formula] : formulas) {
       const std::string name = std::string("BM_Formula/") + label + "/" + c.name + "/" +

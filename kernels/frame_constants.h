@@ -32,6 +32,25 @@ inline const char* FormulaName(Formula f) {
   return f == Formula::kPixel ? "pixel" : f == Formula::kLagrange ? "lagrange" : "textbook";
 }
 
+// Lit shading's 1 / |N| and 1 / |H| in the SIMD kernels: the hardware's approximate
+// reciprocal square root with or without one Newton step. Each only scales a dot product
+// (N.L and N.H), so its relative error e moves a colour by at most
+// e kd Id + ((1 + e)^(2n) - 1) ks Is per light and channel (the exponent n raises N.H's
+// error with it); the plan turns the scene's materials and lights into the largest e that
+// keeps this within kApproxRsqrtBudgetLevels of 8-bit output (FrameConstants::
+// rsqrt_tolerance), and each target knows its own e (ApproxRsqrtError, kernels/
+// trace_tile.h). L's and V's 1/sqrt are always refined: their errors turn H itself, without
+// bound where L is nearly -V. kAuto leaves the step out wherever the target's e is within
+// the scene's tolerance; kNewton always refines; kApprox never does (a variant for the
+// error-vs-time report).
+enum class RsqrtMode : std::uint8_t { kAuto, kNewton, kApprox };
+inline const char* RsqrtModeName(RsqrtMode m) {
+  return m == RsqrtMode::kAuto ? "auto" : m == RsqrtMode::kNewton ? "newton" : "approx";
+}
+// Half a level of 8-bit output: with the float path's own error (about 1e-3 levels,
+// docs/accuracy.md) a colour stays within SPEC's 1 level of the exact one.
+inline constexpr double kApproxRsqrtBudgetLevels = 0.5;
+
 // Per-ellipsoid material as shading reads it.
 struct ShadeRecord {
   glm::dvec3 ambient, diffuse, specular;
@@ -172,7 +191,10 @@ struct FrameConstants {
 
   // The same in float for the SIMD kernels.
   Formula formula = Formula::kPixel;
-  bool refine_rsqrt = true;  // false: shading's 1/sqrt without its Newton step (a variant)
+  RsqrtMode rsqrt = RsqrtMode::kAuto;
+  // The largest relative error of 1 / |N| and 1 / |H| that keeps every colour of the frame
+  // within kApproxRsqrtBudgetLevels (RsqrtMode); 0 for unlit frames (no shading).
+  double rsqrt_tolerance = 0.0;
   BigVector<QuadricF> quadric_f;  // empty unless formula is kLagrange or kTextbook
   BigVector<PixelQuadricF> pixel_quadric_f;
   BigVector<ShadeGeomF> shade_geom_f;  // lit plans only
@@ -191,6 +213,21 @@ struct FrameConstants {
 
   std::size_t count() const { return pixel_quadric_f.size(); }  // every plan has these
 };
+
+// Whether lit shading leaves out the Newton step of 1 / |N| and 1 / |H| on a target whose
+// approximate 1/sqrt has relative error at most `target_error` (0: not known, always
+// refined). One rule for the kernels and for what --stats reports.
+inline bool UseApproxRsqrt(const FrameConstants& f, double target_error) {
+  switch (f.rsqrt) {
+    case RsqrtMode::kNewton:
+      return false;
+    case RsqrtMode::kApprox:
+      return true;
+    case RsqrtMode::kAuto:
+      break;
+  }
+  return target_error > 0.0 && target_error <= f.rsqrt_tolerance;
+}
 
 // Where a tile's pixels go: row y of the frame starts at data + (y - y_origin) * row_stride
 // elements (a whole frame has y_origin = 0; a streamed band has its first row).

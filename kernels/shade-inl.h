@@ -73,11 +73,29 @@ HWY_INLINE const T* Reread(const T* p) {
   return p;
 }
 
+// The largest relative error of hn::ApproximateReciprocalSqrt on this target, for any
+// normal x > 0: the x86 manuals' bounds (VRSQRT14PS 2^-14, RSQRTPS 1.5 * 2^-12) and, for
+// Highway's scalar target, its bit-trick guess with one Newton step (1.7524e-3, rounded up).
+// 0: not known here, so shading never uses it unrefined (UseApproxRsqrt).
+// TraceTileTest.TestApproxRsqrtErrorBound checks it over every float in [1, 4) (the
+// error repeats with each factor of 4).
+HWY_INLINE double ApproxRsqrtError() {
+#if HWY_TARGET == HWY_AVX3 || HWY_TARGET == HWY_AVX3_DL
+  return 0x1p-14;
+#elif HWY_TARGET == HWY_AVX2 || HWY_TARGET == HWY_SSE4 || HWY_TARGET == HWY_SSSE3
+  return 1.5 * 0x1p-12;
+#elif HWY_TARGET == HWY_SCALAR
+  return 1.76e-3;
+#else
+  return 0.0;
+#endif
+}
+
 // 1 / sqrt(x) per lane: the approximate reciprocal square root refined by one Newton step,
 // r' = r (1.5 - 0.5 x r^2), which leaves a relative error near 1e-7 (float's own), inside
 // tests/tolerances.h's 1 LSB. kRefine = false keeps the bare approximation (relative error
-// up to 2^-14 on AVX-512, 1.5 * 2^-12 on SSE/AVX2): a variant for the error-vs-time
-// report. x > 0. PERF: BM_Frame/*/canonical/16384
+// up to ApproxRsqrtError()): shading takes it for 1 / |N| and 1 / |H| where the scene
+// tolerates it (RsqrtMode). x > 0. PERF: BM_Frame/*/canonical/16384
 template <bool kRefine, class D, class V = hn::Vec<D>>
 HWY_INLINE V Rsqrt(D d, V x) {
   const V r = hn::ApproximateReciprocalSqrt(x);
@@ -237,7 +255,7 @@ HWY_INLINE void AddLight(D d, const LightF& light, const Material& m, bool integ
     lz[p] = hn::NegMulAdd(t[p], dirs.Z(d, p), hn::Set(d, light.position[2]));
   }
   HWY_UNROLL(8)
-  for (std::size_t p = 0; p < K; ++p) inv[p] = InvLength<kRefine>(d, lx[p], ly[p], lz[p]);
+  for (std::size_t p = 0; p < K; ++p) inv[p] = InvLength<true>(d, lx[p], ly[p], lz[p]);
   HWY_UNROLL(8)
   for (std::size_t p = 0; p < K; ++p) {
     lx[p] = hn::Mul(lx[p], inv[p]), ly[p] = hn::Mul(ly[p], inv[p]);
@@ -295,7 +313,9 @@ HWY_INLINE void AddLight(D d, const LightF& light, const Material& m, bool integ
 // them the compiler does not spill. PERF:
 // BM_Frame/avx3/canonical/16384 (lit, 2 threads, medians of three alternating rounds:
 // 51.7 / 53.3 / 55.6 -> 47.0 / 49.5 / 45.6 ms); BM_CanonicalTiles/avx3/lit (N and V
-// unformed). The lights are read through Reread, as RecordMaterial's fields.
+// unformed). The lights are read through Reread, as RecordMaterial's fields. kRefine =
+// false: 1 / |N| and 1 / |H| without their Newton steps (RsqrtMode), 1 / |D| and 1 / |L|
+// refined all the same.
 template <bool kRefine, bool kFacing, std::size_t K, bool kOneLight = false, class D, class Dirs,
           class Material, class V = hn::Vec<D>>
 HWY_INLINE void ShadeFromNormals(D d, const FrameConstants& f, const Material& m,
@@ -308,7 +328,7 @@ HWY_INLINE void ShadeFromNormals(D d, const FrameConstants& f, const Material& m
   HWY_UNROLL(8)
   for (std::size_t p = 0; p < K; ++p) {
     inv_n[p] = InvLength<kRefine>(d, nx[p], ny[p], nz[p]);
-    inv_d[p] = Rsqrt<kRefine>(d, dirs.Len2(d, p));
+    inv_d[p] = Rsqrt<true>(d, dirs.Len2(d, p));
     // Turn N toward the viewer (the inside surface of a cut ellipsoid).
     if constexpr (!kFacing) {
       const V n_dot_d = Dot<D>(nx[p], ny[p], nz[p], dirs.X(p), dirs.Y(d, p), dirs.Z(d, p));
@@ -445,7 +465,7 @@ HWY_INLINE __m128i TruncateInRange(__m128 v) { return _mm_cvttps_epi32(v); }
 #if HWY_TARGET <= HWY_AVX2
 HWY_INLINE __m256i TruncateInRange(__m256 v) { return _mm256_cvttps_epi32(v); }
 #endif
-#if HWY_TARGET <= HWY_AVX3
+#if HWY_TARGET == HWY_AVX3 || HWY_TARGET == HWY_AVX3_DL
 HWY_INLINE __m512i TruncateInRange(__m512 v) { return _mm512_cvttps_epi32(v); }
 #endif
 #endif

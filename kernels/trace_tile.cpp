@@ -23,6 +23,7 @@ namespace ell::HWY_NAMESPACE {
 namespace hn = hwy::HWY_NAMESPACE;
 
 const char* TargetNameImpl() { return hwy::TargetName(HWY_TARGET); }
+double ApproxRsqrtErrorImpl() { return ApproxRsqrtError(); }
 
 // Background (zero bytes, in 8-bit and float alike) for `count` pixels from element
 // `offset` of the frame: vector stores in line, no call (a memset call spills the packet's
@@ -773,8 +774,8 @@ TileCounts TraceTileImpl(const FrameConstants& f, const TileJob& job) {
     case Formula::kPixel:
       break;
   }
-  return f.refine_rsqrt ? TraceTileT<Formula::kPixel, true>(f, job)
-                        : TraceTileT<Formula::kPixel, false>(f, job);
+  return UseApproxRsqrt(f, ApproxRsqrtError()) ? TraceTileT<Formula::kPixel, false>(f, job)
+                                               : TraceTileT<Formula::kPixel, true>(f, job);
 }
 
 }  // namespace ell::HWY_NAMESPACE
@@ -787,6 +788,7 @@ namespace ell {
 
 HWY_EXPORT(TraceTileImpl);
 HWY_EXPORT(TargetNameImpl);
+HWY_EXPORT(ApproxRsqrtErrorImpl);
 HWY_EXPORT(ClearRectImpl);
 HWY_EXPORT(FillUnlitRectImpl);
 
@@ -805,6 +807,8 @@ void FillUnlitRect(const FrameConstants& f, const PixelBuffer& out, int x0, int 
 }
 
 const char* ActiveTargetName() { return HWY_DYNAMIC_DISPATCH(TargetNameImpl)(); }
+
+double ApproxRsqrtError() { return HWY_DYNAMIC_DISPATCH(ApproxRsqrtErrorImpl)(); }
 
 namespace {
 

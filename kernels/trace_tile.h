@@ -41,6 +41,10 @@ void FillUnlitRect(const FrameConstants& f, const PixelBuffer& out, int x0, int 
 // Name of the Highway target TraceTileSimd runs now ("AVX3", "AVX2", ...).
 const char* ActiveTargetName();
 
+// The largest relative error of that target's approximate 1/sqrt (0: not known), for
+// UseApproxRsqrt: which shading variant TraceTileSimd runs for a frame.
+double ApproxRsqrtError();
+
 // Highway targets compiled into this binary, and those of them this CPU supports, best
 // first, lower case.
 std::vector<std::string> CompiledTargetNames();

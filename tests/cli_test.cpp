@@ -161,7 +161,8 @@ TEST_F(Cli, UsageErrorsExitTwo) {
   EXPECT_EQ(Ellipsoids("render " + Canonical()).code, 2);  // no -o
   EXPECT_EQ(Ellipsoids("render " + Canonical() + " -o x.png --mode shiny").code, 2);
   EXPECT_EQ(Ellipsoids("render " + Canonical() + " -o x.png --formula exact").code, 2);
-  EXPECT_EQ(Ellipsoids("render " + Canonical() + " -o x.png --formula lagrange --approx-rsqrt").code, 2);
+  EXPECT_EQ(Ellipsoids("render " + Canonical() + " -o x.png --formula lagrange --rsqrt approx").code, 2);
+  EXPECT_EQ(Ellipsoids("render " + Canonical() + " -o x.png --rsqrt sometimes").code, 2);
   EXPECT_EQ(Ellipsoids("render " + Canonical() + " -o x.png --bogus").code, 2);
   const RunResult r = Ellipsoids("render " + Canonical() + " -o " + Path("x.png") + " --simd mmx");
   EXPECT_EQ(r.code, 2);
@@ -221,9 +222,46 @@ TEST_F(Cli, FormulaIsChosenAndReported) {
     EXPECT_NE(r.out.find("formula " + lower), std::string::npos) << r.out;
     EXPECT_NE(r.out.find("stats: plan: constants "), std::string::npos) << r.out;
   }
-  const RunResult approx =
-      Ellipsoids("render " + Canonical() + " --no-write --stats --approx-rsqrt");
-  EXPECT_NE(approx.out.find("formula pixel with approximate rsqrt"), std::string::npos) << approx.out;
+  for (const auto& [mode, says] : {std::pair{"approx", "formula pixel, approximate 1/sqrt"},
+                                   std::pair{"newton", "formula pixel, refined 1/sqrt"}}) {
+    const RunResult r =
+        Ellipsoids("render " + Canonical() + " --no-write --stats --rsqrt " + mode);
+    ASSERT_EQ(r.code, 0) << r.out;
+    EXPECT_NE(r.out.find(says), std::string::npos) << r.out;
+  }
+}
+
+// --rsqrt auto (the default) leaves out the Newton step where the target's approximate
+// 1/sqrt is within what the scene tolerates, and --stats says so: the canonical scene
+// tolerates 3.3e-4 (RsqrtTolerance), within AVX-512's 2^-14 and Highway's scalar target's
+// 1.76e-3 beyond it; an exponent of 1000 tolerates far less than any target's error.
+TEST_F(Cli, RsqrtAutoFollowsTheSceneAndTheTarget) {
+  const std::string shiny = Write("shiny.json", R"([{"x":0.5,"y":0.5,"z":0.5,"a":0.3,"b":0.3,)"
+                                  R"("c":0.3,"ambient":[0,0,0],"diffuse":[0.5,0.5,0.5],)"
+                                  R"("specular":[0.5,0.5,0.5],"n":1000}])");
+  for (const std::string& simd : SupportedTargetNames()) {
+    SelectKernel(simd);
+    const double error = ApproxRsqrtError();
+    const RunResult canonical =
+        Ellipsoids("render " + Canonical() + " --no-write --stats --simd " + simd);
+    ASSERT_EQ(canonical.code, 0) << canonical.out;
+    const bool approx = error > 0.0 && error <= 3.2e-4;
+    EXPECT_NE(canonical.out.find(approx ? "1/|N| and 1/|H| approximate, no Newton step (--rsqrt auto"
+                                        : "1/|N| and 1/|H| refined by a Newton step (--rsqrt auto"),
+              std::string::npos)
+        << simd << "\n" << canonical.out;
+    const RunResult r = Ellipsoids("render " + shiny + " --no-write --stats --simd " + simd);
+    ASSERT_EQ(r.code, 0) << r.out;
+    EXPECT_NE(r.out.find("refined by a Newton step"), std::string::npos) << simd << "\n" << r.out;
+  }
+  SelectKernel("auto");
+  if (SelectKernel("auto").name == "avx3") {  // this project's machines: the step left out
+    const RunResult r = Ellipsoids("render " + Canonical() + " --no-write --stats");
+    EXPECT_NE(r.out.find("approximate, no Newton step"), std::string::npos) << r.out;
+  }
+  const RunResult unlit = Ellipsoids("render " + Canonical() + " --no-write --stats --mode unlit");
+  ASSERT_EQ(unlit.code, 0) << unlit.out;
+  EXPECT_EQ(unlit.out.find("stats: shading:"), std::string::npos) << unlit.out;
 }
 
 // A scene beyond float's range renders with the double path under --simd auto, and says so.
@@ -248,7 +286,7 @@ TEST_F(Cli, HelpAndVersion) {
   EXPECT_EQ(render_help.code, 0);
   for (const char* opt : {"--width", "--mode", "--threads", "--tile", "--alpha", "--stats",
                           "--quiet", "--simd", "--float", "--no-cull", "--profile", "--formula",
-                          "--approx-rsqrt"})
+                          "--rsqrt"})
     EXPECT_NE(render_help.out.find(opt), std::string::npos) << opt;
   const RunResult v = Ellipsoids("--version");
   EXPECT_EQ(v.code, 0);

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstring>
 #include <random>
+#include <tuple>
 
 #include <glm/geometric.hpp>
 
@@ -90,6 +91,48 @@ TEST(FramePlan, CustomCameraBasis) {
   // Centre of the frame: eye + 2 * look.
   const glm::dvec3 centre = 0.5 * (RayPoint(p, 31, 31) + RayPoint(p, 32, 32));
   ExpectNear(centre, {5, 4, 5});
+}
+
+// RsqrtTolerance solves e diffuse + ((1 + e)^(2n) - 1) specular = half a level / 255.
+TEST(FramePlan, RsqrtToleranceSolvesItsBound) {
+  const double budget = kApproxRsqrtBudgetLevels / 255.0;
+  const auto error = [](double e, double diffuse, double specular, double n) {
+    return e * diffuse + (std::pow(1.0 + e, 2.0 * n) - 1.0) * specular;
+  };
+  for (const auto& [diffuse, specular, n] :
+       {std::tuple{0.6, 0.3, 9.0}, {1.0, 1.0, 1.0}, {0.2, 0.9, 200.0}, {2.0, 0.0, 50.0}}) {
+    const double e = RsqrtTolerance(diffuse, specular, n);
+    EXPECT_LE(error(e, diffuse, specular, n), budget * (1 + 1e-12)) << diffuse << " " << n;
+    EXPECT_GT(error(e * 1.0001, diffuse, specular, n), budget) << diffuse << " " << n;
+  }
+  EXPECT_NEAR(RsqrtTolerance(0.6, 0.3, 9.0), 3.26e-4, 0.01e-4);  // the canonical scene
+  EXPECT_DOUBLE_EQ(RsqrtTolerance(0.5, 0.0, 1e6), budget / 0.5);  // no specular: n is moot
+  EXPECT_EQ(RsqrtTolerance(0.0, 0.0, 0.0), 1.0);                  // nothing to move
+  EXPECT_LT(RsqrtTolerance(0.0, 1.0, 1e9), 1e-12);                 // no overflow to 1
+}
+
+// A lit plan's tolerance takes the scene's largest diffuse and specular terms (material
+// times the lights' sums, per channel) and the largest exponent among materials with a
+// specular term; an unlit plan has none.
+TEST(FramePlan, RsqrtToleranceFollowsMaterialsAndLights) {
+  PlanOptions po;
+  po.width = po.height = 16;
+  Scene s = test::Canonical();
+  EXPECT_DOUBLE_EQ(BuildFramePlan(s, po).frame.rsqrt_tolerance, RsqrtTolerance(0.6, 0.3, 9.0));
+  // An exponent without a specular term does not count, nor does a specular term in a
+  // channel the lights leave dark.
+  s.ellipsoids.Add({0.5, 0.5, 5.0}, {0.1, 0.1, 0.1},
+                   Material{{0.1, 0.1, 0.1}, {0.2, 0.2, 0.2}, {0.0, 0.0, 0.0}, 5000.0});
+  s.ellipsoids.Add({0.2, 0.5, 5.0}, {0.1, 0.1, 0.1},
+                   Material{{0.1, 0.1, 0.1}, {0.2, 0.2, 0.2}, {0.0, 0.0, 0.9}, 4000.0});
+  s.lights.at(0).specular = {1.0, 1.0, 0.0};
+  EXPECT_DOUBLE_EQ(BuildFramePlan(s, po).frame.rsqrt_tolerance, RsqrtTolerance(0.6, 0.3, 9.0));
+  // Two lights: their sums.
+  s.lights.push_back({{0.0, 0.0, -1.0}, {0.0, 0.0, 0.0}, {0.5, 0.5, 0.5}, {0.5, 0.5, 0.5}});
+  EXPECT_DOUBLE_EQ(BuildFramePlan(s, po).frame.rsqrt_tolerance,
+                   RsqrtTolerance(0.9, 0.45, 4000.0));
+  po.mode = ShadeMode::kUnlit;
+  EXPECT_EQ(BuildFramePlan(s, po).frame.rsqrt_tolerance, 0.0);
 }
 
 TEST(FramePlan, EyeSpaceConstants) {

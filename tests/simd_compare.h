@@ -41,6 +41,7 @@ using accuracy::RenderWithIds;
 inline PixelClasses CompareSimdWithScalar(const Scene& scene, const RenderSettings& rs) {
   PlanOptions po;
   po.width = rs.width, po.height = rs.height, po.mode = rs.mode, po.tile_size = rs.tile;
+  po.rsqrt = rs.rsqrt;
   const FramePlan plan = BuildFramePlan(scene, po);
   const FrameResult simd = RenderWithIds(plan, &TraceTileSimd, rs.alpha);
   const FrameResult ref = RenderWithIds(plan, SelectKernel("scalar").kernel, rs.alpha);

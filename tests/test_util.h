@@ -65,6 +65,7 @@ struct RenderSettings {
   std::string simd = "scalar";
   bool non_temporal = false;  // clear backgrounds as frames beyond kNonTemporalBytes do
   std::uint8_t prefill = 0;   // the buffer's bytes before the frame: every one is written
+  RsqrtMode rsqrt = RsqrtMode::kAuto;
 };
 
 // Renders in memory through the same plan -> kernel path as the CLI (whose plans for SIMD
@@ -72,6 +73,7 @@ struct RenderSettings {
 inline std::vector<std::uint8_t> Render8(const Scene& scene, const RenderSettings& s) {
   PlanOptions po;
   po.width = s.width, po.height = s.height, po.mode = s.mode, po.tile_size = s.tile;
+  po.rsqrt = s.rsqrt;
   po.double_records = s.simd.rfind("scalar", 0) == 0;
   const FramePlan plan = BuildFramePlan(scene, po);
   OutputSpec spec{s.width, s.height, s.alpha ? 4 : 3, PixelType::kU8};

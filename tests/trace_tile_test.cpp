@@ -92,6 +92,95 @@ void TestLightCounts() {
   }
 }
 
+// The canonical scene with a tenth of its specular terms and exponent 1: it tolerates an
+// error of 3e-3 in 1 / |N| and 1 / |H| (RsqrtTolerance), beyond every target's approximate
+// 1/sqrt, so RsqrtMode::kAuto shades it without Newton steps on every target.
+Scene MatteCanonical() {
+  Scene s = test::Canonical();
+  for (Material& m : s.ellipsoids.material) m.specular *= 0.1, m.n = 1.0;
+  s.source += " (matte)";
+  return s;
+}
+
+// The bound the kernels claim for this target's approximate 1/sqrt (ApproxRsqrtError,
+// which RsqrtMode::kAuto trusts) holds for every float in [1, 4), where the error of any
+// normal x lies (x and x 4^k have the same error), and at some of those scaled by 4^k.
+void TestApproxRsqrtErrorBound() {
+  ELL_EXPECT_THIS_TARGET();
+  const double bound = ApproxRsqrtError();
+  if (bound == 0.0) {
+    std::printf("  [%s] no bound claimed: shading always refines\n", hwy::TargetName(HWY_TARGET));
+    return;
+  }
+  const hn::ScalableTag<float> d;
+  const hn::RebindToUnsigned<decltype(d)> du;
+  const std::size_t lanes = hn::Lanes(d);
+  HWY_ALIGN float x[hn::MaxLanes(d)], r[hn::MaxLanes(d)];
+  double worst = 0.0, worst_scaled = 0.0;
+  const auto check = [&](double& w) {
+    hn::Store(hn::ApproximateReciprocalSqrt(hn::Load(d, x)), d, r);
+    for (std::size_t i = 0; i < lanes; ++i)
+      w = std::max(w, std::abs(double(r[i]) * std::sqrt(double(x[i])) - 1.0));
+  };
+  const std::uint32_t one = 0x3F800000u, four = 0x40800000u;  // 1.0f, 4.0f
+  for (std::uint32_t bits = one; bits < four; bits += std::uint32_t(lanes)) {
+    hn::Store(hn::BitCast(d, hn::Iota(du, bits)), d, x);
+    check(worst);
+    if ((bits - one) % (4099 * lanes) == 0)  // a sample at scales from 4^-60 to 4^60
+      for (int k = -60; k <= 60; k += 7) {
+        for (std::size_t i = 0; i < lanes; ++i) x[i] = std::ldexp(x[i], 2 * k);
+        check(worst_scaled);
+        for (std::size_t i = 0; i < lanes; ++i) x[i] = std::ldexp(x[i], -2 * k);
+      }
+  }
+  std::printf("  [%s] approximate 1/sqrt: worst relative error %.4g in [1, 4), %.4g scaled; "
+              "bound %.4g\n",
+              hwy::TargetName(HWY_TARGET), worst, worst_scaled, bound);
+  EXPECT_LE(worst, bound);
+  EXPECT_LE(worst_scaled, bound);
+}
+
+// Lit shading with and without the Newton steps of 1 / |N| and 1 / |H| (RsqrtMode) against
+// the scalar reference: newton always, auto always, and approx where the scene's tolerance
+// admits this target's error (the matte scene on every target; the canonical one where the
+// error is 2^-14 or less). Where auto chooses, the image is approx's exactly.
+void TestRsqrtModes() {
+  ELL_EXPECT_THIS_TARGET();
+  const double error = ApproxRsqrtError();
+  for (const Scene& s : {test::Canonical(), MatteCanonical(), CanonicalWithLights(2)}) {
+    PlanOptions po;
+    po.mode = ShadeMode::kLit;
+    const double tolerance = BuildFramePlan(s, po).frame.rsqrt_tolerance;
+    if (s.source == MatteCanonical().source && error > 0.0) {
+      EXPECT_GE(tolerance, error) << "the matte scene should take the approximation";
+    }
+    const bool admitted = error > 0.0 && error <= tolerance;
+    for (RsqrtMode mode : {RsqrtMode::kNewton, RsqrtMode::kAuto, RsqrtMode::kApprox}) {
+      if (mode == RsqrtMode::kApprox && !admitted) continue;
+      test::RenderSettings rs;
+      rs.width = 192, rs.height = 160, rs.mode = ShadeMode::kLit, rs.rsqrt = mode;
+      ExpectAgreement(s, rs, (s.source + ", --rsqrt " + RsqrtModeName(mode)).c_str());
+    }
+    // The CLI's plans (covered tiles marked), auto against the mode it should have chosen.
+    const auto render = [&](RsqrtMode mode) {
+      PlanOptions p;
+      p.width = 192, p.height = 160, p.mode = ShadeMode::kLit, p.rsqrt = mode;
+      p.double_records = false;
+      const FramePlan plan = BuildFramePlan(s, p);
+      Framebuffer frame(OutputSpec{p.width, p.height, 3, PixelType::kU8});
+      RenderFrame(plan, &TraceTileSimd, frame.View(), nullptr);
+      const auto* bytes = static_cast<const std::uint8_t*>(frame.data());
+      return std::vector<std::uint8_t>(bytes, bytes + frame.bytes());
+    };
+    const RsqrtMode chosen = admitted ? RsqrtMode::kApprox : RsqrtMode::kNewton;
+    EXPECT_TRUE(render(RsqrtMode::kAuto) == render(chosen))
+        << s.source << ": auto is not " << RsqrtModeName(chosen);
+    if (admitted) {  // the two variants differ somewhere, or the test above proves nothing
+      EXPECT_FALSE(render(RsqrtMode::kApprox) == render(RsqrtMode::kNewton)) << s.source;
+    }
+  }
+}
+
 // Row widths around the packet size: the tail packet must write exactly its pixels.
 void TestRowWidthsAroundLanes() {
   ELL_EXPECT_THIS_TARGET();
@@ -424,7 +513,7 @@ void TestCoveredTilesFillTheirColour() {
   rolled.camera.up = {0.2, -1.0, 0.1};
   rolled.source += " (rolled camera)";
   std::vector<Scene> scenes{test::Canonical(), CanonicalWithLights(0), CanonicalWithLights(2),
-                            rolled};
+                            rolled, MatteCanonical()};
   for (std::uint32_t seed = 1; seed <= 4; ++seed) scenes.push_back(SpecialScene(seed));
   for (const Scene& s : scenes)
     for (const ShadeMode mode : {ShadeMode::kUnlit, ShadeMode::kLit})
@@ -556,6 +645,8 @@ HWY_BEFORE_TEST(TraceTileTest);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestCanonical);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestRandomScenes);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestLightCounts);
+HWY_EXPORT_AND_TEST_P(TraceTileTest, TestApproxRsqrtErrorBound);
+HWY_EXPORT_AND_TEST_P(TraceTileTest, TestRsqrtModes);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestRowWidthsAroundLanes);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestWritesOnlyItsTile);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestEdgeCases);

@@ -30,10 +30,12 @@ namespace {
 struct Path {
   std::string kernel;  // SelectKernel name
   Formula formula = Formula::kPixel;
-  bool refine = true;
+  RsqrtMode rsqrt = RsqrtMode::kAuto;  // lit shading's 1 / |N| and 1 / |H|
   std::string formula_name() const {
     if (kernel.rfind("scalar", 0) == 0) return kernel == "scalar" ? "lagrange (double)" : "lagrange";
-    return std::string(FormulaName(formula)) + (refine ? "" : "+approx-rsqrt");
+    return std::string(FormulaName(formula)) + (rsqrt == RsqrtMode::kNewton   ? "+newton"
+                                                : rsqrt == RsqrtMode::kApprox ? "+approx-rsqrt"
+                                                                              : "");
   }
 };
 
@@ -42,10 +44,11 @@ std::vector<Path> AllPaths(bool all_targets) {
   std::vector<std::string> targets = SupportedTargetNames();
   if (!all_targets) targets.resize(1);
   for (const std::string& t : targets) {
-    paths.push_back({t, Formula::kPixel, true});
-    paths.push_back({t, Formula::kPixel, false});
-    paths.push_back({t, Formula::kLagrange, true});
-    paths.push_back({t, Formula::kTextbook, true});
+    paths.push_back({t, Formula::kPixel, RsqrtMode::kAuto});  // the default
+    paths.push_back({t, Formula::kPixel, RsqrtMode::kNewton});
+    paths.push_back({t, Formula::kPixel, RsqrtMode::kApprox});
+    paths.push_back({t, Formula::kLagrange, RsqrtMode::kAuto});
+    paths.push_back({t, Formula::kTextbook, RsqrtMode::kAuto});
   }
   return paths;
 }
@@ -105,7 +108,7 @@ int Main(int argc, char** argv) {
       const KernelChoice k = SelectKernel(p.kernel);
       PlanOptions po;
       po.width = w, po.height = h, po.threads = threads;
-      po.formula = p.formula, po.refine_rsqrt = p.refine;
+      po.formula = p.formula, po.rsqrt = p.rsqrt;
       const FramePlan plan = BuildFramePlan(scene, po);
       const accuracy::FrameResult r = accuracy::RenderWithIds(plan, k.kernel, false);
       const accuracy::ErrorStats e = accuracy::CompareWithOracle(r, oracle, 3);

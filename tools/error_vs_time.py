@@ -114,7 +114,8 @@ def main():
     print(header + "\n" + summary)
 
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.8))
-    colours = {"pixel": "tab:green", "pixel+approx-rsqrt": "tab:olive", "lagrange": "tab:blue",
+    colours = {"pixel": "tab:green", "pixel+newton": "tab:cyan", "pixel+approx-rsqrt": "tab:olive",
+               "lagrange": "tab:blue",
                "textbook": "tab:red", "lagrange (double)": "black"}
     labelled = set()
     for (path, formula), s in by.items():

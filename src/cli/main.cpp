@@ -101,14 +101,12 @@ int Render(const Options& o) {
   } catch (const std::invalid_argument& e) {
     throw UsageError(e.what());
   }
-  if (o.approx_rsqrt && o.formula != Formula::kPixel)
-    throw UsageError("--approx-rsqrt goes with --formula pixel only");
+  if (o.rsqrt == RsqrtMode::kApprox && o.formula != Formula::kPixel)
+    throw UsageError("--rsqrt approx goes with --formula pixel only");
   // The scalar paths have one formula of their own (kernels/scalar.h); SIMD paths name theirs.
   const bool simd_path = kernel.name.rfind("scalar", 0) != 0;
   std::string path_name =
-      simd_path ? kernel.name + ", formula " + FormulaName(o.formula) +
-                      (o.approx_rsqrt ? " with approximate rsqrt" : "")
-                : kernel.name;
+      simd_path ? kernel.name + ", formula " + FormulaName(o.formula) : kernel.name;
 
   std::unique_ptr<tbb::global_control> limit;
   if (o.threads > 0)
@@ -125,7 +123,7 @@ int Render(const Options& o) {
   plan_options.threads = threads;
   plan_options.cull = o.cull;
   plan_options.formula = o.formula;
-  plan_options.refine_rsqrt = !o.approx_rsqrt;
+  plan_options.rsqrt = o.rsqrt;
   plan_options.double_records = !simd_path;
   FramePlan plan = BuildFramePlan(scene, plan_options);
   // Magnitudes beyond float's reach (radii near 1e-30, or a tiny ellipsoid very far away):
@@ -145,6 +143,21 @@ int Render(const Options& o) {
                  o.scene.c_str(), static_cast<long long>(bad),
                  o.simd == "auto" ? "rendering with the double-precision path (--simd scalar)"
                                   : "the image may be wrong (use --simd auto or scalar)");
+  }
+  // Lit SIMD shading's 1 / |N| and 1 / |H| (RsqrtMode): which variant runs, and why.
+  std::string rsqrt_note;
+  if (kernel.name.rfind("scalar", 0) != 0 && o.mode == ShadeMode::kLit &&
+      o.formula == Formula::kPixel) {
+    const double error = ApproxRsqrtError();
+    const bool approx = UseApproxRsqrt(plan.frame, error);
+    path_name += approx ? ", approximate 1/sqrt" : ", refined 1/sqrt";
+    char buf[256];
+    std::snprintf(buf, sizeof buf,
+                  "stats: shading: 1/|N| and 1/|H| %s (--rsqrt %s: the target's approximate "
+                  "1/sqrt errs by up to %.3g, the scene tolerates %.3g)\n",
+                  approx ? "approximate, no Newton step" : "refined by a Newton step",
+                  RsqrtModeName(o.rsqrt), error, plan.frame.rsqrt_tolerance);
+    rsqrt_note = buf;
   }
 
   const double plan_s = Seconds(t_plan);
@@ -189,6 +202,7 @@ int Render(const Options& o) {
                  "sorts %.2f ms\n",
                  plan.timings.constants_ms, plan.timings.bounds_ms, plan.timings.lists_ms,
                  plan.timings.sort_ms);
+    std::fputs(rsqrt_note.c_str(), stderr);
     std::fprintf(stderr,
                  "stats: %s, %.4g ray-ellipsoid tests (%.3g per pixel; brute force %.4g, "
                  "%zu per pixel), %.1f%% of pixels hit\n",
@@ -335,9 +349,16 @@ int Main(int argc, char** argv) {
                          "discriminant as a polynomial in pixel offsets, exact to a few ulps for "
                          "any size, distance or flatness), lagrange (|d'|^2 - |d' x o'|^2 from "
                          "the float ray) or textbook (b^2 - ac); docs/accuracy.md compares them");
-  render->add_flag("--approx-rsqrt", o.approx_rsqrt,
-                   "Shade with the bare approximate 1/sqrt (no Newton step): faster, up to "
-                   "a few LSB off (pixel formula only)");
+  AddEnumOption<RsqrtMode>(*render, "--rsqrt", o.rsqrt,
+                           {{"auto", RsqrtMode::kAuto},
+                            {"newton", RsqrtMode::kNewton},
+                            {"approx", RsqrtMode::kApprox}},
+                           "Lit SIMD shading's 1/|N| and 1/|H|: auto (default: the hardware's "
+                           "approximate 1/sqrt without a Newton step where its error keeps "
+                           "every colour within half a level of 8-bit output for this "
+                           "scene's materials and lights, refined elsewhere), newton (always "
+                           "refined) or approx (never; may be levels off; pixel formula "
+                           "only). --stats says which ran");
   render->add_flag("!--no-cull", o.cull,
                    "Test every ellipsoid against every pixel (no screen bounds, tile lists or "
                    "early exit), for comparison");

@@ -27,7 +27,7 @@ struct Options {
   std::string simd = "auto";
   bool cull = true;  // --no-cull: brute force, for comparison
   Formula formula = Formula::kPixel;  // --formula: the SIMD kernels' quadratic
-  bool approx_rsqrt = false;          // --approx-rsqrt: no Newton step in shading
+  RsqrtMode rsqrt = RsqrtMode::kAuto;  // --rsqrt: lit shading's 1 / |N| and 1 / |H|
   std::string profile;  // --profile PREFIX: per-tile CSV, trace and heatmap
   std::string compression;  // OpenImageIO "compression" for the output
   int band_rows = 0;        // 0: about 32 MiB a band

@@ -5,6 +5,7 @@
 #include <bit>
 #include <chrono>
 #include <limits>
+#include <mutex>
 #include <cmath>
 #include <cstring>
 #include <functional>
@@ -65,7 +66,38 @@ int ChooseTileSize(int width, int height, int threads) {
   return std::clamp(edge, 8, 32);
 }
 
+double RsqrtTolerance(double diffuse, double specular, double n) {
+  const double budget = kApproxRsqrtBudgetLevels / 255.0;
+  const auto error = [&](double e) {
+    return e * diffuse + (specular > 0.0 ? std::expm1(2.0 * n * std::log1p(e)) * specular : 0.0);
+  };
+  double lo = 0.0, hi = 1.0;  // error(lo) <= budget throughout
+  if (error(hi) <= budget) return hi;
+  for (int k = 0; k < 64; ++k) {  // bisection: error rises with e
+    const double mid = 0.5 * (lo + hi);
+    (error(mid) <= budget ? lo : hi) = mid;
+  }
+  return lo;
+}
+
 namespace {
+
+// The largest diffuse and specular terms of a run of materials and the largest exponent
+// among those with a specular term, for RsqrtTolerance.
+struct ShadeExtremes {
+  double diffuse = 0.0, specular = 0.0, n = 0.0;
+  void Add(const Material& m, const glm::dvec3& diffuse_light, const glm::dvec3& specular_light) {
+    for (int c = 0; c < 3; ++c) {
+      diffuse = std::max(diffuse, m.diffuse[c] * diffuse_light[c]);
+      const double s = m.specular[c] * specular_light[c];
+      if (s > 0.0) specular = std::max(specular, s), n = std::max(n, m.n);
+    }
+  }
+  void Merge(const ShadeExtremes& o) {
+    diffuse = std::max(diffuse, o.diffuse), specular = std::max(specular, o.specular);
+    n = std::max(n, o.n);
+  }
+};
 
 double Ms(std::chrono::steady_clock::time_point since) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - since).count();
@@ -369,7 +401,7 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   f.height = options.height;
   f.mode = options.mode;
   f.formula = options.formula;
-  f.refine_rsqrt = options.refine_rsqrt;
+  f.rsqrt = options.rsqrt;
 
   // [doc:pixel-rays]
   // Pixel -> ray: D(i, j) = P(i, j) - E is affine in (i, j).
@@ -381,14 +413,14 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   f.dir_dy = plan.view.down * (plan.view.window_height / f.height);
   // [/doc:pixel-rays]
 
-  glm::dvec3 ambient_light(0.0);
+  glm::dvec3 ambient_light(0.0), diffuse_light(0.0), specular_light(0.0);
   for (const PointLight& l : scene.lights) {
     f.lights.push_back({l.position, l.ambient, l.diffuse, l.specular});
     const glm::dvec3 rel = l.position - cam.eye;  // kernels shade relative to the eye
     f.lights_f.push_back({{float(rel.x), float(rel.y), float(rel.z)},
                           {float(l.diffuse.x), float(l.diffuse.y), float(l.diffuse.z)},
                           {float(l.specular.x), float(l.specular.y), float(l.specular.z)}});
-    ambient_light += l.ambient;
+    ambient_light += l.ambient, diffuse_light += l.diffuse, specular_light += l.specular;
   }
 
   const Ellipsoids& e = scene.ellipsoids;
@@ -460,14 +492,23 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   job.double_records = double_records;
   job.direction_records = direction_records;
   std::atomic<std::int64_t> first_overflow{std::numeric_limits<std::int64_t>::max()};
+  ShadeExtremes extremes;  // lit frames: RsqrtTolerance's maxima
+  std::mutex extremes_mutex;
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& range) {
     const std::int64_t i = FillRecords(job, f, range.begin(), range.end());
     std::int64_t seen = first_overflow.load();  // the lowest scene index
     while (i >= 0 && i < seen && !first_overflow.compare_exchange_weak(seen, i)) {
     }
+    if (!lit) return;
+    ShadeExtremes local;  // the materials FillRecords just read, still in cache
+    for (std::size_t k = range.begin(); k != range.end(); ++k)
+      local.Add(e.material[job.order ? job.order[k] : k], diffuse_light, specular_light);
+    const std::lock_guard<std::mutex> lock(extremes_mutex);
+    extremes.Merge(local);
   });
   if (first_overflow.load() != std::numeric_limits<std::int64_t>::max())
     f.first_float_overflow = first_overflow.load();
+  if (lit) f.rsqrt_tolerance = RsqrtTolerance(extremes.diffuse, extremes.specular, extremes.n);
   plan.timings.constants_ms = Ms(t_constants);
 
   if (options.cull) {

@@ -24,7 +24,7 @@ struct PlanOptions {
   int threads = 1;    // only used to choose the tile size
   bool cull = true;   // false: every ellipsoid is a candidate of every tile (brute force)
   Formula formula = Formula::kPixel;  // the SIMD kernels' quadratic (kernels/frame_constants.h)
-  bool refine_rsqrt = true;
+  RsqrtMode rsqrt = RsqrtMode::kAuto;  // lit shading's 1 / |N| and 1 / |H| (the same)
   // The scalar paths' double-precision constants and materials (FrameConstants::ox .. c,
   // material; kernels/scalar.h). The SIMD kernels read only the float records, so a plan
   // for them leaves these out: at a million ellipsoids, 144 MB less to write.
@@ -143,6 +143,13 @@ inline constexpr std::uint64_t kCrowdedTileList = 48;
 // makes it 16 px when the tile lists would be crowded: kCrowdedTileList).
 int ChooseTileSize(int width, int height, int threads);
 
+// The largest relative error e of 1 / |N| and 1 / |H| for which
+// e diffuse + ((1 + e)^(2 n) - 1) specular <= kApproxRsqrtBudgetLevels / 255 (RsqrtMode):
+// `diffuse` and `specular` the scene's largest terms of each kind (a material's coefficient
+// times the lights' sum, per channel) and `n` the largest exponent of a material with a
+// specular term. 1 when neither term is there. BuildFramePlan takes the maxima over the
+// whole scene, each on its own: a bound for every ellipsoid, never tighter than one's own.
+double RsqrtTolerance(double diffuse, double specular, double n);
 
 FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options);
 
