@@ -465,7 +465,7 @@ HWY_INLINE __m128i TruncateInRange(__m128 v) { return _mm_cvttps_epi32(v); }
 #if HWY_TARGET <= HWY_AVX2
 HWY_INLINE __m256i TruncateInRange(__m256 v) { return _mm256_cvttps_epi32(v); }
 #endif
-#if HWY_TARGET == HWY_AVX3 || HWY_TARGET == HWY_AVX3_DL
+#if HWY_TARGET <= HWY_AVX3
 HWY_INLINE __m512i TruncateInRange(__m512 v) { return _mm512_cvttps_epi32(v); }
 #endif
 #endif

@@ -5,7 +5,7 @@ and again, each repetition one point (floor, ratio), plotted with the model the 
     tools/floor_ratio.py [--build build] [--runs 3] [--repetitions 3] [--gap 0] [--cases RE]
                          [--csv docs/benchmarks/frame_over_floor.csv] [--append]
                          [--png docs/images/frame_over_floor.png] [--from-csv] [--label L]
-                         [--since "YYYY-MM-DD HH:MM"]
+                         [--since "YYYY-MM-DD HH:MM"] [--until "YYYY-MM-DD HH:MM"]
 
 The frame is the band fills plus the kernel, which do not overlap on a core
 (docs/benchmarks/latest.md), so ratio = frame / floor ~ a + kernel_ms / floor_ms, where a
@@ -21,7 +21,7 @@ Each run is one process (`render_bench --benchmark_filter=BM_FrameOverFloor`), `
 seconds apart to sample more of the machine's phases; `--append` adds to the CSV's earlier
 rows (other days, other machines) instead of replacing them; the summary then prints this
 series' points apart before all of them. `--since` summarises and plots only the rows from
-that date and time on (the CSV keeps every row). Needs Debian's
+that date and time on, `--until` only those before it (the CSV keeps every row). Needs Debian's
 python3-matplotlib (tools/install_deps.sh).
 """
 import argparse
@@ -206,6 +206,7 @@ def main():
     ap.add_argument("--from-csv", action="store_true", help="no runs: plot and summarise the CSV")
     ap.add_argument("--since", default="", help='summarise and plot only rows dated from this '
                     'on ("YYYY-MM-DD HH:MM", or a prefix: "2026-12-17")')
+    ap.add_argument("--until", default="", help="summarise and plot only rows dated before this")
     args = ap.parse_args()
 
     rows = read_csv(args.csv) if (args.append or args.from_csv) and os.path.exists(args.csv) else []
@@ -222,10 +223,13 @@ def main():
     if not args.from_csv and 0 < kept < len(rows):
         summary(rows[kept:], f"this series ({len(rows) - kept} points):")
         print()
-    shown = [r for r in rows if r["date"] >= args.since]  # ISO dates sort as strings
+    shown = [r for r in rows  # ISO dates sort as strings
+             if r["date"] >= args.since and (not args.until or r["date"] < args.until)]
+    window = (f" from {args.since}" if args.since else "") + (
+        f" before {args.until}" if args.until else "")
     if not shown:
-        sys.exit(f"{args.csv}: no rows" + (f" from {args.since}" if args.since else ""))
-    summary(shown, f"from {args.since}:" if args.since else None)
+        sys.exit(f"{args.csv}: no rows{window}")
+    summary(shown, f"rows{window}:" if window else None)
     plot(shown, args.png)
 
 
