@@ -102,8 +102,14 @@ function(ell_add_program suffix compile_flags link_flags)
     # intrinsics the alignment check never sees, and no kernel takes a local's address
     # beyond a staging buffer. ASan alone on one target: 148 s -> 20 s without use-after-
     # scope; the whole file under both, with SSSE3 left out as above: 857 s -> 160 s.
+    # UBSan's object-size and pointer-overflow checks are left out of it too: ASan checks
+    # every access against the real bounds of heap and stack objects at run time, which
+    # object-size does only for the sizes the compiler can see, and the kernels' pointer
+    # arithmetic is offsets into frame buffers whose accesses ASan checks. As the file grew
+    # (2026-12-19, one compile alone on this project's VM): UBSan alone 209 s, 88 s without
+    # the two; ASan + UBSan 244 s -> 193 s (ASan alone 133 s).
     target_compile_options(ell_kernels${suffix} PRIVATE -fno-sanitize-address-use-after-scope
-                           -fno-sanitize=null,alignment)
+                           -fno-sanitize=null,alignment,object-size,pointer-overflow)
   endif()
 
   # Everything but main: scene -> plan -> render -> image.
