@@ -254,7 +254,6 @@ TEST_F(Cli, RsqrtAutoFollowsTheSceneAndTheTarget) {
     ASSERT_EQ(r.code, 0) << r.out;
     EXPECT_NE(r.out.find("refined by a Newton step"), std::string::npos) << simd << "\n" << r.out;
   }
-  SelectKernel("auto");
   if (SelectKernel("auto").name == "avx3") {  // this project's machines: the step left out
     const RunResult r = Ellipsoids("render " + Canonical() + " --no-write --stats");
     EXPECT_NE(r.out.find("approximate, no Newton step"), std::string::npos) << r.out;
