@@ -82,23 +82,6 @@ double RsqrtTolerance(double diffuse, double specular, double n) {
 
 namespace {
 
-// The largest diffuse and specular terms of a run of materials and the largest exponent
-// among those with a specular term, for RsqrtTolerance.
-struct ShadeExtremes {
-  double diffuse = 0.0, specular = 0.0, n = 0.0;
-  void Add(const Material& m, const glm::dvec3& diffuse_light, const glm::dvec3& specular_light) {
-    for (int c = 0; c < 3; ++c) {
-      diffuse = std::max(diffuse, m.diffuse[c] * diffuse_light[c]);
-      const double s = m.specular[c] * specular_light[c];
-      if (s > 0.0) specular = std::max(specular, s), n = std::max(n, m.n);
-    }
-  }
-  void Merge(const ShadeExtremes& o) {
-    diffuse = std::max(diffuse, o.diffuse), specular = std::max(specular, o.specular);
-    n = std::max(n, o.n);
-  }
-};
-
 double Ms(std::chrono::steady_clock::time_point since) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - since).count();
 }
@@ -489,20 +472,20 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   job.order = order.empty() ? nullptr : order.data();
   job.look = plan.view.look;
   job.ambient_light = ambient_light;
+  job.diffuse_light = diffuse_light;
+  job.specular_light = specular_light;
   job.double_records = double_records;
   job.direction_records = direction_records;
   std::atomic<std::int64_t> first_overflow{std::numeric_limits<std::int64_t>::max()};
   ShadeExtremes extremes;  // lit frames: RsqrtTolerance's maxima
   std::mutex extremes_mutex;
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& range) {
-    const std::int64_t i = FillRecords(job, f, range.begin(), range.end());
+    ShadeExtremes local;
+    const std::int64_t i = FillRecords(job, f, range.begin(), range.end(), local);
     std::int64_t seen = first_overflow.load();  // the lowest scene index
     while (i >= 0 && i < seen && !first_overflow.compare_exchange_weak(seen, i)) {
     }
     if (!lit) return;
-    ShadeExtremes local;  // the materials FillRecords just read, still in cache
-    for (std::size_t k = range.begin(); k != range.end(); ++k)
-      local.Add(e.material[job.order ? job.order[k] : k], diffuse_light, specular_light);
     const std::lock_guard<std::mutex> lock(extremes_mutex);
     extremes.Merge(local);
   });

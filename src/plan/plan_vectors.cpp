@@ -319,7 +319,7 @@ HWY_INLINE bool StreamLane(const float (*rows)[kMaxLanes], std::size_t j, Record
 }
 
 std::int64_t FillRecordsImpl(const RecordJob& job, FrameConstants& f, std::size_t begin,
-                             std::size_t end) {
+                             std::size_t end, ShadeExtremes& extremes) {
   const D d;
   const std::size_t lanes = hn::Lanes(d);
   const Ellipsoids& e = *job.scene;
@@ -374,6 +374,7 @@ std::int64_t FillRecordsImpl(const RecordJob& job, FrameConstants& f, std::size_
           s.shade[kShadeSpecular + c][j] = float(m.specular[c]);
         }
         s.shade[kShadeN][j] = float(m.n);
+        extremes.Add(m, job.diffuse_light, job.specular_light);
         in_range &= StreamLane(s.shade, j, f.shade_f[k]);
         in_range &= StreamLane(s.geom, j, f.shade_geom_f[k]);
       } else {
@@ -405,8 +406,8 @@ void FillBounds(const Ellipsoids& scene, const glm::dvec3& eye, const ViewBasis&
 }
 
 std::int64_t FillRecords(const RecordJob& job, FrameConstants& f, std::size_t begin,
-                         std::size_t end) {
-  return HWY_DYNAMIC_DISPATCH(FillRecordsImpl)(job, f, begin, end);
+                         std::size_t end, ShadeExtremes& extremes) {
+  return HWY_DYNAMIC_DISPATCH(FillRecordsImpl)(job, f, begin, end, extremes);
 }
 
 }  // namespace ell

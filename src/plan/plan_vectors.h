@@ -8,6 +8,7 @@
 // parallel.
 #pragma once
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 
@@ -32,12 +33,31 @@ void FillBounds(const Ellipsoids& scene, const glm::dvec3& eye, const ViewBasis&
 // margin of 1e-6 for float t values that land slightly below their exact value.
 float LowerBoundF(double t);
 
+// The largest diffuse and specular terms of a run of materials (material times the lights'
+// sums) and the largest exponent among those with a specular term, for RsqrtTolerance.
+struct ShadeExtremes {
+  double diffuse = 0.0, specular = 0.0, n = 0.0;
+  void Add(const Material& m, const glm::dvec3& diffuse_light, const glm::dvec3& specular_light) {
+    for (int c = 0; c < 3; ++c) {
+      diffuse = std::max(diffuse, m.diffuse[c] * diffuse_light[c]);
+      const double s = m.specular[c] * specular_light[c];
+      if (s > 0.0) specular = std::max(specular, s), n = std::max(n, m.n);
+    }
+  }
+  void Merge(const ShadeExtremes& o) {
+    diffuse = std::max(diffuse, o.diffuse), specular = std::max(specular, o.specular);
+    n = std::max(n, o.n);
+  }
+};
+
 struct RecordJob {
   const Ellipsoids* scene = nullptr;
   // The plan's number -> the scene's index; null: the same.
   const std::uint32_t* order = nullptr;
   glm::dvec3 look{0.0};           // the view's unit look direction
-  glm::dvec3 ambient_light{0.0};  // sum of the lights' ambient intensities
+  glm::dvec3 ambient_light{0.0};  // sums of the lights' intensities
+  glm::dvec3 diffuse_light{0.0};
+  glm::dvec3 specular_light{0.0};
   bool double_records = false;    // FrameConstants::ox .. c and material (scalar paths)
   bool direction_records = false;  // FrameConstants::quadric_f (kLagrange, kTextbook)
 };
@@ -45,8 +65,10 @@ struct RecordJob {
 // Fills f's records of plan numbers [begin, end) (the arrays are sized by the caller, for
 // f.mode: shade_f and shade_geom_f for lit plans, unlit_rgb8 and unlit_f for unlit ones).
 // Returns the lowest scene index among them whose float records leave kFloatRecordLimit
-// (or are NaN), -1 if none.
+// (or are NaN), -1 if none. Lit plans: adds the materials to `extremes`, read where
+// their records are formed (a second pass over them in tile order missed the caches: 9% of
+// BM_Plan/random1000000/lit/threads:1).
 std::int64_t FillRecords(const RecordJob& job, FrameConstants& f, std::size_t begin,
-                         std::size_t end);
+                         std::size_t end, ShadeExtremes& extremes);
 
 }  // namespace ell
