@@ -26,6 +26,15 @@ if(ELL_BUILD_TESTS)
                    --cases canonical-unlit/16384/threads:2
                    --csv ${CMAKE_CURRENT_BINARY_DIR}/frame_over_floor_run.csv
                    --png ${CMAKE_CURRENT_BINARY_DIR}/frame_over_floor_run.png)
+  # tools/bench_table.py on a few quick cases, once each: every table it reads (kernel rate
+  # against scalar-float, the FMA bound, frames against scalar-float) has its row, so a
+  # renamed benchmark or counter, or a single repetition's report, fails here.
+  add_test(NAME bench_table_run
+           COMMAND ${ELL_PYTHON3} ${PROJECT_SOURCE_DIR}/tools/bench_table.py
+                   --build ${CMAKE_BINARY_DIR} --repetitions 1
+                   "--filter=BM_Intersect/(scalar-float|sse4)$|BM_FmaPeak/sse4$|BM_Frame/(scalar-float|sse4)/canonical/512/")
+  set_tests_properties(bench_table_run PROPERTIES PASS_REGULAR_EXPRESSION
+    "\\| sse4 \\| [0-9.]+ G \\| [0-9.]+x \\|.*\\| sse4 \\| [0-9.]+ \\| [0-9.]+ \\| [0-9.]+ \\| [0-9]+% \\|.*\\| canonical 512² \\| sse4 \\| [0-9.]+ \\| [0-9.]+ \\| [0-9.]+x \\| [0-9.]+x \\|")
 endif()
 
 # The Embree comparison, when Debian's libembree-dev is installed (apt-get install

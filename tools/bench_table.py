@@ -33,10 +33,15 @@ def run(binary, filt, reps):
 
 
 def medians(report):
+    """{run name: record}: each benchmark's median aggregate, or its one run when it ran once
+    (Google Benchmark reports no aggregates for a single repetition)."""
     res = {}
     for b in report["benchmarks"]:
+        name = b.get("run_name", b["name"])
         if b.get("aggregate_name") == "median":
-            res[b["run_name"]] = b
+            res[name] = b
+        elif b.get("run_type") == "iteration":
+            res.setdefault(name, b)
     return res
 
 
@@ -60,8 +65,8 @@ def main():
         with open(args.json, "w") as f:
             json.dump({"kernels": kern, "frames": frames}, f, indent=1)
     ctx = kern["context"]
-    print(f"Machine: {ctx.get('host_name', '?')}, {ctx['num_cpus']} CPUs; "
-          f"median of {args.repetitions} repetitions; one run.\n")
+    reps = f"median of {args.repetitions} repetitions" if args.repetitions > 1 else "one repetition"
+    print(f"Machine: {ctx.get('host_name', '?')}, {ctx['num_cpus']} CPUs; {reps}; one run.\n")
 
     km = medians(kern)
     base = km.get("BM_Intersect/scalar-float", {}).get("items_per_second")

@@ -14,18 +14,17 @@ import argparse
 import json
 import re
 
-from bench_table import run  # the same Google Benchmark invocation (tools/ is on sys.path)
+# The same Google Benchmark invocation and medians (tools/ is on sys.path).
+from bench_table import medians as run_medians, run
 
 SCENES = ["canonical", "random10", "random1000", "random100000", "random1000000"]
 
 
 def medians(data):
-    """{(impl, scene, mode, threads): benchmark record} for the median aggregates."""
+    """{(impl, scene, mode, threads): benchmark record}: medians (bench_table.medians)."""
     out = {}
-    for b in data["benchmarks"]:
-        if b.get("aggregate_name") != "median":
-            continue
-        m = re.match(r"BM_(Ours|Embree)/([^/]+)/(lit|unlit)/threads:(\d+)", b["name"])
+    for name, b in run_medians(data).items():
+        m = re.match(r"BM_(Ours|Embree)/([^/]+)/(lit|unlit)/threads:(\d+)", name)
         if m:
             out[(m[1], m[2], m[3], int(m[4]))] = b
     return out
