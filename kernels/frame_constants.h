@@ -39,10 +39,14 @@ inline const char* FormulaName(Formula f) {
 // error with it); the plan turns the scene's materials and lights into the largest e that
 // keeps this within kApproxRsqrtBudgetLevels of 8-bit output (FrameConstants::
 // rsqrt_tolerance), and each target knows its own e (ApproxRsqrtError, kernels/
-// trace_tile.h). L's and V's 1/sqrt are always refined: their errors turn H itself, without
-// bound where L is nearly -V. kAuto leaves the step out wherever the target's e is within
-// the scene's tolerance; kNewton always refines; kApprox never does (a variant for the
-// error-vs-time report).
+// trace_tile.h). L's and V's 1/sqrt (1 / |L|, 1 / |D|) turn H itself, by up to 2e / |H|,
+// without bound where L is nearly -V; the plan bounds |H| from below where it can (every
+// hit point outside the ball whose diameter is the eye-to-light segment, for every light:
+// there the two are seen less than 90 degrees apart, and |H| > sqrt(2)), and then a second
+// tolerance covers all four (rsqrt_tolerance_all). kAuto leaves the steps out wherever the
+// target's e is within the scene's tolerance, first those of 1 / |N| and 1 / |H|, then
+// those of 1 / |L| and 1 / |D| too; kNewton always refines; kApprox never does (a variant
+// for the error-vs-time report).
 enum class RsqrtMode : std::uint8_t { kAuto, kNewton, kApprox };
 inline const char* RsqrtModeName(RsqrtMode m) {
   return m == RsqrtMode::kAuto ? "auto" : m == RsqrtMode::kNewton ? "newton" : "approx";
@@ -195,6 +199,9 @@ struct FrameConstants {
   // The largest relative error of 1 / |N| and 1 / |H| that keeps every colour of the frame
   // within kApproxRsqrtBudgetLevels (RsqrtMode); 0 for unlit frames (no shading).
   double rsqrt_tolerance = 0.0;
+  // The same for all four of 1 / |N|, 1 / |H|, 1 / |L| and 1 / |D| (RsqrtToleranceAll): 0
+  // where the plan cannot bound |H| from below. Never above rsqrt_tolerance.
+  double rsqrt_tolerance_all = 0.0;
   BigVector<QuadricF> quadric_f;  // empty unless formula is kLagrange or kTextbook
   BigVector<PixelQuadricF> pixel_quadric_f;
   BigVector<ShadeGeomF> shade_geom_f;  // lit plans only
@@ -227,6 +234,13 @@ inline bool UseApproxRsqrt(const FrameConstants& f, double target_error) {
       break;
   }
   return target_error > 0.0 && target_error <= f.rsqrt_tolerance;
+}
+
+// Whether, besides (UseApproxRsqrt), lit shading leaves out the Newton steps of 1 / |L| and
+// 1 / |D| too.
+inline bool UseApproxRsqrtAll(const FrameConstants& f, double target_error) {
+  if (!UseApproxRsqrt(f, target_error)) return false;
+  return f.rsqrt == RsqrtMode::kApprox || target_error <= f.rsqrt_tolerance_all;
 }
 
 // Where a tile's pixels go: row y of the frame starts at data + (y - y_origin) * row_stride

@@ -94,13 +94,30 @@ HWY_INLINE double ApproxRsqrtError() {
 // 1 / sqrt(x) per lane: the approximate reciprocal square root refined by one Newton step,
 // r' = r (1.5 - 0.5 x r^2), which leaves a relative error near 1e-7 (float's own), inside
 // tests/tolerances.h's 1 LSB. kRefine = false keeps the bare approximation (relative error
-// up to ApproxRsqrtError()): shading takes it for 1 / |N| and 1 / |H| where the scene
-// tolerates it (RsqrtMode). x > 0. PERF: BM_Frame/*/canonical/16384
+// up to ApproxRsqrtError()): shading takes it where the scene tolerates it (RsqrtMode).
+// x > 0. NewtonRsqrt is the step alone, from r ~ 1 / sqrt(x). PERF: BM_Frame/*/canonical/16384
+template <class D, class V = hn::Vec<D>>
+HWY_INLINE V NewtonRsqrt(D d, V x, V r) {
+  return hn::Mul(r, hn::NegMulAdd(hn::Mul(hn::Set(d, 0.5f), x), hn::Mul(r, r), hn::Set(d, 1.5f)));
+}
 template <bool kRefine, class D, class V = hn::Vec<D>>
 HWY_INLINE V Rsqrt(D d, V x) {
   const V r = hn::ApproximateReciprocalSqrt(x);
   if constexpr (!kRefine) return r;
-  return hn::Mul(r, hn::NegMulAdd(hn::Mul(hn::Set(d, 0.5f), x), hn::Mul(r, r), hn::Set(d, 1.5f)));
+  return NewtonRsqrt(d, x, r);
+}
+// out[p] = Rsqrt(x(p)) for K packets, with the Newton step chosen at run time (`refine`,
+// the same for a whole frame): one branch around the loop, so the unrefined loop holds no
+// step to select away.
+template <std::size_t K, class D, class X, class V = hn::Vec<D>>
+HWY_INLINE void RsqrtEach(D d, bool refine, const X& x, V (&out)[K]) {
+  if (refine) {
+    HWY_UNROLL(8)
+    for (std::size_t p = 0; p < K; ++p) out[p] = Rsqrt<true>(d, x(p));
+  } else {
+    HWY_UNROLL(8)
+    for (std::size_t p = 0; p < K; ++p) out[p] = Rsqrt<false>(d, x(p));
+  }
 }
 
 template <class D, class V = hn::Vec<D>>
@@ -237,11 +254,12 @@ HWY_INLINE void CheapNormalFactors(const Field& field, V (&i2)[3], V (&oi)[3]) {
 
 // One light's diffuse and specular terms of K packets added to their colours, or with
 // kOntoAmbient to the ambient term (Ka * sum of La, precomputed per ellipsoid by the plan),
-// for ShadeFromNormals.
+// for ShadeFromNormals. refine_l: 1 / |L| with its Newton step.
 template <bool kRefine, bool kOntoAmbient, std::size_t K, class D, class Dirs, class Material,
           class V = hn::Vec<D>>
 HWY_INLINE void AddLight(D d, const LightF& light, const Material& m, bool integer_n,
-                         const Dirs& dirs, const V (&t)[K], const V (&nx)[K], const V (&ny)[K],
+                         bool refine_l, const Dirs& dirs, const V (&t)[K], const V (&nx)[K],
+                         const V (&ny)[K],
                          const V (&nz)[K], const V (&inv_n)[K], const V (&inv_d)[K],
                          V (&red)[K], V (&green)[K], V (&blue)[K]) {
   // [doc:simd-light]
@@ -254,8 +272,9 @@ HWY_INLINE void AddLight(D d, const LightF& light, const Material& m, bool integ
     ly[p] = hn::NegMulAdd(t[p], dirs.Y(d, p), hn::Set(d, light.position[1]));
     lz[p] = hn::NegMulAdd(t[p], dirs.Z(d, p), hn::Set(d, light.position[2]));
   }
-  HWY_UNROLL(8)
-  for (std::size_t p = 0; p < K; ++p) inv[p] = InvLength<true>(d, lx[p], ly[p], lz[p]);
+  RsqrtEach(
+      d, refine_l, [&](std::size_t p) HWY_ATTR { return Dot<D>(lx[p], ly[p], lz[p], lx[p], ly[p], lz[p]); },
+      inv);
   HWY_UNROLL(8)
   for (std::size_t p = 0; p < K; ++p) {
     lx[p] = hn::Mul(lx[p], inv[p]), ly[p] = hn::Mul(ly[p], inv[p]);
@@ -314,8 +333,10 @@ HWY_INLINE void AddLight(D d, const LightF& light, const Material& m, bool integ
 // BM_Frame/avx3/canonical/16384 (lit, 2 threads, medians of three alternating rounds:
 // 51.7 / 53.3 / 55.6 -> 47.0 / 49.5 / 45.6 ms); BM_CanonicalTiles/avx3/lit (N and V
 // unformed). The lights are read through Reread, as RecordMaterial's fields. kRefine =
-// false: 1 / |N| and 1 / |H| without their Newton steps (RsqrtMode), 1 / |D| and 1 / |L|
-// refined all the same.
+// false: 1 / |N| and 1 / |H| without their Newton steps (RsqrtMode), and 1 / |D| and
+// 1 / |L| too where the frame admits it (UseApproxRsqrtAll, a run-time choice: a third
+// template variant would cost the kernels' compile another half). PERF:
+// BM_CanonicalTiles/avx3/lit
 template <bool kRefine, bool kFacing, std::size_t K, bool kOneLight = false, class D, class Dirs,
           class Material, class V = hn::Vec<D>>
 HWY_INLINE void ShadeFromNormals(D d, const FrameConstants& f, const Material& m,
@@ -324,32 +345,35 @@ HWY_INLINE void ShadeFromNormals(D d, const FrameConstants& f, const Material& m
                                  V (&blue)[K]) {
   const float n = m.NUniform();
   const bool integer_n = n >= 0 && n <= 65535.0f && n == float(std::uint32_t(n));
+  const bool refine_ld = kRefine || !UseApproxRsqrtAll(f, ApproxRsqrtError());
   V inv_n[K], inv_d[K];
   HWY_UNROLL(8)
   for (std::size_t p = 0; p < K; ++p) {
     inv_n[p] = InvLength<kRefine>(d, nx[p], ny[p], nz[p]);
-    inv_d[p] = Rsqrt<true>(d, dirs.Len2(d, p));
+    if constexpr (kRefine) inv_d[p] = Rsqrt<true>(d, dirs.Len2(d, p));  // in step, as it was
     // Turn N toward the viewer (the inside surface of a cut ellipsoid).
     if constexpr (!kFacing) {
       const V n_dot_d = Dot<D>(nx[p], ny[p], nz[p], dirs.X(p), dirs.Y(d, p), dirs.Z(d, p));
       inv_n[p] = hn::IfThenElse(hn::Gt(n_dot_d, hn::Zero(d)), hn::Neg(inv_n[p]), inv_n[p]);
     }
   }
+  if constexpr (!kRefine)
+    RsqrtEach(d, refine_ld, [&](std::size_t p) HWY_ATTR { return dirs.Len2(d, p); }, inv_d);
   // Each light adds its terms to the colour (AddLight). kOneLight (the frame has exactly one)
   // adds them straight onto the ambient term, with no loop: the colours held across a loop
   // over the lights, three vectors a packet, cost registers even where it runs once.
   // PERF: BM_CanonicalTiles/avx3/lit
   const LightF* lights = Reread(f.lights_f.data());
   if constexpr (kOneLight) {
-    AddLight<kRefine, true>(d, lights[0], m, integer_n, dirs, t, nx, ny, nz, inv_n, inv_d, red,
-                            green, blue);
+    AddLight<kRefine, true>(d, lights[0], m, integer_n, refine_ld, dirs, t, nx, ny, nz, inv_n,
+                            inv_d, red, green, blue);
   } else {
     HWY_UNROLL(8)
     for (std::size_t p = 0; p < K; ++p)
       red[p] = m.Ambient(d, 0), green[p] = m.Ambient(d, 1), blue[p] = m.Ambient(d, 2);
     for (std::size_t i = 0; i < f.lights_f.size(); ++i)
-      AddLight<kRefine, false>(d, lights[i], m, integer_n, dirs, t, nx, ny, nz, inv_n, inv_d,
-                               red, green, blue);
+      AddLight<kRefine, false>(d, lights[i], m, integer_n, refine_ld, dirs, t, nx, ny, nz,
+                               inv_n, inv_d, red, green, blue);
   }
   HWY_UNROLL(8)
   for (std::size_t p = 0; p < K; ++p)

@@ -11,6 +11,7 @@
 #include <glm/geometric.hpp>
 
 #include "kernels/trace_tile.h"
+#include "src/plan/plan_vectors.h"
 #include "src/plan/tile_sort.h"
 #include "src/scene/random_scene.h"
 #include "tests/test_util.h"
@@ -133,6 +134,109 @@ TEST(FramePlan, RsqrtToleranceFollowsMaterialsAndLights) {
                    RsqrtTolerance(0.9, 0.45, 4000.0));
   po.mode = ShadeMode::kUnlit;
   EXPECT_EQ(BuildFramePlan(s, po).frame.rsqrt_tolerance, 0.0);
+}
+
+// RsqrtToleranceAll solves (2e + e^2) diffuse + n (1 + D)^(n - 1) D specular = half a level
+// / 255, D = (4e / h)(1 + e)^2 + 2e + e^2, h = sqrt(2 + 2 cos_min), and refuses what it
+// cannot bound.
+TEST(FramePlan, RsqrtToleranceAllSolvesItsBound) {
+  const double budget = kApproxRsqrtBudgetLevels / 255.0;
+  const auto error = [](double e, double diffuse, double specular, double n, double cos_min) {
+    const double moved = 4.0 * e / std::sqrt(2.0 + 2.0 * cos_min) * std::pow(1.0 + e, 2.0) +
+                         2.0 * e + e * e;
+    return (2.0 * e + e * e) * diffuse +
+           (n >= 1.0 ? n * std::pow(1.0 + moved, n - 1.0) * moved : 0.0) * specular;
+  };
+  for (const auto& [diffuse, specular, n, cos_min] :
+       {std::tuple{0.6, 0.3, 9.0, 1.0 / 3.0}, {1.0, 1.0, 1.0, 0.01}, {0.2, 0.9, 200.0, 0.9},
+        {2.0, 0.0, 50.0, 0.5}}) {
+    const double e = RsqrtToleranceAll(diffuse, specular, n, n, cos_min);
+    EXPECT_LE(error(e, diffuse, specular, n, cos_min), budget * (1 + 1e-12)) << diffuse;
+    EXPECT_GT(error(e * 1.0001, diffuse, specular, n, cos_min), budget) << diffuse;
+    EXPECT_LE(e, RsqrtTolerance(diffuse, specular, n)) << diffuse;
+  }
+  // The canonical scene (cos_min 1/3, ShadeExtremes::AddGeometry): 1.48e-4, within AVX-512's
+  // 2^-14 = 6.1e-5 and not SSE's or AVX2's 1.5 * 2^-12 = 3.66e-4.
+  EXPECT_NEAR(RsqrtToleranceAll(0.6, 0.3, 9.0, 5.0, 1.0 / 3.0), 1.48e-4, 0.01e-4);
+  EXPECT_EQ(RsqrtToleranceAll(0.6, 0.3, 9.0, 5.0, 0.0), 0.0);   // no bound on |H|
+  EXPECT_EQ(RsqrtToleranceAll(0.6, 0.3, 9.0, 0.5, 0.5), 0.0);   // x^0.5: no slope at 0
+  EXPECT_GT(RsqrtToleranceAll(0.6, 0.0, 9.0, 0.5, 0.5), 0.0);   // ... unless no specular
+  EXPECT_DOUBLE_EQ(RsqrtToleranceAll(0.5, 0.3, 0.0, HUGE_VAL, 0.5),  // x^0 = 1 moves nothing
+                   RsqrtToleranceAll(0.5, 0.0, 0.0, HUGE_VAL, 0.5));
+}
+
+// The bound RsqrtToleranceAll solves against the shading it covers: at random points S
+// outside the ball whose diameter is the eye-to-light segment, with random unit normals,
+// N.L and N.H formed as the kernels form them (L / |L| and V / |V|, their sum, its length)
+// with each of 1 / |N|, 1 / |H|, 1 / |L|, 1 / |D| off by a factor 1 +- e (every sign
+// combination) move by at most 2e + e^2 and, raised to n, by at most n (1 + D)^(n - 1) D,
+// h from the plan's bound on the angle (ShadeExtremes::AddGeometry for a point at S). The
+// bound is loose by about half; without its direction term 4e / h it fails here (N.H moves
+// by up to 1.12 times 2e + e^2).
+TEST(FramePlan, RsqrtToleranceAllBoundsTheShading) {
+  std::mt19937_64 rng(9);
+  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
+  const auto unit = [&] {
+    glm::dvec3 v;
+    do v = {uniform(rng), uniform(rng), uniform(rng)};
+    while (glm::dot(v, v) > 1.0 || glm::dot(v, v) < 1e-6);
+    return glm::normalize(v);
+  };
+  const double e = 1e-3;
+  for (double n : {1.0, 9.0}) {
+    double worst_diffuse = 0.0, worst_specular = 0.0;  // moved / bound
+    for (int trial = 0; trial < 20000; ++trial) {
+      const glm::dvec3 eye(0.0), light = 2.0 * unit();
+      const ThalesBall ball{0.5 * (eye + light), 0.5 * glm::length(light - eye)};
+      // Outside the ball, most often just outside (where |H| is smallest).
+      const double beyond = std::pow(std::abs(uniform(rng)), 4.0) * 3.0 + 1e-6;
+      const glm::dvec3 s = ball.centre + ball.radius * (1.0 + beyond) * unit();
+      ShadeExtremes at_s;
+      at_s.AddGeometry({s, glm::dvec3(0.0)}, &ball, 1);
+      ASSERT_GT(at_s.cos_min, 0.0);
+      const double h = std::sqrt(2.0 + 2.0 * at_s.cos_min);
+      const double moved = 4.0 * e / h * (1.0 + e) * (1.0 + e) + 2.0 * e + e * e;
+      const double power_bound = n * std::pow(1.0 + moved, n - 1.0) * moved;
+      const glm::dvec3 normal = unit();
+      const glm::dvec3 l = glm::normalize(light - s), v = glm::normalize(eye - s);
+      const double n_dot_l = std::max(0.0, glm::dot(normal, l));
+      const double n_dot_h = std::max(0.0, glm::dot(normal, glm::normalize(l + v)));
+      for (int signs = 0; signs < 16; ++signs) {
+        const auto off = [&](int k) { return 1.0 + ((signs >> k) & 1 ? e : -e); };
+        const glm::dvec3 lt = l * off(0), vt = v * off(1), ht = lt + vt;
+        const double nl = std::max(0.0, glm::dot(normal, lt) * off(2));
+        const double nh =
+            std::max(0.0, glm::dot(normal, ht) / glm::length(ht) * off(3) * off(2));
+        worst_diffuse = std::max(worst_diffuse, std::abs(nl - n_dot_l) / (2.0 * e + e * e));
+        worst_specular = std::max(
+            worst_specular, std::abs(std::pow(nh, n) - std::pow(n_dot_h, n)) / power_bound);
+      }
+    }
+    std::printf("n %g: worst moved / bound: N.L %.3f, N.H^n %.3f\n", n, worst_diffuse,
+                worst_specular);
+    EXPECT_LE(worst_diffuse, 1.0 + 1e-9);  // reached: both factors 1 + e at N = L
+    EXPECT_LE(worst_specular, 1.0) << n;
+    EXPECT_GT(worst_specular, 0.3) << n;  // the bound is not vacuous here
+  }
+}
+
+// A lit plan bounds the angle between the eye and each light at every point of every
+// ellipsoid (its bounding ball against the light's Thales ball), or gives up (0).
+TEST(FramePlan, RsqrtToleranceAllFollowsLightsAndGeometry) {
+  PlanOptions po;
+  po.width = po.height = 16;
+  Scene s = test::Canonical();
+  // The light (0.5, 0.5, -2) and the eye (0.5, 0.5, -0.5): the ball centred at z = -1.25,
+  // radius 0.75; the nearest ellipsoid, centre (0.5, 0.5, 0.5), reach 0.25: q = 1.5,
+  // cos >= (1.5 - 0.75) / (1.5 + 0.75) = 1/3.
+  EXPECT_DOUBLE_EQ(BuildFramePlan(s, po).frame.rsqrt_tolerance_all,
+                   RsqrtToleranceAll(0.6, 0.3, 9.0, 5.0, 1.0 / 3.0));
+  // A light among the ellipsoids: some hit may see it nearly opposite the eye.
+  s.lights.push_back({{0.5, 0.5, 1.2}, {0.0, 0.0, 0.0}, {0.1, 0.1, 0.1}, {0.1, 0.1, 0.1}});
+  EXPECT_EQ(BuildFramePlan(s, po).frame.rsqrt_tolerance_all, 0.0);
+  EXPECT_GT(BuildFramePlan(s, po).frame.rsqrt_tolerance, 0.0);
+  po.mode = ShadeMode::kUnlit;
+  EXPECT_EQ(BuildFramePlan(s, po).frame.rsqrt_tolerance_all, 0.0);
 }
 
 TEST(FramePlan, EyeSpaceConstants) {

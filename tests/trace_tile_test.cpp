@@ -140,43 +140,75 @@ void TestApproxRsqrtErrorBound() {
   EXPECT_LE(worst_scaled, bound);
 }
 
-// Lit shading with and without the Newton steps of 1 / |N| and 1 / |H| (RsqrtMode) against
-// the scalar reference: newton always, auto always, and approx where the scene's tolerance
-// admits this target's error (the matte scene on every target; the canonical one where the
-// error is 2^-14 or less). Where auto chooses, the image is approx's exactly.
+// MatteCanonical with a second, dim light among the ellipsoids, which some hit may see nearly
+// opposite the eye: the plan cannot bound |H| (RsqrtToleranceAll 0) while 1 / |N| and
+// 1 / |H| still tolerate every target's approximation.
+Scene MatteWithLightAmong() {
+  Scene s = MatteCanonical();
+  s.lights.push_back({{0.5, 0.5, 1.2}, {0.0, 0.0, 0.0}, {0.1, 0.1, 0.1}, {0.1, 0.1, 0.1}});
+  s.source += " (a light among them)";
+  return s;
+}
+
+// Lit shading with and without Newton steps (RsqrtMode) against the scalar reference:
+// newton always, auto always, and approx (no 1/sqrt refined) where the scene's tolerance
+// for all four admits this target's error. auto's image is approx's where it admits all
+// four and newton's where it admits none. Between (1 / |N| and 1 / |H| approximate, 1 / |L|
+// and 1 / |D| refined), the same plan with its tolerance for all four raised to 1 renders
+// approx's image, and a different one from auto's: the kernels' run-time choice is made.
 void TestRsqrtModes() {
   ELL_EXPECT_THIS_TARGET();
   const double error = ApproxRsqrtError();
-  for (const Scene& s : {test::Canonical(), MatteCanonical(), CanonicalWithLights(2)}) {
+  for (const Scene& s :
+       {test::Canonical(), MatteCanonical(), CanonicalWithLights(2), MatteWithLightAmong()}) {
     PlanOptions po;
     po.mode = ShadeMode::kLit;
-    const double tolerance = BuildFramePlan(s, po).frame.rsqrt_tolerance;
+    const FramePlan probe = BuildFramePlan(s, po);
+    const double tolerance = probe.frame.rsqrt_tolerance;
     if (s.source == MatteCanonical().source && error > 0.0) {
       EXPECT_GE(tolerance, error) << "the matte scene should take the approximation";
     }
     const bool admitted = error > 0.0 && error <= tolerance;
+    const bool admitted_all = admitted && error <= probe.frame.rsqrt_tolerance_all;
+    if (s.source == MatteWithLightAmong().source && error > 0.0) {
+      EXPECT_TRUE(admitted && !admitted_all) << "the scene should fall between";
+    }
     for (RsqrtMode mode : {RsqrtMode::kNewton, RsqrtMode::kAuto, RsqrtMode::kApprox}) {
-      if (mode == RsqrtMode::kApprox && !admitted) continue;
+      if (mode == RsqrtMode::kApprox && !admitted_all) continue;
       test::RenderSettings rs;
       rs.width = 192, rs.height = 160, rs.mode = ShadeMode::kLit, rs.rsqrt = mode;
       ExpectAgreement(s, rs, (s.source + ", --rsqrt " + RsqrtModeName(mode)).c_str());
     }
-    // The CLI's plans (covered tiles marked), auto against the mode it should have chosen.
-    const auto render = [&](RsqrtMode mode) {
+    // The CLI's plans (covered tiles marked).
+    const auto plan_for = [&](RsqrtMode mode) {
       PlanOptions p;
       p.width = 192, p.height = 160, p.mode = ShadeMode::kLit, p.rsqrt = mode;
       p.double_records = false;
-      const FramePlan plan = BuildFramePlan(s, p);
-      Framebuffer frame(OutputSpec{p.width, p.height, 3, PixelType::kU8});
+      return BuildFramePlan(s, p);
+    };
+    const auto render = [&](const FramePlan& plan) {
+      Framebuffer frame(OutputSpec{plan.frame.width, plan.frame.height, 3, PixelType::kU8});
       RenderFrame(plan, &TraceTileSimd, frame.View(), nullptr);
       const auto* bytes = static_cast<const std::uint8_t*>(frame.data());
       return std::vector<std::uint8_t>(bytes, bytes + frame.bytes());
     };
-    const RsqrtMode chosen = admitted ? RsqrtMode::kApprox : RsqrtMode::kNewton;
-    EXPECT_TRUE(render(RsqrtMode::kAuto) == render(chosen))
-        << s.source << ": auto is not " << RsqrtModeName(chosen);
-    if (admitted) {  // the two variants differ somewhere, or the test above proves nothing
-      EXPECT_FALSE(render(RsqrtMode::kApprox) == render(RsqrtMode::kNewton)) << s.source;
+    const FramePlan automatic = plan_for(RsqrtMode::kAuto);
+    const auto auto_image = render(automatic);
+    if (admitted_all) {
+      EXPECT_TRUE(auto_image == render(plan_for(RsqrtMode::kApprox))) << s.source;
+    } else if (!admitted) {
+      EXPECT_TRUE(auto_image == render(plan_for(RsqrtMode::kNewton))) << s.source;
+    } else {
+      FramePlan all = automatic;
+      all.frame.rsqrt_tolerance_all = 1.0;
+      const auto all_image = render(all);
+      EXPECT_TRUE(all_image == render(plan_for(RsqrtMode::kApprox))) << s.source;
+      EXPECT_FALSE(all_image == auto_image)
+          << s.source << ": the same image with 1/|L| and 1/|D| refined and not";
+    }
+    if (admitted) {  // the variants differ somewhere, or the tests above prove nothing
+      EXPECT_FALSE(render(plan_for(RsqrtMode::kApprox)) == render(plan_for(RsqrtMode::kNewton)))
+          << s.source;
     }
   }
 }
@@ -258,24 +290,35 @@ void TestEdgeCases() {
   }
 }
 
-// Float output (exr, float tif): the same colours as the scalar path to float tolerance.
+// Float output (exr, float tif): the same colours as the scalar path to float tolerance with
+// every 1/sqrt refined, and within the approximations' budget (kApproxRsqrtBudgetLevels of
+// a level) without (--rsqrt auto, which on AVX-512 refines none of the four here).
 void TestFloatOutputMatchesScalar() {
   ELL_EXPECT_THIS_TARGET();
   const Scene scene = test::Canonical();
   for (ShadeMode mode : {ShadeMode::kLit, ShadeMode::kUnlit}) {
-    PlanOptions po;
-    po.width = 120, po.height = 90, po.mode = mode;
-    const FramePlan plan = BuildFramePlan(scene, po);
-    const OutputSpec spec{po.width, po.height, 4, PixelType::kF32};
-    Framebuffer a(spec), b(spec);
-    RenderFrame(plan, &TraceTileSimd, a.View(), nullptr);
-    RenderFrame(plan, SelectKernel("scalar").kernel, b.View(), nullptr);
-    const float* pa = static_cast<const float*>(a.data());
-    const float* pb = static_cast<const float*>(b.data());
-    int differ = 0;
-    for (std::size_t k = 0; k < a.bytes() / 4; ++k)
-      differ += std::abs(pa[k] - pb[k]) > (pb[k] == pa[k] ? 0.f : 1e-4f);
-    EXPECT_LE(differ, 8) << "float channels off by more than 1e-4";
+    for (RsqrtMode rsqrt : {RsqrtMode::kNewton, RsqrtMode::kAuto}) {
+      PlanOptions po;
+      po.width = 120, po.height = 90, po.mode = mode, po.rsqrt = rsqrt;
+      const FramePlan plan = BuildFramePlan(scene, po);
+      const OutputSpec spec{po.width, po.height, 4, PixelType::kF32};
+      Framebuffer a(spec), b(spec);
+      RenderFrame(plan, &TraceTileSimd, a.View(), nullptr);
+      RenderFrame(plan, SelectKernel("scalar").kernel, b.View(), nullptr);
+      const float* pa = static_cast<const float*>(a.data());
+      const float* pb = static_cast<const float*>(b.data());
+      int differ = 0;
+      float worst = 0.0f;
+      for (std::size_t k = 0; k < a.bytes() / 4; ++k) {
+        differ += std::abs(pa[k] - pb[k]) > (pb[k] == pa[k] ? 0.f : 1e-4f);
+        worst = std::max(worst, std::abs(pa[k] - pb[k]));
+      }
+      if (rsqrt == RsqrtMode::kNewton) {
+        EXPECT_LE(differ, 8) << "float channels off by more than 1e-4";
+      } else {
+        EXPECT_LE(worst, float(kApproxRsqrtBudgetLevels / 255.0) + 1e-4f);
+      }
+    }
   }
 }
 

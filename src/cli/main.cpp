@@ -144,19 +144,24 @@ int Render(const Options& o) {
                  o.simd == "auto" ? "rendering with the double-precision path (--simd scalar)"
                                   : "the image may be wrong (use --simd auto or scalar)");
   }
-  // Lit SIMD shading's 1 / |N| and 1 / |H| (RsqrtMode): which variant runs, and why.
+  // Lit SIMD shading's 1/sqrt (RsqrtMode): which variant runs, and why.
   std::string rsqrt_note;
   if (kernel.name.rfind("scalar", 0) != 0 && o.mode == ShadeMode::kLit &&
       o.formula == Formula::kPixel) {
     const double error = ApproxRsqrtError();
     const bool approx = UseApproxRsqrt(plan.frame, error);
+    const bool approx_all = UseApproxRsqrtAll(plan.frame, error);
     path_name += approx ? ", approximate 1/sqrt" : ", refined 1/sqrt";
-    char buf[256];
+    char buf[384];
     std::snprintf(buf, sizeof buf,
-                  "stats: shading: 1/|N| and 1/|H| %s (--rsqrt %s: the target's approximate "
-                  "1/sqrt errs by up to %.3g, the scene tolerates %.3g)\n",
-                  approx ? "approximate, no Newton step" : "refined by a Newton step",
-                  RsqrtModeName(o.rsqrt), error, plan.frame.rsqrt_tolerance);
+                  "stats: shading: %s (--rsqrt %s: the target's approximate 1/sqrt errs by up "
+                  "to %.3g, the scene tolerates %.3g in 1/|N| and 1/|H| and %.3g in all four)\n",
+                  approx_all ? "1/|N|, 1/|H|, 1/|L| and 1/|D| approximate, no Newton steps"
+                  : approx   ? "1/|N| and 1/|H| approximate, no Newton step; 1/|L| and 1/|D| "
+                               "refined"
+                             : "1/|N| and 1/|H| refined by a Newton step",
+                  RsqrtModeName(o.rsqrt), error, plan.frame.rsqrt_tolerance,
+                  plan.frame.rsqrt_tolerance_all);
     rsqrt_note = buf;
   }
 
@@ -353,12 +358,14 @@ int Main(int argc, char** argv) {
                            {{"auto", RsqrtMode::kAuto},
                             {"newton", RsqrtMode::kNewton},
                             {"approx", RsqrtMode::kApprox}},
-                           "Lit SIMD shading's 1/|N| and 1/|H|: auto (default: the hardware's "
-                           "approximate 1/sqrt without a Newton step where its error keeps "
-                           "every colour within half a level of 8-bit output for this "
-                           "scene's materials and lights, refined elsewhere), newton (always "
-                           "refined) or approx (never; may be levels off; pixel formula "
-                           "only). --stats says which ran");
+                           "Lit SIMD shading's 1/|N| and 1/|H|, and 1/|L| and 1/|D|: auto "
+                           "(default: the hardware's approximate 1/sqrt without a Newton step "
+                           "where its error keeps every colour within half a level of 8-bit "
+                           "output for this scene's materials, lights and, for 1/|L| and "
+                           "1/|D|, the angles between lights and eye its hit points can see; "
+                           "refined elsewhere), newton (always refined) or approx (never "
+                           "refined; may be levels off; pixel formula only). --stats says "
+                           "which ran");
   render->add_flag("!--no-cull", o.cull,
                    "Test every ellipsoid against every pixel (no screen bounds, tile lists or "
                    "early exit), for comparison");

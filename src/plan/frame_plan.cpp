@@ -66,18 +66,43 @@ int ChooseTileSize(int width, int height, int threads) {
   return std::clamp(edge, 8, 32);
 }
 
+namespace {
+
+// The largest e in [0, 1] with error(e) <= budget, for an error that rises with e: by
+// bisection.
+template <class Error>
+double LargestWithin(const Error& error, double budget) {
+  double lo = 0.0, hi = 1.0;  // error(lo) <= budget throughout
+  if (error(hi) <= budget) return hi;
+  for (int k = 0; k < 64; ++k) {
+    const double mid = 0.5 * (lo + hi);
+    (error(mid) <= budget ? lo : hi) = mid;
+  }
+  return lo;
+}
+
+}  // namespace
+
 double RsqrtTolerance(double diffuse, double specular, double n) {
   const double budget = kApproxRsqrtBudgetLevels / 255.0;
   const auto error = [&](double e) {
     return e * diffuse + (specular > 0.0 ? std::expm1(2.0 * n * std::log1p(e)) * specular : 0.0);
   };
-  double lo = 0.0, hi = 1.0;  // error(lo) <= budget throughout
-  if (error(hi) <= budget) return hi;
-  for (int k = 0; k < 64; ++k) {  // bisection: error rises with e
-    const double mid = 0.5 * (lo + hi);
-    (error(mid) <= budget ? lo : hi) = mid;
-  }
-  return lo;
+  return LargestWithin(error, budget);
+}
+
+double RsqrtToleranceAll(double diffuse, double specular, double n, double n_min,
+                         double cos_min) {
+  if (cos_min <= 0.0 || (specular > 0.0 && n_min < 1.0)) return 0.0;
+  const double h = std::sqrt(2.0 + 2.0 * std::min(cos_min, 1.0));
+  const auto error = [&](double e) {
+    const double dot = 2.0 * e + e * e;  // (1 + e)^2 - 1: two factors' errors
+    const double moved = 4.0 * e / h * (1.0 + e) * (1.0 + e) + dot;
+    const double slope = n >= 1.0 ? n * std::exp((n - 1.0) * std::log1p(moved)) : 0.0;
+    return dot * diffuse + (specular > 0.0 ? slope * moved * specular : 0.0);
+  };
+  return std::min(LargestWithin(error, kApproxRsqrtBudgetLevels / 255.0),
+                  RsqrtTolerance(diffuse, specular, n));
 }
 
 namespace {
@@ -474,6 +499,10 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   job.ambient_light = ambient_light;
   job.diffuse_light = diffuse_light;
   job.specular_light = specular_light;
+  std::vector<ThalesBall> balls;  // the eye and each light
+  for (const PointLight& l : scene.lights)
+    balls.push_back({0.5 * (cam.eye + l.position), 0.5 * glm::length(l.position - cam.eye)});
+  job.balls = balls.data(), job.num_balls = balls.size();
   job.double_records = double_records;
   job.direction_records = direction_records;
   std::atomic<std::int64_t> first_overflow{std::numeric_limits<std::int64_t>::max()};
@@ -491,7 +520,11 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   });
   if (first_overflow.load() != std::numeric_limits<std::int64_t>::max())
     f.first_float_overflow = first_overflow.load();
-  if (lit) f.rsqrt_tolerance = RsqrtTolerance(extremes.diffuse, extremes.specular, extremes.n);
+  if (lit) {
+    f.rsqrt_tolerance = RsqrtTolerance(extremes.diffuse, extremes.specular, extremes.n);
+    f.rsqrt_tolerance_all = RsqrtToleranceAll(extremes.diffuse, extremes.specular, extremes.n,
+                                              extremes.n_min, extremes.cos_min);
+  }
   plan.timings.constants_ms = Ms(t_constants);
 
   if (options.cull) {

@@ -151,6 +151,19 @@ int ChooseTileSize(int width, int height, int threads);
 // whole scene, each on its own: a bound for every ellipsoid, never tighter than one's own.
 double RsqrtTolerance(double diffuse, double specular, double n);
 
+// The same for all four of 1 / |N|, 1 / |H|, 1 / |L| and 1 / |D|, given `cos_min` > 0, a
+// lower bound on the cosine of the angle between L and V at every hit (ShadeExtremes), so
+// that |H| >= h = sqrt(2 + 2 cos_min). L's and V's errors (at most e each) move H by at most
+// 2e and its direction by at most 4e / h, so N.H moves by at most
+// D = (4e / h)(1 + e)^2 + 2e + e^2 and N.L by 2e + e^2; the largest e with
+// (2e + e^2) diffuse + n (1 + D)^(n - 1) D specular <= kApproxRsqrtBudgetLevels / 255,
+// `n` the largest exponent among materials with a specular term (the power's slope on
+// [0, 1 + D]). 0 (always refine) when cos_min <= 0, or when a material with a specular
+// term has an exponent in (0, 1) (`n_min`: then x^n has no slope bound at 0); never above
+// RsqrtTolerance(diffuse, specular, n).
+double RsqrtToleranceAll(double diffuse, double specular, double n, double n_min,
+                         double cos_min);
+
 FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options);
 
 // Scene facts the `info` command reports.

@@ -375,6 +375,7 @@ std::int64_t FillRecordsImpl(const RecordJob& job, FrameConstants& f, std::size_
         }
         s.shade[kShadeN][j] = float(m.n);
         extremes.Add(m, job.diffuse_light, job.specular_light);
+        extremes.AddGeometry(e.geometry[i], job.balls, job.num_balls);
         in_range &= StreamLane(s.shade, j, f.shade_f[k]);
         in_range &= StreamLane(s.geom, j, f.shade_geom_f[k]);
       } else {

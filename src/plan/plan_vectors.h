@@ -9,9 +9,11 @@
 #pragma once
 
 #include <algorithm>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 
+#include <glm/geometric.hpp>
 #include <glm/vec3.hpp>
 
 #include "kernels/frame_constants.h"
@@ -33,20 +35,44 @@ void FillBounds(const Ellipsoids& scene, const glm::dvec3& eye, const ViewBasis&
 // margin of 1e-6 for float t values that land slightly below their exact value.
 float LowerBoundF(double t);
 
-// The largest diffuse and specular terms of a run of materials (material times the lights'
-// sums) and the largest exponent among those with a specular term, for RsqrtTolerance.
+// A ball around the segment from the eye to a light, the segment its diameter: a point
+// outside it sees the two less than 90 degrees apart (Thales).
+struct ThalesBall {
+  glm::dvec3 centre{0.0};
+  double radius = 0.0;
+};
+
+// For RsqrtTolerance and RsqrtToleranceAll, over a run of ellipsoids: the largest diffuse
+// and specular terms (material times the lights' sums), the largest exponent and the
+// smallest positive one among materials with a specular term, and a lower bound on the
+// cosine of the angle between the directions to the eye and to a light at any point of
+// the ellipsoids (-1: none).
 struct ShadeExtremes {
-  double diffuse = 0.0, specular = 0.0, n = 0.0;
+  double diffuse = 0.0, specular = 0.0, n = 0.0, n_min = HUGE_VAL, cos_min = 1.0;
   void Add(const Material& m, const glm::dvec3& diffuse_light, const glm::dvec3& specular_light) {
     for (int c = 0; c < 3; ++c) {
       diffuse = std::max(diffuse, m.diffuse[c] * diffuse_light[c]);
       const double s = m.specular[c] * specular_light[c];
-      if (s > 0.0) specular = std::max(specular, s), n = std::max(n, m.n);
+      if (s > 0.0) {
+        specular = std::max(specular, s), n = std::max(n, m.n);
+        if (m.n > 0.0) n_min = std::min(n_min, m.n);
+      }
+    }
+  }
+  // At a point S at distance q > r from ball b's centre M, the directions to the segment's
+  // ends E and P meet at cos = (E - S).(P - S) / (|E - S| |P - S|) = (q^2 - r^2) /
+  // (|E - S| |P - S|) >= (q - r) / (q + r), each distance at most q + r; every point of
+  // the ellipsoid has q >= |C - M| - max(axes).
+  void AddGeometry(const EllipsoidGeometry& g, const ThalesBall* balls, std::size_t count) {
+    const double reach = std::max({g.axes.x, g.axes.y, g.axes.z});
+    for (std::size_t k = 0; k < count; ++k) {
+      const double q = glm::length(g.centre - balls[k].centre) - reach, r = balls[k].radius;
+      cos_min = std::min(cos_min, q > r ? (q - r) / (q + r) : -1.0);
     }
   }
   void Merge(const ShadeExtremes& o) {
     diffuse = std::max(diffuse, o.diffuse), specular = std::max(specular, o.specular);
-    n = std::max(n, o.n);
+    n = std::max(n, o.n), n_min = std::min(n_min, o.n_min), cos_min = std::min(cos_min, o.cos_min);
   }
 };
 
@@ -58,6 +84,8 @@ struct RecordJob {
   glm::dvec3 ambient_light{0.0};  // sums of the lights' intensities
   glm::dvec3 diffuse_light{0.0};
   glm::dvec3 specular_light{0.0};
+  const ThalesBall* balls = nullptr;  // one a light (ShadeExtremes::AddGeometry)
+  std::size_t num_balls = 0;
   bool double_records = false;    // FrameConstants::ox .. c and material (scalar paths)
   bool direction_records = false;  // FrameConstants::quadric_f (kLagrange, kTextbook)
 };
