@@ -39,11 +39,11 @@ inline const char* FormulaName(Formula f) {
 // error with it); the plan turns the scene's materials and lights into the largest e that
 // keeps this within kApproxRsqrtBudgetLevels of 8-bit output (FrameConstants::
 // rsqrt_tolerance), and each target knows its own e (ApproxRsqrtError, kernels/
-// trace_tile.h). L's and V's 1/sqrt (1 / |L|, 1 / |D|) turn H itself, by up to 2e / |H|,
-// without bound where L is nearly -V; the plan bounds |H| from below where it can (every
-// hit point outside the ball whose diameter is the eye-to-light segment, for every light:
-// there the two are seen less than 90 degrees apart, and |H| > sqrt(2)), and then a second
-// tolerance covers all four (rsqrt_tolerance_all). kAuto leaves the steps out wherever the
+// trace_tile.h). L's and V's 1/sqrt (1 / |L|, 1 / |D|) move H itself, by up to 2e, and its
+// direction by up to 4e / |H|, without bound where L is nearly -V; the plan bounds |H| from
+// below where it can (every hit point outside the ball whose diameter is the eye-to-light
+// segment, for every light: there the two are seen less than 90 degrees apart, and
+// |H| > sqrt(2)), and then a second tolerance covers all four (rsqrt_tolerance_all). kAuto leaves the steps out wherever the
 // target's e is within the scene's tolerance, first those of 1 / |N| and 1 / |H|, then
 // those of 1 / |L| and 1 / |D| too; kNewton always refines; kApprox never does (a variant
 // for the error-vs-time report).

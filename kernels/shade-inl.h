@@ -95,7 +95,8 @@ HWY_INLINE double ApproxRsqrtError() {
 // r' = r (1.5 - 0.5 x r^2), which leaves a relative error near 1e-7 (float's own), inside
 // tests/tolerances.h's 1 LSB. kRefine = false keeps the bare approximation (relative error
 // up to ApproxRsqrtError()): shading takes it where the scene tolerates it (RsqrtMode).
-// x > 0. NewtonRsqrt is the step alone, from r ~ 1 / sqrt(x). PERF: BM_Frame/*/canonical/16384
+// x > 0. NewtonRsqrt is the step alone, from r ~ 1 / sqrt(x).
+// PERF: BM_Frame/*/canonical/16384
 template <class D, class V = hn::Vec<D>>
 HWY_INLINE V NewtonRsqrt(D d, V x, V r) {
   return hn::Mul(r, hn::NegMulAdd(hn::Mul(hn::Set(d, 0.5f), x), hn::Mul(r, r), hn::Set(d, 1.5f)));
@@ -259,9 +260,8 @@ template <bool kRefine, bool kOntoAmbient, std::size_t K, class D, class Dirs, c
           class V = hn::Vec<D>>
 HWY_INLINE void AddLight(D d, const LightF& light, const Material& m, bool integer_n,
                          bool refine_l, const Dirs& dirs, const V (&t)[K], const V (&nx)[K],
-                         const V (&ny)[K],
-                         const V (&nz)[K], const V (&inv_n)[K], const V (&inv_d)[K],
-                         V (&red)[K], V (&green)[K], V (&blue)[K]) {
+                         const V (&ny)[K], const V (&nz)[K], const V (&inv_n)[K],
+                         const V (&inv_d)[K], V (&red)[K], V (&green)[K], V (&blue)[K]) {
   // [doc:simd-light]
   // Each step over every packet before the next (see ShadeFromNormals).
   V lx[K], ly[K], lz[K], inv[K], n_dot_l[K], hx[K], hy[K], hz[K], h_len2[K], spec[K];
@@ -272,9 +272,10 @@ HWY_INLINE void AddLight(D d, const LightF& light, const Material& m, bool integ
     ly[p] = hn::NegMulAdd(t[p], dirs.Y(d, p), hn::Set(d, light.position[1]));
     lz[p] = hn::NegMulAdd(t[p], dirs.Z(d, p), hn::Set(d, light.position[2]));
   }
-  RsqrtEach(
-      d, refine_l, [&](std::size_t p) HWY_ATTR { return Dot<D>(lx[p], ly[p], lz[p], lx[p], ly[p], lz[p]); },
-      inv);
+  const auto l_len2 = [&](std::size_t p) HWY_ATTR {
+    return Dot<D>(lx[p], ly[p], lz[p], lx[p], ly[p], lz[p]);
+  };
+  RsqrtEach(d, refine_l, l_len2, inv);
   HWY_UNROLL(8)
   for (std::size_t p = 0; p < K; ++p) {
     lx[p] = hn::Mul(lx[p], inv[p]), ly[p] = hn::Mul(ly[p], inv[p]);
