@@ -7,6 +7,7 @@
 #include <array>
 #include <cmath>
 #include <cstddef>
+#include <vector>
 
 #include <glm/geometric.hpp>
 
@@ -202,11 +203,22 @@ HWY_INLINE void Put(float (*rows)[kMaxLanes], int field, VD v) {
 // (kernels/frame_constants.h): with d'(u, v) = de + u h + v k (de the expansion point's d',
 // h = dx / A, k = dy / A) and L = d' x o' = le + u (h x o') + v (k x o'),
 // disc = |d'|^2 - |L|^2 expands into six coefficients and -b = -d'.o' into three.
+// `to_lights` (lit plans, job.num_balls runs of Lanes(d) doubles): per light, each lane's
+// smallest |C - M| - max(axes) so far (ShadeExtremes::AddNearest's q), in SIMD where a
+// scalar pass cost the plan about 10 ms at a million ellipsoids.
 HWY_INLINE void FormBatch(const RecordJob& job, const FrameConstants& f,
-                          const std::int32_t* index, Staged& s) {
+                          const std::int32_t* index, Staged& s, double* to_lights) {
   const D d;
   const Gathered g = Gather(*job.scene, index);
   const V3 &centre = g.centre, &axes = g.axes;
+  if (to_lights) {
+    const VD reach = hn::Max(axes.x, hn::Max(axes.y, axes.z));
+    for (std::size_t k = 0; k < job.num_balls; ++k) {
+      const V3 to = centre - Splat(job.balls[k].centre);
+      double* run = to_lights + k * hn::Lanes(d);
+      hn::StoreU(hn::Min(hn::LoadU(d, run), hn::Sub(hn::Sqrt(Dot(to, to)), reach)), d, run);
+    }
+  }
   const VD one = hn::Set(d, 1.0), zero = hn::Zero(d);
   const V3 eye = Splat(f.eye), look = Splat(job.look);
   const V3 inv{hn::Div(one, axes.x), hn::Div(one, axes.y), hn::Div(one, axes.z)};
@@ -330,6 +342,7 @@ std::int64_t FillRecordsImpl(const RecordJob& job, FrameConstants& f, std::size_
   std::int64_t first_overflow = -1;
   Staged s{};  // zeroed once: GCC cannot see that the fields a plan reads are the ones formed
   alignas(64) std::int32_t index[kMaxLanes];
+  std::vector<double> to_lights(lit ? job.num_balls * lanes : 0, HUGE_VAL);
   for (std::size_t k0 = begin; k0 < end; k0 += lanes) {
     const std::size_t count = std::min(lanes, end - k0);
     // In tile order the scene's arrays are read at random, and the gathers of one batch
@@ -349,7 +362,7 @@ std::int64_t FillRecordsImpl(const RecordJob& job, FrameConstants& f, std::size_
       }
     for (std::size_t j = 0; j < lanes; ++j)  // a short batch repeats its last ellipsoid
       index[j] = std::int32_t(scene_index(k0 + std::min(j, count - 1)));
-    FormBatch(job, f, index, s);
+    FormBatch(job, f, index, s, to_lights.empty() ? nullptr : to_lights.data());
 
     for (std::size_t j = 0; j < count; ++j) {
       const std::size_t k = k0 + j, i = std::size_t(index[j]);
@@ -375,7 +388,6 @@ std::int64_t FillRecordsImpl(const RecordJob& job, FrameConstants& f, std::size_
         }
         s.shade[kShadeN][j] = float(m.n);
         extremes.Add(m, job.diffuse_light, job.specular_light);
-        extremes.AddGeometry(e.geometry[i], job.balls, job.num_balls);
         in_range &= StreamLane(s.shade, j, f.shade_f[k]);
         in_range &= StreamLane(s.geom, j, f.shade_geom_f[k]);
       } else {
@@ -386,6 +398,8 @@ std::int64_t FillRecordsImpl(const RecordJob& job, FrameConstants& f, std::size_
         first_overflow = std::int64_t(i);
     }
   }
+  for (std::size_t k = 0; k < to_lights.size(); ++k)
+    extremes.AddNearest(to_lights[k], job.balls[k / lanes]);
   hwy::FlushStream();  // the streamed records visible to every thread
   return first_overflow;
 }

@@ -63,12 +63,15 @@ struct ShadeExtremes {
   // ends E and P meet at cos = (E - S).(P - S) / (|E - S| |P - S|) = (q^2 - r^2) /
   // (|E - S| |P - S|) >= (q - r) / (q + r), each distance at most q + r; every point of
   // the ellipsoid has q >= |C - M| - max(axes).
+  // (The plan forms q in SIMD, FillRecords; AddGeometry is the same for one ellipsoid.)
   void AddGeometry(const EllipsoidGeometry& g, const ThalesBall* balls, std::size_t count) {
     const double reach = std::max({g.axes.x, g.axes.y, g.axes.z});
-    for (std::size_t k = 0; k < count; ++k) {
-      const double q = glm::length(g.centre - balls[k].centre) - reach, r = balls[k].radius;
-      cos_min = std::min(cos_min, q > r ? (q - r) / (q + r) : -1.0);
-    }
+    for (std::size_t k = 0; k < count; ++k)
+      AddNearest(glm::length(g.centre - balls[k].centre) - reach, balls[k]);
+  }
+  // Points at least q from ball b's centre.
+  void AddNearest(double q, const ThalesBall& b) {
+    cos_min = std::min(cos_min, q > b.radius ? (q - b.radius) / (q + b.radius) : -1.0);
   }
   void Merge(const ShadeExtremes& o) {
     diffuse = std::max(diffuse, o.diffuse), specular = std::max(specular, o.specular);
