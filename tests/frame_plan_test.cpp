@@ -239,6 +239,33 @@ TEST(FramePlan, RsqrtToleranceAllFollowsLightsAndGeometry) {
   EXPECT_EQ(BuildFramePlan(s, po).frame.rsqrt_tolerance_all, 0.0);
 }
 
+// The plan's SIMD bound (FillRecords, per light and lane) is ShadeExtremes::AddGeometry's
+// over every ellipsoid: a random scene whose count is no multiple of any vector size, with
+// a second light behind the eye (a bound) or among the ellipsoids (none).
+TEST(FramePlan, RsqrtToleranceAllIsTheOneEllipsoidBoundOverTheScene) {
+  for (const glm::dvec3 second : {glm::dvec3(0.2, 0.9, -3.0), glm::dvec3(0.5, 0.5, 0.4)}) {
+    Scene s = RandomScene(7, 1003);
+    s.lights.push_back({second, {0.0, 0.0, 0.0}, {0.3, 0.3, 0.3}, {0.2, 0.2, 0.2}});
+    PlanOptions po;
+    po.width = po.height = 64, po.mode = ShadeMode::kLit;
+    ShadeExtremes x;
+    glm::dvec3 diffuse_light(0.0), specular_light(0.0);
+    std::vector<ThalesBall> balls;
+    for (const PointLight& l : s.lights) {
+      diffuse_light += l.diffuse, specular_light += l.specular;
+      balls.push_back({0.5 * (s.camera.eye + l.position), 0.5 * glm::length(l.position - s.camera.eye)});
+    }
+    for (std::size_t i = 0; i < s.ellipsoids.size(); ++i) {
+      x.Add(s.ellipsoids.material[i], diffuse_light, specular_light);
+      x.AddGeometry(s.ellipsoids.geometry[i], balls.data(), balls.size());
+    }
+    const double expected = RsqrtToleranceAll(x.diffuse, x.specular, x.n, x.n_min, x.cos_min);
+    std::printf("second light (%g, %g, %g): cos_min %.6g, tolerance %.6g\n", second.x, second.y,
+                second.z, x.cos_min, expected);
+    EXPECT_NEAR(BuildFramePlan(s, po).frame.rsqrt_tolerance_all, expected, 1e-9 * expected);
+  }
+}
+
 TEST(FramePlan, EyeSpaceConstants) {
   const FramePlan p = Plan(test::Canonical(), 8, 8);
   // Ellipsoid 0: centre (0.75, 0.75, 0.5), axes (0.2, 0.2, 0.1); eye (0.5, 0.5, -0.5).
