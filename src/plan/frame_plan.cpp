@@ -499,7 +499,7 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   job.ambient_light = ambient_light;
   job.diffuse_light = diffuse_light;
   job.specular_light = specular_light;
-  std::vector<ThalesBall> balls;  // the eye and each light
+  std::vector<ThalesBall> balls;  // one a light: the eye-to-light segment its diameter
   for (const PointLight& l : scene.lights)
     balls.push_back({0.5 * (cam.eye + l.position), 0.5 * glm::length(l.position - cam.eye)});
   job.balls = balls.data(), job.num_balls = balls.size();
