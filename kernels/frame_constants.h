@@ -43,10 +43,10 @@ inline const char* FormulaName(Formula f) {
 // direction by up to 4e / |H|, without bound where L is nearly -V; the plan bounds |H| from
 // below where it can (every hit point outside the ball whose diameter is the eye-to-light
 // segment, for every light: there the two are seen less than 90 degrees apart, and
-// |H| > sqrt(2)), and then a second tolerance covers all four (rsqrt_tolerance_all). kAuto leaves the steps out wherever the
-// target's e is within the scene's tolerance, first those of 1 / |N| and 1 / |H|, then
-// those of 1 / |L| and 1 / |D| too; kNewton always refines; kApprox never does (a variant
-// for the error-vs-time report).
+// |H| > sqrt(2)), and then a second tolerance covers all four (rsqrt_tolerance_all).
+// kAuto leaves the steps out wherever the target's e is within the scene's tolerance, first
+// those of 1 / |N| and 1 / |H|, then those of 1 / |L| and 1 / |D| too; kNewton always
+// refines; kApprox never does (a variant for the error-vs-time report).
 enum class RsqrtMode : std::uint8_t { kAuto, kNewton, kApprox };
 inline const char* RsqrtModeName(RsqrtMode m) {
   return m == RsqrtMode::kAuto ? "auto" : m == RsqrtMode::kNewton ? "newton" : "approx";

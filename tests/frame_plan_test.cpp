@@ -187,7 +187,7 @@ TEST(FramePlan, RsqrtToleranceAllBoundsTheShading) {
     double worst_diffuse = 0.0, worst_specular = 0.0;  // moved / bound
     for (int trial = 0; trial < 20000; ++trial) {
       const glm::dvec3 eye(0.0), light = 2.0 * unit();
-      const ThalesBall ball{0.5 * (eye + light), 0.5 * glm::length(light - eye)};
+      const ThalesBall ball = ThalesBall::Between(eye, light);
       // Outside the ball, most often just outside (where |H| is smallest).
       const double beyond = std::pow(std::abs(uniform(rng)), 4.0) * 3.0 + 1e-6;
       const glm::dvec3 s = ball.centre + ball.radius * (1.0 + beyond) * unit();
@@ -253,7 +253,7 @@ TEST(FramePlan, RsqrtToleranceAllIsTheOneEllipsoidBoundOverTheScene) {
     std::vector<ThalesBall> balls;
     for (const PointLight& l : s.lights) {
       diffuse_light += l.diffuse, specular_light += l.specular;
-      balls.push_back({0.5 * (s.camera.eye + l.position), 0.5 * glm::length(l.position - s.camera.eye)});
+      balls.push_back(ThalesBall::Between(s.camera.eye, l.position));
     }
     for (std::size_t i = 0; i < s.ellipsoids.size(); ++i) {
       x.Add(s.ellipsoids.material[i], diffuse_light, specular_light);

@@ -499,9 +499,9 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   job.ambient_light = ambient_light;
   job.diffuse_light = diffuse_light;
   job.specular_light = specular_light;
-  std::vector<ThalesBall> balls;  // one a light: the eye-to-light segment its diameter
+  std::vector<ThalesBall> balls;  // one a light
   for (const PointLight& l : scene.lights)
-    balls.push_back({0.5 * (cam.eye + l.position), 0.5 * glm::length(l.position - cam.eye)});
+    balls.push_back(ThalesBall::Between(cam.eye, l.position));
   job.balls = balls.data(), job.num_balls = balls.size();
   job.double_records = double_records;
   job.direction_records = direction_records;

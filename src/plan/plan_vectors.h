@@ -40,6 +40,9 @@ float LowerBoundF(double t);
 struct ThalesBall {
   glm::dvec3 centre{0.0};
   double radius = 0.0;
+  static ThalesBall Between(const glm::dvec3& eye, const glm::dvec3& light) {
+    return {0.5 * (eye + light), 0.5 * glm::length(light - eye)};
+  }
 };
 
 // For RsqrtTolerance and RsqrtToleranceAll, over a run of ellipsoids: the largest diffuse
