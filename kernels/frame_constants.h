@@ -142,9 +142,43 @@ inline constexpr float kCheapNormalKappa = 128.0f;
 inline constexpr double kNearOnlyMargin = 1e-4;
 
 // Positions relative to the eye (a shifted origin: S - E = t D, no large coordinates).
+// neg2_position = -2 P and position2 = |P|^2 (P the position), rounded from double, for
+// |L|^2 = |P|^2 - 2 t P.D + t^2 |D|^2 (OneLightF).
 struct LightF {
   float position[3], diffuse[3], specular[3];
+  float neg2_position[3], position2;
 };
+
+// A frame with one light shades its single-winner packets from dot products instead of the
+// vectors L = P - t D and H (kernels/shade-inl.h, AddOneLight): with the cheap normal
+// N = t D / A^2 + o' / A (CheapNormal) and N.D = -+sqrt(disc) at the near or far root,
+//   N.L = t D.(P / A^2) + (o' / A).P - t N.D,   L.D = P.D - t |D|^2,
+//   |L|^2 = |P|^2 - 2 t P.D + t^2 |D|^2,
+// so per packet only linear forms of D and polynomials in t remain, and neither L nor H is
+// formed. The per-ellipsoid factors, formed in double:
+struct alignas(16) OneLightF {
+  float p_inv2[3];  // P_k / A_k^2
+  float oi_p;       // (o' / A).P; NaN: the light is too near (kOneLightRatio), L and H formed
+};
+static_assert(sizeof(OneLightF) == 4 * sizeof(float));
+// The terms of |L|^2 and N.L cancel as the light nears a surface: their sum is smaller
+// than each by up to (|P| + |S - E|) / |P - S| (S the hit), squared for |L|^2. An
+// ellipsoid takes the dot products only where that ratio is at most kOneLightRatio at every
+// point of its bounding ball (OneLightRatio, src/plan/plan_vectors.h): then |L|^2 errs by
+// at most ~4 kOneLightRatio^2 ulps more than the vector's own, so 1/|L| by
+// kOneLightRsqrtError more (the plan takes it off rsqrt_tolerance_all), and N.L by about
+// kOneLightRatio times the cheap normal's own kappa ulps.
+inline constexpr double kOneLightRatio = 2.0;
+// N.L's terms (o' / A).P and t D.(P / A^2) are each up to kappa (ShadeGeomF) times N.L's
+// scale, as N's are (CheapNormal), but their sum errs 3-4 times more than the vectors' N.L
+// (random scenes of small ellipsoids, kappa up to 128: 1e-4 against 3e-5 in float colour,
+// TestOneLightDotsMatchVectors): only ellipsoids up to this kappa take the dot products.
+inline constexpr double kOneLightKappa = 32.0;
+inline constexpr double kOneLightRsqrtError = 2.0 * kOneLightRatio * kOneLightRatio * 0x1p-24;
+
+// The one light's factors for plan number `id`, or null (no one_light_f, or NaN-marked).
+struct FrameConstants;
+inline const OneLightF* OneLightFor(const FrameConstants& f, std::size_t id);
 
 // Largest magnitude of a float record value: kernels multiply coefficients by pixel offsets
 // squared (up to 2^40) and still stay below float's 3.4e38.
@@ -211,6 +245,9 @@ struct FrameConstants {
   BigVector<std::int32_t> unlit_rgb8;
   BigVector<UnlitF> unlit_f;
   std::vector<LightF> lights_f;
+  // Lit kPixel frames with exactly one light: per ellipsoid, the light's factors (OneLightF,
+  // OneLightFor); else empty, and shading forms L and H.
+  BigVector<OneLightF> one_light_f;
   BigVector<CandidateBounds> bounds;  // per ellipsoid, for the early exits and ties
   // The lowest scene index of an ellipsoid whose float records leave the range the float
   // kernels can square and multiply without overflow (|value| <= kFloatRecordLimit), or -1:
@@ -220,6 +257,12 @@ struct FrameConstants {
 
   std::size_t count() const { return pixel_quadric_f.size(); }  // every plan has these
 };
+
+inline const OneLightF* OneLightFor(const FrameConstants& f, std::size_t id) {
+  if (f.one_light_f.empty()) return nullptr;
+  const OneLightF* r = &f.one_light_f[id];
+  return r->oi_p == r->oi_p ? r : nullptr;  // (NaN: not usable)
+}
 
 // Whether lit shading leaves out the Newton step of 1 / |N| and 1 / |H| on a target whose
 // approximate 1/sqrt has relative error at most `target_error` (0: not known, always

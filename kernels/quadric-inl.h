@@ -94,25 +94,45 @@ HWY_INLINE V PixelRowDisc(D d, const PixelQuadricF& p, V u, float v) {
   return PixelDisc(d, u, p.quu, p.qu + v * p.quv, p.q0 + v * (p.qv + v * p.qvv));
 }
 
+// kPixel's -b of `p` for that row: 1 FMA.
+template <class D, class V = hn::Vec<D>>
+HWY_INLINE V PixelRowNegB(D d, const PixelQuadricF& p, V u, float v) {
+  return hn::MulAdd(u, hn::Set(d, p.nbu), hn::Set(d, p.nb0 + v * p.nbv));
+}
+
 // kPixel's candidate root (CandidateRoot) of `p` for that row from its discriminant and the
 // squared components of the packet's directions.
 template <Formula kFormula, class D, class V = hn::Vec<D>>
 HWY_INLINE V PixelRowRoot(D d, const PixelQuadricF& p, V u, float v, V dir2_x, V dir2_y,
                           V dir2_z, V disc) {
   const V a = QuadraticA(d, dir2_x, dir2_y, dir2_z, p.inv2);
-  const V neg_b = hn::MulAdd(u, hn::Set(d, p.nbu), hn::Set(d, p.nb0 + v * p.nbv));
-  return CandidateRoot<kFormula>(d, a, neg_b, disc, p.c);
+  return CandidateRoot<kFormula>(d, a, PixelRowNegB(d, p, u, v), disc, p.c);
 }
 
 // The near root c / q, q = -b + sqrt(disc), of near-only candidate `p` (PixelQuadricF::
 // near_only: eye outside, so c > 0, and both roots beyond the window, so -b > 0) at lanes
 // where disc > 0: CandidateRoot without the far root, its comparisons or the t >= 1 test
 // (the far root is never seen, and a near root is >= 1 by kNearOnlyMargin). 1 sqrt, 1 add,
-// 1 div.
+// 1 div. `root`: sqrt(disc), for shading (PixelNormalFacing).
 template <class D, class V = hn::Vec<D>>
-HWY_INLINE V NearRoot(D d, const PixelQuadricF& p, V u, float v, V disc) {
-  const V neg_b = hn::MulAdd(u, hn::Set(d, p.nbu), hn::Set(d, p.nb0 + v * p.nbv));
-  return hn::Div(hn::Set(d, p.c), hn::Add(neg_b, hn::Sqrt(disc)));
+HWY_INLINE V NearRoot(D d, const PixelQuadricF& p, V u, float v, V disc, V& root) {
+  root = hn::Sqrt(disc);
+  return hn::Div(hn::Set(d, p.c), hn::Add(PixelRowNegB(d, p, u, v), root));
+}
+
+// -N.D at a hit t on kPixel candidate `p`, for that row, N the cheap normal t D / A^2 +
+// o' / A (N.D = t a + b in the quadratic's terms): sqrt(disc) at the near root and
+// -sqrt(disc) at the far one, with the discriminant's accuracy where t a + b in float
+// cancels. Every hit of a candidate the window cannot cut (`far_root` false) is its near
+// root; otherwise the sign of -(t a + b) says which (as ShadeLit's offset normal asks). The
+// packet's lanes that miss p hold garbage.
+template <class D, class V = hn::Vec<D>>
+HWY_INLINE V PixelNormalFacing(D d, const PixelQuadricF& p, bool far_root, V u, float v, V t,
+                               V dir2_x, V dir2_y, V dir2_z) {
+  const V root = hn::Sqrt(PixelRowDisc(d, p, u, v));
+  if (!far_root) return root;
+  const V a = QuadraticA(d, dir2_x, dir2_y, dir2_z, p.inv2);
+  return hn::CopySign(root, hn::NegMulAdd(t, a, PixelRowNegB(d, p, u, v)));
 }
 
 }  // namespace ell::HWY_NAMESPACE

@@ -145,6 +145,11 @@ struct LaneDirs {
   V Scaled(D, std::size_t p, int k, V s, float /*s_scalar*/) const {
     return hn::Mul(k == 1 ? y[p] : z[p], s);
   }
+  // The linear form c.D (AxisDirs: `row` is its y and z part, RowLin).
+  V Lin(D d, std::size_t p, const float* c, float /*row*/) const {
+    return hn::MulAdd(x[p], hn::Set(d, c[0]), hn::MulAdd(y[p], hn::Set(d, c[1]),
+                                                         hn::Mul(z[p], hn::Set(d, c[2]))));
+  }
 };
 
 // The same for K packets of one column range in K rows under a camera whose pixel grid
@@ -171,6 +176,15 @@ struct AxisDirs {
     const auto vy = hn::Set(d1, row_y), vz = hn::Set(d1, row_z);
     y[p] = row_y, z[p] = row_z;
     yz2[p] = hn::GetLane(hn::MulAdd(vy, vy, hn::Mul(vz, vz)));
+  }
+  // c.D from the row's part c_y D_y + c_z D_z (RowLin), as LaneDirs::Lin forms it.
+  V Lin(D d, std::size_t, const float* c, float row) const {
+    return hn::MulAdd(x, hn::Set(d, c[0]), hn::Set(d, row));
+  }
+  float RowLin(std::size_t p, const float* c) const {
+    const hn::CappedTag<float, 1> d1;
+    return hn::GetLane(hn::MulAdd(hn::Set(d1, y[p]), hn::Set(d1, c[1]),
+                                  hn::Mul(hn::Set(d1, z[p]), hn::Set(d1, c[2]))));
   }
 };
 
@@ -253,6 +267,35 @@ HWY_INLINE void CheapNormalFactors(const Field& field, V (&i2)[3], V (&oi)[3]) {
   }
 }
 
+// One light's diffuse and specular terms of K packets from their N.L / |N| |L|, N.H / |N| |H|
+// and |H|^2 (no specular term where it is 0: L = -V), added to their colours, or with
+// kOntoAmbient to the ambient term.
+template <bool kOntoAmbient, std::size_t K, class D, class Material, class V = hn::Vec<D>>
+HWY_INLINE void AddTerms(D d, const LightF& light, const Material& m, bool integer_n,
+                         const V (&n_dot_l)[K], const V (&n_dot_h)[K], const V (&h_len2)[K],
+                         V (&red)[K], V (&green)[K], V (&blue)[K]) {
+  V spec[K];
+  if (integer_n) {
+    PowInteger(d, n_dot_h, std::uint32_t(m.NUniform()), spec);
+  } else {
+    HWY_UNROLL(8)
+    for (std::size_t p = 0; p < K; ++p) spec[p] = PowUnit(d, n_dot_h[p], m.Exponent(d));
+  }
+  V diffuse[3], specular[3];
+  for (int c = 0; c < 3; ++c)
+    diffuse[c] = hn::Mul(m.Diffuse(d, c), hn::Set(d, light.diffuse[c])),
+    specular[c] = hn::Mul(m.Specular(d, c), hn::Set(d, light.specular[c]));
+  HWY_UNROLL(8)
+  for (std::size_t p = 0; p < K; ++p) {
+    if constexpr (kOntoAmbient)
+      red[p] = m.Ambient(d, 0), green[p] = m.Ambient(d, 1), blue[p] = m.Ambient(d, 2);
+    const V s = hn::IfThenElseZero(hn::Gt(h_len2[p], hn::Zero(d)), spec[p]);
+    red[p] = hn::MulAdd(diffuse[0], n_dot_l[p], hn::MulAdd(specular[0], s, red[p]));
+    green[p] = hn::MulAdd(diffuse[1], n_dot_l[p], hn::MulAdd(specular[1], s, green[p]));
+    blue[p] = hn::MulAdd(diffuse[2], n_dot_l[p], hn::MulAdd(specular[2], s, blue[p]));
+  }
+}
+
 // One light's diffuse and specular terms of K packets added to their colours, or with
 // kOntoAmbient to the ambient term (Ka * sum of La, precomputed per ellipsoid by the plan),
 // for ShadeFromNormals. refine_l: 1 / |L| with its Newton step.
@@ -264,7 +307,7 @@ HWY_INLINE void AddLight(D d, const LightF& light, const Material& m, bool integ
                          const V (&inv_d)[K], V (&red)[K], V (&green)[K], V (&blue)[K]) {
   // [doc:simd-light]
   // Each step over every packet before the next (see ShadeFromNormals).
-  V lx[K], ly[K], lz[K], inv[K], n_dot_l[K], hx[K], hy[K], hz[K], h_len2[K], spec[K];
+  V lx[K], ly[K], lz[K], inv[K], n_dot_l[K], hx[K], hy[K], hz[K], h_len2[K];
   HWY_UNROLL(8)
   for (std::size_t p = 0; p < K; ++p) {
     // Light position relative to the eye minus S - E = t D.
@@ -297,27 +340,74 @@ HWY_INLINE void AddLight(D d, const LightF& light, const Material& m, bool integ
   for (std::size_t p = 0; p < K; ++p)
     n_dot_h[p] = hn::ZeroIfNegative(
         hn::Mul(Dot<D>(nx[p], ny[p], nz[p], hx[p], hy[p], hz[p]), hn::Mul(inv[p], inv_n[p])));
-  if (integer_n) {
-    PowInteger(d, n_dot_h, std::uint32_t(m.NUniform()), spec);
-  } else {
-    HWY_UNROLL(8)
-    for (std::size_t p = 0; p < K; ++p) spec[p] = PowUnit(d, n_dot_h[p], m.Exponent(d));
-  }
-  V diffuse[3], specular[3];
-  for (int c = 0; c < 3; ++c)
-    diffuse[c] = hn::Mul(m.Diffuse(d, c), hn::Set(d, light.diffuse[c])),
-    specular[c] = hn::Mul(m.Specular(d, c), hn::Set(d, light.specular[c]));
+  AddTerms<kOntoAmbient>(d, light, m, integer_n, n_dot_l, n_dot_h, h_len2, red, green, blue);
+  // [/doc:simd-light]
+}
+
+// The one light's dot products for K packets of one winner (OneLightF, FrameConstants::
+// one_light_f): its `record` (null: shading forms L and H instead) and, under AxisDirs,
+// each row's part of the linear forms D.(P / A^2) and D.(-2 P) (AxisDirs::RowLin). With
+// them each packet's -N.D (PixelNormalFacing), an array of its own: a vector member here
+// would live in memory.
+template <std::size_t K>
+struct OneLightTerms {
+  const OneLightF* record = nullptr;
+  float p_inv2_row[K] = {}, neg2p_row[K] = {};
+};
+
+// AddLight onto the ambient term for the frame's one light from dot products alone
+// (OneLightF): |L|^2, L.D and N.L as polynomials in t whose coefficients are linear forms of
+// D, so neither L nor H is formed. H = L / |L| - D / |D| enters through
+// |H|^2 = |L|^2 / |L|^2 + |D|^2 / |D|^2 - 2 L.D / (|L| |D|) and N.H |H| = N.L / |L| -
+// N.D / |D|, each 1/sqrt as it is (refined or approximate), so these are the same H and
+// N.H as AddLight's and RsqrtToleranceAll's bound holds as it stands. `facing`: -N.D
+// (PixelNormalFacing), `len2_in`: |D|^2.
+// PERF: BM_CanonicalTiles/avx3/lit
+template <bool kRefine, std::size_t K, class D, class Dirs, class Material, class V = hn::Vec<D>>
+HWY_INLINE void AddOneLight(D d, const LightF& light, const OneLightTerms<K>& one,
+                            const Material& m, bool integer_n, bool refine_l, const Dirs& dirs,
+                            const V (&t)[K], const V (&facing)[K], const V (&len2_in)[K],
+                            const V (&inv_n)[K], const V (&inv_d)[K], V (&red)[K],
+                            V (&green)[K], V (&blue)[K]) {
+  const OneLightF* q = Reread(one.record);
+  // A copy: GCC 12's early SRA crashes (an internal compiler error) on len2_in read in the
+  // second loop below for K = 1 and AVX2.
+  V len2[K];
+  HWY_UNROLL(8)
+  for (std::size_t p = 0; p < K; ++p) len2[p] = len2_in[p];
+  // [doc:simd-one-light]
+  V l_len2[K], l_dot_d2[K], n_dot_l[K], inv_l[K];
   HWY_UNROLL(8)
   for (std::size_t p = 0; p < K; ++p) {
-    const V s = hn::IfThenElseZero(hn::Gt(h_len2[p], hn::Zero(d)), spec[p]);
-    red[p] = hn::MulAdd(diffuse[0], n_dot_l[p],
-                        hn::MulAdd(specular[0], s, kOntoAmbient ? m.Ambient(d, 0) : red[p]));
-    green[p] = hn::MulAdd(diffuse[1], n_dot_l[p],
-                          hn::MulAdd(specular[1], s, kOntoAmbient ? m.Ambient(d, 1) : green[p]));
-    blue[p] = hn::MulAdd(diffuse[2], n_dot_l[p],
-                         hn::MulAdd(specular[2], s, kOntoAmbient ? m.Ambient(d, 2) : blue[p]));
+    // t |D|^2 - 2 P.D, then |L|^2 = |P|^2 + t (t |D|^2 - 2 P.D) and -2 L.D = t |D|^2 + that
+    const V inner =
+        hn::MulAdd(t[p], len2[p], dirs.Lin(d, p, light.neg2_position, one.neg2p_row[p]));
+    l_len2[p] = hn::MulAdd(t[p], inner, hn::Set(d, light.position2));
+    l_dot_d2[p] = hn::MulAdd(t[p], len2[p], inner);
+    // N.L = N.P - t N.D = t (D.(P / A^2) - N.D) + (o' / A).P
+    const V p_dot = dirs.Lin(d, p, q->p_inv2, one.p_inv2_row[p]);  // D.(P / A^2)
+    n_dot_l[p] = hn::MulAdd(t[p], hn::Add(p_dot, facing[p]), hn::Set(d, q->oi_p));
   }
-  // [/doc:simd-light]
+  RsqrtEach(d, refine_l, [&](std::size_t p) HWY_ATTR { return l_len2[p]; }, inv_l);
+  V h_len2[K], n_dot_h[K], n_dot_l_unit[K];
+  HWY_UNROLL(8)
+  for (std::size_t p = 0; p < K; ++p) {
+    const V il = inv_l[p], id = inv_d[p];
+    const V l_unit2 = hn::Mul(l_len2[p], hn::Mul(il, il));  // |L|^2 / |L|^2
+    h_len2[p] = hn::MulAdd(l_dot_d2[p], hn::Mul(il, id),
+                           hn::MulAdd(len2[p], hn::Mul(id, id), l_unit2));
+    n_dot_l_unit[p] = hn::Mul(n_dot_l[p], il);  // N.L / |L|
+  }
+  HWY_UNROLL(8)
+  for (std::size_t p = 0; p < K; ++p) {
+    const V inv_h = Rsqrt<kRefine>(
+        d, hn::IfThenElse(hn::Gt(h_len2[p], hn::Zero(d)), h_len2[p], hn::Set(d, 1.0f)));
+    n_dot_h[p] = hn::ZeroIfNegative(hn::Mul(hn::MulAdd(facing[p], inv_d[p], n_dot_l_unit[p]),
+                                            hn::Mul(inv_h, inv_n[p])));
+    n_dot_l[p] = hn::ZeroIfNegative(hn::Mul(n_dot_l_unit[p], inv_n[p]));
+  }
+  AddTerms<true>(d, light, m, integer_n, n_dot_l, n_dot_h, h_len2, red, green, blue);
+  // [/doc:simd-one-light]
 }
 
 // Blinn-Phong of K packets from their (unnormalised) normals N, one material for all (`m`:
@@ -325,7 +415,9 @@ HWY_INLINE void AddLight(D d, const LightF& light, const Material& m, bool integ
 // 1 / |N| instead, negated where N faces away from the viewer (N.D > 0: N.V < 0 with
 // V = -D / |D|; kFacing, every hit a near root seen from outside, skips the test). V enters
 // only H = L + V = L - D / |D|, so it is never formed. Then each light adds its diffuse and
-// specular terms (AddLight). The packets go through
+// specular terms (AddLight), or with `one.record` the frame's one light from dot products
+// (AddOneLight; `facing`: each packet's -N.D, which then also decides the flip, else
+// unread). The packets go through
 // every step together (a loop over them per step): each is one long chain of dependent
 // operations (normalise, dot, rsqrt and its Newton step, power), and a second packet in
 // step gives the core independent work while the first waits. Each loop over the packets
@@ -341,31 +433,41 @@ HWY_INLINE void AddLight(D d, const LightF& light, const Material& m, bool integ
 template <bool kRefine, bool kFacing, std::size_t K, bool kOneLight = false, class D, class Dirs,
           class Material, class V = hn::Vec<D>>
 HWY_INLINE void ShadeFromNormals(D d, const FrameConstants& f, const Material& m,
-                                 const Dirs& dirs, const V (&t)[K], const V (&nx)[K],
+                                 const Dirs& dirs, const OneLightTerms<K>& one,
+                                 const V (&facing)[K], const V (&t)[K], const V (&nx)[K],
                                  const V (&ny)[K], const V (&nz)[K], V (&red)[K], V (&green)[K],
                                  V (&blue)[K]) {
   const float n = m.NUniform();
   const bool integer_n = n >= 0 && n <= 65535.0f && n == float(std::uint32_t(n));
   const bool refine_ld = kRefine || !UseApproxRsqrtAll(f, ApproxRsqrtError());
-  V inv_n[K], inv_d[K];
+  const bool dots = one.record != nullptr;
+  V inv_n[K], inv_d[K], len2[K];
   HWY_UNROLL(8)
   for (std::size_t p = 0; p < K; ++p) {
     inv_n[p] = InvLength<kRefine>(d, nx[p], ny[p], nz[p]);
-    if constexpr (kRefine) inv_d[p] = Rsqrt<true>(d, dirs.Len2(d, p));  // in step, as it was
+    len2[p] = dirs.Len2(d, p);
+    if constexpr (kRefine) inv_d[p] = Rsqrt<true>(d, len2[p]);  // in step, as it was
     // Turn N toward the viewer (the inside surface of a cut ellipsoid).
     if constexpr (!kFacing) {
-      const V n_dot_d = Dot<D>(nx[p], ny[p], nz[p], dirs.X(p), dirs.Y(d, p), dirs.Z(d, p));
+      V n_dot_d;
+      if (dots)
+        n_dot_d = hn::Neg(facing[p]);
+      else
+        n_dot_d = Dot<D>(nx[p], ny[p], nz[p], dirs.X(p), dirs.Y(d, p), dirs.Z(d, p));
       inv_n[p] = hn::IfThenElse(hn::Gt(n_dot_d, hn::Zero(d)), hn::Neg(inv_n[p]), inv_n[p]);
     }
   }
   if constexpr (!kRefine)
-    RsqrtEach(d, refine_ld, [&](std::size_t p) HWY_ATTR { return dirs.Len2(d, p); }, inv_d);
+    RsqrtEach(d, refine_ld, [&](std::size_t p) HWY_ATTR { return len2[p]; }, inv_d);
   // Each light adds its terms to the colour (AddLight). kOneLight (the frame has exactly one)
   // adds them straight onto the ambient term, with no loop: the colours held across a loop
   // over the lights, three vectors a packet, cost registers even where it runs once.
   // PERF: BM_CanonicalTiles/avx3/lit
   const LightF* lights = Reread(f.lights_f.data());
-  if constexpr (kOneLight) {
+  if (dots) {  // the frame's one light, from dot products
+    AddOneLight<kRefine>(d, lights[0], one, m, integer_n, refine_ld, dirs, t, facing, len2, inv_n,
+                         inv_d, red, green, blue);
+  } else if constexpr (kOneLight) {
     AddLight<kRefine, true>(d, lights[0], m, integer_n, refine_ld, dirs, t, nx, ny, nz, inv_n,
                             inv_d, red, green, blue);
   } else {
@@ -433,15 +535,26 @@ HWY_INLINE void ShadeLit(D d, const FrameConstants& f, const PacketPixels<D>& pi
     nx[0] = hn::Mul(hn::MulAdd(s, px, hn::MulSub(ly, pz, hn::Mul(lz, py))), ix);
     ny[0] = hn::Mul(hn::MulAdd(s, py, hn::MulSub(lz, px, hn::Mul(lx, pz))), iy);
     nz[0] = hn::Mul(hn::MulAdd(s, pz, hn::MulSub(lx, py, hn::Mul(ly, px))), iz);
-  } else {
+  }
+  OneLightTerms<1> one;  // with one winner and the cheap normal, as ShadeLitSole's callers
+  V facing[1];
+  if (cheap_normal) {
     V i2[3], oi[3];
     CheapNormalFactors<D>(field, i2, oi);
     CheapNormal(d, dirs, 0, t, i2, nullptr, oi, nx[0], ny[0], nz[0]);
+    if (kFormula == Formula::kPixel && record) one.record = OneLightFor(f, std::size_t(uniform));
+    if (one.record) {
+      const PixelQuadricF& p = f.pixel_quadric_f[std::size_t(uniform)];
+      facing[0] = PixelNormalFacing(d, p, grecord[kGeomFarRoot] > 0,
+                                    hn::Sub(pixels.x, hn::Set(d, p.xe)), pixels.y - p.ye, t,
+                                    hn::Mul(dir_x, dir_x), hn::Mul(dir_y, dir_y),
+                                    hn::Mul(dir_z, dir_z));
+    }
   }
   const V tt[1] = {t};
   V r[1], g[1], b[1];
-  ShadeFromNormals<kRefine, false, 1>(d, f, LoadMaterial(d, f, record, index16), dirs, tt, nx,
-                                      ny, nz, r, g, b);
+  ShadeFromNormals<kRefine, false, 1>(d, f, LoadMaterial(d, f, record, index16), dirs, one,
+                                      facing, tt, nx, ny, nz, r, g, b);
   red = r[0], green = g[0], blue = b[0];
 }
 
@@ -462,11 +575,13 @@ struct SoleShade {
 
 // Lit colours of K packets (`dirs`: LaneDirs or AxisDirs) whose every hit lane has the one
 // winner `sole`, a well-conditioned one (the cheap normal): shaded in step
-// (ShadeFromNormals), every per-ellipsoid value read where it is used (Reread).
+// (ShadeFromNormals, with `one` and `facing` as it takes them), every per-ellipsoid value
+// read where it is used (Reread).
 template <bool kRefine, bool kFacing, std::size_t K, bool kOneLight = false, class D, class Dirs,
           class V = hn::Vec<D>>
 HWY_INLINE void ShadeLitSole(D d, const FrameConstants& f, const SoleShade& sole,
-                             const Dirs& dirs, const V (&t)[K], V (&red)[K], V (&green)[K],
+                             const Dirs& dirs, const OneLightTerms<K>& one,
+                             const V (&facing)[K], const V (&t)[K], V (&red)[K], V (&green)[K],
                              V (&blue)[K]) {
   const SoleShade* s = Reread(&sole);
   V i2[3], oi[3];
@@ -476,8 +591,8 @@ HWY_INLINE void ShadeLitSole(D d, const FrameConstants& f, const SoleShade& sole
   for (std::size_t p = 0; p < K; ++p)
     CheapNormal(d, dirs, p, t[p], i2, s->i2, oi, nx[p], ny[p], nz[p]);
   const RecordMaterial<D> m{s->record};
-  ShadeFromNormals<kRefine, kFacing, K, kOneLight>(d, f, m, dirs, t, nx, ny, nz, red, green,
-                                                   blue);
+  ShadeFromNormals<kRefine, kFacing, K, kOneLight>(d, f, m, dirs, one, facing, t, nx, ny, nz,
+                                                   red, green, blue);
 }
 
 // floor(255 c + 0.5) per lane (SPEC.md "Colour"), c already in [0, 1]: 255 c + 0.5 is then

@@ -400,6 +400,8 @@ HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, Til
   };
   using Dirs =
       std::conditional_t<kAxis, AxisDirs<decltype(d), kRows>, LaneDirs<decltype(d), kRows>>;
+  OneLightTerms<kRows> one;  // a frame with one light: its dot products
+  one.record = OneLightFor(f, id);
   int y0 = job.y0;
   PrefetchRows(out, job.x0, job.x1, y0, std::min(y0 + int(kRows), job.y1));
   for (; y0 + int(kRows) <= job.y1; y0 += int(kRows)) {
@@ -410,12 +412,16 @@ HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, Til
       for (std::size_t r = 0; r < kRows; ++r) {
         first = first_direction(job.x0, y0 + int(r), r, first);
         dirs.SetRow(r, float(first.y), float(first.z));
+        if (one.record) {
+          one.p_inv2_row[r] = dirs.RowLin(r, one.record->p_inv2);
+          one.neg2p_row[r] = dirs.RowLin(r, f.lights_f[0].neg2_position);
+        }
       }
     }
     for (int x = job.x0; x < job.x1; x += int(lanes)) {
       const std::size_t count = std::min<std::size_t>(lanes, std::size_t(job.x1 - x));
       const V u = hn::Sub(hn::Add(lane_index, hn::Set(d, float(x))), hn::Set(d, p.xe));
-      V t[kRows], red[kRows], green[kRows], blue[kRows];
+      V t[kRows], facing[kRows], red[kRows], green[kRows], blue[kRows];
       if constexpr (kAxis) {  // x the same in every row (y and z ignored: found above)
         V unused_y, unused_z;
         PacketDirections(d, f, PixelDirection(f, x, y0), dirs.x, unused_y, unused_z);
@@ -429,9 +435,10 @@ HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, Til
           PacketDirections(d, f, first, dirs.x[r], dirs.y[r], dirs.z[r]);
         }
         const float v = float(y) - p.ye;
-        t[r] = NearRoot(d, p, u, v, PixelRowDisc(d, p, u, v));
+        t[r] = NearRoot(d, p, u, v, PixelRowDisc(d, p, u, v), facing[r]);  // (PixelNormalFacing)
       }
-      ShadeLitSole<kRefine, true, kRows, kOneLight>(d, f, sole, dirs, t, red, green, blue);
+      ShadeLitSole<kRefine, true, kRows, kOneLight>(d, f, sole, dirs, one, facing, t, red, green,
+                                                    blue);
       HWY_UNROLL(8)
       for (std::size_t r = 0; r < kRows; ++r)
         StoreLit<true, kU8Channels>(d, out,
@@ -739,9 +746,22 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
         if (!hn::AllFalse(di, hit_a) && !hn::AllFalse(di, hit_b)) {
           const LaneDirs<decltype(d), 2> dirs{{ax, bx}, {ay, by}, {az, bz}};
           const V t[2] = {t_a, t_b};
+          OneLightTerms<2> one;  // a frame with one light: its dot products
+          V facing[2];
+          if constexpr (kFormula == Formula::kPixel) {
+            const std::size_t id = std::size_t(sole);
+            one.record = OneLightFor(f, id);
+            if (one.record) {
+              const PixelQuadricF& p = pixel_quadrics[id];
+              const bool far_root = f.shade_geom_f[id].far_root > 0;
+              const V u = hn::Sub(lane_x, hn::Set(d, p.xe));
+              facing[0] = PixelNormalFacing(d, p, far_root, u, row_a - p.ye, t_a, ax2, ay2, az2);
+              facing[1] = PixelNormalFacing(d, p, far_root, u, row_b - p.ye, t_b, bx2, by2, bz2);
+            }
+          }
           V red[2], green[2], blue[2];
-          ShadeLitSole<kRefine, false, 2>(d, f, SoleShade(f, std::uint32_t(sole)), dirs, t, red,
-                                          green, blue);
+          ShadeLitSole<kRefine, false, 2>(d, f, SoleShade(f, std::uint32_t(sole)), dirs, one,
+                                          facing, t, red, green, blue);
           const PixelBuffer& out = job.out;
           const std::ptrdiff_t offset = (y - out.y_origin) * out.row_stride + x * out.channels;
           StoreLit(d, out, offset, count, hit_a, red[0], green[0], blue[0]);

@@ -229,8 +229,9 @@ TEST(FramePlan, RsqrtToleranceAllFollowsLightsAndGeometry) {
   // The light (0.5, 0.5, -2) and the eye (0.5, 0.5, -0.5): the ball centred at z = -1.25,
   // radius 0.75; the nearest ellipsoid, centre (0.5, 0.5, 0.5), reach 0.25: q = 1.5,
   // cos >= (1.5 - 0.75) / (1.5 + 0.75) = 1/3.
+  // With one light, less the dot products' extra error in 1/|L| (OneLightF).
   EXPECT_DOUBLE_EQ(BuildFramePlan(s, po).frame.rsqrt_tolerance_all,
-                   RsqrtToleranceAll(0.6, 0.3, 9.0, 5.0, 1.0 / 3.0));
+                   RsqrtToleranceAll(0.6, 0.3, 9.0, 5.0, 1.0 / 3.0) - kOneLightRsqrtError);
   // A light among the ellipsoids: some hit may see it nearly opposite the eye.
   s.lights.push_back({{0.5, 0.5, 1.2}, {0.0, 0.0, 0.0}, {0.1, 0.1, 0.1}, {0.1, 0.1, 0.1}});
   EXPECT_EQ(BuildFramePlan(s, po).frame.rsqrt_tolerance_all, 0.0);
@@ -264,6 +265,55 @@ TEST(FramePlan, RsqrtToleranceAllIsTheOneEllipsoidBoundOverTheScene) {
                 second.z, x.cos_min, expected);
     EXPECT_NEAR(BuildFramePlan(s, po).frame.rsqrt_tolerance_all, expected, 1e-9 * expected);
   }
+}
+
+// The one light's factors (OneLightF) per plan number: P / A^2 and (o' / A).P as formed in
+// double, NaN-marked exactly where OneLightRatio exceeds kOneLightRatio or kappa (max |o'_k|)
+// exceeds kOneLightKappa (a random scene and ellipsoids near the light, behind the eye and
+// around it); none with two lights, unlit or for the direction formulas. The canonical
+// scene's ratios are about 1.2 and its kappas 10: all three use them.
+TEST(FramePlan, OneLightFactorsWhereTheLightIsFarEnough) {
+  Scene s = RandomScene(11, 1003);
+  const Material m{{0.1, 0.1, 0.1}, {0.5, 0.5, 0.5}, {0.3, 0.3, 0.3}, 7};
+  const glm::dvec3 light = s.lights.at(0).position;
+  s.ellipsoids.Add(light + glm::dvec3(0.3, 0.0, 0.0), {0.1, 0.1, 0.1}, m);  // ratio ~ 19
+  s.ellipsoids.Add(light + glm::dvec3(0.0, 0.0, 0.05), {0.1, 0.1, 0.1}, m);  // holds the light
+  s.ellipsoids.Add(s.camera.eye, {3.0, 2.5, 4.0}, m);                        // the eye too
+  s.ellipsoids.Add({0.5, 0.5, -3.0}, {0.4, 0.4, 0.4}, m);                    // behind the eye
+  PlanOptions po;
+  po.width = po.height = 64;
+  const FramePlan plan = BuildFramePlan(s, po);
+  const FrameConstants& f = plan.frame;
+  ASSERT_EQ(f.one_light_f.size(), s.ellipsoids.size());
+  const glm::dvec3 p = light - s.camera.eye;
+  std::size_t usable = 0;
+  for (std::size_t k = 0; k < f.count(); ++k) {
+    const std::size_t i = f.bounds[k].index;
+    const EllipsoidGeometry& g = s.ellipsoids.geometry[i];
+    const double ratio = OneLightRatio(g, s.camera.eye, light);
+    const glm::dvec3 inv = 1.0 / g.axes, o = (s.camera.eye - g.centre) * inv;
+    const double kappa = std::max({std::abs(o.x), std::abs(o.y), std::abs(o.z)});
+    const OneLightF* r = OneLightFor(f, k);
+    ASSERT_EQ(r != nullptr, ratio <= kOneLightRatio && kappa <= kOneLightKappa)
+        << "ellipsoid " << i << ", ratio " << ratio << ", kappa " << kappa;
+    if (!r) continue;
+    ++usable;
+    for (int a = 0; a < 3; ++a)
+      EXPECT_FLOAT_EQ(r->p_inv2[a], float(p[a] * inv[a] * inv[a])) << "ellipsoid " << i;
+    EXPECT_FLOAT_EQ(r->oi_p, float(glm::dot(o * inv, p))) << "ellipsoid " << i;
+  }
+  EXPECT_GT(usable, 300u);  // of 1007: the rest small (kappa) or the four added
+  EXPECT_LE(usable, s.ellipsoids.size() - 4);
+
+  const FramePlan canonical = BuildFramePlan(test::Canonical(), po);
+  for (std::size_t k = 0; k < 3; ++k) EXPECT_NE(OneLightFor(canonical.frame, k), nullptr);
+  Scene two = test::Canonical();
+  two.lights.push_back({{0.2, 0.9, -3.0}, {0.0, 0.0, 0.0}, {0.3, 0.3, 0.3}, {0.2, 0.2, 0.2}});
+  EXPECT_TRUE(BuildFramePlan(two, po).frame.one_light_f.empty());
+  PlanOptions unlit = po, lagrange = po;
+  unlit.mode = ShadeMode::kUnlit, lagrange.formula = Formula::kLagrange;
+  EXPECT_TRUE(BuildFramePlan(test::Canonical(), unlit).frame.one_light_f.empty());
+  EXPECT_TRUE(BuildFramePlan(test::Canonical(), lagrange).frame.one_light_f.empty());
 }
 
 TEST(FramePlan, EyeSpaceConstants) {
@@ -461,14 +511,17 @@ TEST(FramePlan, RecordsAreTheSameOnEveryTarget) {
     const auto* p = reinterpret_cast<const unsigned char*>(v.data());
     return std::vector<unsigned char>(p, p + v.size() * sizeof(v[0]));
   };
-  for (ShadeMode mode : {ShadeMode::kLit, ShadeMode::kUnlit}) {
+  for (ShadeMode mode : {ShadeMode::kLit, ShadeMode::kUnlit})
+    for (Formula formula : {Formula::kLagrange, Formula::kPixel}) {  // QuadricF, OneLightF
     PlanOptions po;
-    po.width = 96, po.height = 64, po.mode = mode, po.formula = Formula::kLagrange;
+    po.width = 96, po.height = 64, po.mode = mode, po.formula = formula;
     std::vector<std::vector<unsigned char>> first;
     for (const std::string& target : SupportedTargetNames()) {
       SelectKernel(target);  // the plan dispatches to the forced target too
       const FrameConstants f = BuildFramePlan(s, po).frame;
-      ASSERT_EQ(f.quadric_f.size(), s.ellipsoids.size());
+      ASSERT_EQ(f.quadric_f.size(), formula == Formula::kLagrange ? s.ellipsoids.size() : 0);
+      ASSERT_EQ(f.one_light_f.size(),
+                formula == Formula::kPixel && mode == ShadeMode::kLit ? s.ellipsoids.size() : 0);
       std::vector<unsigned char> material;
       for (const ShadeRecord& r : f.material) {
         const auto* p = reinterpret_cast<const unsigned char*>(&r.ambient);
@@ -478,7 +531,8 @@ TEST(FramePlan, RecordsAreTheSameOnEveryTarget) {
       const std::vector<std::vector<unsigned char>> arrays = {
           bytes(f.ox), bytes(f.oy), bytes(f.oz), bytes(f.ix), bytes(f.iy), bytes(f.iz),
           bytes(f.c), material, bytes(f.quadric_f), bytes(f.pixel_quadric_f),
-          bytes(f.shade_geom_f), bytes(f.shade_f), bytes(f.unlit_rgb8), bytes(f.unlit_f)};
+          bytes(f.shade_geom_f), bytes(f.shade_f), bytes(f.unlit_rgb8), bytes(f.unlit_f),
+          bytes(f.one_light_f)};
       if (first.empty()) first = arrays;
       for (std::size_t a = 0; a < arrays.size(); ++a)
         EXPECT_TRUE(arrays[a] == first[a]) << target << ", array " << a;

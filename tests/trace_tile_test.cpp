@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 
@@ -591,6 +592,74 @@ void TestCoveredTilesFillTheirColour() {
       }
 }
 
+// A frame with one light shades from dot products (OneLightF, AddOneLight) where the
+// light is far enough from an ellipsoid (kOneLightRatio) and its normal well conditioned
+// (kOneLightKappa); the same plan with the factors left out forms L and H. The two agree,
+// float channels within 1e-4 (each is within about 5e-5 of the double-precision path on
+// these scenes; the canonical ones within 3e-6 of each other with Newton steps), and the
+// 8-bit frames by one level at rounding ties only (at most 0.5% of pixels), on the canonical
+// scene (covered tiles: AxisDirs), rolled (LaneDirs), with a window-cut ellipsoid (far
+// roots) and every special kind of ellipsoid (some near the light or the eye: those keep
+// the vectors), with Newton steps and with --rsqrt auto.
+void TestOneLightDotsMatchVectors() {
+  ELL_EXPECT_THIS_TARGET();
+  Scene rolled = test::Canonical(), cut = test::Canonical();
+  rolled.camera.up = {0.2, -1.0, 0.1};
+  rolled.source += " (rolled camera)";
+  cut.ellipsoids.Add({0.3, 0.6, 0.0}, {0.2, 0.1, 0.15},
+                     {{0.1, 0.1, 0.1}, {0.3, 0.6, 0.9}, {0.4, 0.4, 0.4}, 11});
+  cut.source += " (and one the window cuts)";
+  std::vector<Scene> scenes{test::Canonical(), rolled, cut, SpecialScene(1), SpecialScene(2)};
+  for (const Scene& s : scenes)
+    for (const RsqrtMode rsqrt : {RsqrtMode::kNewton, RsqrtMode::kAuto}) {
+      PlanOptions po;
+      po.width = 200, po.height = 160, po.tile_size = 8, po.rsqrt = rsqrt;
+      po.double_records = false;
+      const FramePlan plan = BuildFramePlan(s, po);
+      std::size_t dots = 0;
+      for (std::size_t k = 0; k < plan.frame.count(); ++k)
+        dots += OneLightFor(plan.frame, k) != nullptr;
+      EXPECT_GT(dots, 0u) << s.source;
+      FramePlan vectors = plan;
+      vectors.frame.one_light_f.clear();
+      const std::string what = s.source + (rsqrt == RsqrtMode::kNewton ? ", newton" : ", auto");
+      {
+        const OutputSpec spec{po.width, po.height, 4, PixelType::kF32};
+        Framebuffer a(spec), b(spec);
+        RenderFrame(plan, &TraceTileSimd, a.View(), nullptr);
+        RenderFrame(vectors, &TraceTileSimd, b.View(), nullptr);
+        const float* pa = static_cast<const float*>(a.data());
+        const float* pb = static_cast<const float*>(b.data());
+        float worst = 0.0f;
+        std::size_t differ = 0;
+        for (std::size_t k = 0; k < a.bytes() / sizeof(float); ++k) {
+          worst = std::max(worst, std::abs(pa[k] - pb[k]));
+          differ += pa[k] != pb[k];
+        }
+        std::printf("  [%s] %s: float %zu channels differ, by up to %.3g\n",
+                    hwy::TargetName(HWY_TARGET), what.c_str(), differ, double(worst));
+        EXPECT_GT(differ, 0u) << what << ": the dot products were not taken";
+        EXPECT_LE(worst, 1e-4f) << what;
+      }
+      const OutputSpec spec{po.width, po.height, 3, PixelType::kU8};
+      Framebuffer a(spec), b(spec);
+      RenderFrame(plan, &TraceTileSimd, a.View(), nullptr);
+      RenderFrame(vectors, &TraceTileSimd, b.View(), nullptr);
+      const auto* pa = static_cast<const std::uint8_t*>(a.data());
+      const auto* pb = static_cast<const std::uint8_t*>(b.data());
+      std::size_t off = 0;
+      for (std::size_t p = 0; p < a.bytes() / 3; ++p) {
+        bool pixel_off = false;
+        for (int c = 0; c < 3; ++c) {
+          ASSERT_LE(std::abs(int(pa[3 * p + c]) - int(pb[3 * p + c])), 1) << what << " pixel " << p;
+          pixel_off = pixel_off || pa[3 * p + c] != pb[3 * p + c];
+        }
+        off += pixel_off;
+      }
+      EXPECT_LE(off, a.bytes() / 3 / 200) << what;
+    }
+}
+
 // The renderer's fills of tiles without ray tests (kernels/trace_tile.h): ClearRect and
 // FillUnlitRect write exactly their rectangle, every pixel the background or the colour,
 // with ordinary stores and with non-temporal ones (runs long enough to stream, starting at
@@ -700,6 +769,7 @@ HWY_EXPORT_AND_TEST_P(TraceTileTest, TestTiesGoToTheLowerSceneIndex);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestMissedLanesReadOnlyWinners);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestUnlitCoverageWithoutRoots);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestCoveredTilesFillTheirColour);
+HWY_EXPORT_AND_TEST_P(TraceTileTest, TestOneLightDotsMatchVectors);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestFillsWriteExactlyTheirRectangle);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestNearlyCoincidentSurfaces);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestStiffScenes);

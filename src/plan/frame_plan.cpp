@@ -427,7 +427,9 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
     const glm::dvec3 rel = l.position - cam.eye;  // kernels shade relative to the eye
     f.lights_f.push_back({{float(rel.x), float(rel.y), float(rel.z)},
                           {float(l.diffuse.x), float(l.diffuse.y), float(l.diffuse.z)},
-                          {float(l.specular.x), float(l.specular.y), float(l.specular.z)}});
+                          {float(l.specular.x), float(l.specular.y), float(l.specular.z)},
+                          {float(-2.0 * rel.x), float(-2.0 * rel.y), float(-2.0 * rel.z)},
+                          float(glm::dot(rel, rel))});
     ambient_light += l.ambient, diffuse_light += l.diffuse, specular_light += l.specular;
   }
 
@@ -490,6 +492,9 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   const bool lit = f.mode == ShadeMode::kLit;
   f.shade_f.resize(lit ? n : 0);
   f.shade_geom_f.resize(lit ? n : 0);
+  // One light: the factors of its dot products (OneLightF).
+  const bool one_light = lit && f.formula == Formula::kPixel && scene.lights.size() == 1;
+  f.one_light_f.resize(one_light ? n : 0);
   f.unlit_rgb8.resize(lit ? 0 : n);
   f.unlit_f.resize(lit ? 0 : n);
   RecordJob job;
@@ -505,6 +510,8 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   job.balls = balls.data(), job.num_balls = balls.size();
   job.double_records = double_records;
   job.direction_records = direction_records;
+  job.one_light = one_light;
+  if (one_light) job.light = scene.lights[0].position - cam.eye;
   std::atomic<std::int64_t> first_overflow{std::numeric_limits<std::int64_t>::max()};
   ShadeExtremes extremes;  // lit frames: RsqrtTolerance's maxima
   std::mutex extremes_mutex;
@@ -525,6 +532,8 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
     f.rsqrt_tolerance_all = RsqrtToleranceAll(extremes.diffuse, extremes.specular, extremes.n,
                                               extremes.n_min, extremes.cos_min);
   }
+  if (one_light)  // 1/|L| from |L|^2's terms errs by up to kOneLightRsqrtError more
+    f.rsqrt_tolerance_all = std::max(0.0, f.rsqrt_tolerance_all - kOneLightRsqrtError);
   plan.timings.constants_ms = Ms(t_constants);
 
   if (options.cull) {

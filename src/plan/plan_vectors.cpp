@@ -184,6 +184,7 @@ struct alignas(64) Staged {
   float geom[16][kMaxLanes];
   float shade[16][kMaxLanes];  // ShadeF: o' and 1/A here, the material per lane
   float direction[16][kMaxLanes];
+  float one_light[4][kMaxLanes];  // OneLightF
   double doubles[7][kMaxLanes];  // o'_x, o'_y, o'_z, 1/A_x, 1/A_y, 1/A_z, c
 };
 
@@ -302,6 +303,28 @@ HWY_INLINE void FormBatch(const RecordJob& job, const FrameConstants& f,
     Put(s.direction, 12, c);
     for (int p = 13; p < 16; ++p) Put(s.direction, p, zero);
   }
+  if (job.one_light) {  // OneLightF, NaN-marked where its dot products may cancel too much
+    const V3 p = Splat(job.light);
+    const V3 p_inv2 = p * inv2;
+    const VD oi_p = Dot(o * inv, p);
+    const VD limit = hn::Set(d, kFloatRecordLimit);
+    auto usable = hn::Le(hn::Max(hn::Abs(p_inv2.x), hn::Max(hn::Abs(p_inv2.y), hn::Abs(p_inv2.z))),
+                         limit);
+    usable = hn::And(usable, hn::Le(hn::Abs(oi_p), limit));
+    // OneLightRatio <= kOneLightRatio, as (|P| + |C - E| + r) <= kOneLightRatio (|P - C| - r)
+    const VD reach = hn::Max(axes.x, hn::Max(axes.y, axes.z));
+    const V3 from_light = to_centre - p;
+    const VD spread =
+        hn::Add(hn::Add(hn::Sqrt(Dot(p, p)), hn::Sqrt(Dot(to_centre, to_centre))), reach);
+    const VD near = hn::Sub(hn::Sqrt(Dot(from_light, from_light)), reach);
+    usable = hn::And(usable, hn::And(hn::Gt(near, zero),
+                                     hn::Le(spread, hn::Mul(hn::Set(d, kOneLightRatio), near))));
+    const VD kappa = hn::Max(hn::Abs(o.x), hn::Max(hn::Abs(o.y), hn::Abs(o.z)));  // as kGeomKappa
+    usable = hn::And(usable, hn::Le(kappa, hn::Set(d, kOneLightKappa)));
+    const VD fields[4] = {p_inv2.x, p_inv2.y, p_inv2.z,
+                          hn::IfThenElse(usable, oi_p, hn::Set(d, std::nan("")))};
+    for (int q = 0; q < 4; ++q) Put(s.one_light, q, fields[q]);
+  }
   if (job.double_records) {  // the scalar paths' doubles
     const VD doubles[7] = {o.x, o.y, o.z, inv.x, inv.y, inv.z, c};
     for (int q = 0; q < 7; ++q) hn::Store(doubles[q], d, s.doubles[q]);
@@ -390,6 +413,9 @@ std::int64_t FillRecordsImpl(const RecordJob& job, FrameConstants& f, std::size_
         extremes.Add(m, job.diffuse_light, job.specular_light);
         in_range &= StreamLane(s.shade, j, f.shade_f[k]);
         in_range &= StreamLane(s.geom, j, f.shade_geom_f[k]);
+        if (job.one_light)
+          f.one_light_f[k] = {{s.one_light[0][j], s.one_light[1][j], s.one_light[2][j]},
+                              s.one_light[3][j]};
       } else {
         f.unlit_rgb8[k] = unlit8[0] | (unlit8[1] << 8) | (unlit8[2] << 16);
         f.unlit_f[k] = {{diffuse[0], diffuse[1], diffuse[2]}, 0.0f};

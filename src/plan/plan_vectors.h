@@ -82,6 +82,18 @@ struct ShadeExtremes {
   }
 };
 
+// How much the one light's dot products (OneLightF) can cancel at ellipsoid `g`: the
+// largest (|P - E| + |S - E|) / |P - S| over the points S of its bounding ball (radius
+// max(axes) about the centre C: |S - E| <= |C - E| + r, |P - S| >= |P - C| - r), +inf where
+// the ball reaches the light P. FillRecords forms it in SIMD; this is the reference.
+inline double OneLightRatio(const EllipsoidGeometry& g, const glm::dvec3& eye,
+                            const glm::dvec3& light) {
+  const double reach = std::max({g.axes.x, g.axes.y, g.axes.z});
+  const double near = glm::length(light - g.centre) - reach;
+  return near > 0.0 ? (glm::length(light - eye) + glm::length(g.centre - eye) + reach) / near
+                    : HUGE_VAL;
+}
+
 struct RecordJob {
   const Ellipsoids* scene = nullptr;
   // The plan's number -> the scene's index; null: the same.
@@ -94,10 +106,15 @@ struct RecordJob {
   std::size_t num_balls = 0;
   bool double_records = false;    // FrameConstants::ox .. c and material (scalar paths)
   bool direction_records = false;  // FrameConstants::quadric_f (kLagrange, kTextbook)
+  // FrameConstants::one_light_f (sized by the caller) for the light at `light` (relative to
+  // the eye).
+  bool one_light = false;
+  glm::dvec3 light{0.0};
 };
 
 // Fills f's records of plan numbers [begin, end) (the arrays are sized by the caller, for
-// f.mode: shade_f and shade_geom_f for lit plans, unlit_rgb8 and unlit_f for unlit ones).
+// f.mode: shade_f and shade_geom_f for lit plans, unlit_rgb8 and unlit_f for unlit ones;
+// one_light_f when job.one_light).
 // Returns the lowest scene index among them whose float records leave kFloatRecordLimit
 // (or are NaN), -1 if none. Lit plans: adds the materials to `extremes`, read where
 // their records are formed (a second pass over them in tile order missed the caches: 9% of
