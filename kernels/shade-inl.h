@@ -357,24 +357,20 @@ struct OneLightTerms {
 
 // AddLight onto the ambient term for the frame's one light from dot products alone
 // (OneLightF): |L|^2, L.D and N.L as polynomials in t whose coefficients are linear forms of
-// D, so neither L nor H is formed. H = L / |L| - D / |D| enters through
-// |H|^2 = |L|^2 / |L|^2 + |D|^2 / |D|^2 - 2 L.D / (|L| |D|) and N.H |H| = N.L / |L| -
-// N.D / |D|, each 1/sqrt as it is (refined or approximate), so these are the same H and
-// N.H as AddLight's and RsqrtToleranceAll's bound holds as it stands. `facing`: -N.D
-// (PixelNormalFacing), `len2_in`: |D|^2.
+// D, so neither L nor H is formed. H = L / |L| - D / |D| enters through N.H |H| =
+// N.L / |L| - N.D / |D|, each 1/sqrt as it is (refined or approximate: AddLight's N.H), and
+// |H|^2 = 2 - 2 L.D / (|L| |D|), which takes |L|^2 / |L|^2 and |D|^2 / |D|^2 as 1 where
+// the approximate 1/sqrt makes them (1 + e)^2: RsqrtToleranceAll's one_light_dots term
+// (4 operations a packet fewer: BM_CanonicalTiles/avx3/lit, five alternating rounds,
+// 20.2-20.6 -> 19.3-19.7 ms). `facing`: -N.D (PixelNormalFacing), `len2`: |D|^2.
 // PERF: BM_CanonicalTiles/avx3/lit
 template <bool kRefine, std::size_t K, class D, class Dirs, class Material, class V = hn::Vec<D>>
 HWY_INLINE void AddOneLight(D d, const LightF& light, const OneLightTerms<K>& one,
                             const Material& m, bool integer_n, bool refine_l, const Dirs& dirs,
-                            const V (&t)[K], const V (&facing)[K], const V (&len2_in)[K],
+                            const V (&t)[K], const V (&facing)[K], const V (&len2)[K],
                             const V (&inv_n)[K], const V (&inv_d)[K], V (&red)[K],
                             V (&green)[K], V (&blue)[K]) {
   const OneLightF* q = Reread(one.record);
-  // A copy: GCC 12's early SRA crashes (an internal compiler error) on len2_in read in the
-  // second loop below for K = 1 and AVX2.
-  V len2[K];
-  HWY_UNROLL(8)
-  for (std::size_t p = 0; p < K; ++p) len2[p] = len2_in[p];
   // [doc:simd-one-light]
   V l_len2[K], l_dot_d2[K], n_dot_l[K], inv_l[K];
   HWY_UNROLL(8)
@@ -393,9 +389,7 @@ HWY_INLINE void AddOneLight(D d, const LightF& light, const OneLightTerms<K>& on
   HWY_UNROLL(8)
   for (std::size_t p = 0; p < K; ++p) {
     const V il = inv_l[p], id = inv_d[p];
-    const V l_unit2 = hn::Mul(l_len2[p], hn::Mul(il, il));  // |L|^2 / |L|^2
-    h_len2[p] = hn::MulAdd(l_dot_d2[p], hn::Mul(il, id),
-                           hn::MulAdd(len2[p], hn::Mul(id, id), l_unit2));
+    h_len2[p] = hn::MulAdd(l_dot_d2[p], hn::Mul(il, id), hn::Set(d, 2.0f));
     n_dot_l_unit[p] = hn::Mul(n_dot_l[p], il);  // N.L / |L|
   }
   HWY_UNROLL(8)

@@ -245,7 +245,7 @@ TEST_F(Cli, RsqrtAutoFollowsTheSceneAndTheTarget) {
     const RunResult canonical =
         Ellipsoids("render " + Canonical() + " --no-write --stats --simd " + simd);
     ASSERT_EQ(canonical.code, 0) << canonical.out;
-    // Within 3.3e-4 here is within the 1.5e-4 that all four tolerate (RsqrtToleranceAll): the
+    // Within 3.3e-4 here is within the 1.05e-4 that all four tolerate (RsqrtToleranceAll): the
     // targets' errors are 6.1e-5 or from 3.66e-4 up.
     const bool approx = error > 0.0 && error <= 3.2e-4;
     EXPECT_NE(canonical.out.find(approx ? "1/|N|, 1/|H|, 1/|L| and 1/|D| approximate, no Newton "

@@ -172,7 +172,8 @@ TEST(FramePlan, RsqrtToleranceAllSolvesItsBound) {
 // combination) move by at most 2e + e^2 and, raised to n, by at most n (1 + D)^(n - 1) D,
 // h from the plan's bound on the angle (ShadeExtremes::AddGeometry for a point at S). The
 // bound is loose by about half; without its direction term 4e / h it fails here (N.H moves
-// by up to 1.12 times 2e + e^2).
+// by up to 1.12 times 2e + e^2). The one light's dot products (one_light_dots) take |H|^2
+// as 2 + 2 (L.V)(1 + e_L)(1 + e_V), their own term in the bound.
 TEST(FramePlan, RsqrtToleranceAllBoundsTheShading) {
   std::mt19937_64 rng(9);
   std::uniform_real_distribution<double> uniform(-1.0, 1.0);
@@ -183,6 +184,7 @@ TEST(FramePlan, RsqrtToleranceAllBoundsTheShading) {
     return glm::normalize(v);
   };
   const double e = 1e-3;
+  for (const bool dots : {false, true})
   for (double n : {1.0, 9.0}) {
     double worst_diffuse = 0.0, worst_specular = 0.0;  // moved / bound
     for (int trial = 0; trial < 20000; ++trial) {
@@ -195,7 +197,8 @@ TEST(FramePlan, RsqrtToleranceAllBoundsTheShading) {
       at_s.AddGeometry({s, glm::dvec3(0.0)}, &ball, 1);
       ASSERT_GT(at_s.cos_min, 0.0);
       const double h = std::sqrt(2.0 + 2.0 * at_s.cos_min);
-      const double moved = 4.0 * e / h * (1.0 + e) * (1.0 + e) + 2.0 * e + e * e;
+      double moved = 4.0 * e / h * (1.0 + e) * (1.0 + e) + 2.0 * e + e * e;
+      if (dots) moved += (2.0 * e + e * e) * (1.0 + moved);
       const double power_bound = n * std::pow(1.0 + moved, n - 1.0) * moved;
       const glm::dvec3 normal = unit();
       const glm::dvec3 l = glm::normalize(light - s), v = glm::normalize(eye - s);
@@ -205,15 +208,16 @@ TEST(FramePlan, RsqrtToleranceAllBoundsTheShading) {
         const auto off = [&](int k) { return 1.0 + ((signs >> k) & 1 ? e : -e); };
         const glm::dvec3 lt = l * off(0), vt = v * off(1), ht = lt + vt;
         const double nl = std::max(0.0, glm::dot(normal, lt) * off(2));
-        const double nh =
-            std::max(0.0, glm::dot(normal, ht) / glm::length(ht) * off(3) * off(2));
+        const double h_len = dots ? std::sqrt(2.0 + 2.0 * glm::dot(l, v) * off(0) * off(1))
+                                  : glm::length(ht);
+        const double nh = std::max(0.0, glm::dot(normal, ht) / h_len * off(3) * off(2));
         worst_diffuse = std::max(worst_diffuse, std::abs(nl - n_dot_l) / (2.0 * e + e * e));
         worst_specular = std::max(
             worst_specular, std::abs(std::pow(nh, n) - std::pow(n_dot_h, n)) / power_bound);
       }
     }
-    std::printf("n %g: worst moved / bound: N.L %.3f, N.H^n %.3f\n", n, worst_diffuse,
-                worst_specular);
+    std::printf("n %g%s: worst moved / bound: N.L %.3f, N.H^n %.3f\n", n,
+                dots ? " (one light's dot products)" : "", worst_diffuse, worst_specular);
     EXPECT_LE(worst_diffuse, 1.0 + 1e-9);  // reached: both factors 1 + e at N = L
     EXPECT_LE(worst_specular, 1.0) << n;
     EXPECT_GT(worst_specular, 0.3) << n;  // the bound is not vacuous here
@@ -231,7 +235,7 @@ TEST(FramePlan, RsqrtToleranceAllFollowsLightsAndGeometry) {
   // cos >= (1.5 - 0.75) / (1.5 + 0.75) = 1/3.
   // With one light, less the dot products' extra error in 1/|L| (OneLightF).
   EXPECT_DOUBLE_EQ(BuildFramePlan(s, po).frame.rsqrt_tolerance_all,
-                   RsqrtToleranceAll(0.6, 0.3, 9.0, 5.0, 1.0 / 3.0) - kOneLightRsqrtError);
+                   RsqrtToleranceAll(0.6, 0.3, 9.0, 5.0, 1.0 / 3.0, true) - kOneLightRsqrtError);
   // A light among the ellipsoids: some hit may see it nearly opposite the eye.
   s.lights.push_back({{0.5, 0.5, 1.2}, {0.0, 0.0, 0.0}, {0.1, 0.1, 0.1}, {0.1, 0.1, 0.1}});
   EXPECT_EQ(BuildFramePlan(s, po).frame.rsqrt_tolerance_all, 0.0);

@@ -594,13 +594,15 @@ void TestCoveredTilesFillTheirColour() {
 
 // A frame with one light shades from dot products (OneLightF, AddOneLight) where the
 // light is far enough from an ellipsoid (kOneLightRatio) and its normal well conditioned
-// (kOneLightKappa); the same plan with the factors left out forms L and H. The two agree,
-// float channels within 1e-4 (each is within about 5e-5 of the double-precision path on
-// these scenes; the canonical ones within 3e-6 of each other with Newton steps), and the
-// 8-bit frames by one level at rounding ties only (at most 0.5% of pixels), on the canonical
-// scene (covered tiles: AxisDirs), rolled (LaneDirs), with a window-cut ellipsoid (far
-// roots) and every special kind of ellipsoid (some near the light or the eye: those keep
-// the vectors), with Newton steps and with --rsqrt auto.
+// (kOneLightKappa); the same plan with the factors left out forms L and H. The two agree:
+// with Newton steps float channels within 1e-4 (each is within about 5e-5 of the
+// double-precision path on these scenes; the canonical ones within 3e-6 of each other);
+// with --rsqrt auto, whose approximate 1/sqrt each form uses in its own way, within the
+// half level each keeps to (RsqrtToleranceAll; up to 9e-5 apart here on AVX-512); the
+// 8-bit frames by one level at rounding ties only (at most 0.5% of pixels). On the
+// canonical scene (covered tiles: AxisDirs), rolled (LaneDirs), with a window-cut ellipsoid
+// (far roots) and every special kind of ellipsoid (some near the light or the eye: those
+// keep the vectors).
 void TestOneLightDotsMatchVectors() {
   ELL_EXPECT_THIS_TARGET();
   Scene rolled = test::Canonical(), cut = test::Canonical();
@@ -639,7 +641,9 @@ void TestOneLightDotsMatchVectors() {
         std::printf("  [%s] %s: float %zu channels differ, by up to %.3g\n",
                     hwy::TargetName(HWY_TARGET), what.c_str(), differ, double(worst));
         EXPECT_GT(differ, 0u) << what << ": the dot products were not taken";
-        EXPECT_LE(worst, 1e-4f) << what;
+        EXPECT_LE(worst, rsqrt == RsqrtMode::kNewton ? 1e-4f
+                                                     : float(kApproxRsqrtBudgetLevels / 255.0))
+            << what;
       }
       const OutputSpec spec{po.width, po.height, 3, PixelType::kU8};
       Framebuffer a(spec), b(spec);

@@ -92,12 +92,13 @@ double RsqrtTolerance(double diffuse, double specular, double n) {
 }
 
 double RsqrtToleranceAll(double diffuse, double specular, double n, double n_min,
-                         double cos_min) {
+                         double cos_min, bool one_light_dots) {
   if (cos_min <= 0.0 || (specular > 0.0 && n_min < 1.0)) return 0.0;
   const double h = std::sqrt(2.0 + 2.0 * std::min(cos_min, 1.0));
   const auto error = [&](double e) {
     const double dot = 2.0 * e + e * e;  // (1 + e)^2 - 1: two factors' errors
-    const double moved = 4.0 * e / h * (1.0 + e) * (1.0 + e) + dot;
+    double moved = 4.0 * e / h * (1.0 + e) * (1.0 + e) + dot;
+    if (one_light_dots) moved += dot + moved * dot;  // |H|^2 from the angle alone
     const double slope = n >= 1.0 ? n * std::exp((n - 1.0) * std::log1p(moved)) : 0.0;
     return dot * diffuse + (specular > 0.0 ? slope * moved * specular : 0.0);
   };
@@ -530,7 +531,7 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   if (lit) {
     f.rsqrt_tolerance = RsqrtTolerance(extremes.diffuse, extremes.specular, extremes.n);
     f.rsqrt_tolerance_all = RsqrtToleranceAll(extremes.diffuse, extremes.specular, extremes.n,
-                                              extremes.n_min, extremes.cos_min);
+                                              extremes.n_min, extremes.cos_min, one_light);
   }
   if (one_light)  // 1/|L| from |L|^2's terms errs by up to kOneLightRsqrtError more
     f.rsqrt_tolerance_all = std::max(0.0, f.rsqrt_tolerance_all - kOneLightRsqrtError);

@@ -161,8 +161,11 @@ double RsqrtTolerance(double diffuse, double specular, double n);
 // [0, 1 + D]). 0 (always refine) when cos_min <= 0, or when a material with a specular
 // term has an exponent in (0, 1) (`n_min`: then x^n has no slope bound at 0); never above
 // RsqrtTolerance(diffuse, specular, n).
+// `one_light_dots`: shading takes |H|^2 as 2 - 2 L.D / (|L| |D|) (AddOneLight), which is
+// the moved H's |H|^2 less (1 + e_L)^2 + (1 + e_D)^2 - 2, at most 4e + 2e^2; as |H|^2 >= 2
+// (cos_min > 0) that scales N.H by a further factor within 1 +- (2e + e^2), folded into D.
 double RsqrtToleranceAll(double diffuse, double specular, double n, double n_min,
-                         double cos_min);
+                         double cos_min, bool one_light_dots = false);
 
 FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options);
 
