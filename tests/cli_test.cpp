@@ -261,6 +261,13 @@ TEST_F(Cli, RsqrtAutoFollowsTheSceneAndTheTarget) {
     const RunResult r = Ellipsoids("render " + Canonical() + " --no-write --stats");
     EXPECT_NE(r.out.find("approximate, no Newton step"), std::string::npos) << r.out;
   }
+  // The canonical scene's one light is far enough from all three (OneLightF).
+  const RunResult one = Ellipsoids("render " + Canonical() + " --no-write --stats");
+  EXPECT_NE(one.out.find("one light, from dot products at 3 of 3 ellipsoids"), std::string::npos)
+      << one.out;
+  EXPECT_EQ(Ellipsoids("render " + shiny + " --no-write --stats --formula lagrange")
+                .out.find("from dot products"),
+            std::string::npos);
   const RunResult unlit = Ellipsoids("render " + Canonical() + " --no-write --stats --mode unlit");
   ASSERT_EQ(unlit.code, 0) << unlit.out;
   EXPECT_EQ(unlit.out.find("stats: shading:"), std::string::npos) << unlit.out;
