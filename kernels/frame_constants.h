@@ -264,6 +264,13 @@ inline const OneLightF* OneLightFor(const FrameConstants& f, std::size_t id) {
   return r->oi_p == r->oi_p ? r : nullptr;  // (NaN: not usable)
 }
 
+// How many ellipsoids OneLightFor serves (--stats, tests).
+inline std::size_t OneLightCount(const FrameConstants& f) {
+  std::size_t n = 0;
+  for (std::size_t k = 0; k < f.one_light_f.size(); ++k) n += OneLightFor(f, k) != nullptr;
+  return n;
+}
+
 // Whether lit shading leaves out the Newton step of 1 / |N| and 1 / |H| on a target whose
 // approximate 1/sqrt has relative error at most `target_error` (0: not known, always
 // refined). One rule for the kernels and for what --stats reports.

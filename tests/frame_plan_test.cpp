@@ -308,6 +308,7 @@ TEST(FramePlan, OneLightFactorsWhereTheLightIsFarEnough) {
   }
   EXPECT_GT(usable, 300u);  // of 1007: the rest small (kappa) or the four added
   EXPECT_LE(usable, s.ellipsoids.size() - 4);
+  EXPECT_EQ(OneLightCount(f), usable);
 
   const FramePlan canonical = BuildFramePlan(test::Canonical(), po);
   for (std::size_t k = 0; k < 3; ++k) EXPECT_NE(OneLightFor(canonical.frame, k), nullptr);

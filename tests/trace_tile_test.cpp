@@ -618,10 +618,7 @@ void TestOneLightDotsMatchVectors() {
       po.width = 200, po.height = 160, po.tile_size = 8, po.rsqrt = rsqrt;
       po.double_records = false;
       const FramePlan plan = BuildFramePlan(s, po);
-      std::size_t dots = 0;
-      for (std::size_t k = 0; k < plan.frame.count(); ++k)
-        dots += OneLightFor(plan.frame, k) != nullptr;
-      EXPECT_GT(dots, 0u) << s.source;
+      EXPECT_GT(OneLightCount(plan.frame), 0u) << s.source;
       FramePlan vectors = plan;
       vectors.frame.one_light_f.clear();
       const std::string what = s.source + (rsqrt == RsqrtMode::kNewton ? ", newton" : ", auto");

@@ -165,9 +165,7 @@ int Render(const Options& o) {
     rsqrt_note = buf;
     // One light: how many ellipsoids shade from its dot products (OneLightF).
     if (!plan.frame.one_light_f.empty()) {
-      std::size_t dots = 0;
-      for (std::size_t k = 0; k < plan.frame.count(); ++k)
-        dots += OneLightFor(plan.frame, k) != nullptr;
+      const std::size_t dots = OneLightCount(plan.frame);
       std::snprintf(buf, sizeof buf, "stats: shading: one light, from dot products at %zu of %zu "
                     "ellipsoids%s\n", dots, plan.frame.count(),
                     dots < plan.frame.count() ? " (the rest form L and H: the light too near "

@@ -212,8 +212,8 @@ HWY_INLINE void FormBatch(const RecordJob& job, const FrameConstants& f,
   const D d;
   const Gathered g = Gather(*job.scene, index);
   const V3 &centre = g.centre, &axes = g.axes;
+  const VD reach = hn::Max(axes.x, hn::Max(axes.y, axes.z));  // the bounding ball's radius
   if (to_lights) {
-    const VD reach = hn::Max(axes.x, hn::Max(axes.y, axes.z));
     for (std::size_t k = 0; k < job.num_balls; ++k) {
       const V3 to = centre - Splat(job.balls[k].centre);
       double* run = to_lights + k * hn::Lanes(d);
@@ -225,6 +225,7 @@ HWY_INLINE void FormBatch(const RecordJob& job, const FrameConstants& f,
   const V3 inv{hn::Div(one, axes.x), hn::Div(one, axes.y), hn::Div(one, axes.z)};
   const V3 o = (eye - centre) * inv;
   const VD c = hn::Sub(Dot(o, o), one);
+  const VD kappa = hn::Max(hn::Abs(o.x), hn::Max(hn::Abs(o.y), hn::Abs(o.z)));  // max |o'_k|
 
   // Expansion point: the centre's projection in pixel coordinates (D = dir00 + x dx + y dy
   // scaled onto the window), clamped to the frame; the frame's middle when the centre is
@@ -289,7 +290,7 @@ HWY_INLINE void FormBatch(const RecordJob& job, const FrameConstants& f,
       Put(s.geom, kGeomLe + a, at(le)), Put(s.geom, kGeomL1 + a, at(l1));
       Put(s.geom, kGeomL2 + a, at(l2));
     }
-    Put(s.geom, kGeomKappa, hn::Max(hn::Abs(o.x), hn::Max(hn::Abs(o.y), hn::Abs(o.z))));
+    Put(s.geom, kGeomKappa, kappa);
     Put(s.geom, kGeomFarRoot, hn::IfThenZeroElse(hn::Gt(nearest, hn::Set(d, window)), one));
   }
   if (job.direction_records) {  // QuadricF
@@ -312,14 +313,12 @@ HWY_INLINE void FormBatch(const RecordJob& job, const FrameConstants& f,
                          limit);
     usable = hn::And(usable, hn::Le(hn::Abs(oi_p), limit));
     // OneLightRatio <= kOneLightRatio, as (|P| + |C - E| + r) <= kOneLightRatio (|P - C| - r)
-    const VD reach = hn::Max(axes.x, hn::Max(axes.y, axes.z));
     const V3 from_light = to_centre - p;
     const VD spread =
         hn::Add(hn::Add(hn::Sqrt(Dot(p, p)), hn::Sqrt(Dot(to_centre, to_centre))), reach);
     const VD near = hn::Sub(hn::Sqrt(Dot(from_light, from_light)), reach);
     usable = hn::And(usable, hn::And(hn::Gt(near, zero),
                                      hn::Le(spread, hn::Mul(hn::Set(d, kOneLightRatio), near))));
-    const VD kappa = hn::Max(hn::Abs(o.x), hn::Max(hn::Abs(o.y), hn::Abs(o.z)));  // as kGeomKappa
     usable = hn::And(usable, hn::Le(kappa, hn::Set(d, kOneLightKappa)));
     const VD fields[4] = {p_inv2.x, p_inv2.y, p_inv2.z,
                           hn::IfThenElse(usable, oi_p, hn::Set(d, std::nan("")))};
