@@ -56,7 +56,8 @@ void BM_Intersect(benchmark::State& state, const std::string& path) {
 }
 
 // The kernel alone on the canonical 16384^2 frame's traced tiles (every tile with candidates
-// but an unlit covered one: what the renderer hands the kernel), one thread, each tile's
+// but an unlit covered one: what the renderer hands the kernel, in its jobs: KernelJobs,
+// a lit frame's runs of covered tiles one call each), one thread, each job's
 // pixels written into one band-sized buffer that stays in the caches, RGB8 as that frame
 // (RGBA8 before 2026-12-13): the compute part of BM_Frame/*/canonical*/16384 without the
 // memory's noise (this VM's DRAM speed swings 2x within minutes), for A/B comparisons of
@@ -70,28 +71,25 @@ void BM_CanonicalTiles(benchmark::State& state, const std::string& target, Shade
   po.double_records = false;  // as the CLI plans for a SIMD kernel (covered tiles marked)
   const FramePlan plan = BuildFramePlan(Canonical(), po);
   Framebuffer band(OutputSpec{kSize, plan.tile_size, 3, PixelType::kU8});
-  std::vector<std::size_t> traced;
+  const std::vector<TileRun> traced = KernelJobs(plan);  // as RenderRows's calls
   std::uint64_t pixels = 0;
-  for (std::size_t k = 0; k < plan.tiles.size(); ++k) {
-    if (plan.NumCandidates(k) == 0 || (mode == ShadeMode::kUnlit && plan.TileCover(k) >= 0))
-      continue;
-    traced.push_back(k);
-    const Tile t = plan.tiles[k];
-    pixels += std::uint64_t(t.x1 - t.x0) * std::uint64_t(t.y1 - t.y0);
+  for (const TileRun& run : traced) {
+    const Tile a = plan.tiles[run.first], b = plan.tiles[run.end - 1];
+    pixels += std::uint64_t(b.x1 - a.x0) * std::uint64_t(a.y1 - a.y0);
   }
   std::uint64_t hits = 0;
   for (auto _ : state) {
     hits = 0;
-    for (std::size_t k : traced) {
+    for (const TileRun& run : traced) {
       PixelBuffer out = band.View();
-      out.y_origin = plan.tiles[k].y0;
-      hits += kernel.kernel(plan.frame, MakeTileJob(plan, k, out, 0, kSize)).hits;
+      out.y_origin = plan.tiles[run.first].y0;
+      hits += kernel.kernel(plan.frame, MakeRunJob(plan, run.first, run.end, out, 0, kSize)).hits;
     }
     benchmark::DoNotOptimize(band.data());
     benchmark::ClobberMemory();
   }
   state.SetItemsProcessed(std::int64_t(state.iterations() * pixels));  // traced pixels
-  state.counters["tiles"] = double(traced.size());
+  state.counters["jobs"] = double(traced.size());
   state.counters["hit_px"] = double(hits);
   state.SetLabel(kernel.name + (mode == ShadeMode::kLit && UseApproxRsqrt(plan.frame, ApproxRsqrtError())
                                     ? ", approximate 1/sqrt"

@@ -129,7 +129,7 @@ void BM_WriteFloor(benchmark::State& state, int size, int threads, FloorWriter w
 // time (the iteration time), each floor's, the fastest one's, and the mean per-iteration
 // ratio of the frame to that fastest floor (#9's targets: lit <= 2.5, unlit <= 1.5).
 // The frame's anatomy, timed in the same iterations: `kernel_ms`, the kernel alone over the
-// tiles it renders (NeedsKernel), the fills left out; `fill_share`, the pixels the band fills
+// jobs it renders (KernelJobs), the fills left out; `fill_share`, the pixels the band fills
 // write; `kernel_over_floor`, the mean ratio of the kernel alone to the floor. On this VM a
 // core's streamed fills and its kernel do not overlap (docs/benchmarks/latest.md), so the
 // ratio is about fill_share x stream / floor + kernel_over_floor: the kernel's part is what
@@ -139,19 +139,19 @@ void BM_FrameOverFloor(benchmark::State& state, ShadeMode mode, int threads) {
   const KernelChoice kernel = SelectKernel("auto");
   const FramePlan plan = Plan(SceneFor(false), kSize, kSize, mode, threads);
   Framebuffer& frame = TouchedFrame(kSize, kSize);
-  std::vector<std::size_t> traced;
+  const std::vector<TileRun> traced = KernelJobs(plan);  // as RenderRows's calls
   std::uint64_t traced_pixels = 0;
-  for (std::size_t k = 0; k < plan.tiles.size(); ++k)
-    if (NeedsKernel(plan, k)) {
-      const Tile& t = plan.tiles[k];
-      traced.push_back(k), traced_pixels += std::uint64_t(t.x1 - t.x0) * std::uint64_t(t.y1 - t.y0);
-    }
+  for (const TileRun& run : traced) {
+    const Tile a = plan.tiles[run.first], b = plan.tiles[run.end - 1];
+    traced_pixels += std::uint64_t(b.x1 - a.x0) * std::uint64_t(a.y1 - a.y0);
+  }
   tbb::task_arena arena(threads);
   const auto timed = [&](const auto& work) { return Seconds([&] { arena.execute(work); }); };
   const auto kernel_alone = [&] {
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, traced.size(), 1), [&](const auto& r) {
       for (std::size_t i = r.begin(); i != r.end(); ++i)
-        kernel.kernel(plan.frame, MakeTileJob(plan, traced[i], frame.View(), 0, kSize));
+        kernel.kernel(plan.frame,
+                      MakeRunJob(plan, traced[i].first, traced[i].end, frame.View(), 0, kSize));
     });
   };
   double memset_sum = 0, stream_sum = 0, plain_sum = 0, floor_sum = 0, ratio_sum = 0;

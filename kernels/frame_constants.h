@@ -306,6 +306,12 @@ struct PixelBuffer {
   // (kNonTemporalBytes; ClearRect in kernels/trace_tile.h).
   bool non_temporal = false;
 };
+// The most float lanes a kernel's packet holds on any target built here (AVX-512: 16). A
+// packet's lanes step from its first direction, formed in double at its first pixel
+// (PixelDirection), so two jobs give a pixel the same bits only where their packets begin
+// at the same columns: runs of tiles are one job only where the tile edge is a multiple of
+// this (KernelJobEnd), as every target's packet width divides it.
+inline constexpr int kMaxPacketLanes = 16;
 // Frames of at least this many bytes are cleared with non-temporal stores (L3 caches hold
 // up to about 32 MiB). PERF: BM_Formula/*/canonical*/16384 (805 MB frames).
 inline constexpr std::size_t kNonTemporalBytes = std::size_t(32) << 20;

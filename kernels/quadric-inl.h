@@ -87,17 +87,36 @@ HWY_INLINE V CandidateRoot(D d, V a, V neg_b, V disc, float c) {
 }
 // [/doc:simd-root]
 
+// kPixel's terms of candidate `p` for one row, v = row y - ye: PixelDisc's s1 = qu + v quv
+// and s0 = q0 + v (qv + v qvv), and -b's constant nb = nb0 + v nbv (PixelRowNegB). Scalars,
+// the same for every packet of the row; one expression for every caller, so a row's
+// terms are the same bits whichever loop forms them.
+struct PixelRow {
+  float s1, s0, nb;
+};
+inline PixelRow PixelRowTerms(const PixelQuadricF& p, float v) {
+  return {p.qu + v * p.quv, p.q0 + v * (p.qv + v * p.qvv), p.nb0 + v * p.nbv};
+}
+
 // kPixel's discriminant of candidate `p` for one row of a packet: u = lane x - xe per lane,
-// v = row y - ye.
+// the row's terms (or v = row y - ye).
+template <class D, class V = hn::Vec<D>>
+HWY_INLINE V PixelRowDisc(D d, const PixelQuadricF& p, V u, const PixelRow& row) {
+  return PixelDisc(d, u, p.quu, row.s1, row.s0);
+}
 template <class D, class V = hn::Vec<D>>
 HWY_INLINE V PixelRowDisc(D d, const PixelQuadricF& p, V u, float v) {
-  return PixelDisc(d, u, p.quu, p.qu + v * p.quv, p.q0 + v * (p.qv + v * p.qvv));
+  return PixelRowDisc(d, p, u, PixelRowTerms(p, v));
 }
 
 // kPixel's -b of `p` for that row: 1 FMA.
 template <class D, class V = hn::Vec<D>>
+HWY_INLINE V PixelRowNegB(D d, const PixelQuadricF& p, V u, const PixelRow& row) {
+  return hn::MulAdd(u, hn::Set(d, p.nbu), hn::Set(d, row.nb));
+}
+template <class D, class V = hn::Vec<D>>
 HWY_INLINE V PixelRowNegB(D d, const PixelQuadricF& p, V u, float v) {
-  return hn::MulAdd(u, hn::Set(d, p.nbu), hn::Set(d, p.nb0 + v * p.nbv));
+  return PixelRowNegB(d, p, u, PixelRowTerms(p, v));
 }
 
 // kPixel's candidate root (CandidateRoot) of `p` for that row from its discriminant and the
@@ -115,9 +134,9 @@ HWY_INLINE V PixelRowRoot(D d, const PixelQuadricF& p, V u, float v, V dir2_x, V
 // (the far root is never seen, and a near root is >= 1 by kNearOnlyMargin). 1 sqrt, 1 add,
 // 1 div. `root`: sqrt(disc), for shading (PixelNormalFacing).
 template <class D, class V = hn::Vec<D>>
-HWY_INLINE V NearRoot(D d, const PixelQuadricF& p, V u, float v, V disc, V& root) {
+HWY_INLINE V NearRoot(D d, const PixelQuadricF& p, V u, const PixelRow& row, V disc, V& root) {
   root = hn::Sqrt(disc);
-  return hn::Div(hn::Set(d, p.c), hn::Add(PixelRowNegB(d, p, u, v), root));
+  return hn::Div(hn::Set(d, p.c), hn::Add(PixelRowNegB(d, p, u, row), root));
 }
 
 // -N.D at a hit t on kPixel candidate `p`, for that row, N the cheap normal t D / A^2 +

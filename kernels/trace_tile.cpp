@@ -22,6 +22,10 @@ HWY_BEFORE_NAMESPACE();
 namespace ell::HWY_NAMESPACE {
 namespace hn = hwy::HWY_NAMESPACE;
 
+#if HWY_ARCH_X86
+static_assert(HWY_MAX_BYTES / sizeof(float) <= kMaxPacketLanes, "packets within kMaxPacketLanes");
+#endif
+
 const char* TargetNameImpl() { return hwy::TargetName(HWY_TARGET); }
 double ApproxRsqrtErrorImpl() { return ApproxRsqrtError(); }
 
@@ -406,6 +410,12 @@ HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, Til
   PrefetchRows(out, job.x0, job.x1, y0, std::min(y0 + int(kRows), job.y1));
   for (; y0 + int(kRows) <= job.y1; y0 += int(kRows)) {
     PrefetchRows(out, job.x0, job.x1, y0 + int(kRows), std::min(y0 + 2 * int(kRows), job.y1));
+    // Each row's terms, once for the row group: the packets read them where they use them
+    // (Reread), as broadcasts from memory into the FMAs, where each packet had formed them
+    // again (four scalar FMAs and three broadcasts a packet; BM_CanonicalTiles/avx3/lit,
+    // ten alternating rounds: about 2%, within the VM's noise in its other mode).
+    PixelRow rows[kRows];
+    for (std::size_t r = 0; r < kRows; ++r) rows[r] = PixelRowTerms(p, float(y0 + int(r)) - p.ye);
     Dirs dirs;
     if constexpr (kAxis) {  // each row's y and z, the same at every column
       glm::dvec3 first;
@@ -427,15 +437,15 @@ HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, Til
         PacketDirections(d, f, PixelDirection(f, x, y0), dirs.x, unused_y, unused_z);
       }
       glm::dvec3 first;
+      const PixelRow* row = Reread(rows);
       HWY_UNROLL(8)
       for (std::size_t r = 0; r < kRows; ++r) {
-        const int y = y0 + int(r);
         if constexpr (!kAxis) {
-          first = first_direction(x, y, r, first);
+          first = first_direction(x, y0 + int(r), r, first);
           PacketDirections(d, f, first, dirs.x[r], dirs.y[r], dirs.z[r]);
         }
-        const float v = float(y) - p.ye;
-        t[r] = NearRoot(d, p, u, v, PixelRowDisc(d, p, u, v), facing[r]);  // (PixelNormalFacing)
+        // (facing: PixelNormalFacing)
+        t[r] = NearRoot(d, p, u, row[r], PixelRowDisc(d, p, u, row[r]), facing[r]);
       }
       ShadeLitSole<kRefine, true, kRows, kOneLight>(d, f, sole, dirs, one, facing, t, red, green,
                                                     blue);

@@ -137,6 +137,75 @@ TEST(Render, IdenticalForAnyThreadCountAndTileSize) {
     }
 }
 
+// A lit frame's runs of covered tiles are one kernel call each (KernelJobs, KernelJobEnd):
+// every tile the kernel renders is in exactly one job, in tile order; a job of several
+// tiles is side by side in one row, all covered by the same ellipsoid, within one aligned
+// block of kCoveredRunTiles columns, and ends only where its block or its run does; and the frame is the same bytes as each of its tiles rendered by
+// a call of its own. Unlit frames (whose covered tiles are fills) and tiles whose edge is
+// not a multiple of kMaxPacketLanes keep one tile a job.
+TEST(Render, CoveredRunsAreTheirTilesRenderedApart) {
+  for (const ShadeMode mode : {ShadeMode::kLit, ShadeMode::kUnlit})
+    for (const int tile : {16, 8})
+    for (const int channels : {3, 4}) {
+      PlanOptions po;
+      po.width = po.height = 256 * tile, po.mode = mode, po.tile_size = tile;
+      po.double_records = false;  // the SIMD kernels' plan, with covered tiles marked
+      const FramePlan plan = BuildFramePlan(test::Canonical(), po);
+      const std::vector<TileRun> jobs = KernelJobs(plan);
+      std::size_t next = 0, runs = 0, longest = 0;
+      for (const TileRun& job : jobs) {
+        for (; next < job.first; ++next) ASSERT_FALSE(NeedsKernel(plan, next)) << next;
+        ASSERT_LT(job.first, job.end);
+        ASSERT_LE(job.end - job.first, kCoveredRunTiles);
+        for (std::size_t k = job.first; k < job.end; ++k) {
+          ASSERT_TRUE(NeedsKernel(plan, k)) << k;
+          if (k == job.first) continue;
+          EXPECT_EQ(plan.TileCover(k), plan.TileCover(job.first)) << k;
+          EXPECT_GE(plan.TileCover(k), 0) << k;
+          EXPECT_EQ(plan.tiles[k].y0, plan.tiles[job.first].y0) << k;
+          EXPECT_EQ(plan.tiles[k].x0, plan.tiles[k - 1].x1) << k;
+        }
+        // It ends where its row's aligned block does, or where the run does.
+        const std::size_t column = job.first % plan.tiles.tiles_x();
+        const std::size_t block_end =
+            job.first - column + std::min(plan.tiles.tiles_x(),
+                                          (column / kCoveredRunTiles + 1) * kCoveredRunTiles);
+        ASSERT_LE(job.end, block_end) << job.first;
+        if (job.end < block_end && plan.TileCover(job.first) >= 0 && mode == ShadeMode::kLit &&
+            tile % kMaxPacketLanes == 0)
+          EXPECT_NE(plan.TileCover(job.end), plan.TileCover(job.first)) << job.end;
+        runs += job.end - job.first > 1;
+        longest = std::max(longest, job.end - job.first);
+        next = job.end;
+      }
+      for (; next < plan.tiles.size(); ++next) ASSERT_FALSE(NeedsKernel(plan, next)) << next;
+      if (mode == ShadeMode::kUnlit || tile % kMaxPacketLanes != 0) {
+        EXPECT_EQ(runs, 0u) << tile << " px tiles";
+        continue;
+      }
+      EXPECT_GT(runs, 50u);
+      EXPECT_EQ(longest, kCoveredRunTiles);
+      // The frame, then every kernel tile cleared to another value and rendered alone.
+      const OutputSpec spec{po.width, po.height, channels, PixelType::kU8};
+      Framebuffer whole(spec), apart(spec);
+      RenderFrame(plan, &TraceTileSimd, whole.View(), nullptr);
+      const PixelBuffer view = apart.View();
+      auto* bytes = static_cast<std::uint8_t*>(view.data);
+      std::memcpy(bytes, whole.data(), whole.bytes());
+      const std::ptrdiff_t stride = view.row_stride;
+      for (std::size_t k = 0; k < plan.tiles.size(); ++k) {
+        if (!NeedsKernel(plan, k)) continue;
+        const Tile t = plan.tiles[k];
+        for (int y = t.y0; y < t.y1; ++y)
+          std::memset(bytes + y * stride + t.x0 * channels, 0xCD,
+                      std::size_t(t.x1 - t.x0) * channels);
+        TraceTileSimd(plan.frame, MakeTileJob(plan, k, view, 0, po.height));
+      }
+      ASSERT_EQ(std::memcmp(whole.data(), apart.data(), whole.bytes()), 0)
+          << channels << " channels, " << ActiveTargetName();
+    }
+}
+
 // Every byte of the frame is written, whatever the buffer held, and clearing the background
 // with non-temporal stores (frames beyond kNonTemporalBytes; runs of 1 KiB and more) writes
 // the same bytes, also on rows that are not 16-byte aligned (1100 x 3 bytes).

@@ -93,6 +93,32 @@ TEST(TileProfile, CoveredTilesCountEveryRayAsAHitWithoutTests) {
   EXPECT_EQ(hits, covered_px);
 }
 
+// A lit frame's run of covered tiles is one kernel call (KernelJobs): its interval is split
+// over its tiles, one after another on one thread, each of them its own pixels' hits and
+// tests (every ray a hit of the cover).
+TEST(TileProfile, CoveredRunsSplitTheirIntervalOverTheirTiles) {
+  PlanOptions po;
+  po.double_records = false;  // the SIMD kernels' plan: the one that marks covered tiles
+  const Profiled r = RenderProfiled(test::Canonical(), 1024, 1024, 16, 2, po);
+  const auto& recs = r.profile->records();
+  std::size_t runs = 0;
+  for (const TileRun& job : KernelJobs(r.plan)) {
+    runs += job.end - job.first > 1;
+    for (std::size_t k = job.first; k < job.end; ++k) {
+      const TileRecord& t = recs[k];
+      EXPECT_LE(t.start_ns, t.end_ns) << "tile " << k;
+      EXPECT_GE(t.thread, 0) << "tile " << k;
+      if (job.end - job.first == 1) continue;
+      EXPECT_EQ(t.hits, t.rays) << "tile " << k;
+      EXPECT_EQ(t.tests, t.rays) << "tile " << k;
+      if (k == job.first) continue;
+      EXPECT_EQ(t.start_ns, recs[k - 1].end_ns) << "tile " << k;
+      EXPECT_EQ(t.thread, recs[k - 1].thread) << "tile " << k;
+    }
+  }
+  EXPECT_GT(runs, 20u);
+}
+
 TEST(TileProfile, IntervalsOnOneThreadNeverOverlap) {
   const Profiled r = RenderProfiled(Busy(), 256, 256, 8, 2);
   std::map<int, std::vector<std::pair<std::int64_t, std::int64_t>>> by_thread;

@@ -561,9 +561,10 @@ void TestCoveredTilesFillTheirColour() {
   for (std::uint32_t seed = 1; seed <= 4; ++seed) scenes.push_back(SpecialScene(seed));
   for (const Scene& s : scenes)
     for (const ShadeMode mode : {ShadeMode::kUnlit, ShadeMode::kLit})
-      for (int tile : {8, 13}) {
+      for (int tile : {8, 13, 16}) {  // 16: runs of covered tiles one job (KernelJobEnd)
         PlanOptions po;
-        po.width = 256, po.height = 200, po.mode = mode, po.tile_size = tile;
+        const int scale = tile == 16 ? 2 : 1;  // (wide enough for runs)
+        po.width = 256 * scale, po.height = 200 * scale, po.mode = mode, po.tile_size = tile;
         po.double_records = false;  // a plan for the SIMD kernels
         const FramePlan plan = BuildFramePlan(s, po);
         PlanOptions scalar_po = po, lagrange_po = po;
@@ -577,6 +578,11 @@ void TestCoveredTilesFillTheirColour() {
         for (std::size_t k = 0; k < plan.tiles.size(); ++k) covered += plan.TileCover(k) >= 0;
         if (s.source.rfind(test::Canonical().source, 0) == 0) {
           EXPECT_GE(covered, 5u) << s.source << ", " << tile << " px tiles";
+          std::size_t runs = 0;
+          for (const TileRun& job : KernelJobs(plan)) runs += job.end - job.first > 1;
+          if (tile == 16 && mode == ShadeMode::kLit) {
+            EXPECT_GE(runs, 5u) << s.source;
+          }
         }
         for (const PixelType type : {PixelType::kU8, PixelType::kF32})
           for (const int channels : {3, 4}) {

@@ -15,9 +15,14 @@ namespace ell {
 
 TileJob MakeTileJob(const FramePlan& plan, std::size_t k, const PixelBuffer& out,
                     int y_begin, int y_end) {
+  return MakeRunJob(plan, k, k + 1, out, y_begin, y_end);
+}
+
+TileJob MakeRunJob(const FramePlan& plan, std::size_t k, std::size_t end, const PixelBuffer& out,
+                   int y_begin, int y_end) {
   const Tile t = plan.tiles[k];
   TileJob job;
-  job.x0 = t.x0, job.x1 = t.x1;
+  job.x0 = t.x0, job.x1 = plan.tiles[end - 1].x1;
   job.y0 = std::max(t.y0, y_begin), job.y1 = std::min(t.y1, y_end);
   job.candidates = plan.Candidates(k);
   job.num_candidates = plan.NumCandidates(k);
@@ -40,6 +45,33 @@ std::int64_t PlainContent(const FramePlan& plan, std::size_t k) {
 }  // namespace
 
 bool NeedsKernel(const FramePlan& plan, std::size_t k) { return PlainContent(plan, k) == kTraced; }
+
+std::size_t KernelJobEnd(const FramePlan& plan, std::size_t k) {
+  const std::int32_t cover = plan.TileCover(k);
+  std::size_t b = k + 1;
+  if (cover < 0 || plan.frame.mode != ShadeMode::kLit || plan.tile_size % kMaxPacketLanes != 0)
+    return b;
+  // The end of k's block: kCoveredRunTiles columns, aligned, cut by the row's end.
+  const std::size_t tiles_x = plan.tiles.tiles_x(), column = k % tiles_x;
+  const std::size_t end = k - column + std::min(tiles_x, column / kCoveredRunTiles * kCoveredRunTiles +
+                                                             kCoveredRunTiles);
+  while (b < end && plan.TileCover(b) == cover) ++b;
+  return b;
+}
+
+std::vector<TileRun> KernelJobs(const FramePlan& plan) {
+  std::vector<TileRun> jobs;
+  for (std::size_t k = 0; k < plan.tiles.size();) {
+    if (!NeedsKernel(plan, k)) {
+      ++k;
+      continue;
+    }
+    const std::size_t end = KernelJobEnd(plan, k);
+    jobs.push_back({k, end});
+    k = end;
+  }
+  return jobs;
+}
 
 namespace {
 
@@ -68,18 +100,35 @@ std::uint64_t FillPlainTiles(const FramePlan& plan, const PixelBuffer& out,
   return hits;
 }
 
-// One tile that has candidates, with its measurements: thread, interval, tests, hits (the
-// rest of its record was laid out from the plan). `clock` holds the time the previous tile
-// of this run of tiles ended, or -1 before the first (then one read more): one clock read
-// a tile, its end being the next one's start.
+// One job of the kernel, tiles [k, end) (KernelJobEnd), with its measurements: thread,
+// interval, tests, hits (the rest of each record was laid out from the plan). A run of
+// covered tiles is one call: its interval is split over its tiles by their pixels, and
+// each tile's tests and hits are its pixels (every one a hit of its cover). `clock` holds
+// the time the previous job of this chunk of tiles ended, or -1 before the first (then one
+// read more): one clock read a job, its end being the next one's start.
 TileCounts RunProfiled(const FramePlan& plan, TileKernel kernel, const TileJob& job,
-                       std::size_t k, int thread, std::int64_t& clock, TileProfiler& profile) {
-  TileRecord& r = profile[k];
-  r.thread = thread;
-  r.start_ns = clock >= 0 ? clock : profile.Now();
+                       std::size_t k, std::size_t end, int thread, std::int64_t& clock,
+                       TileProfiler& profile) {
+  const std::int64_t start = clock >= 0 ? clock : profile.Now();
   const TileCounts c = kernel(plan.frame, job);
-  r.end_ns = clock = profile.Now();
-  r.tests = c.tests, r.hits = c.hits;
+  clock = profile.Now();
+  const auto pixels = [&](std::size_t i) {
+    const Tile t = plan.tiles[i];
+    return std::int64_t(t.x1 - t.x0) * std::int64_t(job.y1 - job.y0);
+  };
+  std::int64_t all = 0, before = 0;
+  for (std::size_t i = k; i < end; ++i) all += pixels(i);
+  for (std::size_t i = k; i < end; ++i) {
+    TileRecord& r = profile[i];
+    r.thread = thread;
+    r.start_ns = start + (clock - start) * before / std::max<std::int64_t>(all, 1);
+    before += pixels(i);
+    r.end_ns = start + (clock - start) * before / std::max<std::int64_t>(all, 1);
+    if (end == k + 1)
+      r.tests = c.tests, r.hits = c.hits;
+    else
+      r.tests = r.hits = std::uint64_t(pixels(i));
+  }
   return c;
 }
 
@@ -108,19 +157,28 @@ TileCounts RenderRows(const FramePlan& plan, TileKernel kernel, const PixelBuffe
                          tbb::this_task_arena::current_thread_index());
       }
       const std::size_t row_first = std::size_t(band) * tiles_x;
-      // Nested: a frame only a band or two high still spreads over every thread.
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(row_first, row_first + tiles_x, 1),
-                        [&](const auto& range) {
-                          const int thread = profile ? tbb::this_task_arena::current_thread_index() : -1;
-                          std::int64_t clock = -1;
-                          for (std::size_t k = range.begin(); k != range.end(); ++k) {
-                            if (!NeedsKernel(plan, k)) continue;
-                            const TileJob job = MakeTileJob(plan, k, out, y_begin, y_end);
-                            counts.local() +=
-                                profile ? RunProfiled(plan, kernel, job, k, thread, clock, *profile)
-                                        : kernel(plan.frame, job);
-                          }
-                        });
+      // Nested: a frame only a band or two high still spreads over every thread. A chunk is
+      // whole blocks of kCoveredRunTiles tiles, which no kernel job crosses (KernelJobEnd),
+      // so the jobs are the same however the chunks fall.
+      const std::size_t row_end = row_first + tiles_x;
+      const std::size_t blocks = (tiles_x + kCoveredRunTiles - 1) / kCoveredRunTiles;
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks, 1), [&](const auto& range) {
+        const int thread = profile ? tbb::this_task_arena::current_thread_index() : -1;
+        std::int64_t clock = -1;
+        const std::size_t end = std::min(row_end, row_first + range.end() * kCoveredRunTiles);
+        for (std::size_t k = row_first + range.begin() * kCoveredRunTiles; k < end;) {
+          if (!NeedsKernel(plan, k)) {
+            ++k;
+            continue;
+          }
+          const std::size_t job_end = KernelJobEnd(plan, k);
+          const TileJob job = MakeRunJob(plan, k, job_end, out, y_begin, y_end);
+          counts.local() += profile ? RunProfiled(plan, kernel, job, k, job_end, thread, clock,
+                                                  *profile)
+                                    : kernel(plan.frame, job);
+          k = job_end;
+        }
+      });
       if (progress) progress->Add(std::uint64_t(y1 - y0));  // rows
     }
   });

@@ -3,6 +3,9 @@
 // from its own ray alone.
 #pragma once
 
+#include <cstddef>
+#include <vector>
+
 #include "kernels/frame_constants.h"
 #include "kernels/trace_tile.h"
 #include "src/plan/frame_plan.h"
@@ -16,10 +19,41 @@ class TileProfiler;
 TileJob MakeTileJob(const FramePlan& plan, std::size_t k, const PixelBuffer& out,
                     int y_begin, int y_end);
 
+// The job for tiles [k, end) of one row of tiles, side by side, clipped to rows
+// [y_begin, y_end): columns from tile k's first to tile end - 1's last, tile k's candidates
+// and cover (KernelJobEnd's runs share them).
+TileJob MakeRunJob(const FramePlan& plan, std::size_t k, std::size_t end, const PixelBuffer& out,
+                   int y_begin, int y_end);
+
 // Whether tile k is the kernel's work (a ray test per pixel), or else written by a band's
 // fill without one: no candidates (background), or covered in an unlit frame (the cover's
 // colour). A lit covered tile is the kernel's: its shading varies per pixel.
 bool NeedsKernel(const FramePlan& plan, std::size_t k);
+
+// Tiles the kernel renders in one call: in a lit frame whose tile edge is a multiple of
+// kMaxPacketLanes (so that the run's packets begin where its tiles' would), a run of tiles
+// side by side in one row, covered by the same ellipsoid (FramePlan::TileCover), each with
+// that one candidate, within one of the row's aligned blocks of kCoveredRunTiles tiles;
+// else one tile. The
+// run's pixels are those of its tiles rendered apart (every pixel is computed from its own
+// ray alone). A covered tile's rows are shaded eight at a time, each group of eight rows
+// first setting up its rows' terms (directions, the quadric's row coefficients, the
+// light's linear forms): over a run that set-up is paid once for all of its tiles instead
+// of once a tile (a 32 px tile has two packets a row). The blocks are RenderRows's units of
+// work, so the jobs do not depend on how the threads share a band, and a band has enough
+// of them to spread over the threads. PERF: BM_CanonicalTiles/avx3/lit
+inline constexpr std::size_t kCoveredRunTiles = 16;
+
+// The end of the kernel's job that begins at tile k (NeedsKernel): k + 1, or the end of the
+// run of covered tiles that begins there.
+std::size_t KernelJobEnd(const FramePlan& plan, std::size_t k);
+
+// The frame's kernel jobs [first, end), in tile order, as RenderRows forms them: for
+// benchmarks that time the kernel alone, and tests.
+struct TileRun {
+  std::size_t first, end;
+};
+std::vector<TileRun> KernelJobs(const FramePlan& plan);
 
 // Renders rows [y_begin, y_end) of the frame into `out` (whose y_origin is usually
 // y_begin, or 0 for a whole frame). `progress` and `profile` may be null; without a
