@@ -312,6 +312,9 @@ struct PixelBuffer {
 // at the same columns: runs of tiles are one job only where the tile edge is a multiple of
 // this (KernelJobEnd), as every target's packet width divides it.
 inline constexpr int kMaxPacketLanes = 16;
+// A lit covered tile's rows in a non-temporal RGB8 frame are staged in the caches up to this
+// many pixels of a row at a time, then streamed into the frame (ShadeCoveredRows).
+inline constexpr int kStagedRowPixels = 512;
 // Frames of at least this many bytes are cleared with non-temporal stores (L3 caches hold
 // up to about 32 MiB). PERF: BM_Formula/*/canonical*/16384 (805 MB frames).
 inline constexpr std::size_t kNonTemporalBytes = std::size_t(32) << 20;

@@ -337,6 +337,24 @@ HWY_INLINE void PrefetchRows(const PixelBuffer& out, int x0, int x1, int y0, int
   }
 }
 
+// Copies `bytes` from `src` to `dst`, which lie at the same offset within a cache line:
+// non-temporal stores of the whole lines between, ordinary ones (memcpy) for the parts of
+// lines at the ends, which the pixels beside them share; the caller ends with
+// hwy::FlushStream(). For rows staged in the caches on their way into a frame beyond them.
+HWY_INLINE void StreamCopy(std::uint8_t* HWY_RESTRICT dst, const std::uint8_t* HWY_RESTRICT src,
+                           std::size_t bytes) {
+  const hn::ScalableTag<std::uint8_t> d8;
+  const std::size_t n = hn::Lanes(d8);
+  const std::size_t head =
+      std::min(bytes, (kCacheLine - reinterpret_cast<std::uintptr_t>(dst) % kCacheLine) % kCacheLine);
+  std::memcpy(dst, src, head);
+  std::size_t i = head;
+  for (; i + kCacheLine <= bytes; i += kCacheLine)
+    for (std::size_t k = 0; k < kCacheLine; k += n)
+      hn::Stream(hn::Load(d8, src + i + k), d8, dst + i + k);
+  std::memcpy(dst + i, src + i, bytes - i);
+}
+
 // The direction through pixel (x, y), a packet's first lane: D = dir00 + x dx + y dy in
 // double (FrameConstants); the row below's is this + dir_dy.
 inline glm::dvec3 PixelDirection(const FrameConstants& f, int x, int y) {
@@ -406,10 +424,26 @@ HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, Til
       std::conditional_t<kAxis, AxisDirs<decltype(d), kRows>, LaneDirs<decltype(d), kRows>>;
   OneLightTerms<kRows> one;  // a frame with one light: its dot products
   one.record = OneLightFor(f, id);
+  // An RGB8 frame beyond the caches (non-temporal): a row group's pixels are staged in the
+  // caches, up to kStagedRowPixels of each row at a time, and copied into the frame with
+  // non-temporal stores of their whole lines (StreamCopy), which are not read from memory
+  // first as the packets' ordinary 48-byte stores had them read (their prefetches, a group
+  // ahead, doubled the memory traffic of these pixels). RGBA8 packets stream their own
+  // lines (StorePackedRgba8). PERF: BM_FrameOverFloor/canonical/16384 (kernel_ms, 1
+  // thread, four alternating rounds: 21.1-25.9 -> 18.5-22.7 ms; 2 threads 10.5-11.1 ->
+  // 9.4-10.4)
+  constexpr int kStagePixels = kStagedRowPixels;
+  constexpr std::size_t kStageStride =
+      (kStagePixels * 3 + 2 * kCacheLine - 1) / kCacheLine * kCacheLine;
+  const bool stage = kU8Channels == 3 && out.non_temporal;
+  alignas(64) std::uint8_t staged[kU8Channels == 3 ? kRows * kStageStride : 1];
+  PixelBuffer stage_out = out;
+  stage_out.data = staged;
   int y0 = job.y0;
-  PrefetchRows(out, job.x0, job.x1, y0, std::min(y0 + int(kRows), job.y1));
+  if (!stage) PrefetchRows(out, job.x0, job.x1, y0, std::min(y0 + int(kRows), job.y1));
   for (; y0 + int(kRows) <= job.y1; y0 += int(kRows)) {
-    PrefetchRows(out, job.x0, job.x1, y0 + int(kRows), std::min(y0 + 2 * int(kRows), job.y1));
+    if (!stage)
+      PrefetchRows(out, job.x0, job.x1, y0 + int(kRows), std::min(y0 + 2 * int(kRows), job.y1));
     // Each row's terms, once for the row group: the packets read them where they use them
     // (Reread), as broadcasts from memory into the FMAs, where each packet had formed them
     // again (four scalar FMAs and three broadcasts a packet; BM_CanonicalTiles/avx3/lit,
@@ -428,33 +462,53 @@ HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, Til
         }
       }
     }
-    for (int x = job.x0; x < job.x1; x += int(lanes)) {
-      const std::size_t count = std::min<std::size_t>(lanes, std::size_t(job.x1 - x));
-      const V u = hn::Sub(hn::Add(lane_index, hn::Set(d, float(x))), hn::Set(d, p.xe));
-      V t[kRows], facing[kRows], red[kRows], green[kRows], blue[kRows];
-      if constexpr (kAxis) {  // x the same in every row (y and z ignored: found above)
-        V unused_y, unused_z;
-        PacketDirections(d, f, PixelDirection(f, x, y0), dirs.x, unused_y, unused_z);
-      }
-      glm::dvec3 first;
-      const PixelRow* row = Reread(rows);
-      HWY_UNROLL(8)
+    for (int cx0 = job.x0, cx1; cx0 < job.x1; cx0 = cx1) {
+      cx1 = stage ? std::min(job.x1, cx0 + kStagePixels) : job.x1;
+      // Where row r's pixel x goes: the frame, or its row of the stage at the same offset
+      // within a cache line as in the frame.
+      std::uint8_t* frame_row[kRows];
+      std::size_t phase[kRows];
       for (std::size_t r = 0; r < kRows; ++r) {
-        if constexpr (!kAxis) {
-          first = first_direction(x, y0 + int(r), r, first);
-          PacketDirections(d, f, first, dirs.x[r], dirs.y[r], dirs.z[r]);
-        }
-        // (facing: PixelNormalFacing)
-        t[r] = NearRoot(d, p, u, row[r], PixelRowDisc(d, p, u, row[r]), facing[r]);
+        frame_row[r] = static_cast<std::uint8_t*>(out.data) +
+                       (y0 + int(r) - out.y_origin) * out.row_stride + cx0 * kU8Channels;
+        phase[r] = reinterpret_cast<std::uintptr_t>(frame_row[r]) % kCacheLine;
       }
-      ShadeLitSole<kRefine, true, kRows, kOneLight>(d, f, sole, dirs, one, facing, t, red, green,
-                                                    blue);
-      HWY_UNROLL(8)
-      for (std::size_t r = 0; r < kRows; ++r)
-        StoreLit<true, kU8Channels>(d, out,
-                                    (y0 + int(r) - out.y_origin) * out.row_stride + x * kU8Channels,
-                                    count, all_hit, red[r], green[r], blue[r]);
-      counts.tests += kRows * count, counts.hits += kRows * count;
+      const auto offset = [&](std::size_t r, int x) {
+        return stage ? std::ptrdiff_t(r * kStageStride + phase[r]) + (x - cx0) * kU8Channels
+                     : (y0 + int(r) - out.y_origin) * out.row_stride + x * kU8Channels;
+      };
+      const PixelBuffer& dst = stage ? stage_out : out;
+      for (int x = cx0; x < cx1; x += int(lanes)) {
+        const std::size_t count = std::min<std::size_t>(lanes, std::size_t(cx1 - x));
+        const V u = hn::Sub(hn::Add(lane_index, hn::Set(d, float(x))), hn::Set(d, p.xe));
+        V t[kRows], facing[kRows], red[kRows], green[kRows], blue[kRows];
+        if constexpr (kAxis) {  // x the same in every row (y and z ignored: found above)
+          V unused_y, unused_z;
+          PacketDirections(d, f, PixelDirection(f, x, y0), dirs.x, unused_y, unused_z);
+        }
+        glm::dvec3 first;
+        const PixelRow* row = Reread(rows);
+        HWY_UNROLL(8)
+        for (std::size_t r = 0; r < kRows; ++r) {
+          if constexpr (!kAxis) {
+            first = first_direction(x, y0 + int(r), r, first);
+            PacketDirections(d, f, first, dirs.x[r], dirs.y[r], dirs.z[r]);
+          }
+          // (facing: PixelNormalFacing)
+          t[r] = NearRoot(d, p, u, row[r], PixelRowDisc(d, p, u, row[r]), facing[r]);
+        }
+        ShadeLitSole<kRefine, true, kRows, kOneLight>(d, f, sole, dirs, one, facing, t, red,
+                                                      green, blue);
+        HWY_UNROLL(8)
+        for (std::size_t r = 0; r < kRows; ++r)
+          StoreLit<true, kU8Channels>(d, dst, offset(r, x), count, all_hit, red[r], green[r],
+                                      blue[r]);
+        counts.tests += kRows * count, counts.hits += kRows * count;
+      }
+      if (stage)
+        for (std::size_t r = 0; r < kRows; ++r)
+          StreamCopy(frame_row[r], staged + r * kStageStride + phase[r],
+                     std::size_t(cx1 - cx0) * kU8Channels);
     }
   }
   return y0;

@@ -172,8 +172,9 @@ TEST(Render, CoveredRunsAreTheirTilesRenderedApart) {
                                           (column / kCoveredRunTiles + 1) * kCoveredRunTiles);
         ASSERT_LE(job.end, block_end) << job.first;
         if (job.end < block_end && plan.TileCover(job.first) >= 0 && mode == ShadeMode::kLit &&
-            tile % kMaxPacketLanes == 0)
+            tile % kMaxPacketLanes == 0) {
           EXPECT_NE(plan.TileCover(job.end), plan.TileCover(job.first)) << job.end;
+        }
         runs += job.end - job.first > 1;
         longest = std::max(longest, job.end - job.first);
         next = job.end;

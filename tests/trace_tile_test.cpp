@@ -667,6 +667,41 @@ void TestOneLightDotsMatchVectors() {
     }
 }
 
+// A lit frame's covered rows in a non-temporal RGB8 frame are staged and streamed
+// (ShadeCoveredRows, StreamCopy): the same bytes as with ordinary stores, every one of them
+// written whatever the buffer held, on rows that begin at every offset within a cache line
+// (1401 x 3 bytes a row) and runs of covered tiles wider than one staged piece
+// (kStagedRowPixels; one big ellipsoid, 64 px tiles), with one light (the dot products)
+// and with two.
+void TestStagedRowsStreamTheSameBytes() {
+  ELL_EXPECT_THIS_TARGET();
+  Scene big = CanonicalWithLights(1);
+  const Material m = big.ellipsoids.material[0];
+  big.ellipsoids = {};
+  big.ellipsoids.Add({0.5, 0.5, 0.5}, {1.1, 0.7, 0.1}, m);
+  Scene two = big;
+  two.lights = CanonicalWithLights(2).lights;
+  for (const Scene& s : {big, two}) {
+    PlanOptions po;
+    po.width = 1401, po.height = 1000, po.tile_size = 64;
+    po.double_records = false;  // a plan for the SIMD kernels
+    const FramePlan plan = BuildFramePlan(s, po);
+    std::size_t wide = 0;
+    for (const TileRun& job : KernelJobs(plan))
+      wide += plan.tiles[job.end - 1].x1 - plan.tiles[job.first].x0 > kStagedRowPixels;
+    EXPECT_GT(wide, 5u) << s.lights.size() << " lights";
+    const OutputSpec spec{po.width, po.height, 3, PixelType::kU8};
+    Framebuffer plain(spec), streamed(spec);
+    PixelBuffer view = streamed.View();
+    view.non_temporal = true;
+    std::memset(view.data, 0xCD, streamed.bytes());
+    RenderFrame(plan, &TraceTileSimd, plain.View(), nullptr);
+    RenderFrame(plan, &TraceTileSimd, view, nullptr);
+    ASSERT_EQ(std::memcmp(plain.data(), streamed.data(), plain.bytes()), 0)
+        << s.lights.size() << " lights";
+  }
+}
+
 // The renderer's fills of tiles without ray tests (kernels/trace_tile.h): ClearRect and
 // FillUnlitRect write exactly their rectangle, every pixel the background or the colour,
 // with ordinary stores and with non-temporal ones (runs long enough to stream, starting at
@@ -778,6 +813,7 @@ HWY_EXPORT_AND_TEST_P(TraceTileTest, TestUnlitCoverageWithoutRoots);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestCoveredTilesFillTheirColour);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestOneLightDotsMatchVectors);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestFillsWriteExactlyTheirRectangle);
+HWY_EXPORT_AND_TEST_P(TraceTileTest, TestStagedRowsStreamTheSameBytes);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestNearlyCoincidentSurfaces);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestStiffScenes);
 }  // namespace ell
