@@ -345,8 +345,8 @@ HWY_INLINE void StreamCopy(std::uint8_t* HWY_RESTRICT dst, const std::uint8_t* H
                            std::size_t bytes) {
   const hn::ScalableTag<std::uint8_t> d8;
   const std::size_t n = hn::Lanes(d8);
-  const std::size_t head =
-      std::min(bytes, (kCacheLine - reinterpret_cast<std::uintptr_t>(dst) % kCacheLine) % kCacheLine);
+  const std::size_t to_line = reinterpret_cast<std::uintptr_t>(dst) % kCacheLine;
+  const std::size_t head = std::min(bytes, (kCacheLine - to_line) % kCacheLine);
   std::memcpy(dst, src, head);
   std::size_t i = head;
   for (; i + kCacheLine <= bytes; i += kCacheLine)
@@ -876,7 +876,7 @@ HWY_EXPORT(ApproxRsqrtErrorImpl);
 HWY_EXPORT(ClearRectImpl);
 HWY_EXPORT(FillUnlitRectImpl);
 
-// Dispatch once per tile, never per ray or packet.
+// Dispatch once per tile (or run of tiles), never per ray or packet.
 TileCounts TraceTileSimd(const FrameConstants& f, const TileJob& job) {
   return HWY_DYNAMIC_DISPATCH(TraceTileImpl)(f, job);
 }

@@ -140,9 +140,10 @@ TEST(Render, IdenticalForAnyThreadCountAndTileSize) {
 // A lit frame's runs of covered tiles are one kernel call each (KernelJobs, KernelJobEnd):
 // every tile the kernel renders is in exactly one job, in tile order; a job of several
 // tiles is side by side in one row, all covered by the same ellipsoid, within one aligned
-// block of kCoveredRunTiles columns, and ends only where its block or its run does; and the frame is the same bytes as each of its tiles rendered by
-// a call of its own. Unlit frames (whose covered tiles are fills) and tiles whose edge is
-// not a multiple of kMaxPacketLanes keep one tile a job.
+// block of kCoveredRunTiles columns, and ends only where its block or its run does; and
+// the frame is the same bytes as each of its tiles rendered by a call of its own. Unlit
+// frames (whose covered tiles are fills) and tiles whose edge is not a multiple of
+// kMaxPacketLanes keep one tile a job.
 TEST(Render, CoveredRunsAreTheirTilesRenderedApart) {
   for (const ShadeMode mode : {ShadeMode::kLit, ShadeMode::kUnlit})
     for (const int tile : {16, 8})

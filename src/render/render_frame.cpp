@@ -53,23 +53,35 @@ std::size_t KernelJobEnd(const FramePlan& plan, std::size_t k) {
     return b;
   // The end of k's block: kCoveredRunTiles columns, aligned, cut by the row's end.
   const std::size_t tiles_x = plan.tiles.tiles_x(), column = k % tiles_x;
-  const std::size_t end = k - column + std::min(tiles_x, column / kCoveredRunTiles * kCoveredRunTiles +
-                                                             kCoveredRunTiles);
+  const std::size_t block_end = (column / kCoveredRunTiles + 1) * kCoveredRunTiles;
+  const std::size_t end = k - column + std::min(tiles_x, block_end);
   while (b < end && plan.TileCover(b) == cover) ++b;
   return b;
 }
 
-std::vector<TileRun> KernelJobs(const FramePlan& plan) {
-  std::vector<TileRun> jobs;
-  for (std::size_t k = 0; k < plan.tiles.size();) {
+namespace {
+
+// fn(first, end) for each kernel job among tiles [first, end), which begin a job and end
+// one (a block's edges, a row's, the frame's).
+template <class Fn>
+void ForEachKernelJob(const FramePlan& plan, std::size_t first, std::size_t end, Fn&& fn) {
+  for (std::size_t k = first; k < end;) {
     if (!NeedsKernel(plan, k)) {
       ++k;
       continue;
     }
-    const std::size_t end = KernelJobEnd(plan, k);
-    jobs.push_back({k, end});
-    k = end;
+    const std::size_t job_end = KernelJobEnd(plan, k);
+    fn(k, job_end);
+    k = job_end;
   }
+}
+
+}  // namespace
+
+std::vector<TileRun> KernelJobs(const FramePlan& plan) {
+  std::vector<TileRun> jobs;
+  ForEachKernelJob(plan, 0, plan.tiles.size(),
+                   [&](std::size_t k, std::size_t end) { jobs.push_back({k, end}); });
   return jobs;
 }
 
@@ -165,19 +177,14 @@ TileCounts RenderRows(const FramePlan& plan, TileKernel kernel, const PixelBuffe
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks, 1), [&](const auto& range) {
         const int thread = profile ? tbb::this_task_arena::current_thread_index() : -1;
         std::int64_t clock = -1;
+        const std::size_t first = row_first + range.begin() * kCoveredRunTiles;
         const std::size_t end = std::min(row_end, row_first + range.end() * kCoveredRunTiles);
-        for (std::size_t k = row_first + range.begin() * kCoveredRunTiles; k < end;) {
-          if (!NeedsKernel(plan, k)) {
-            ++k;
-            continue;
-          }
-          const std::size_t job_end = KernelJobEnd(plan, k);
+        ForEachKernelJob(plan, first, end, [&](std::size_t k, std::size_t job_end) {
           const TileJob job = MakeRunJob(plan, k, job_end, out, y_begin, y_end);
           counts.local() += profile ? RunProfiled(plan, kernel, job, k, job_end, thread, clock,
                                                   *profile)
                                     : kernel(plan.frame, job);
-          k = job_end;
-        }
+        });
       });
       if (progress) progress->Add(std::uint64_t(y1 - y0));  // rows
     }

@@ -1,4 +1,5 @@
-// Renders a planned frame: tiles spread over oneTBB threads, one kernel call per tile.
+// Renders a planned frame: tiles spread over oneTBB threads, one kernel call per tile (or per
+// run of covered tiles side by side: KernelJobEnd).
 // The image does not depend on the thread count or the tile size: every pixel is computed
 // from its own ray alone.
 #pragma once
