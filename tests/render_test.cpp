@@ -145,13 +145,17 @@ TEST(Render, IdenticalForAnyThreadCountAndTileSize) {
 // frames (whose covered tiles are fills) and tiles whose edge is not a multiple of
 // kMaxPacketLanes keep one tile a job.
 TEST(Render, CoveredRunsAreTheirTilesRenderedApart) {
+  // The canonical scene in front of a wide ellipsoid: long runs of its covered tiles, cut
+  // where the canonical ellipsoids cover others.
+  Scene s = test::Canonical();
+  s.ellipsoids.Add({0.5, 0.5, 0.8}, {1.1, 0.7, 0.1}, s.ellipsoids.material[1]);
   for (const ShadeMode mode : {ShadeMode::kLit, ShadeMode::kUnlit})
     for (const int tile : {16, 8})
     for (const int channels : {3, 4}) {
       PlanOptions po;
-      po.width = po.height = 256 * tile, po.mode = mode, po.tile_size = tile;
+      po.width = po.height = 1024, po.mode = mode, po.tile_size = tile;
       po.double_records = false;  // the SIMD kernels' plan, with covered tiles marked
-      const FramePlan plan = BuildFramePlan(test::Canonical(), po);
+      const FramePlan plan = BuildFramePlan(s, po);
       const std::vector<TileRun> jobs = KernelJobs(plan);
       std::size_t next = 0, runs = 0, longest = 0;
       for (const TileRun& job : jobs) {

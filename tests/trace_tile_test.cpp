@@ -552,19 +552,22 @@ void TestCoveredTilesFillTheirColour() {
   ELL_EXPECT_THIS_TARGET();
   // The canonical scene under the default camera (its pixel grid on the axes: AxisDirs),
   // with one light (the covered rows' kOneLight variant), none and two (their loop over the
-  // lights), and a rolled one (LaneDirs), all with covered tiles.
+  // lights), and a rolled one (LaneDirs), all with covered tiles; and in front of a wide
+  // ellipsoid, whose covered tiles make runs (KernelJobEnd) on 16 px tiles.
   Scene rolled = test::Canonical();
   rolled.camera.up = {0.2, -1.0, 0.1};
   rolled.source += " (rolled camera)";
+  Scene wide = test::Canonical();
+  wide.ellipsoids.Add({0.5, 0.5, 0.8}, {1.1, 0.7, 0.1}, wide.ellipsoids.material[1]);
+  wide.source += " (and a wide one behind)";
   std::vector<Scene> scenes{test::Canonical(), CanonicalWithLights(0), CanonicalWithLights(2),
-                            rolled, MatteCanonical()};
+                            rolled, MatteCanonical(), wide};
   for (std::uint32_t seed = 1; seed <= 4; ++seed) scenes.push_back(SpecialScene(seed));
   for (const Scene& s : scenes)
     for (const ShadeMode mode : {ShadeMode::kUnlit, ShadeMode::kLit})
       for (int tile : {8, 13, 16}) {  // 16: runs of covered tiles one job (KernelJobEnd)
         PlanOptions po;
-        const int scale = tile == 16 ? 2 : 1;  // (wide enough for runs)
-        po.width = 256 * scale, po.height = 200 * scale, po.mode = mode, po.tile_size = tile;
+        po.width = 256, po.height = 200, po.mode = mode, po.tile_size = tile;
         po.double_records = false;  // a plan for the SIMD kernels
         const FramePlan plan = BuildFramePlan(s, po);
         PlanOptions scalar_po = po, lagrange_po = po;
@@ -576,13 +579,13 @@ void TestCoveredTilesFillTheirColour() {
         unmarked.tile_cover.clear();
         std::size_t covered = 0;
         for (std::size_t k = 0; k < plan.tiles.size(); ++k) covered += plan.TileCover(k) >= 0;
-        if (s.source.rfind(test::Canonical().source, 0) == 0) {
+        if (s.source.rfind(test::Canonical().source, 0) == 0 && tile != 16) {
           EXPECT_GE(covered, 5u) << s.source << ", " << tile << " px tiles";
+        }
+        if (s.source == wide.source && tile == 16 && mode == ShadeMode::kLit) {
           std::size_t runs = 0;
           for (const TileRun& job : KernelJobs(plan)) runs += job.end - job.first > 1;
-          if (tile == 16 && mode == ShadeMode::kLit) {
-            EXPECT_GE(runs, 5u) << s.source;
-          }
+          EXPECT_GE(runs, 5u) << s.source;
         }
         for (const PixelType type : {PixelType::kU8, PixelType::kF32})
           for (const int channels : {3, 4}) {
