@@ -145,15 +145,11 @@ TEST(Render, IdenticalForAnyThreadCountAndTileSize) {
 // frames (whose covered tiles are fills) and tiles whose edge is not a multiple of
 // kMaxPacketLanes keep one tile a job.
 TEST(Render, CoveredRunsAreTheirTilesRenderedApart) {
-  // The canonical scene in front of a wide ellipsoid: long runs of its covered tiles, cut
-  // where the canonical ellipsoids cover others.
-  Scene s = test::Canonical();
-  s.ellipsoids.Add({0.5, 0.5, 0.8}, {1.1, 0.7, 0.1}, s.ellipsoids.material[1]);
+  const Scene s = test::CanonicalBeforeAWideOne();
   for (const ShadeMode mode : {ShadeMode::kLit, ShadeMode::kUnlit})
-    for (const int tile : {16, 8})
-    for (const int channels : {3, 4}) {
+    for (const int tile : {16, 8}) {
       PlanOptions po;
-      po.width = po.height = 1024, po.mode = mode, po.tile_size = tile;
+      po.width = po.height = 768, po.mode = mode, po.tile_size = tile;
       po.double_records = false;  // the SIMD kernels' plan, with covered tiles marked
       const FramePlan plan = BuildFramePlan(s, po);
       const std::vector<TileRun> jobs = KernelJobs(plan);
@@ -192,23 +188,25 @@ TEST(Render, CoveredRunsAreTheirTilesRenderedApart) {
       EXPECT_GT(runs, 50u);
       EXPECT_EQ(longest, kCoveredRunTiles);
       // The frame, then every kernel tile cleared to another value and rendered alone.
-      const OutputSpec spec{po.width, po.height, channels, PixelType::kU8};
-      Framebuffer whole(spec), apart(spec);
-      RenderFrame(plan, &TraceTileSimd, whole.View(), nullptr);
-      const PixelBuffer view = apart.View();
-      auto* bytes = static_cast<std::uint8_t*>(view.data);
-      std::memcpy(bytes, whole.data(), whole.bytes());
-      const std::ptrdiff_t stride = view.row_stride;
-      for (std::size_t k = 0; k < plan.tiles.size(); ++k) {
-        if (!NeedsKernel(plan, k)) continue;
-        const Tile t = plan.tiles[k];
-        for (int y = t.y0; y < t.y1; ++y)
-          std::memset(bytes + y * stride + t.x0 * channels, 0xCD,
-                      std::size_t(t.x1 - t.x0) * channels);
-        TraceTileSimd(plan.frame, MakeTileJob(plan, k, view, 0, po.height));
+      for (const int channels : {3, 4}) {
+        const OutputSpec spec{po.width, po.height, channels, PixelType::kU8};
+        Framebuffer whole(spec), apart(spec);
+        RenderFrame(plan, &TraceTileSimd, whole.View(), nullptr);
+        const PixelBuffer view = apart.View();
+        auto* bytes = static_cast<std::uint8_t*>(view.data);
+        std::memcpy(bytes, whole.data(), whole.bytes());
+        const std::ptrdiff_t stride = view.row_stride;
+        for (std::size_t k = 0; k < plan.tiles.size(); ++k) {
+          if (!NeedsKernel(plan, k)) continue;
+          const Tile t = plan.tiles[k];
+          for (int y = t.y0; y < t.y1; ++y)
+            std::memset(bytes + y * stride + t.x0 * channels, 0xCD,
+                        std::size_t(t.x1 - t.x0) * channels);
+          TraceTileSimd(plan.frame, MakeTileJob(plan, k, view, 0, po.height));
+        }
+        ASSERT_EQ(std::memcmp(whole.data(), apart.data(), whole.bytes()), 0)
+            << channels << " channels, " << ActiveTargetName();
       }
-      ASSERT_EQ(std::memcmp(whole.data(), apart.data(), whole.bytes()), 0)
-          << channels << " channels, " << ActiveTargetName();
     }
 }
 

@@ -37,6 +37,15 @@ class TempDirTest : public testing::Test {
 
 inline Scene Canonical() { return LoadScene(SourceDir() + "/scenes/ellipsoids.json"); }
 
+// The canonical scene in front of a wide ellipsoid, whose covered tiles make long runs
+// (KernelJobEnd), cut where the canonical ellipsoids cover others.
+inline Scene CanonicalBeforeAWideOne() {
+  Scene s = Canonical();
+  s.ellipsoids.Add({0.5, 0.5, 0.8}, {1.1, 0.7, 0.1}, s.ellipsoids.material[1]);
+  s.source += " (and a wide one behind)";
+  return s;
+}
+
 // One class-format ellipsoid element.
 inline std::string Element(double x, double y, double z, double a, double b, double c,
                            const std::string& diffuse = "[0.5,0.5,0.5]", double n = 5) {

@@ -99,9 +99,7 @@ TEST(TileProfile, CoveredTilesCountEveryRayAsAHitWithoutTests) {
 TEST(TileProfile, CoveredRunsSplitTheirIntervalOverTheirTiles) {
   PlanOptions po;
   po.double_records = false;  // the SIMD kernels' plan: the one that marks covered tiles
-  Scene wide = test::Canonical();  // in front of a wide ellipsoid: long runs of its tiles
-  wide.ellipsoids.Add({0.5, 0.5, 0.8}, {1.1, 0.7, 0.1}, wide.ellipsoids.material[1]);
-  const Profiled r = RenderProfiled(wide, 512, 512, 16, 2, po);
+  const Profiled r = RenderProfiled(test::CanonicalBeforeAWideOne(), 512, 512, 16, 2, po);
   const auto& recs = r.profile->records();
   std::size_t runs = 0;
   for (const TileRun& job : KernelJobs(r.plan)) {

@@ -557,9 +557,7 @@ void TestCoveredTilesFillTheirColour() {
   Scene rolled = test::Canonical();
   rolled.camera.up = {0.2, -1.0, 0.1};
   rolled.source += " (rolled camera)";
-  Scene wide = test::Canonical();
-  wide.ellipsoids.Add({0.5, 0.5, 0.8}, {1.1, 0.7, 0.1}, wide.ellipsoids.material[1]);
-  wide.source += " (and a wide one behind)";
+  const Scene wide = test::CanonicalBeforeAWideOne();
   std::vector<Scene> scenes{test::Canonical(), CanonicalWithLights(0), CanonicalWithLights(2),
                             rolled, MatteCanonical(), wide};
   for (std::uint32_t seed = 1; seed <= 4; ++seed) scenes.push_back(SpecialScene(seed));
