@@ -466,18 +466,18 @@ HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, Til
       cx1 = stage ? std::min(job.x1, cx0 + kStagePixels) : job.x1;
       // Where row r's pixel x goes: the frame, or its row of the stage at the same offset
       // within a cache line as in the frame.
-      std::uint8_t* frame_row[kRows];
-      std::size_t phase[kRows];
-      for (std::size_t r = 0; r < kRows; ++r) {
-        frame_row[r] = static_cast<std::uint8_t*>(out.data) +
-                       (y0 + int(r) - out.y_origin) * out.row_stride + cx0 * kU8Channels;
-        phase[r] = reinterpret_cast<std::uintptr_t>(frame_row[r]) % kCacheLine;
-      }
-      const auto offset = [&](std::size_t r, int x) {
-        return stage ? std::ptrdiff_t(r * kStageStride + phase[r]) + (x - cx0) * kU8Channels
-                     : (y0 + int(r) - out.y_origin) * out.row_stride + x * kU8Channels;
-      };
       const PixelBuffer& dst = stage ? stage_out : out;
+      std::uint8_t* frame_row[kRows];
+      std::ptrdiff_t row_offset[kRows];  // of column cx0 in dst
+      for (std::size_t r = 0; r < kRows; ++r) {
+        const std::ptrdiff_t in_frame = (y0 + int(r) - out.y_origin) * out.row_stride +
+                                        cx0 * kU8Channels;
+        frame_row[r] = static_cast<std::uint8_t*>(out.data) + in_frame;
+        row_offset[r] = stage ? std::ptrdiff_t(r * kStageStride +
+                                               reinterpret_cast<std::uintptr_t>(frame_row[r]) %
+                                                   kCacheLine)
+                              : in_frame;
+      }
       for (int x = cx0; x < cx1; x += int(lanes)) {
         const std::size_t count = std::min<std::size_t>(lanes, std::size_t(cx1 - x));
         const V u = hn::Sub(hn::Add(lane_index, hn::Set(d, float(x))), hn::Set(d, p.xe));
@@ -501,14 +501,13 @@ HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, Til
                                                       green, blue);
         HWY_UNROLL(8)
         for (std::size_t r = 0; r < kRows; ++r)
-          StoreLit<true, kU8Channels>(d, dst, offset(r, x), count, all_hit, red[r], green[r],
-                                      blue[r]);
+          StoreLit<true, kU8Channels>(d, dst, row_offset[r] + (x - cx0) * kU8Channels, count,
+                                      all_hit, red[r], green[r], blue[r]);
         counts.tests += kRows * count, counts.hits += kRows * count;
       }
       if (stage)
         for (std::size_t r = 0; r < kRows; ++r)
-          StreamCopy(frame_row[r], staged + r * kStageStride + phase[r],
-                     std::size_t(cx1 - cx0) * kU8Channels);
+          StreamCopy(frame_row[r], staged + row_offset[r], std::size_t(cx1 - cx0) * kU8Channels);
     }
   }
   return y0;
