@@ -1,4 +1,19 @@
 cmake_minimum_required(VERSION 3.25)
+# The compiler, unless one is chosen (-DCMAKE_CXX_COMPILER=..., or CXX=... at the first
+# configure): Debian's clang-14 (tools/install_deps.sh installs it). GCC 12 spills far more
+# of the covered rows' eight packets in step (AVX-512's 32 vector registers), and the kernel
+# it builds is a third slower: BM_CanonicalTiles/avx3/lit 23.0 -> 15.9 ms, the 16384^2
+# canonical frame lit 67-68 -> 48-49 ms on 1 thread, 35-36 -> 26 on 2 (docs/benchmarks/
+# latest.md, 2026-12-20 midday). A build directory keeps the compiler it was made with.
+if(NOT DEFINED CMAKE_CXX_COMPILER AND NOT DEFINED ENV{CXX})
+  find_program(ELL_CLANGXX clang++-14)
+  if(ELL_CLANGXX)
+    set(CMAKE_CXX_COMPILER "${ELL_CLANGXX}")
+  else()
+    message(WARNING "clang++-14 not found (tools/install_deps.sh): the default compiler builds "
+                    "slower kernels")
+  endif()
+endif()
 project(ellipsoids VERSION 0.1.0 LANGUAGES CXX)
 
 # Release by default: this is a performance project.

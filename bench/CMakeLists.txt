@@ -3,6 +3,10 @@ find_package(benchmark REQUIRED)
 add_library(ell_bench_util STATIC fma_peak.cpp store_probe.cpp)
 target_link_libraries(ell_bench_util PUBLIC ell_core benchmark::benchmark)
 target_compile_definitions(ell_bench_util PUBLIC ELL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# The probe's loops of vector stores are what they measure: clang would turn the loop of zero
+# stores into a memset call (its loop idioms), and the memory-write floor's "plain" writer
+# (BM_FrameOverFloor) into a second memset.
+set_source_files_properties(store_probe.cpp PROPERTIES COMPILE_OPTIONS -fno-builtin-memset)
 
 foreach(name kernels render image)
   add_executable(${name}_bench ${name}_bench.cpp)

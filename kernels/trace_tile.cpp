@@ -69,6 +69,12 @@ struct PixelPattern {
 // (a 64-byte stream writes a cache line at once: on long runs twice as fast as four 16-byte
 // ones), ordinary stores for the unaligned ends; the lines are never read from memory first,
 // and the caller ends with hwy::FlushStream(). Else ordinary unaligned vector stores.
+// i += by and phase += by, the phase kept below kPatternPeriod (phase = i % kPatternPeriod).
+HWY_INLINE void Advance(std::size_t by, std::size_t& i, std::size_t& phase) {
+  i += by, phase += by;
+  if (phase >= kPatternPeriod) phase -= kPatternPeriod;
+}
+
 template <bool kStream>
 HWY_INLINE void WritePattern(std::uint8_t* HWY_RESTRICT dst, std::size_t bytes,
                              const PixelPattern& pattern) {
@@ -78,19 +84,16 @@ HWY_INLINE void WritePattern(std::uint8_t* HWY_RESTRICT dst, std::size_t bytes,
   static_assert(kPatternPeriod % 16 == 0 && HWY_MAX_BYTES <= 64);
   const std::uint8_t* p = pattern.bytes;
   std::size_t i = 0, phase = 0;  // phase = i % kPatternPeriod
-  const auto advance = [&](std::size_t by) {
-    i += by, phase += by;
-    if (phase >= kPatternPeriod) phase -= kPatternPeriod;
-  };
   if constexpr (kStream) {
     const auto misalignment = [dst](std::size_t at, std::size_t to) {
       return (to - (reinterpret_cast<std::uintptr_t>(dst) + at) % to) % to;
     };
     const std::size_t head = std::min(bytes, misalignment(0, n16));
     std::memcpy(dst, p, head);
-    advance(head);
-    for (const std::size_t wide = std::min(bytes, i + misalignment(i, n)); i + n16 <= wide;)
-      hn::Stream(hn::LoadU(d16, p + phase), d16, dst + i), advance(n16);
+    Advance(head, i, phase);
+    for (const std::size_t wide = std::min(bytes, i + misalignment(i, n)); i + n16 <= wide;
+         Advance(n16, i, phase))
+      hn::Stream(hn::LoadU(d16, p + phase), d16, dst + i);
     // Whole periods: their vectors loaded once, then only stores (on AVX3 a period is three
     // lines, seven instructions a loop, where the loop below takes about seven a line: a
     // load, the store and the phase's update). In a slow phase of this VM's CPU the
@@ -105,10 +108,11 @@ HWY_INLINE void WritePattern(std::uint8_t* HWY_RESTRICT dst, std::size_t bytes,
       for (; i + kPatternPeriod <= bytes; i += kPatternPeriod)  // (phase unchanged)
         for (std::size_t k = 0; k < kVectors; ++k) hn::Stream(period[k], d, dst + i + k * n);
     }
-    for (; i + n <= bytes;) hn::Stream(hn::LoadU(d, p + phase), d, dst + i), advance(n);
-    for (; i + n16 <= bytes;) hn::Stream(hn::LoadU(d16, p + phase), d16, dst + i), advance(n16);
+    for (; i + n <= bytes; Advance(n, i, phase)) hn::Stream(hn::LoadU(d, p + phase), d, dst + i);
+    for (; i + n16 <= bytes; Advance(n16, i, phase))
+      hn::Stream(hn::LoadU(d16, p + phase), d16, dst + i);
   } else {
-    for (; i + n <= bytes;) hn::StoreU(hn::LoadU(d, p + phase), d, dst + i), advance(n);
+    for (; i + n <= bytes; Advance(n, i, phase)) hn::StoreU(hn::LoadU(d, p + phase), d, dst + i);
   }
   std::memcpy(dst + i, p + phase, bytes - i);
 }

@@ -1,18 +1,11 @@
 #!/usr/bin/env bash
 # Fuzzes the scene loader for SECONDS (default 600) with libFuzzer, ASan and UBSan, starting
 # from scenes/ and tests/fuzz/scene.dict. Exits non-zero on any finding (the crashing input
-# is left in build-fuzz/findings/). Needs clang-14 and libclang-rt-14-dev (installed here).
+# is left in build-fuzz/findings/). Needs clang-14 and libclang-rt-14-dev (tools/install_deps.sh).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds="${1:-600}"
-./tools/install_deps.sh
-missing=()
-for p in clang-14 libclang-rt-14-dev; do
-  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
-done
-if ((${#missing[@]})); then
-  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${missing[@]}" >/dev/null
-fi
+./tools/install_deps.sh  # (clang-14 and its sanitizer runtimes among the packages)
 cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++-14 \
   -DELLIPSOIDS_FUZZ=ON -DELL_BUILD_TESTS=OFF -DELL_BUILD_BENCH=OFF >/dev/null
 cmake --build build-fuzz --target scene_fuzzer

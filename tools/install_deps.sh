@@ -3,7 +3,7 @@
 # package is already installed it does nothing (no apt-get update, no network).
 set -euo pipefail
 packages=(
-  build-essential cmake ninja-build pkg-config
+  build-essential cmake ninja-build pkg-config clang-14 libclang-rt-14-dev
   libglm-dev libtbb-dev nlohmann-json3-dev libopenimageio-dev openimageio-tools
   libgtest-dev libgmock-dev libbenchmark-dev libhwy-dev libcli11-dev
   fonts-dejavu-core python3-matplotlib
