@@ -244,6 +244,28 @@ TEST(FramePlan, RsqrtToleranceAllFollowsLightsAndGeometry) {
   EXPECT_EQ(BuildFramePlan(s, po).frame.rsqrt_tolerance_all, 0.0);
 }
 
+// A seed gives one scene whatever compiler built the program: each ellipsoid takes twelve
+// draws of std::mt19937 (a sequence the standard fixes) in one order, its centre's z, y, x
+// first (a constructor's arguments, evaluated right to left by GCC and left to right by
+// clang, had made the scenes differ). In the unit box a centre is its draws exactly.
+TEST(RandomScene, DrawsInOneOrderWhateverTheCompiler) {
+  const std::uint32_t seed = 1;
+  const Scene s = RandomScene(seed, 3);
+  std::mt19937 rng(seed);
+  for (std::size_t i = 0; i < 3; ++i) {
+    double u[12];
+    for (double& x : u) x = double(rng() >> 8) / 16777216.0;
+    EXPECT_EQ(s.ellipsoids.Centre(i), glm::dvec3(u[2], u[1], u[0])) << i;
+    const RandomSceneOptions o;
+    const auto radius = [&](double v) {
+      return o.min_radius * std::exp(std::log(o.max_radius / o.min_radius) * v);
+    };
+    EXPECT_EQ(s.ellipsoids.Axes(i), glm::dvec3(radius(u[5]), radius(u[4]), radius(u[3]))) << i;
+    EXPECT_EQ(s.ellipsoids.material[i].diffuse, glm::dvec3(u[7], u[8], u[9])) << i;
+    EXPECT_EQ(s.ellipsoids.material[i].n, std::floor(1.0 + 30.0 * u[11])) << i;
+  }
+}
+
 // The plan's SIMD bound (FillRecords, per light and lane) is ShadeExtremes::AddGeometry's
 // over every ellipsoid: a random scene whose count is no multiple of any vector size, with
 // a second light behind the eye (a bound) or among the ellipsoids (none).
