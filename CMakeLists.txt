@@ -100,6 +100,12 @@ function(ell_add_program suffix compile_flags link_flags)
   # Kernels and their tests must compile the same Highway targets (STYLE.md).
   target_compile_definitions(ell_kernels${suffix} PUBLIC HWY_COMPILE_ALL_ATTAINABLE)
   target_compile_options(ell_kernels${suffix} PUBLIC ${compile_flags})
+  # No memset calls made of the kernels' loops of vector stores (clang's loop idioms turn
+  # ClearPixels' zero stores into one, and a call spills the packets' vectors around it):
+  # BM_Ours/random1000/unlit 10.9-11.4 -> 10.5-10.8 ms, random100000/unlit 38.3-41.2 ->
+  # 37.7-38.4 (1 thread, three alternating rounds), BM_CanonicalTiles/avx3/unlit 1.75-1.82
+  # -> 1.68-1.74. The memsets the code writes stay calls.
+  target_compile_options(ell_kernels${suffix} PRIVATE -fno-builtin-memset)
   target_link_options(ell_kernels${suffix} PUBLIC ${link_flags})
   if(compile_flags)
     # The sanitizer variants leave out SSSE3, which differs from SSE4 in a few emulated ops
