@@ -300,6 +300,7 @@ TEST_F(Cli, HelpAndVersion) {
   const RunResult v = Ellipsoids("--version");
   EXPECT_EQ(v.code, 0);
   EXPECT_NE(v.out.find("ellipsoids "), std::string::npos);
+  EXPECT_NE(v.out.find(" (built by "), std::string::npos) << v.out;  // the compiler
 }
 
 TEST_F(Cli, InfoSummarisesTheScene) {

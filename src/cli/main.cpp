@@ -322,6 +322,19 @@ void AddSceneOption(CLI::App& cmd, Options& o) {
 
 }  // namespace
 
+// The compiler that built the program, for --version: the kernels' speed depends on it
+// (README, "Run the whole test suite").
+#define ELL_STRING(x) #x
+#define ELL_NUMBER(x) ELL_STRING(x)
+#if defined(__clang__)
+constexpr const char* kCompiler = "clang " ELL_NUMBER(__clang_major__) "." ELL_NUMBER(
+    __clang_minor__) "." ELL_NUMBER(__clang_patchlevel__);
+#elif defined(__GNUC__)
+constexpr const char* kCompiler = "GCC " __VERSION__;
+#else
+constexpr const char* kCompiler = "an unknown compiler";
+#endif
+
 int Main(int argc, char** argv) {
   Options o;
   CLI::App app{"ellipsoids: a SIMD, multithreaded ray caster for axis-aligned ellipsoids.\n"
@@ -330,7 +343,8 @@ int Main(int argc, char** argv) {
                "bands: memory stays O(width x band)); scenes up to 2^24 ellipsoids.\n"
                "Exit codes: 0 ok, 1 failure (scene, output, resources), 2 usage, 130 "
                "interrupted (no file is left behind)."};
-  app.set_version_flag("--version", std::string("ellipsoids ") + ELL_VERSION);
+  app.set_version_flag("--version", std::string("ellipsoids ") + ELL_VERSION + " (built by " +
+                                        kCompiler + ")");
   app.require_subcommand(1);
 
   CLI::App* render = app.add_subcommand("render", "Render a scene to an image file");
