@@ -64,17 +64,17 @@ struct PixelPattern {
   }
 };
 
-// Writes [dst, dst + bytes) of a row that begins on a pixel with the pattern. kStream: non-
-// temporal stores wherever dst is 16-byte aligned, whole vectors where it is aligned to them
-// (a 64-byte stream writes a cache line at once: on long runs twice as fast as four 16-byte
-// ones), ordinary stores for the unaligned ends; the lines are never read from memory first,
-// and the caller ends with hwy::FlushStream(). Else ordinary unaligned vector stores.
 // i += by and phase += by, the phase kept below kPatternPeriod (phase = i % kPatternPeriod).
 HWY_INLINE void Advance(std::size_t by, std::size_t& i, std::size_t& phase) {
   i += by, phase += by;
   if (phase >= kPatternPeriod) phase -= kPatternPeriod;
 }
 
+// Writes [dst, dst + bytes) of a row that begins on a pixel with the pattern. kStream: non-
+// temporal stores wherever dst is 16-byte aligned, whole vectors where it is aligned to them
+// (a 64-byte stream writes a cache line at once: on long runs twice as fast as four 16-byte
+// ones), ordinary stores for the unaligned ends; the lines are never read from memory first,
+// and the caller ends with hwy::FlushStream(). Else ordinary unaligned vector stores.
 template <bool kStream>
 HWY_INLINE void WritePattern(std::uint8_t* HWY_RESTRICT dst, std::size_t bytes,
                              const PixelPattern& pattern) {

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Fuzzes the scene loader for SECONDS (default 600) with libFuzzer, ASan and UBSan, starting
 # from scenes/ and tests/fuzz/scene.dict. Exits non-zero on any finding (the crashing input
-# is left in build-fuzz/findings/). Needs clang-14 and libclang-rt-14-dev (tools/install_deps.sh).
+# is left in build-fuzz/findings/). Needs clang-14 and libclang-rt-14-dev, which
+# tools/install_deps.sh installs.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds="${1:-600}"
