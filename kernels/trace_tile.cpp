@@ -405,16 +405,24 @@ inline bool AxisCamera(const FrameConstants& f) {
 // holds only its own store (StoreLit). kAxis: the camera's pixel grid follows the axes
 // (AxisCamera), so the eight packets' directions are AxisDirs. kOneLight: the frame has
 // exactly one light (ShadeFromNormals; only with kAxis, SPEC's default view, so that the
-// other cameras do not double the variants). Returns the first row left over.
-template <bool kRefine, int kU8Channels, bool kAxis, bool kOneLight>
-HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, TileCounts& counts) {
+// other cameras do not double the variants). kMasked: ellipsoid `id` is the tile's only
+// candidate but need not cover it (an edge tile of a lone ellipsoid): a lane hits where its
+// discriminant is >= 0, as in the pair loop, whose rule for which packets test it is kept
+// too (a pair of rows, a packet wide, overlapping its rectangle; the others are background
+// untested), and the misses are stored as background (PERF: BM_CanonicalTiles/avx3/lit,
+// four alternating rounds: 15.8-16.1 -> 15.0-15.2 ms; BM_FrameOverFloor/canonical/16384
+// kernel_ms 18.0-18.7 -> 17.1-18.0 on 1 thread, 8.7-9.8 -> 8.5-8.6 on 2). Returns the first
+// row left over.
+template <bool kRefine, int kU8Channels, bool kAxis, bool kOneLight, bool kMasked>
+HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, std::uint32_t id,
+                                TileCounts& counts) {
   constexpr std::size_t kRows = 8;
   const hn::ScalableTag<float> d;
   using V = hn::Vec<decltype(d)>;
   const hn::RebindToSigned<decltype(d)> di;
   const std::size_t lanes = hn::Lanes(d);
   const V lane_index = hn::Iota(d, 0.0f);
-  const std::uint32_t id = std::uint32_t(job.cover);
+  const CandidateBounds& bounds = f.bounds[id];
   const SoleShade sole(f, id);  // read where used, not held in registers (Reread)
   const PixelQuadricF& p = f.pixel_quadric_f[id];
   const PixelBuffer& out = job.out;
@@ -490,24 +498,55 @@ HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, Til
           V unused_y, unused_z;
           PacketDirections(d, f, PixelDirection(f, x, y0), dirs.x, unused_y, unused_z);
         }
+        // kMasked: which of the group's row pairs test the candidate, as the pair loop's
+        // rectangle test decides.
+        const int x_end = x + int(count);
+        bool tested[kRows / 2];
+        std::size_t tested_rows = 0;
+        for (std::size_t q = 0; q < kRows / 2; ++q) {
+          const int y = y0 + 2 * int(q);
+          tested[q] = !kMasked || (bounds.x0 < x_end && bounds.x1 > x && bounds.y0 < y + 2 &&
+                                   bounds.y1 > y);
+          tested_rows += tested[q] ? 2 : 0;
+        }
+        if (kMasked && tested_rows == 0) {  // background, untested
+          for (std::size_t r = 0; r < kRows; ++r)
+            StoreLit<false, kU8Channels>(d, dst, row_offset[r] + (x - cx0) * kU8Channels, count,
+                                         hn::FirstN(di, 0), hn::Zero(d), hn::Zero(d),
+                                         hn::Zero(d));
+          continue;
+        }
         glm::dvec3 first;
         const PixelRow* row = Reread(rows);
+        hn::Mask<decltype(di)> hit[kRows];
         HWY_UNROLL(8)
         for (std::size_t r = 0; r < kRows; ++r) {
           if constexpr (!kAxis) {
             first = first_direction(x, y0 + int(r), r, first);
             PacketDirections(d, f, first, dirs.x[r], dirs.y[r], dirs.z[r]);
           }
-          // (facing: PixelNormalFacing)
-          t[r] = NearRoot(d, p, u, row[r], PixelRowDisc(d, p, u, row[r]), facing[r]);
+          const V disc = PixelRowDisc(d, p, u, row[r]);
+          if constexpr (kMasked)
+            hit[r] = hn::And(hn::RebindMask(di, hn::Ge(disc, hn::Zero(d))),
+                             tested[r / 2] ? all_hit : hn::FirstN(di, 0));
+          else
+            hit[r] = all_hit;
+          // (facing: PixelNormalFacing; where disc < 0, NaN, masked at the store)
+          t[r] = NearRoot(d, p, u, row[r], disc, facing[r]);
         }
         ShadeLitSole<kRefine, true, kRows, kOneLight>(d, f, sole, dirs, one, facing, t, red,
                                                       green, blue);
         HWY_UNROLL(8)
         for (std::size_t r = 0; r < kRows; ++r)
-          StoreLit<true, kU8Channels>(d, dst, row_offset[r] + (x - cx0) * kU8Channels, count,
-                                      all_hit, red[r], green[r], blue[r]);
-        counts.tests += kRows * count, counts.hits += kRows * count;
+          StoreLit<!kMasked, kU8Channels>(d, dst, row_offset[r] + (x - cx0) * kU8Channels,
+                                          count, hit[r], red[r], green[r], blue[r]);
+        counts.tests += tested_rows * count;
+        if constexpr (kMasked) {
+          for (std::size_t r = 0; r < kRows; ++r)
+            counts.hits += hn::CountTrue(di, hn::And(hit[r], hn::FirstN(di, count)));
+        } else {
+          counts.hits += kRows * count;
+        }
       }
       if (stage)
         for (std::size_t r = 0; r < kRows; ++r)
@@ -617,13 +656,26 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
   // A lit covered tile whose cover is well conditioned: eight rows at a time in an 8-bit
   // frame (ShadeCoveredRows); the rows left over, and float frames, go to the pair loop.
   int y_pairs = job.y0;  // where the pair loop begins
-  if (covered && lit && job.out.type == PixelType::kU8 &&
-      f.shade_geom_f[std::size_t(job.cover)].kappa < kCheapNormalKappa) {
+  // An edge tile of a lone ellipsoid (its only candidate, near-only, well conditioned, not
+  // covering the tile) goes the same way with the misses masked (kMasked).
+  const bool lone = kFormula == Formula::kPixel && !covered && lit && !job.aux.id &&
+                    job.num_candidates == 1 &&
+                    pixel_quadrics[job.candidates[0]].near_only != 0.0f;
+  const std::uint32_t sole_id = covered ? std::uint32_t(job.cover)
+                                        : lone ? job.candidates[0] : 0;
+  if ((covered || lone) && lit && job.out.type == PixelType::kU8 &&
+      f.shade_geom_f[sole_id].kappa < kCheapNormalKappa) {
     const auto rows = [&](auto axis, auto one_light) HWY_ATTR {
       constexpr bool kAxis = decltype(axis)::value, kOneLight = decltype(one_light)::value;
-      return job.out.channels == 3
-                 ? ShadeCoveredRows<kRefine, 3, kAxis, kOneLight>(f, job, counts)
-                 : ShadeCoveredRows<kRefine, 4, kAxis, kOneLight>(f, job, counts);
+      const auto channels = [&](auto masked) HWY_ATTR {
+        constexpr bool kMasked = decltype(masked)::value;
+        return job.out.channels == 3
+                   ? ShadeCoveredRows<kRefine, 3, kAxis, kOneLight, kMasked>(f, job, sole_id,
+                                                                              counts)
+                   : ShadeCoveredRows<kRefine, 4, kAxis, kOneLight, kMasked>(f, job, sole_id,
+                                                                              counts);
+      };
+      return lone ? channels(std::true_type()) : channels(std::false_type());
     };
     if (!AxisCamera(f))
       y_pairs = rows(std::false_type(), std::false_type());
