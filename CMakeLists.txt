@@ -129,7 +129,7 @@ function(ell_add_program suffix compile_flags link_flags)
     # arithmetic is offsets into frame buffers whose accesses ASan checks. As the file grew
     # (2026-12-19, one compile alone on this project's VM): UBSan alone 209 s, 88 s without
     # the two; ASan + UBSan 244 s -> 193 s (ASan alone 133 s). Clang 14, the compiler since
-    # 2026-12-20: 269 s in CI's parallel build (the plain file 142 s, TSan 117 s beside it).
+    # 2026-12-20: 361 s in CI's parallel build (the plain file 186 s, TSan 152 s beside it).
     target_compile_options(ell_kernels${suffix} PRIVATE -fno-sanitize-address-use-after-scope
                            -fno-sanitize=null,alignment,object-size,pointer-overflow)
   endif()
