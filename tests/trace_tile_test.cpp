@@ -77,6 +77,14 @@ Scene CanonicalWithLights(std::size_t count) {
   return s;
 }
 
+// The canonical scene under a rolled camera: its pixel grid off the axes (LaneDirs).
+Scene RolledCanonical() {
+  Scene s = test::Canonical();
+  s.camera.up = {0.2, -1.0, 0.1};
+  s.source += " (rolled camera)";
+  return s;
+}
+
 // The lit kernels against the scalar reference by the frame's light count: none, one and
 // several, each through the loop over the lights (the ids this comparison asks for keep
 // covered tiles on the pair loop; TestCoveredTilesFillTheirColour holds their one-light and
@@ -554,9 +562,7 @@ void TestCoveredTilesFillTheirColour() {
   // with one light (the covered rows' kOneLight variant), none and two (their loop over the
   // lights), and a rolled one (LaneDirs), all with covered tiles; and in front of a wide
   // ellipsoid, whose covered tiles make runs (KernelJobEnd) on 16 px tiles.
-  Scene rolled = test::Canonical();
-  rolled.camera.up = {0.2, -1.0, 0.1};
-  rolled.source += " (rolled camera)";
+  const Scene rolled = RolledCanonical();
   const Scene wide = test::CanonicalBeforeAWideOne();
   std::vector<Scene> scenes{test::Canonical(), CanonicalWithLights(0), CanonicalWithLights(2),
                             rolled, MatteCanonical(), wide};
@@ -607,9 +613,7 @@ void TestCoveredTilesFillTheirColour() {
 // frames, with one light, none, two, a rolled camera (LaneDirs), and the special scenes.
 void TestLoneEdgeTilesAreThePairLoops() {
   ELL_EXPECT_THIS_TARGET();
-  Scene rolled = test::Canonical();
-  rolled.camera.up = {0.2, -1.0, 0.1};
-  rolled.source += " (rolled camera)";
+  const Scene rolled = RolledCanonical();
   std::vector<Scene> scenes{test::Canonical(), CanonicalWithLights(0), CanonicalWithLights(2),
                             rolled, test::CanonicalBeforeAWideOne()};
   for (std::uint32_t seed = 1; seed <= 4; ++seed) scenes.push_back(SpecialScene(seed));
@@ -668,9 +672,8 @@ void TestLoneEdgeTilesAreThePairLoops() {
 // keep the vectors).
 void TestOneLightDotsMatchVectors() {
   ELL_EXPECT_THIS_TARGET();
-  Scene rolled = test::Canonical(), cut = test::Canonical();
-  rolled.camera.up = {0.2, -1.0, 0.1};
-  rolled.source += " (rolled camera)";
+  const Scene rolled = RolledCanonical();
+  Scene cut = test::Canonical();
   cut.ellipsoids.Add({0.3, 0.6, 0.0}, {0.2, 0.1, 0.15},
                      {{0.1, 0.1, 0.1}, {0.3, 0.6, 0.9}, {0.4, 0.4, 0.4}, 11});
   cut.source += " (and one the window cuts)";
