@@ -140,11 +140,9 @@ struct LaneDirs {
   V Y(D, std::size_t p) const { return y[p]; }
   V Z(D, std::size_t p) const { return z[p]; }
   V Len2(D, std::size_t p) const { return Dot<D>(x[p], y[p], z[p], x[p], y[p], z[p]); }
-  // D's y (k = 1) or z (k = 2) times a per-ellipsoid factor `s` (`s_scalar`: the same, when
-  // it is one value, for AxisDirs).
-  V Scaled(D, std::size_t p, int k, V s, float /*s_scalar*/) const {
-    return hn::Mul(k == 1 ? y[p] : z[p], s);
-  }
+  // D's y (k = 1) or z (k = 2) times the winner's 1 / A_k^2, `s` (AxisDirs: formed for
+  // the row group, SetScales).
+  V Scaled(D, std::size_t p, int k, V s) const { return hn::Mul(k == 1 ? y[p] : z[p], s); }
   // The linear form c.D (AxisDirs: `row` is its y and z part, RowLin).
   V Lin(D d, std::size_t p, const float* c, float /*row*/) const {
     return hn::MulAdd(x[p], hn::Set(d, c[0]), hn::MulAdd(y[p], hn::Set(d, c[1]),
@@ -164,18 +162,26 @@ struct AxisDirs {
   V x;
   float y[K], z[K];
   float yz2[K];  // y^2 + z^2 as Dot forms it (MulAdd: fused or not, as the target's)
+  float ys[K], zs[K];  // y and z times the sole winner's 1 / A_y^2 and 1 / A_z^2 (SetScales)
   V X(std::size_t) const { return x; }
   V Y(D d, std::size_t p) const { return hn::Set(d, y[p]); }
   V Z(D d, std::size_t p) const { return hn::Set(d, z[p]); }
   V Len2(D d, std::size_t p) const { return hn::MulAdd(x, x, hn::Set(d, yz2[p])); }
-  V Scaled(D d, std::size_t p, int k, V /*s*/, float s_scalar) const {
-    return hn::Set(d, (k == 1 ? y[p] : z[p]) * s_scalar);
+  V Scaled(D d, std::size_t p, int k, V /*s*/) const {
+    return hn::Set(d, k == 1 ? ys[p] : zs[p]);
   }
   void SetRow(std::size_t p, float row_y, float row_z) {
     const hn::CappedTag<float, 1> d1;
     const auto vy = hn::Set(d1, row_y), vz = hn::Set(d1, row_z);
     y[p] = row_y, z[p] = row_z;
     yz2[p] = hn::GetLane(hn::MulAdd(vy, vy, hn::Mul(vz, vz)));
+  }
+  // Scaled's products for the sole winner whose 1 / A^2 is `i2`, once for the row group
+  // (the same bits: one float multiply each). Formed in each packet, they were two scalar
+  // multiplies and two broadcasts on the FP pipes: the winner's factors are reread
+  // (Reread), so nothing hoisted them. PERF: BM_CanonicalTiles/avx3/lit
+  void SetScales(const float* i2) {
+    for (std::size_t p = 0; p < K; ++p) ys[p] = y[p] * i2[1], zs[p] = z[p] * i2[2];
   }
   // c.D from the row's part c_y D_y + c_z D_z (RowLin), as LaneDirs::Lin forms it.
   V Lin(D d, std::size_t, const float* c, float row) const {
@@ -247,14 +253,14 @@ HWY_INLINE ShadeMaterial<D> LoadMaterial(D d, const FrameConstants& f, const flo
 
 // The gradient (o' + t d') / A = t D / A^2 + o' / A (the unit-space hit scaled by 1 / A)
 // of packet p of `dirs` for a well-conditioned winner, from its `i2` = 1 / A^2 (broadcast
-// or gathered; `i2_scalar`: the same as scalars, for AxisDirs, when there is one winner) and
-// `oi` = o' / A: 1 mul + 1 FMA a component. PERF: BM_CanonicalTiles/avx3/lit
+// or gathered; AxisDirs holds its products with D's y and z, SetScales) and `oi` = o' / A:
+// 1 mul + 1 FMA a component. PERF: BM_CanonicalTiles/avx3/lit
 template <class D, class Dirs, class V = hn::Vec<D>>
 HWY_INLINE void CheapNormal(D d, const Dirs& dirs, std::size_t p, V t, const V (&i2)[3],
-                            const float* i2_scalar, const V (&oi)[3], V& nx, V& ny, V& nz) {
+                            const V (&oi)[3], V& nx, V& ny, V& nz) {
   nx = hn::MulAdd(t, hn::Mul(dirs.X(p), i2[0]), oi[0]);
-  ny = hn::MulAdd(t, dirs.Scaled(d, p, 1, i2[1], i2_scalar ? i2_scalar[1] : 0.0f), oi[1]);
-  nz = hn::MulAdd(t, dirs.Scaled(d, p, 2, i2[2], i2_scalar ? i2_scalar[2] : 0.0f), oi[2]);
+  ny = hn::MulAdd(t, dirs.Scaled(d, p, 1, i2[1]), oi[1]);
+  nz = hn::MulAdd(t, dirs.Scaled(d, p, 2, i2[2]), oi[2]);
 }
 
 // CheapNormal's per-ellipsoid factors from a winner's ShadeF fields (`field(k)` its field k:
@@ -535,7 +541,7 @@ HWY_INLINE void ShadeLit(D d, const FrameConstants& f, const PacketPixels<D>& pi
   if (cheap_normal) {
     V i2[3], oi[3];
     CheapNormalFactors<D>(field, i2, oi);
-    CheapNormal(d, dirs, 0, t, i2, nullptr, oi, nx[0], ny[0], nz[0]);
+    CheapNormal(d, dirs, 0, t, i2, oi, nx[0], ny[0], nz[0]);
     if (kFormula == Formula::kPixel && record) one.record = OneLightFor(f, std::size_t(uniform));
     if (one.record) {
       const PixelQuadricF& p = f.pixel_quadric_f[std::size_t(uniform)];
@@ -583,7 +589,7 @@ HWY_INLINE void ShadeLitSole(D d, const FrameConstants& f, const SoleShade& sole
   V nx[K], ny[K], nz[K];
   HWY_UNROLL(8)
   for (std::size_t p = 0; p < K; ++p)
-    CheapNormal(d, dirs, p, t[p], i2, s->i2, oi, nx[p], ny[p], nz[p]);
+    CheapNormal(d, dirs, p, t[p], i2, oi, nx[p], ny[p], nz[p]);
   const RecordMaterial<D> m{s->record};
   ShadeFromNormals<kRefine, kFacing, K, kOneLight>(d, f, m, dirs, one, facing, t, nx, ny, nz,
                                                    red, green, blue);

@@ -473,6 +473,7 @@ HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, std
           one.neg2p_row[r] = dirs.RowLin(r, f.lights_f[0].neg2_position);
         }
       }
+      dirs.SetScales(sole.i2);
     }
     for (int cx0 = job.x0, cx1; cx0 < job.x1; cx0 = cx1) {
       cx1 = stage ? std::min(job.x1, cx0 + kStagePixels) : job.x1;
@@ -534,8 +535,12 @@ HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, std
           // (facing: PixelNormalFacing; where disc < 0, NaN, masked at the store)
           t[r] = NearRoot(d, p, u, row[r], disc, facing[r]);
         }
-        ShadeLitSole<kRefine, true, kRows, kOneLight>(d, f, sole, dirs, one, facing, t, red,
-                                                      green, blue);
+        // The directions' row terms are read where they are used (Reread), as broadcasts
+        // into the FMAs: left to the compiler, it hoists them out of this loop as whole
+        // vectors kept on the stack (with SetScales, PERF: BM_CanonicalTiles/avx3/lit, 6
+        // alternating rounds, medians 14.8 -> 14.4 ms; SetScales alone 14.6 -> 15.25).
+        ShadeLitSole<kRefine, true, kRows, kOneLight>(d, f, sole, *Reread(&dirs), one, facing, t,
+                                                      red, green, blue);
         HWY_UNROLL(8)
         for (std::size_t r = 0; r < kRows; ++r)
           StoreLit<!kMasked, kU8Channels>(d, dst, row_offset[r] + (x - cx0) * kU8Channels,
