@@ -537,7 +537,7 @@ HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, std
         }
         // The directions' row terms are read where they are used (Reread), as broadcasts
         // into the FMAs: left to the compiler, it hoists them out of this loop as whole
-        // vectors kept on the stack (with SetScales, PERF: BM_CanonicalTiles/avx3/lit, 6
+        // vectors kept on the stack (with SetScales, PERF: BM_CanonicalTiles/avx3/lit, 4
         // alternating rounds, medians 14.8 -> 14.4 ms; SetScales alone 14.6 -> 15.25).
         ShadeLitSole<kRefine, true, kRows, kOneLight>(d, f, sole, *Reread(&dirs), one, facing, t,
                                                       red, green, blue);
