@@ -143,6 +143,7 @@ function(ell_add_program suffix compile_flags link_flags)
     src/plan/plan_vectors.cpp
     src/plan/screen_bounds.cpp
     src/plan/tile_sort.cpp
+    src/render/fill_policy.cpp
     src/render/progress.cpp
     src/render/render_frame.cpp
     src/render/stream_frame.cpp

@@ -118,25 +118,28 @@ HWY_INLINE void WritePattern(std::uint8_t* HWY_RESTRICT dst, std::size_t bytes,
 }
 
 // Columns [x0, x1) of rows [y0, y1) all one pixel (out.channels elements of out.type). In a
-// non-temporal frame a row run of at least kStreamRunBytes is streamed (WritePattern);
-// shorter ones share cache lines with the tiles beside them, and streaming part of a line
-// costs more than reading it. Zero bytes go through memset where they are not streamed.
-// PERF: BM_Formula/*/canonical*/16384, where 90% of the frame is the background of tiles
-// without candidates (11 ms with memset, 6 ms streamed), and BM_Ours/random1000 at 4096^2,
-// whose empty tiles are single ones between candidate tiles.
-constexpr std::size_t kStreamRunBytes = 1024;
+// non-temporal frame a row run of at least kStreamRunBytes is streamed (WritePattern), or
+// with `stream_runs` false written with ordinary vector stores, which this project's VM
+// runs faster in some of its phases (FillPolicy); shorter runs share cache lines with the
+// tiles beside them, and streaming part of a line costs more than reading it. Zero bytes
+// go through memset elsewhere (glibc's rep stosb at a long run's size, slower than either
+// here: BM_FrameOverFloor's memset_ms). PERF: BM_Formula/*/canonical*/16384, where 90% of
+// the frame is the background of tiles without candidates (11 ms with memset, 6 ms
+// streamed), and BM_Ours/random1000 at 4096^2, whose empty tiles are single ones between
+// candidate tiles.
 void FillRectImpl(const PixelBuffer& out, int x0, int x1, int y0, int y1,
-                  const std::uint8_t* pixel) {
+                  const std::uint8_t* pixel, bool stream_runs) {
   const std::size_t elem = out.type == PixelType::kU8 ? 1 : sizeof(float);
   const std::size_t bytes = std::size_t(x1 - x0) * out.channels * elem;
   const PixelPattern pattern(pixel, out.channels * elem);
-  const bool stream = out.non_temporal && bytes >= kStreamRunBytes;
+  const bool long_run = out.non_temporal && bytes >= kStreamRunBytes;
+  const bool stream = long_run && stream_runs;
   for (int y = y0; y < y1; ++y) {
     std::uint8_t* row = static_cast<std::uint8_t*>(out.data) +
                         ((y - out.y_origin) * out.row_stride + x0 * out.channels) * elem;
     if (stream)
       WritePattern<true>(row, bytes, pattern);
-    else if (pattern.zero)
+    else if (pattern.zero && !long_run)
       std::memset(row, 0, bytes);
     else
       WritePattern<false>(row, bytes, pattern);
@@ -145,14 +148,14 @@ void FillRectImpl(const PixelBuffer& out, int x0, int x1, int y0, int y1,
 }
 
 // The background: zero bytes, in 8-bit and float alike.
-void ClearRectImpl(const PixelBuffer& out, int x0, int x1, int y0, int y1) {
+void ClearRectImpl(const PixelBuffer& out, int x0, int x1, int y0, int y1, bool stream_runs) {
   const std::uint8_t zero[4 * sizeof(float)] = {};
-  FillRectImpl(out, x0, x1, y0, y1, zero);
+  FillRectImpl(out, x0, x1, y0, y1, zero, stream_runs);
 }
 
 // Columns [x0, x1) of rows [y0, y1) all the colour of unlit candidate `id`, alpha 1.
 void FillUnlitRectImpl(const FrameConstants& f, const PixelBuffer& out, int x0, int x1, int y0,
-                       int y1, std::uint32_t id) {
+                       int y1, std::uint32_t id, bool stream_runs) {
   std::uint8_t pixel[4 * sizeof(float)];
   if (out.type == PixelType::kU8) {
     const std::int32_t rgb = f.unlit_rgb8[id];
@@ -164,7 +167,7 @@ void FillUnlitRectImpl(const FrameConstants& f, const PixelBuffer& out, int x0, 
     const float p32[4] = {rgb[0], rgb[1], rgb[2], 1.0f};
     std::memcpy(pixel, p32, sizeof p32);
   }
-  FillRectImpl(out, x0, x1, y0, y1, pixel);
+  FillRectImpl(out, x0, x1, y0, y1, pixel, stream_runs);
 }
 
 // The scene index of each lane's winner (CandidateBounds::index), -1 where there is none.
@@ -583,11 +586,11 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
   const bool lit = f.mode == ShadeMode::kLit;
   TileCounts counts;
   if (job.num_candidates == 0 && !job.aux.id) {  // nothing can cover the tile: no ray test
-    ClearRectImpl(job.out, job.x0, job.x1, job.y0, job.y1);
+    ClearRectImpl(job.out, job.x0, job.x1, job.y0, job.y1, true);
     return counts;
   }
   if (job.cover >= 0 && !lit && !job.aux.id) {  // one candidate hits every pixel: its colour
-    FillUnlitRectImpl(f, job.out, job.x0, job.x1, job.y0, job.y1, std::uint32_t(job.cover));
+    FillUnlitRectImpl(f, job.out, job.x0, job.x1, job.y0, job.y1, std::uint32_t(job.cover), true);
     counts.hits = std::uint64_t(job.x1 - job.x0) * std::uint64_t(job.y1 - job.y0);
     return counts;
   }
@@ -941,13 +944,13 @@ TileCounts TraceTileSimd(const FrameConstants& f, const TileJob& job) {
   return HWY_DYNAMIC_DISPATCH(TraceTileImpl)(f, job);
 }
 
-void ClearRect(const PixelBuffer& out, int x0, int x1, int y0, int y1) {
-  HWY_DYNAMIC_DISPATCH(ClearRectImpl)(out, x0, x1, y0, y1);
+void ClearRect(const PixelBuffer& out, int x0, int x1, int y0, int y1, bool stream_runs) {
+  HWY_DYNAMIC_DISPATCH(ClearRectImpl)(out, x0, x1, y0, y1, stream_runs);
 }
 
 void FillUnlitRect(const FrameConstants& f, const PixelBuffer& out, int x0, int x1, int y0,
-                   int y1, std::uint32_t id) {
-  HWY_DYNAMIC_DISPATCH(FillUnlitRectImpl)(f, out, x0, x1, y0, y1, id);
+                   int y1, std::uint32_t id, bool stream_runs) {
+  HWY_DYNAMIC_DISPATCH(FillUnlitRectImpl)(f, out, x0, x1, y0, y1, id, stream_runs);
 }
 
 const char* ActiveTargetName() { return HWY_DYNAMIC_DISPATCH(TargetNameImpl)(); }

@@ -30,13 +30,15 @@ TileCounts TraceTileSimd(const FrameConstants& f, const TileJob& job);
 
 // Background (zero bytes) for columns [x0, x1) of rows [y0, y1) of `out`, with
 // non-temporal stores when out.non_temporal: what a tile kernel writes where nothing can
-// hit, for the renderer's tiles that have no candidates.
-void ClearRect(const PixelBuffer& out, int x0, int x1, int y0, int y1);
+// hit, for the renderer's tiles that have no candidates. `stream_runs` false: rows of at
+// least kStreamRunBytes go through ordinary vector stores instead (the same bytes), where
+// the renderer measures them faster (FillPolicy).
+void ClearRect(const PixelBuffer& out, int x0, int x1, int y0, int y1, bool stream_runs = true);
 
 // Columns [x0, x1) of rows [y0, y1) of `out` all the unlit colour of the plan's ellipsoid
 // `id` (alpha 1), the same way: the renderer's covered tiles (TileJob::cover).
 void FillUnlitRect(const FrameConstants& f, const PixelBuffer& out, int x0, int x1, int y0,
-                   int y1, std::uint32_t id);
+                   int y1, std::uint32_t id, bool stream_runs = true);
 
 // Name of the Highway target TraceTileSimd runs now ("AVX3", "AVX2", ...).
 const char* ActiveTargetName();

@@ -12,6 +12,7 @@ set(ELL_TEST_SOURCES
   screen_bounds_test.cpp
   tile_profile_test.cpp
   stream_frame_test.cpp
+  fill_policy_test.cpp
   fast_reader_test.cpp
   accuracy_test.cpp)
 

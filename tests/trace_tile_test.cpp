@@ -765,7 +765,9 @@ void TestStagedRowsStreamTheSameBytes() {
 // The renderer's fills of tiles without ray tests (kernels/trace_tile.h): ClearRect and
 // FillUnlitRect write exactly their rectangle, every pixel the background or the colour,
 // with ordinary stores and with non-temporal ones (runs long enough to stream, starting at
-// every alignment to 64 bytes), in 8-bit and float, 3 and 4 channels.
+// every alignment to 64 bytes), in 8-bit and float, 3 and 4 channels; and in a non-
+// temporal frame with its long runs written by ordinary vector stores (stream_runs false,
+// FillPolicy's other way).
 void TestFillsWriteExactlyTheirRectangle() {
   ELL_EXPECT_THIS_TARGET();
   PlanOptions po;
@@ -775,7 +777,8 @@ void TestFillsWriteExactlyTheirRectangle() {
   constexpr int kWidth = 700, kHeight = 5;
   for (const PixelType type : {PixelType::kU8, PixelType::kF32})
     for (const int channels : {3, 4})
-      for (const bool non_temporal : {false, true}) {
+      for (const auto& [non_temporal, stream_runs] :
+           {std::pair{false, true}, std::pair{true, true}, std::pair{true, false}}) {
         const std::size_t elem = type == PixelType::kU8 ? 1 : sizeof(float);
         const std::size_t pixel_bytes = channels * elem, row_bytes = kWidth * pixel_bytes;
         std::vector<std::uint8_t> storage(kHeight * row_bytes + 64);
@@ -792,9 +795,9 @@ void TestFillsWriteExactlyTheirRectangle() {
             for (const bool clear : {false, true}) {
               std::fill(storage.begin(), storage.end(), std::uint8_t(0xCD));
               if (clear)
-                ClearRect(out, x0, x1, y0, y1);
+                ClearRect(out, x0, x1, y0, y1, stream_runs);
               else
-                FillUnlitRect(f, out, x0, x1, y0, y1, id);
+                FillUnlitRect(f, out, x0, x1, y0, y1, id, stream_runs);
               std::uint8_t pixel[16] = {};
               if (!clear && type == PixelType::kU8) {
                 const std::int32_t rgb = f.unlit_rgb8[id];
@@ -815,7 +818,8 @@ void TestFillsWriteExactlyTheirRectangle() {
                   << (clear ? "clear" : "fill") << " x " << x0 << ".." << x1 << ": byte "
                   << (bad - want.begin()) << ", " << channels << " channels, "
                   << (type == PixelType::kU8 ? "8-bit" : "float")
-                  << (non_temporal ? ", non-temporal" : "");
+                  << (non_temporal ? ", non-temporal" : "")
+                  << (stream_runs ? "" : ", ordinary stores for long runs");
             }
           }
       }

@@ -1,6 +1,7 @@
 #include "src/render/render_frame.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cstdint>
 
 #include <tbb/blocked_range.h>
@@ -9,6 +10,7 @@
 #include <tbb/task_arena.h>
 
 #include "src/profile/tile_profile.h"
+#include "src/render/fill_policy.h"
 #include "src/render/progress.h"
 
 namespace ell {
@@ -87,12 +89,22 @@ std::vector<TileRun> KernelJobs(const FramePlan& plan) {
 
 namespace {
 
+// A thread's FillPolicy for runs the frame's width (its rows one stretch of memory) and one
+// for the others: on this VM ordinary stores wrote the first at 30 GB/s and the second at
+// 17 GB/s in the same run, where streamed stores wrote both at 24.
+struct FillPolicies {
+  FillPolicy whole_rows, part_rows;
+};
+
 // The band's tiles that need no ray test, rows [y0, y1): one fill for each run of such
 // tiles with the same content, so a long run's rows are whole cache lines, streamed into a
-// non-temporal frame (ClearRect). The other tiles write every pixel of their own, so each
-// byte of the frame is written once. Returns the covered pixels (hits).
+// non-temporal frame (ClearRect) or written with ordinary stores, as `fills` finds faster.
+// The other tiles write every pixel of their own, so each byte of the frame is written
+// once. Returns the covered pixels (hits).
 std::uint64_t FillPlainTiles(const FramePlan& plan, const PixelBuffer& out,
-                             std::size_t row_first, std::size_t tiles_x, int y0, int y1) {
+                             std::size_t row_first, std::size_t tiles_x, int y0, int y1,
+                             FillPolicies& fills) {
+  const std::size_t elem = out.type == PixelType::kU8 ? 1 : sizeof(float);
   std::uint64_t hits = 0;
   for (std::size_t a = row_first, end = row_first + tiles_x; a < end;) {
     const std::int64_t content = PlainContent(plan, a);
@@ -100,12 +112,25 @@ std::uint64_t FillPlainTiles(const FramePlan& plan, const PixelBuffer& out,
     if (content != kTraced) {
       while (b < end && PlainContent(plan, b) == content) ++b;
       const int x0 = plan.tiles[a].x0, x1 = plan.tiles[b - 1].x1;
-      if (content == kBackground) {
-        ClearRect(out, x0, x1, y0, y1);
+      const auto fill = [&](bool stream) {
+        if (content == kBackground)
+          ClearRect(out, x0, x1, y0, y1, stream);
+        else
+          FillUnlitRect(plan.frame, out, x0, x1, y0, y1, std::uint32_t(content), stream);
+      };
+      const std::size_t row_bytes = std::size_t(x1 - x0) * std::size_t(out.channels) * elem;
+      if (out.non_temporal && row_bytes >= kStreamRunBytes) {  // a long run: timed
+        FillPolicy& policy = x1 - x0 == plan.frame.width ? fills.whole_rows : fills.part_rows;
+        const bool stream = policy.Stream();
+        const auto start = std::chrono::steady_clock::now();
+        fill(stream);
+        const auto ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+            std::chrono::steady_clock::now() - start);
+        policy.Record(stream, row_bytes * std::uint64_t(y1 - y0), ns.count());
       } else {
-        FillUnlitRect(plan.frame, out, x0, x1, y0, y1, std::uint32_t(content));
-        hits += std::uint64_t(x1 - x0) * std::uint64_t(y1 - y0);
+        fill(true);
       }
+      if (content != kBackground) hits += std::uint64_t(x1 - x0) * std::uint64_t(y1 - y0);
     }
     a = b;
   }
@@ -156,13 +181,14 @@ TileCounts RenderRows(const FramePlan& plan, TileKernel kernel, const PixelBuffe
   // Counts per thread, summed at the end: integer sums, the same totals every run, and no
   // per-frame allocation (a fresh buffer would page-fault every frame).
   tbb::combinable<TileCounts> counts;
+  tbb::combinable<FillPolicies> fills;  // each thread's
   tbb::parallel_for(tbb::blocked_range<int>(band_begin, band_end, 1), [&](const auto& bands) {
     for (int band = bands.begin(); band != bands.end(); ++band) {
       const int y0 = std::max(band * ts, y_begin);
       const int y1 = std::min(std::min((band + 1) * ts, plan.frame.height), y_end);
       const std::int64_t clear_start = profile ? profile->Now() : 0;
       counts.local().hits +=
-          FillPlainTiles(plan, out, std::size_t(band) * tiles_x, tiles_x, y0, y1);
+          FillPlainTiles(plan, out, std::size_t(band) * tiles_x, tiles_x, y0, y1, fills.local());
       if (profile) {
         const std::int64_t cleared = profile->Now();
         profile->SetBand(std::size_t(band), cleared - clear_start, cleared,
