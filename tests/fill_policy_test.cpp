@@ -5,6 +5,9 @@
 
 #include <gtest/gtest.h>
 
+#include <thread>
+#include <vector>
+
 namespace ell {
 namespace {
 
@@ -58,6 +61,17 @@ TEST(FillPolicy, EmptyRunsLeaveItUnchanged) {
   policy.Record(true, 0, 1000);
   EXPECT_TRUE(policy.Stream());  // still the first probe
   EXPECT_EQ(policy.streamed_bytes(), 0u);
+}
+
+// One policy serves a frame's threads: every run's bytes are counted once, whichever way.
+TEST(FillPolicy, CountsEveryThreadsRuns) {
+  FillPolicy policy;
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 4; ++t)
+    threads.emplace_back([&, t] { Feed(policy, 1000, 1000 + 50 * t, 1500); });
+  for (std::thread& t : threads) t.join();
+  EXPECT_EQ(policy.streamed_bytes() + policy.plain_bytes(), 4000 * kRun);
+  EXPECT_GT(policy.streamed_bytes(), policy.plain_bytes());  // streaming the faster
 }
 
 }  // namespace

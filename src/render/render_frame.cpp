@@ -89,21 +89,16 @@ std::vector<TileRun> KernelJobs(const FramePlan& plan) {
 
 namespace {
 
-// A thread's FillPolicy for runs the frame's width (its rows one stretch of memory) and one
-// for the others: on this VM ordinary stores wrote the first at 30 GB/s and the second at
-// 17 GB/s in the same run, where streamed stores wrote both at 24.
-struct FillPolicies {
-  FillPolicy whole_rows, part_rows;
-};
-
 // The band's tiles that need no ray test, rows [y0, y1): one fill for each run of such
 // tiles with the same content, so a long run's rows are whole cache lines, streamed into a
-// non-temporal frame (ClearRect) or written with ordinary stores, as `fills` finds faster.
-// The other tiles write every pixel of their own, so each byte of the frame is written
-// once. Returns the covered pixels (hits).
+// non-temporal frame (ClearRect). A run the frame's width (its rows one stretch of memory)
+// is written the way `fills` finds faster, streamed or with ordinary stores; the others
+// are streamed, which on this VM wrote them at 24 GB/s where ordinary stores managed 17
+// (and 30 on the whole rows, in the same runs). The other tiles write every pixel of their
+// own, so each byte of the frame is written once. Returns the covered pixels (hits).
 std::uint64_t FillPlainTiles(const FramePlan& plan, const PixelBuffer& out,
                              std::size_t row_first, std::size_t tiles_x, int y0, int y1,
-                             FillPolicies& fills) {
+                             FillPolicy& fills) {
   const std::size_t elem = out.type == PixelType::kU8 ? 1 : sizeof(float);
   std::uint64_t hits = 0;
   for (std::size_t a = row_first, end = row_first + tiles_x; a < end;) {
@@ -119,14 +114,13 @@ std::uint64_t FillPlainTiles(const FramePlan& plan, const PixelBuffer& out,
           FillUnlitRect(plan.frame, out, x0, x1, y0, y1, std::uint32_t(content), stream);
       };
       const std::size_t row_bytes = std::size_t(x1 - x0) * std::size_t(out.channels) * elem;
-      if (out.non_temporal && row_bytes >= kStreamRunBytes) {  // a long run: timed
-        FillPolicy& policy = x1 - x0 == plan.frame.width ? fills.whole_rows : fills.part_rows;
-        const bool stream = policy.Stream();
+      if (out.non_temporal && row_bytes >= kStreamRunBytes && x1 - x0 == plan.frame.width) {
+        const bool stream = fills.Stream();  // a long run the frame's width: timed
         const auto start = std::chrono::steady_clock::now();
         fill(stream);
         const auto ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
             std::chrono::steady_clock::now() - start);
-        policy.Record(stream, row_bytes * std::uint64_t(y1 - y0), ns.count());
+        fills.Record(stream, row_bytes * std::uint64_t(y1 - y0), ns.count());
       } else {
         fill(true);
       }
@@ -172,7 +166,8 @@ TileCounts RunProfiled(const FramePlan& plan, TileKernel kernel, const TileJob& 
 }  // namespace
 
 TileCounts RenderRows(const FramePlan& plan, TileKernel kernel, const PixelBuffer& out,
-                      int y_begin, int y_end, Progress* progress, TileProfiler* profile) {
+                      int y_begin, int y_end, Progress* progress, TileProfiler* profile,
+                      FillPolicy* fill_policy) {
   // Tiles are row-major; a band is one row of tiles. A band's tiles that need no ray test
   // are filled first, then the others run.
   const int ts = plan.tile_size;
@@ -181,14 +176,15 @@ TileCounts RenderRows(const FramePlan& plan, TileKernel kernel, const PixelBuffe
   // Counts per thread, summed at the end: integer sums, the same totals every run, and no
   // per-frame allocation (a fresh buffer would page-fault every frame).
   tbb::combinable<TileCounts> counts;
-  tbb::combinable<FillPolicies> fills;  // each thread's
+  FillPolicy local_fills;
+  FillPolicy& fills = fill_policy ? *fill_policy : local_fills;
   tbb::parallel_for(tbb::blocked_range<int>(band_begin, band_end, 1), [&](const auto& bands) {
     for (int band = bands.begin(); band != bands.end(); ++band) {
       const int y0 = std::max(band * ts, y_begin);
       const int y1 = std::min(std::min((band + 1) * ts, plan.frame.height), y_end);
       const std::int64_t clear_start = profile ? profile->Now() : 0;
       counts.local().hits +=
-          FillPlainTiles(plan, out, std::size_t(band) * tiles_x, tiles_x, y0, y1, fills.local());
+          FillPlainTiles(plan, out, std::size_t(band) * tiles_x, tiles_x, y0, y1, fills);
       if (profile) {
         const std::int64_t cleared = profile->Now();
         profile->SetBand(std::size_t(band), cleared - clear_start, cleared,

@@ -13,6 +13,7 @@
 
 namespace ell {
 
+class FillPolicy;
 class Progress;
 class TileProfiler;
 
@@ -59,10 +60,11 @@ std::vector<TileRun> KernelJobs(const FramePlan& plan);
 // Renders rows [y_begin, y_end) of the frame into `out` (whose y_origin is usually
 // y_begin, or 0 for a whole frame). `progress` and `profile` may be null; without a
 // profiler no clock is read (with one, its clock must have been started: StartFrame).
-// Returns the kernels' counts.
+// `fills`: how long fills are written (FillPolicy), kept across the calls for one frame's
+// bands; null, a new one for these rows. Returns the kernels' counts.
 TileCounts RenderRows(const FramePlan& plan, TileKernel kernel, const PixelBuffer& out,
                       int y_begin, int y_end, Progress* progress,
-                      TileProfiler* profile = nullptr);
+                      TileProfiler* profile = nullptr, FillPolicy* fills = nullptr);
 
 // The whole frame into `out`; starts the profiler's clock.
 TileCounts RenderFrame(const FramePlan& plan, TileKernel kernel, const PixelBuffer& out,

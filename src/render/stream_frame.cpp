@@ -10,6 +10,7 @@
 
 #include "src/image/image_sink.h"
 #include "src/profile/tile_profile.h"
+#include "src/render/fill_policy.h"
 #include "src/render/render_frame.h"
 
 namespace ell {
@@ -83,6 +84,7 @@ StreamStats StreamFrame(const FramePlan& plan, TileKernel kernel, ImageSink* sin
   };
 
   try {
+    FillPolicy fills;  // one for the frame's bands
     if (profile) profile->StartFrame();
     int i = 0;
     for (int y0 = 0; y0 < height; y0 += band_rows, i ^= 1) {
@@ -99,7 +101,7 @@ StreamStats StreamFrame(const FramePlan& plan, TileKernel kernel, ImageSink* sin
       PixelBuffer view = bands[i].frame.View();
       view.y_origin = y0;  // the band holds frame rows [y0, y1)
       const auto t = Clock::now();
-      stats.counts += RenderRows(plan, kernel, view, y0, y1, progress, profile);
+      stats.counts += RenderRows(plan, kernel, view, y0, y1, progress, profile, &fills);
       stats.render_s += Since(t);
       {
         std::lock_guard<std::mutex> lock(mutex);
