@@ -60,6 +60,20 @@ TEST_F(Cli, RendersTheCanonicalScene) {
   EXPECT_NE(r.out.find("stats: culled, "), std::string::npos) << r.out;
 }
 
+// --stats reports how the fills' whole rows were written (FillPolicy) where the band is
+// beyond the caches (kNonTemporalBytes: 3400 x 3400 RGB in one band), and not where it is
+// not (the 512² frame above).
+TEST_F(Cli, StatsSayHowTheFillsWereWritten) {
+  const RunResult big = Ellipsoids("render " + Canonical() + " --no-write --stats" +
+                                   " --width 3400 --height 3400 --band-rows 3400");
+  EXPECT_EQ(big.code, 0) << big.out;
+  EXPECT_NE(big.out.find("stats: fills: "), std::string::npos) << big.out;
+  EXPECT_NE(big.out.find("% streamed"), std::string::npos) << big.out;
+  const RunResult small = Ellipsoids("render " + Canonical() + " --no-write --stats");
+  EXPECT_EQ(small.code, 0) << small.out;
+  EXPECT_EQ(small.out.find("stats: fills: "), std::string::npos) << small.out;
+}
+
 // --no-cull renders brute force: the same image, and --stats says so.
 TEST_F(Cli, NoCullGivesTheSameImage) {
   const RunResult a = Ellipsoids("render " + Canonical() + " -o " + Path("a.ppm") + " -q");

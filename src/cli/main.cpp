@@ -224,6 +224,13 @@ int Render(const Options& o) {
                  plan.culled ? "culled" : "brute force (--no-cull)", double(counts.tests),
                  double(counts.tests) / pixels, plan.BruteForceTests(),
                  scene.ellipsoids.size(), 100.0 * double(counts.hits) / pixels);
+    const std::uint64_t fill_bytes = streamed.fill_streamed_bytes + streamed.fill_plain_bytes;
+    if (fill_bytes > 0)
+      std::fprintf(stderr,
+                   "stats: fills: %.1f MB of whole rows, %.0f%% streamed, the rest ordinary "
+                   "stores (the faster of the two as timed)\n",
+                   double(fill_bytes) * 1e-6,
+                   100.0 * double(streamed.fill_streamed_bytes) / double(fill_bytes));
   }
   if (!o.quiet && sink) std::fprintf(stderr, "Wrote %s\n", o.output.c_str());
   if (profile) {

@@ -109,6 +109,8 @@ StreamStats StreamFrame(const FramePlan& plan, TileKernel kernel, ImageSink* sin
       }
       changed.notify_all();
     }
+    stats.fill_streamed_bytes = fills.streamed_bytes();
+    stats.fill_plain_bytes = fills.plain_bytes();
     // Wait for the last bands to be written.
     {
       std::unique_lock<std::mutex> lock(mutex);

@@ -21,6 +21,9 @@ struct StreamStats {
   double encode_s = 0;  // wall time the writer spent in OpenImageIO
   double wait_s = 0;    // wall time rendering waited for a free band buffer
   TileCounts counts;
+  // Bytes of the fills' whole-row runs streamed and written with ordinary stores
+  // (FillPolicy; none in bands the caches hold).
+  std::uint64_t fill_streamed_bytes = 0, fill_plain_bytes = 0;
 };
 
 // Raised when `cancel` is set (Ctrl-C): nothing was committed; the sink removes its file.
