@@ -321,7 +321,7 @@ inline constexpr std::size_t kNonTemporalBytes = std::size_t(32) << 20;
 // In such a frame, a fill's rows of at least this many bytes are long runs: streamed, or
 // written with ordinary vector stores where the renderer finds those faster (FillPolicy,
 // src/render/fill_policy.h); shorter ones share cache lines with the tiles beside them,
-// and streaming part of a line costs more than reading it (FillRect in trace_tile.cpp).
+// and streaming part of a line costs more than reading it (FillRectImpl, trace_tile.cpp).
 inline constexpr std::size_t kStreamRunBytes = 1024;
 
 // Optional per-pixel outputs for tests and tools: the winner's scene index (-1 = miss) and

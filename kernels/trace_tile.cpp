@@ -122,8 +122,9 @@ HWY_INLINE void WritePattern(std::uint8_t* HWY_RESTRICT dst, std::size_t bytes,
 // with `stream_runs` false written with ordinary vector stores, which this project's VM
 // runs faster in some of its phases (FillPolicy); shorter runs share cache lines with the
 // tiles beside them, and streaming part of a line costs more than reading it. Zero bytes
-// go through memset elsewhere (glibc's rep stosb at a long run's size, slower than either
-// here: BM_FrameOverFloor's memset_ms). PERF: BM_Formula/*/canonical*/16384, where 90% of
+// of the other runs go through memset, but not a long run's: at its size glibc's memset is
+// rep stosb, no faster here than streaming and slower than ordinary vector stores
+// (BM_FrameOverFloor's memset_ms). PERF: BM_Formula/*/canonical*/16384, where 90% of
 // the frame is the background of tiles without candidates (11 ms with memset, 6 ms
 // streamed), and BM_Ours/random1000 at 4096^2, whose empty tiles are single ones between
 // candidate tiles.
