@@ -305,6 +305,8 @@ struct PixelBuffer {
   // caches, so ordinary stores would read every line from memory before writing it
   // (kNonTemporalBytes; ClearRect in kernels/trace_tile.h).
   bool non_temporal = false;
+  // Bytes of one element (a channel of a pixel).
+  std::size_t ElementBytes() const { return type == PixelType::kU8 ? 1 : sizeof(float); }
 };
 // The most float lanes a kernel's packet holds on any target built here (AVX-512: 16). A
 // packet's lanes step from its first direction, formed in double at its first pixel
@@ -323,6 +325,11 @@ inline constexpr std::size_t kNonTemporalBytes = std::size_t(32) << 20;
 // src/render/fill_policy.h); shorter ones share cache lines with the tiles beside them,
 // and streaming part of a line costs more than reading it (FillRectImpl, trace_tile.cpp).
 inline constexpr std::size_t kStreamRunBytes = 1024;
+// Whether columns [x0, x1) of a row of `out` are such a long run.
+inline bool LongRun(const PixelBuffer& out, int x0, int x1) {
+  return out.non_temporal &&
+         std::size_t(x1 - x0) * std::size_t(out.channels) * out.ElementBytes() >= kStreamRunBytes;
+}
 
 // Optional per-pixel outputs for tests and tools: the winner's scene index (-1 = miss) and
 // its t.

@@ -35,7 +35,7 @@ double ApproxRsqrtErrorImpl() { return ApproxRsqrtError(); }
 // are streamed, as StorePackedRgba8 streams its pixels: an ordinary store reads the line
 // from memory first; the kernel ends with hwy::FlushStream(). PERF: BM_Frame/*/canonical*/16384
 HWY_INLINE void ClearPixels(const PixelBuffer& out, std::ptrdiff_t offset, std::size_t count) {
-  const std::size_t elem = out.type == PixelType::kU8 ? 1 : sizeof(float);
+  const std::size_t elem = out.ElementBytes();
   const std::size_t bytes = count * out.channels * elem;
   std::uint8_t* HWY_RESTRICT dst = static_cast<std::uint8_t*>(out.data) + offset * elem;
   const hn::ScalableTag<std::uint8_t> d;
@@ -130,10 +130,10 @@ HWY_INLINE void WritePattern(std::uint8_t* HWY_RESTRICT dst, std::size_t bytes,
 // candidate tiles.
 void FillRectImpl(const PixelBuffer& out, int x0, int x1, int y0, int y1,
                   const std::uint8_t* pixel, bool stream_runs) {
-  const std::size_t elem = out.type == PixelType::kU8 ? 1 : sizeof(float);
+  const std::size_t elem = out.ElementBytes();
   const std::size_t bytes = std::size_t(x1 - x0) * out.channels * elem;
   const PixelPattern pattern(pixel, out.channels * elem);
-  const bool long_run = out.non_temporal && bytes >= kStreamRunBytes;
+  const bool long_run = LongRun(out, x0, x1);
   const bool stream = long_run && stream_runs;
   for (int y = y0; y < y1; ++y) {
     std::uint8_t* row = static_cast<std::uint8_t*>(out.data) +
@@ -333,7 +333,7 @@ HWY_INLINE std::size_t FinishPacket(D d, const FrameConstants& f, const TileJob&
 // group's shading. PERF: BM_FrameOverFloor/canonical/16384
 HWY_INLINE void PrefetchRows(const PixelBuffer& out, int x0, int x1, int y0, int y1) {
   if (!out.non_temporal) return;
-  const std::size_t elem = out.type == PixelType::kU8 ? 1 : sizeof(float);
+  const std::size_t elem = out.ElementBytes();
   for (int y = y0; y < y1; ++y) {
     const auto* row = static_cast<const std::uint8_t*>(out.data) +
                       ((y - out.y_origin) * out.row_stride + x0 * out.channels) * elem;

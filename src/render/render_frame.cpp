@@ -99,7 +99,6 @@ namespace {
 std::uint64_t FillPlainTiles(const FramePlan& plan, const PixelBuffer& out,
                              std::size_t row_first, std::size_t tiles_x, int y0, int y1,
                              FillPolicy& fills) {
-  const std::size_t elem = out.type == PixelType::kU8 ? 1 : sizeof(float);
   std::uint64_t hits = 0;
   for (std::size_t a = row_first, end = row_first + tiles_x; a < end;) {
     const std::int64_t content = PlainContent(plan, a);
@@ -113,13 +112,14 @@ std::uint64_t FillPlainTiles(const FramePlan& plan, const PixelBuffer& out,
         else
           FillUnlitRect(plan.frame, out, x0, x1, y0, y1, std::uint32_t(content), stream);
       };
-      const std::size_t row_bytes = std::size_t(x1 - x0) * std::size_t(out.channels) * elem;
-      if (out.non_temporal && row_bytes >= kStreamRunBytes && x1 - x0 == plan.frame.width) {
+      if (LongRun(out, x0, x1) && x1 - x0 == plan.frame.width) {
         const bool stream = fills.Stream();  // a long run the frame's width: timed
         const auto start = std::chrono::steady_clock::now();
         fill(stream);
         const auto ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
             std::chrono::steady_clock::now() - start);
+        const std::size_t row_bytes = std::size_t(x1 - x0) * std::size_t(out.channels) *
+                                      out.ElementBytes();
         fills.Record(stream, row_bytes * std::uint64_t(y1 - y0), ns.count());
       } else {
         fill(true);
