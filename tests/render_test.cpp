@@ -212,7 +212,9 @@ TEST(Render, CoveredRunsAreTheirTilesRenderedApart) {
 
 // Every byte of the frame is written, whatever the buffer held, and clearing the background
 // with non-temporal stores (frames beyond kNonTemporalBytes; runs of 1 KiB and more) writes
-// the same bytes, also on rows that are not 16-byte aligned (1100 x 3 bytes).
+// the same bytes, also on rows that are not 16-byte aligned (1100 x 3 bytes). The 1100 px
+// frames have four bands of whole background rows, so FillPolicy's first runs write them
+// both ways (streamed, then ordinary stores, in turn).
 TEST(Render, NonTemporalClearsWriteTheSameBytes) {
   const Scene s = test::Canonical();
   for (const char* simd : {"auto", "scalar"})
