@@ -129,8 +129,9 @@ void BM_WriteFloor(benchmark::State& state, int size, int threads, FloorWriter w
 // time (the iteration time), each floor's, the fastest one's, and the mean per-iteration
 // ratio of the frame to that fastest floor (#9's targets: lit <= 2.5, unlit <= 1.5).
 // The frame's anatomy, timed in the same iterations: `kernel_ms`, the kernel alone over the
-// jobs it renders (KernelJobs), the fills left out; `fill_share`, the pixels the band fills
-// write; `kernel_over_floor`, the mean ratio of the kernel alone to the floor. On this VM a
+// jobs it renders (KernelJobs), the fills left out; `fills_ms`, the frame with a kernel that
+// writes nothing, the band fills alone; `fill_share`, the pixels the band fills write;
+// `kernel_over_floor`, the mean ratio of the kernel alone to the floor. On this VM a
 // core's streamed fills and its kernel do not overlap (docs/benchmarks/latest.md), so the
 // ratio is about fill_share x stream / floor + kernel_over_floor: the kernel's part is what
 // a faster kernel can win.
@@ -155,9 +156,11 @@ void BM_FrameOverFloor(benchmark::State& state, ShadeMode mode, int threads) {
     });
   };
   double memset_sum = 0, stream_sum = 0, plain_sum = 0, floor_sum = 0, ratio_sum = 0;
-  double kernel_sum = 0, kernel_ratio_sum = 0;
+  double kernel_sum = 0, kernel_ratio_sum = 0, fills_sum = 0;
+  const TileKernel no_kernel = [](const FrameConstants&, const TileJob&) { return TileCounts{}; };
   for (auto _ : state) {
     const double render = timed([&] { RenderFrame(plan, kernel.kernel, frame.View(), nullptr); });
+    const double fills = timed([&] { RenderFrame(plan, no_kernel, frame.View(), nullptr); });
     const double memset = timed([&] { MemsetZeros(frame); });
     const double stream = timed([&] { StreamZeros(frame); });
     const double plain = timed([&] { PlainZeros(frame); });
@@ -166,7 +169,7 @@ void BM_FrameOverFloor(benchmark::State& state, ShadeMode mode, int threads) {
     const double floor = std::min({memset, stream, plain});
     memset_sum += memset, stream_sum += stream, plain_sum += plain, floor_sum += floor;
     ratio_sum += render / floor;
-    kernel_sum += alone, kernel_ratio_sum += alone / floor;
+    kernel_sum += alone, kernel_ratio_sum += alone / floor, fills_sum += fills;
   }
   const double n = double(state.iterations());
   state.counters["memset_ms"] = 1e3 * memset_sum / n;
@@ -175,6 +178,7 @@ void BM_FrameOverFloor(benchmark::State& state, ShadeMode mode, int threads) {
   state.counters["floor_ms"] = 1e3 * floor_sum / n;
   state.counters["ratio"] = ratio_sum / n;
   state.counters["kernel_ms"] = 1e3 * kernel_sum / n;
+  state.counters["fills_ms"] = 1e3 * fills_sum / n;
   state.counters["kernel_over_floor"] = kernel_ratio_sum / n;
   state.counters["fill_share"] = 1.0 - double(traced_pixels) / (double(kSize) * kSize);
   state.SetLabel(kernel.name);

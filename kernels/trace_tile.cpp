@@ -382,6 +382,13 @@ HWY_INLINE void PacketDirections(D d, const FrameConstants& f, const glm::dvec3&
 
 // Whether the camera's pixel grid follows the axes: D's x depends on the column alone, its
 // y and z on the row alone (AxisDirs), as for SPEC's default camera.
+// Whether candidate rectangle `b` overlaps columns [x, x_end) of rows [y, y_end): which
+// candidates the pair loop tests for a packet pair (its scan); a packet whose pair meets no
+// rectangle is background, untested. One rule for the loops that mirror it.
+inline bool Overlaps(const CandidateBounds& b, int x, int x_end, int y, int y_end) {
+  return b.x0 < x_end && b.x1 > x && b.y0 < y_end && b.y1 > y;
+}
+
 inline bool AxisCamera(const FrameConstants& f) {
   return f.dir_dx.y == 0.0 && f.dir_dx.z == 0.0 && f.dir_dy.x == 0.0;
 }
@@ -510,8 +517,7 @@ HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, std
         std::size_t tested_rows = 0;
         for (std::size_t q = 0; q < kRows / 2; ++q) {
           const int y = y0 + 2 * int(q);
-          tested[q] = !kMasked || (bounds.x0 < x_end && bounds.x1 > x && bounds.y0 < y + 2 &&
-                                   bounds.y1 > y);
+          tested[q] = !kMasked || Overlaps(bounds, x, x_end, y, y + 2);
           tested_rows += tested[q] ? 2 : 0;
         }
         if (kMasked && tested_rows == 0) {  // background, untested
@@ -565,6 +571,57 @@ HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, std
   return y0;
 }
 
+// An unlit 8-bit edge tile of a lone ellipsoid (the tile's only candidate, near-only: every
+// lane its discriminant covers is a hit at its near root, beyond the window): a pixel is
+// the plan's colour where disc >= 0 and background elsewhere, so a packet is its
+// discriminant, a compare and a store, with no scan of the list, no PixelDirection in
+// double and no winner to merge. The pair loop's deferred candidate gives the same bytes,
+// tests and hits (TestLoneEdgeTilesAreThePairLoops): the same rows in pairs, the same
+// packets tested (Overlaps), the same discriminant. PERF: BM_CanonicalTiles/avx3/unlit
+// (four alternating rounds: 1.58-1.63 -> 1.08-1.10 ms; 932 of the 16384^2 frame's 1526
+// edge tiles are lone), BM_FrameOverFloor/canonical-unlit/16384 (kernel_ms 2.58-2.61 ->
+// 2.14-2.20 on 1 thread, 1.28-1.30 -> 1.05-1.10 on 2)
+template <int kChannels>
+HWY_INLINE void UnlitLoneRows(const FrameConstants& f, const TileJob& job, std::uint32_t id,
+                              TileCounts& counts) {
+  const hn::ScalableTag<float> d;
+  using V = hn::Vec<decltype(d)>;
+  const hn::RebindToSigned<decltype(d)> di;
+  const std::size_t lanes = hn::Lanes(d);
+  const V lane_index = hn::Iota(d, 0.0f);
+  const PixelQuadricF& p = f.pixel_quadric_f[id];
+  const CandidateBounds& bounds = f.bounds[id];
+  const PixelBuffer& out = job.out;
+  const auto colour = hn::Set(di, f.unlit_rgb8[id] | (kChannels == 4 ? kAlpha8 : 0));
+  PrefetchRows(out, job.x0, job.x1, job.y0, std::min(job.y0 + 2, job.y1));
+  for (int y = job.y0; y < job.y1; y += 2) {
+    if (y + 2 < job.y1) PrefetchRows(out, job.x0, job.x1, y + 2, std::min(y + 4, job.y1));
+    const int rows = std::min(2, job.y1 - y);
+    const PixelRow terms[2] = {PixelRowTerms(p, float(y) - p.ye),
+                               PixelRowTerms(p, float(y + rows - 1) - p.ye)};
+    for (int x = job.x0; x < job.x1; x += int(lanes)) {
+      const std::size_t count = std::min<std::size_t>(lanes, std::size_t(job.x1 - x));
+      const bool tested = Overlaps(bounds, x, x + int(count), y, y + rows);
+      const V u = hn::Sub(hn::Add(lane_index, hn::Set(d, float(x))), hn::Set(d, p.xe));
+      for (int r = 0; r < rows; ++r) {
+        auto hit = hn::FirstN(di, tested ? count : 0);
+        if (tested)
+          hit = hn::And(hit, hn::RebindMask(di, hn::Ge(PixelRowDisc(d, p, u, terms[r]),
+                                                       hn::Zero(d))));
+        const auto pixels = hn::IfThenElseZero(hit, colour);
+        std::uint8_t* dst = static_cast<std::uint8_t*>(out.data) +
+                            (y + r - out.y_origin) * out.row_stride + x * kChannels;
+        if constexpr (kChannels == 4)
+          StorePackedRgba8(di, count, pixels, out.non_temporal, dst);
+        else
+          StorePackedRgb8(di, count, pixels, dst);
+        counts.hits += hn::CountTrue(di, hit);
+      }
+      if (tested) counts.tests += count * std::size_t(rows);
+    }
+  }
+}
+
 // One tile in packets of Lanes(d) consecutive pixels of a row (SoA: one vector per
 // direction component), two rows at a time: each candidate's constants are broadcast once
 // for both packets, and the two independent quadratics keep the FP pipes busy.
@@ -593,6 +650,15 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
   if (job.cover >= 0 && !lit && !job.aux.id) {  // one candidate hits every pixel: its colour
     FillUnlitRectImpl(f, job.out, job.x0, job.x1, job.y0, job.y1, std::uint32_t(job.cover), true);
     counts.hits = std::uint64_t(job.x1 - job.x0) * std::uint64_t(job.y1 - job.y0);
+    return counts;
+  }
+  if (kFormula == Formula::kPixel && !lit && !job.aux.id && job.num_candidates == 1 &&
+      job.out.type == PixelType::kU8 && pixel_quadrics[job.candidates[0]].near_only != 0.0f) {
+    if (job.out.channels == 4)
+      UnlitLoneRows<4>(f, job, job.candidates[0], counts);
+    else
+      UnlitLoneRows<3>(f, job, job.candidates[0], counts);
+    if (job.out.non_temporal) hwy::FlushStream();  // lines streamed by StorePackedRgba8
     return counts;
   }
   // A lit covered tile: every pair's only candidate is the cover, a hit at every pixel (the

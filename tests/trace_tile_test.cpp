@@ -605,12 +605,14 @@ void TestCoveredTilesFillTheirColour() {
       }
 }
 
-// An edge tile of a lone ellipsoid (its only candidate, near-only, well conditioned, not
-// covering the tile) is shaded eight rows at a time with its misses masked, as a covered
-// tile is (ShadeCoveredRows' kMasked); the pair loop renders every tile where the winners
-// are asked for (AuxBuffer). The two give the same bytes, tests and hits, on 8, 13 and 32 px
-// tiles (rows left over to the pair loop), RGB8 and RGBA8, into cached and non-temporal
-// frames, with one light, none, two, a rolled camera (LaneDirs), and the special scenes.
+// An edge tile of a lone ellipsoid (its only candidate, near-only, not covering the tile)
+// is, lit, shaded eight rows at a time with its misses masked, as a covered tile is
+// (ShadeCoveredRows' kMasked, for a well-conditioned one), and unlit, coloured by its
+// discriminant's sign alone (UnlitLoneRows); the pair loop renders every tile where the
+// winners are asked for (AuxBuffer). The two give the same bytes, tests and hits, lit and
+// unlit, on 8, 13 and 32 px tiles (rows left over to the pair loop, a last row alone),
+// RGB8 and RGBA8, into cached and non-temporal frames, with one light, none, two, a rolled
+// camera (LaneDirs), and the special scenes.
 void TestLoneEdgeTilesAreThePairLoops() {
   ELL_EXPECT_THIS_TARGET();
   const Scene rolled = RolledCanonical();
@@ -618,45 +620,54 @@ void TestLoneEdgeTilesAreThePairLoops() {
                             rolled, test::CanonicalBeforeAWideOne()};
   for (std::uint32_t seed = 1; seed <= 4; ++seed) scenes.push_back(SpecialScene(seed));
   for (const Scene& s : scenes)
-    for (int tile : {8, 13, 32}) {
-      PlanOptions po;
-      po.width = 256, po.height = 200, po.mode = ShadeMode::kLit, po.tile_size = tile;
-      po.double_records = false;  // a plan for the SIMD kernels
-      const FramePlan plan = BuildFramePlan(s, po);
-      std::size_t lone = 0;
-      for (std::size_t k = 0; k < plan.tiles.size(); ++k) {
-        if (plan.NumCandidates(k) != 1 || plan.TileCover(k) >= 0) continue;
-        const std::uint32_t id = plan.Candidates(k)[0];
-        lone += plan.frame.pixel_quadric_f[id].near_only != 0.0f &&
-                plan.frame.shade_geom_f[id].kappa < kCheapNormalKappa;
-      }
-      if (s.source.rfind(test::Canonical().source, 0) == 0) {
-        EXPECT_GE(lone, 5u) << s.source << ", " << tile << " px tiles";
-      }
-      for (const int channels : {3, 4})
-        for (const bool non_temporal : {false, true}) {
-          const OutputSpec spec{po.width, po.height, channels, PixelType::kU8};
-          Framebuffer a(spec), b(spec);
-          std::vector<std::int32_t> ids(std::size_t(po.width) * po.height);
-          AuxBuffer aux;
-          aux.id = ids.data(), aux.row_stride = po.width;
-          TileCounts pairs, rows;
-          for (std::size_t k = 0; k < plan.tiles.size(); ++k) {
-            PixelBuffer va = a.View(), vb = b.View();
-            va.non_temporal = vb.non_temporal = non_temporal;
-            TileJob with_aux = MakeTileJob(plan, k, va, 0, po.height);
-            with_aux.aux = aux;
-            pairs += TraceTileSimd(plan.frame, with_aux);
-            rows += TraceTileSimd(plan.frame, MakeTileJob(plan, k, vb, 0, po.height));
-          }
-          const std::string what = s.source + ", " + std::to_string(tile) + " px tiles, " +
-                                   std::to_string(channels) + " channels" +
-                                   (non_temporal ? ", non-temporal" : "");
-          EXPECT_EQ(std::memcmp(a.data(), b.data(), a.bytes()), 0) << what;
-          EXPECT_EQ(pairs.tests, rows.tests) << what;
-          EXPECT_EQ(pairs.hits, rows.hits) << what;
+    for (const ShadeMode mode : {ShadeMode::kLit, ShadeMode::kUnlit})
+      for (int tile : {8, 13, 32}) {
+        PlanOptions po;
+        po.width = 256, po.height = 199, po.mode = mode, po.tile_size = tile;
+        po.double_records = false;  // a plan for the SIMD kernels
+        const FramePlan plan = BuildFramePlan(s, po);
+        const bool lit = mode == ShadeMode::kLit;
+        std::size_t lone = 0;
+        for (std::size_t k = 0; k < plan.tiles.size(); ++k) {
+          if (plan.NumCandidates(k) != 1 || plan.TileCover(k) >= 0) continue;
+          const std::uint32_t id = plan.Candidates(k)[0];
+          lone += plan.frame.pixel_quadric_f[id].near_only != 0.0f &&
+                  (!lit || plan.frame.shade_geom_f[id].kappa < kCheapNormalKappa);
         }
-    }
+        if (s.source.rfind(test::Canonical().source, 0) == 0) {
+          EXPECT_GE(lone, 5u) << s.source << ", " << tile << " px tiles";
+        }
+        for (const int channels : {3, 4})
+          for (const bool non_temporal : {false, true}) {
+            const OutputSpec spec{po.width, po.height, channels, PixelType::kU8};
+            Framebuffer a(spec), b(spec);
+            std::vector<std::int32_t> ids(std::size_t(po.width) * po.height);
+            AuxBuffer aux;
+            aux.id = ids.data(), aux.row_stride = po.width;
+            TileCounts pairs, rows;
+            for (std::size_t k = 0; k < plan.tiles.size(); ++k) {
+              PixelBuffer va = a.View(), vb = b.View();
+              va.non_temporal = vb.non_temporal = non_temporal;
+              TileJob with_aux = MakeTileJob(plan, k, va, 0, po.height);
+              with_aux.aux = aux;
+              const TileCounts pair = TraceTileSimd(plan.frame, with_aux);
+              const TileCounts row =
+                  TraceTileSimd(plan.frame, MakeTileJob(plan, k, vb, 0, po.height));
+              // Unlit, the counts of lone tiles: a covered one is filled, untested, and the
+              // pair loop solves for t where winners are asked for, so its early exit then
+              // leaves out tests that tiles with more candidates make without.
+              if (lit || (plan.NumCandidates(k) == 1 && plan.TileCover(k) < 0))
+                pairs += pair, rows += row;
+            }
+            const std::string what = s.source + (lit ? ", lit, " : ", unlit, ") +
+                                     std::to_string(tile) + " px tiles, " +
+                                     std::to_string(channels) + " channels" +
+                                     (non_temporal ? ", non-temporal" : "");
+            EXPECT_EQ(std::memcmp(a.data(), b.data(), a.bytes()), 0) << what;
+            EXPECT_EQ(pairs.tests, rows.tests) << what;
+            EXPECT_EQ(pairs.hits, rows.hits) << what;
+          }
+      }
 }
 
 // A frame with one light shades from dot products (OneLightF, AddOneLight) where the
