@@ -109,6 +109,16 @@ void PlainZeros(Framebuffer& frame) {
     StoreZeros(first, n, StoreKind::kPlain, nullptr);
   });
 }
+// BM_WriteFloorMixed: the bands streamed as StreamZeros, but one in 16 written with ordinary
+// stores (ClearRect's other way), as a policy that tries the other way run by run writes a
+// frame: what mixing the two costs against either alone (src/render/fill_policy.h).
+void MixedZeros(Framebuffer& frame) {
+  const PixelBuffer view = frame.View();
+  const int width = int(view.row_stride / view.channels);
+  InRowBands(frame, [&](std::uint8_t*, std::size_t, int y0, int y1) {
+    ClearRect(view, 0, width, y0, y1, (y0 / 32) % 16 != 0);
+  });
+}
 using FloorWriter = void (*)(Framebuffer&);
 
 void BM_WriteFloor(benchmark::State& state, int size, int threads, FloorWriter write) {
@@ -319,7 +329,8 @@ int main(int argc, char** argv) {
     const std::pair<const char*, FloorWriter> floors[] = {{"BM_WriteFloor", MemsetZeros},
                                                           {"BM_WriteFloorPattern", MemsetPattern},
                                                           {"BM_WriteFloorStream", StreamZeros},
-                                                          {"BM_WriteFloorPlain", PlainZeros}};
+                                                          {"BM_WriteFloorPlain", PlainZeros},
+                                                          {"BM_WriteFloorMixed", MixedZeros}};
     for (const auto& [floor, write] : floors)
       benchmark::RegisterBenchmark(
           (std::string(floor) + "/16384/threads:" + std::to_string(threads)).c_str(),

@@ -1,77 +1,115 @@
 // FillPolicy (src/render/fill_policy.h): which way the renderer writes its long fills,
-// from the times it is given. The frame's bytes do not depend on it
-// (TestFillsWriteExactlyTheirRectangle writes both ways).
+// from the times it is given, a window at a time. The frame's bytes do not depend on it
+// (TestFillsWriteExactlyTheirRectangle writes both ways, Render.NonTemporalClearsWrite-
+// TheSameBytes renders both ways).
 #include "src/render/fill_policy.h"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <thread>
 #include <vector>
 
 namespace ell {
 namespace {
 
-constexpr std::uint64_t kRun = 1 << 20;  // bytes a run
+constexpr std::uint64_t kRun = 1 << 20;   // bytes a run
+constexpr std::uint64_t kWindow = 8 * kRun;  // eight runs a window, for these tests
 
-// Feeds `calls` runs, each taking `stream_ns` or `plain_ns` as it is written; returns how
-// many were streamed.
-int Feed(FillPolicy& policy, int calls, std::int64_t stream_ns, std::int64_t plain_ns) {
-  int streamed = 0;
-  for (int i = 0; i < calls; ++i) {
-    const bool stream = policy.Stream();
-    streamed += stream;
-    policy.Record(stream, kRun, stream ? stream_ns : plain_ns);
+// Feeds `windows` windows of runs, each run taking `stream_ns` or `plain_ns` as it is
+// written; returns the ways of the windows, streamed true, and checks that each window's
+// runs were all written its way.
+std::vector<bool> Feed(FillPolicy& policy, int windows, std::int64_t stream_ns,
+                       std::int64_t plain_ns) {
+  std::vector<bool> ways;
+  for (int w = 0; w < windows; ++w) {
+    const bool way = policy.Stream();
+    for (std::uint64_t r = 0; r < kWindow / kRun; ++r) {
+      const bool stream = policy.Stream();
+      EXPECT_EQ(stream, way) << "window " << w << ", run " << r;
+      policy.Record(stream, kRun, stream ? stream_ns : plain_ns);
+    }
+    ways.push_back(way);
   }
-  return streamed;
+  return ways;
 }
 
-TEST(FillPolicy, TriesEachWayTwiceFirst) {
-  FillPolicy policy;
-  const bool want[] = {true, false, true, false};
-  for (const bool w : want) {
-    const bool stream = policy.Stream();
-    EXPECT_EQ(stream, w);
-    policy.Record(stream, kRun, 1000);
-  }
+int Count(const std::vector<bool>& ways, bool way) {
+  return int(std::count(ways.begin(), ways.end(), way));
 }
 
-TEST(FillPolicy, TakesTheFasterWayAndTriesTheOtherOneInSixteen) {
-  FillPolicy streams;
-  Feed(streams, 2 * FillPolicy::kProbes, 1000, 1300);  // streaming 30% faster
-  EXPECT_EQ(Feed(streams, 160, 1000, 1300), 150);
-  FillPolicy stores;
-  Feed(stores, 2 * FillPolicy::kProbes, 1300, 1000);  // ordinary stores faster
-  EXPECT_EQ(Feed(stores, 160, 1300, 1000), 10);
-  EXPECT_EQ(stores.streamed_bytes(), (FillPolicy::kProbes + 10) * kRun);
-  EXPECT_EQ(stores.plain_bytes(), (FillPolicy::kProbes + 150) * kRun);
+TEST(FillPolicy, StreamsTwoWindowsThenTriesOrdinaryStores) {
+  FillPolicy policy(kWindow);
+  const std::vector<bool> ways = Feed(policy, 3, 1000, 1000);
+  EXPECT_EQ(ways, (std::vector<bool>{true, true, false}));
+  EXPECT_EQ(policy.windows(), 3u);
+  EXPECT_EQ(policy.streamed_bytes(), 2 * kWindow);
+  EXPECT_EQ(policy.plain_bytes(), kWindow);
+}
+
+TEST(FillPolicy, TakesTheFasterWayAndTriesTheOtherOneInSixteenWindows) {
+  FillPolicy streams(kWindow);
+  Feed(streams, 3, 1000, 1300);  // streaming 30% faster
+  EXPECT_EQ(Count(Feed(streams, 160, 1000, 1300), false), 10);
+  FillPolicy stores(kWindow);
+  Feed(stores, 3, 1300, 1000);  // ordinary stores faster
+  EXPECT_EQ(Count(Feed(stores, 160, 1300, 1000), true), 10);
+  EXPECT_EQ(stores.streamed_bytes(), (2 + 10) * kWindow);
+  EXPECT_EQ(stores.plain_bytes(), (1 + 150) * kWindow);
 }
 
 TEST(FillPolicy, FollowsTheMachineWhenTheFasterWayChanges) {
-  FillPolicy policy;
-  Feed(policy, 64, 1000, 1500);  // streaming faster: this phase of the VM
-  EXPECT_TRUE(policy.Stream());
-  policy.Record(true, kRun, 3000);  // now streaming slows to twice the ordinary stores
-  // The next tries of the other way see it faster; within two of them the policy switches.
+  FillPolicy policy(kWindow);
+  // Streaming faster, this phase of the VM: ordinary stores tried in windows 2 and 16 only.
+  EXPECT_EQ(Count(Feed(policy, 32, 1000, 1500), false), 2);
+  // Now streaming slows to twice the ordinary stores: the next windows of streaming and the
+  // next try of the other way see it, and within two tries the policy switches.
   Feed(policy, 2 * int(FillPolicy::kTryEvery), 3000, 1500);
-  EXPECT_LE(Feed(policy, 32, 3000, 1500), 2);
+  EXPECT_LE(Count(Feed(policy, 32, 3000, 1500), true), 2);
+}
+
+// A run begun in one window and recorded after the next began counts in its way's bytes
+// but not in the new window, whose time and bytes are its own way's.
+TEST(FillPolicy, ARunOfTheWindowBeforeCountsOnlyInBytes) {
+  FillPolicy policy(kWindow);
+  Feed(policy, 2, 1000, 1000);
+  ASSERT_FALSE(policy.Stream());  // window 2 tries ordinary stores
+  policy.Record(true, kRun, 1'000'000);  // a straggler of window 1, very slow
+  EXPECT_EQ(policy.streamed_bytes(), 2 * kWindow + kRun);
+  EXPECT_EQ(policy.windows(), 2u);
+  Feed(policy, 1, 1000, 1500);  // window 2 closes on its own eight runs
+  EXPECT_EQ(policy.windows(), 3u);
+  EXPECT_TRUE(policy.Stream());  // streaming (1000) faster, the straggler left out
 }
 
 TEST(FillPolicy, EmptyRunsLeaveItUnchanged) {
-  FillPolicy policy;
+  FillPolicy policy(kWindow);
   policy.Record(true, 0, 1000);
-  EXPECT_TRUE(policy.Stream());  // still the first probe
+  EXPECT_TRUE(policy.Stream());
   EXPECT_EQ(policy.streamed_bytes(), 0u);
+  EXPECT_EQ(policy.windows(), 0u);
 }
 
-// One policy serves a frame's threads: every run's bytes are counted once, whichever way.
+// One policy serves every thread: every run's bytes are counted once, whichever way.
 TEST(FillPolicy, CountsEveryThreadsRuns) {
-  FillPolicy policy;
+  FillPolicy policy(kWindow);
   std::vector<std::thread> threads;
   for (int t = 0; t < 4; ++t)
-    threads.emplace_back([&, t] { Feed(policy, 1000, 1000 + 50 * t, 1500); });
+    threads.emplace_back([&, t] {
+      for (int i = 0; i < 1000; ++i) {
+        const bool stream = policy.Stream();
+        policy.Record(stream, kRun, stream ? 1000 + 50 * t : 1500);
+      }
+    });
   for (std::thread& t : threads) t.join();
   EXPECT_EQ(policy.streamed_bytes() + policy.plain_bytes(), 4000 * kRun);
   EXPECT_GT(policy.streamed_bytes(), policy.plain_bytes());  // streaming the faster
+  EXPECT_GE(policy.windows(), 4000 * kRun / kWindow - 4 * 2);  // stragglers aside
+}
+
+// The process's policy is one object, with the project's window.
+TEST(FillPolicy, SharedIsOnePolicy) {
+  EXPECT_EQ(&FillPolicy::Shared(), &FillPolicy::Shared());
 }
 
 }  // namespace

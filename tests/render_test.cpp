@@ -8,6 +8,7 @@
 
 #include <cstdlib>
 
+#include "src/render/fill_policy.h"
 #include "tests/oracle.h"
 #include "tests/test_util.h"
 
@@ -213,8 +214,8 @@ TEST(Render, CoveredRunsAreTheirTilesRenderedApart) {
 // Every byte of the frame is written, whatever the buffer held, and clearing the background
 // with non-temporal stores (frames beyond kNonTemporalBytes; runs of 1 KiB and more) writes
 // the same bytes, also on rows that are not 16-byte aligned (1100 x 3 bytes). The 1100 px
-// frames have four bands of whole background rows, so FillPolicy's first runs write them
-// both ways (streamed, then ordinary stores, in turn).
+// frames have four bands of whole background rows, which a FillPolicy whose every run is a
+// window writes both ways (streamed, streamed, then ordinary stores).
 TEST(Render, NonTemporalClearsWriteTheSameBytes) {
   const Scene s = test::Canonical();
   for (const char* simd : {"auto", "scalar"})
@@ -227,10 +228,15 @@ TEST(Render, NonTemporalClearsWriteTheSameBytes) {
           const auto reference = test::Render8(s, rs);
           rs.prefill = 0xCD;
           for (bool non_temporal : {false, true}) {
-            rs.non_temporal = non_temporal;
+            FillPolicy fills(1);
+            rs.non_temporal = non_temporal, rs.fills = &fills;
             ASSERT_EQ(test::Render8(s, rs), reference)
                 << simd << " width " << width << (alpha ? " alpha" : "")
                 << (non_temporal ? " non-temporal" : "");
+            if (non_temporal && width == 1100) {
+              EXPECT_GT(fills.streamed_bytes(), 0u) << simd;
+              EXPECT_GT(fills.plain_bytes(), 0u) << simd;
+            }
           }
         }
 }

@@ -75,6 +75,7 @@ struct RenderSettings {
   bool non_temporal = false;  // clear backgrounds as frames beyond kNonTemporalBytes do
   std::uint8_t prefill = 0;   // the buffer's bytes before the frame: every one is written
   RsqrtMode rsqrt = RsqrtMode::kAuto;
+  FillPolicy* fills = nullptr;  // how long fills are written; null: the process's
 };
 
 // Renders in memory through the same plan -> kernel path as the CLI (whose plans for SIMD
@@ -90,7 +91,7 @@ inline std::vector<std::uint8_t> Render8(const Scene& scene, const RenderSetting
   PixelBuffer view = frame.View();
   view.non_temporal = s.non_temporal;
   std::memset(view.data, s.prefill, frame.bytes());
-  RenderFrame(plan, SelectKernel(s.simd).kernel, view, nullptr);
+  RenderRows(plan, SelectKernel(s.simd).kernel, view, 0, s.height, nullptr, nullptr, s.fills);
   const auto* p = static_cast<const std::uint8_t*>(frame.data());
   return std::vector<std::uint8_t>(p, p + frame.bytes());
 }

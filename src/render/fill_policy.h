@@ -1,12 +1,27 @@
 // How the renderer writes the long runs of its plain tiles (background, unlit covers) into
 // a frame beyond the caches: streamed (non-temporal stores, which never read a line) or
 // with ordinary vector stores (which read each line first). Either is the same bytes; which
-// is faster is the machine's to say, and on this project's VM it changes from one phase to
-// the next (BM_FrameOverFloor's stream_ms and plain_ms: ordinary stores from 0.72 to 1.8
-// times the streamed time, docs/benchmarks/latest.md). So the renderer times its runs and
-// writes the next one the way that has been faster, trying the other now and then: two of
-// each first, then one in kTryEvery. One policy serves a frame's threads (a lock a run: a
-// run is rows of a band, 1.5 MB at 16384²) and its bands when it is streamed.
+// is faster is the machine's to say, and on this project's VMs it changes from one machine
+// and phase to the next (BM_FrameOverFloor's stream_ms and plain_ms: ordinary stores from
+// 0.72 to 1.8 times the streamed time, docs/benchmarks/latest.md). So the renderer times
+// its runs and writes the way that has been faster, trying the other now and then.
+//
+// It decides per window of kWindowBytes, never per run: every run of a window is written
+// one way, and the window's time over its bytes is that way's sample. Runs of one way timed
+// among runs of the other mislead, and mixing them costs: ordinary stores leave their lines
+// dirty in the caches, written back during the runs after them, so a run of them among
+// streamed ones is timed without its own write-back and the streamed runs after it with it;
+// and their reads (a line is read before it is written) among streamed writes slow all of
+// them: BM_WriteFloorMixed, the 16384² frame's bands streamed but one in 16 with ordinary
+// stores, 19.8-20.2 ms on one thread against 11.3-11.5 streamed and 21.8-22.0 all ordinary
+// (this project's VM, 2026-12-23; the per-run policy this replaces wrote 31-43% of those
+// runs with ordinary stores there). A window hundreds of megabytes long holds that carry-
+// over to a small part of its time. Windows 0 and 1 stream; window 2 tries ordinary stores
+// (so a single frame of up to ~512 MB of such runs is all streamed), and from then on each
+// window takes the faster way but every kTryEvery-th, which takes the other.
+//
+// One policy serves every frame of the process (Shared), so the windows span frames; a lock
+// a run (a run is rows of a band, 1.5 MB at 16384²).
 #pragma once
 
 #include <cstdint>
@@ -16,25 +31,38 @@ namespace ell {
 
 class FillPolicy {
  public:
-  // Whether to stream the next run.
-  bool Stream();
+  static constexpr std::uint64_t kWindowBytes = std::uint64_t(256) << 20;
+  static constexpr std::uint64_t kFirstTry = 2;  // the first window of ordinary stores
+  static constexpr std::uint64_t kTryEvery = 16;
+
+  explicit FillPolicy(std::uint64_t window_bytes = kWindowBytes) : window_bytes_(window_bytes) {}
+
+  // The process's policy: RenderRows's when it is given none.
+  static FillPolicy& Shared();
+
+  // Whether to stream the next run: the current window's way.
+  bool Stream() const;
   // A run's bytes and nanoseconds, written as Stream() said (`streamed`).
   void Record(bool streamed, std::uint64_t bytes, std::int64_t ns);
 
   // Bytes written each way so far.
   std::uint64_t streamed_bytes() const;
   std::uint64_t plain_bytes() const;
-
-  static constexpr int kProbes = 2;
-  static constexpr std::uint64_t kTryEvery = 16;
+  // Windows closed so far.
+  std::uint64_t windows() const;
 
  private:
-  // Per way (0 ordinary stores, 1 streamed): nanoseconds a byte, a moving average that
-  // follows the machine within a few runs (each new run a quarter of it).
-  double ns_per_byte_[2] = {0.0, 0.0};
-  int samples_[2] = {0, 0};
+  const std::uint64_t window_bytes_;
+  bool stream_ = true;  // the current window's way
+  // The current window's runs of its own way (a run begun in the window before, of the
+  // other way, counts only in bytes_).
+  std::uint64_t window_filled_ = 0;
+  std::int64_t window_ns_ = 0;
+  std::uint64_t windows_ = 0;
+  // Per way (0 ordinary stores, 1 streamed): nanoseconds a byte, the mean of the last
+  // window's and those before (each new window half of it); negative: never sampled.
+  double ns_per_byte_[2] = {-1.0, -1.0};
   std::uint64_t bytes_[2] = {0, 0};
-  std::uint64_t calls_ = 0;
   mutable std::mutex mutex_;
 };
 

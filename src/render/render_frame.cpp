@@ -176,8 +176,7 @@ TileCounts RenderRows(const FramePlan& plan, TileKernel kernel, const PixelBuffe
   // Counts per thread, summed at the end: integer sums, the same totals every run, and no
   // per-frame allocation (a fresh buffer would page-fault every frame).
   tbb::combinable<TileCounts> counts;
-  FillPolicy local_fills;
-  FillPolicy& fills = fill_policy ? *fill_policy : local_fills;
+  FillPolicy& fills = fill_policy ? *fill_policy : FillPolicy::Shared();
   tbb::parallel_for(tbb::blocked_range<int>(band_begin, band_end, 1), [&](const auto& bands) {
     for (int band = bands.begin(); band != bands.end(); ++band) {
       const int y0 = std::max(band * ts, y_begin);

@@ -60,8 +60,8 @@ std::vector<TileRun> KernelJobs(const FramePlan& plan);
 // Renders rows [y_begin, y_end) of the frame into `out` (whose y_origin is usually
 // y_begin, or 0 for a whole frame). `progress` and `profile` may be null; without a
 // profiler no clock is read (with one, its clock must have been started: StartFrame).
-// `fills`: how long fills are written (FillPolicy), kept across the calls for one frame's
-// bands; null, a new one for these rows. Returns the kernels' counts.
+// `fills`: how long fills are written (FillPolicy); null, the process's (FillPolicy::
+// Shared). Returns the kernels' counts.
 TileCounts RenderRows(const FramePlan& plan, TileKernel kernel, const PixelBuffer& out,
                       int y_begin, int y_end, Progress* progress,
                       TileProfiler* profile = nullptr, FillPolicy* fills = nullptr);

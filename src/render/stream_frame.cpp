@@ -84,7 +84,9 @@ StreamStats StreamFrame(const FramePlan& plan, TileKernel kernel, ImageSink* sin
   };
 
   try {
-    FillPolicy fills;  // one for the frame's bands
+    FillPolicy& fills = FillPolicy::Shared();  // its bytes before the frame, for the stats
+    const std::uint64_t streamed_before = fills.streamed_bytes(),
+                        plain_before = fills.plain_bytes();
     if (profile) profile->StartFrame();
     int i = 0;
     for (int y0 = 0; y0 < height; y0 += band_rows, i ^= 1) {
@@ -109,8 +111,8 @@ StreamStats StreamFrame(const FramePlan& plan, TileKernel kernel, ImageSink* sin
       }
       changed.notify_all();
     }
-    stats.fill_streamed_bytes = fills.streamed_bytes();
-    stats.fill_plain_bytes = fills.plain_bytes();
+    stats.fill_streamed_bytes = fills.streamed_bytes() - streamed_before;
+    stats.fill_plain_bytes = fills.plain_bytes() - plain_before;
     // Wait for the last bands to be written.
     {
       std::unique_lock<std::mutex> lock(mutex);
