@@ -18,6 +18,7 @@
 #include "bench/store_probe.h"
 #include "src/image/image_sink.h"
 #include "src/profile/tile_profile.h"
+#include "src/render/fill_policy.h"
 #include "src/render/render_frame.h"
 
 namespace ell::bench {
@@ -140,11 +141,12 @@ void BM_WriteFloor(benchmark::State& state, int size, int threads, FloorWriter w
 // ratio of the frame to that fastest floor (#9's targets: lit <= 2.5, unlit <= 1.5).
 // The frame's anatomy, timed in the same iterations: `kernel_ms`, the kernel alone over the
 // jobs it renders (KernelJobs), the fills left out; `fills_ms`, the frame with a kernel that
-// writes nothing, the band fills alone; `fill_share`, the pixels the band fills write;
-// `kernel_over_floor`, the mean ratio of the kernel alone to the floor. On this VM a
-// core's streamed fills and its kernel do not overlap (docs/benchmarks/latest.md), so the
-// ratio is about fill_share x stream / floor + kernel_over_floor: the kernel's part is what
-// a faster kernel can win.
+// writes nothing, the band fills alone; `streamed_share`, the share of the fills' whole
+// rows the process's FillPolicy streamed over the benchmark; `fill_share`, the pixels the
+// band fills write; `kernel_over_floor`, the mean ratio of the kernel alone to the floor.
+// On this VM a core's streamed fills and its kernel do not overlap (docs/benchmarks/
+// latest.md), so the ratio is about fills_ms / floor + kernel_over_floor: the kernel's part
+// is what a faster kernel can win.
 void BM_FrameOverFloor(benchmark::State& state, ShadeMode mode, int threads) {
   constexpr int kSize = 16384;
   const KernelChoice kernel = SelectKernel("auto");
@@ -168,6 +170,9 @@ void BM_FrameOverFloor(benchmark::State& state, ShadeMode mode, int threads) {
   double memset_sum = 0, stream_sum = 0, plain_sum = 0, floor_sum = 0, ratio_sum = 0;
   double kernel_sum = 0, kernel_ratio_sum = 0, fills_sum = 0;
   const TileKernel no_kernel = [](const FrameConstants&, const TileJob&) { return TileCounts{}; };
+  const FillPolicy& policy = FillPolicy::Shared();
+  const std::uint64_t streamed_before = policy.streamed_bytes();
+  const std::uint64_t plain_before = policy.plain_bytes();
   for (auto _ : state) {
     const double render = timed([&] { RenderFrame(plan, kernel.kernel, frame.View(), nullptr); });
     const double fills = timed([&] { RenderFrame(plan, no_kernel, frame.View(), nullptr); });
@@ -189,6 +194,9 @@ void BM_FrameOverFloor(benchmark::State& state, ShadeMode mode, int threads) {
   state.counters["ratio"] = ratio_sum / n;
   state.counters["kernel_ms"] = 1e3 * kernel_sum / n;
   state.counters["fills_ms"] = 1e3 * fills_sum / n;
+  const double streamed = double(policy.streamed_bytes() - streamed_before);
+  const double plain = double(policy.plain_bytes() - plain_before);
+  state.counters["streamed_share"] = streamed + plain > 0 ? streamed / (streamed + plain) : 1.0;
   state.counters["kernel_over_floor"] = kernel_ratio_sum / n;
   state.counters["fill_share"] = 1.0 - double(traced_pixels) / (double(kSize) * kSize);
   state.SetLabel(kernel.name);
