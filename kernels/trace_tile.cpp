@@ -380,8 +380,6 @@ HWY_INLINE void PacketDirections(D d, const FrameConstants& f, const glm::dvec3&
   z = hn::MulAdd(lane, hn::Set(d, float(f.dir_dx.z)), hn::Set(d, float(first.z)));
 }
 
-// Whether the camera's pixel grid follows the axes: D's x depends on the column alone, its
-// y and z on the row alone (AxisDirs), as for SPEC's default camera.
 // Whether candidate rectangle `b` overlaps columns [x, x_end) of rows [y, y_end): which
 // candidates the pair loop tests for a packet pair (its scan); a packet whose pair meets no
 // rectangle is background, untested. One rule for the loops that mirror it.
@@ -389,6 +387,8 @@ inline bool Overlaps(const CandidateBounds& b, int x, int x_end, int y, int y_en
   return b.x0 < x_end && b.x1 > x && b.y0 < y_end && b.y1 > y;
 }
 
+// Whether the camera's pixel grid follows the axes: D's x depends on the column alone, its
+// y and z on the row alone (AxisDirs), as for SPEC's default camera.
 inline bool AxisCamera(const FrameConstants& f) {
   return f.dir_dx.y == 0.0 && f.dir_dx.z == 0.0 && f.dir_dy.x == 0.0;
 }

@@ -241,6 +241,18 @@ TEST(Render, NonTemporalClearsWriteTheSameBytes) {
         }
 }
 
+// A frame rendered without a FillPolicy of its own writes its whole-row fills as the
+// process's (FillPolicy::Shared) says, and counts them there: the 1100 px frame's bands of
+// background rows (three of 16 rows and the last, of 13).
+TEST(Render, FramesWithoutAPolicyUseTheProcesses) {
+  test::RenderSettings rs;
+  rs.width = 1100, rs.height = 157, rs.tile = 16, rs.simd = "auto", rs.non_temporal = true;
+  const FillPolicy& shared = FillPolicy::Shared();
+  const std::uint64_t before = shared.streamed_bytes() + shared.plain_bytes();
+  test::Render8(test::Canonical(), rs);
+  EXPECT_EQ(shared.streamed_bytes() + shared.plain_bytes() - before, (3u * 16 + 13) * 1100 * 3);
+}
+
 TEST(Render, EmptySceneIsBlackAndTransparent) {
   test::RenderSettings rs;
   rs.alpha = true;
