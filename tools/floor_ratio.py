@@ -44,7 +44,10 @@ from error_vs_time import machine  # "CPU model, N CPUs" (tools/ is on sys.path)
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 TARGETS = {"lit": 2.5, "unlit": 1.5}  # issue 9: frame / floor, render only
 FIELDS = ["date", "commit", "machine", "mode", "threads", "frame_ms", "floor_ms", "stream_ms",
-          "kernel_ms", "ratio", "kernel_over_floor", "fill_share", "memset_ms", "plain_ms"]
+          "kernel_ms", "ratio", "kernel_over_floor", "fill_share", "memset_ms", "plain_ms",
+          "fills_ms", "streamed_share"]
+# fills_ms (the frame with a kernel that writes nothing) and streamed_share (of the fills'
+# whole rows, over the benchmark) came later: empty in the rows before 2026-12-23.
 # The floor is the fastest of the ways BM_FrameOverFloor writes the frame's bytes. Rows with
 # no plain_ms predate ordinary stores among them (floor = min of memset and streamed, which
 # on this VM is up to ~20% above the ordinary stores' in some phases): the summary and the
@@ -84,6 +87,8 @@ def run_once(binary, repetitions, label, cases):
             "kernel_over_floor": round(b["kernel_over_floor"], 4),
             "fill_share": round(b["fill_share"], 4),
             "memset_ms": round(b["memset_ms"], 3), "plain_ms": round(b["plain_ms"], 3),
+            "fills_ms": round(b["fills_ms"], 3) if "fills_ms" in b else None,
+            "streamed_share": round(b["streamed_share"], 4) if "streamed_share" in b else None,
         })
     return rows
 
