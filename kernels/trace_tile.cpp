@@ -226,6 +226,20 @@ HWY_INLINE void StoreLit(D d, const PixelBuffer& out, std::ptrdiff_t offset, std
   }
 }
 
+// Unlit 8-bit pixels, `count` of them from `dst` (`channels` 3 or 4): each lane's packed
+// colour from the plan (`rgb`, FrameConstants::unlit_rgb8: the pixel, bar its alpha) where
+// `hit_i`, background elsewhere, alpha 255 where it hit.
+template <class DI, class MI, class VI = hn::Vec<DI>>
+HWY_INLINE void StoreUnlit8(DI di, const PixelBuffer& out, std::uint8_t* HWY_RESTRICT dst,
+                            int channels, std::size_t count, MI hit_i, VI rgb) {
+  rgb = hn::IfThenElseZero(hit_i, rgb);
+  if (channels == 4)
+    StorePackedRgba8(di, count, hn::Or(rgb, hn::IfThenElseZero(hit_i, hn::Set(di, kAlpha8))),
+                     out.non_temporal, dst);
+  else
+    StorePackedRgb8(di, count, rgb, dst);
+}
+
 // Shades and stores one packet of `count` pixels starting at (x, y), given its closest hits.
 // `sole` >= 0: the only candidate that covered a lane, so every hit lane's winner (known
 // without reading a lane back). Returns how many of its pixels hit.
@@ -299,16 +313,10 @@ HWY_INLINE std::size_t FinishPacket(D d, const FrameConstants& f, const TileJob&
     return hn::CountTrue(d, hn::And(hit, hn::FirstN(d, count)));
   } else if (out.type == PixelType::kU8) {
     // Unlit 8-bit: the plan's double-precision quantized diffuse (SPEC.md "Colour").
-    const VI rgb = hn::IfThenElseZero(
-        hit_i, uniform ? hn::Set(di, f.unlit_rgb8[std::size_t(first)])
-                       : hn::GatherIndex(di, f.unlit_rgb8.data(), index));
-    // The plan's packed colour is the pixel, bar its alpha.
-    std::uint8_t* dst = static_cast<std::uint8_t*>(out.data) + offset;
-    if (out.channels == 4)
-      StorePackedRgba8(di, count, hn::Or(rgb, hn::IfThenElseZero(hit_i, hn::Set(di, kAlpha8))),
-                       out.non_temporal, dst);
-    else
-      StorePackedRgb8(di, count, rgb, dst);
+    StoreUnlit8(di, out, static_cast<std::uint8_t*>(out.data) + offset, out.channels, count,
+                hit_i,
+                uniform ? hn::Set(di, f.unlit_rgb8[std::size_t(first)])
+                        : hn::GatherIndex(di, f.unlit_rgb8.data(), index));
     return hn::CountTrue(d, hn::And(hit, hn::FirstN(d, count)));
   } else {
     // Unlit float: the plan's float diffuse.
@@ -592,7 +600,7 @@ HWY_INLINE void UnlitLoneRows(const FrameConstants& f, const TileJob& job, std::
   const PixelQuadricF& p = f.pixel_quadric_f[id];
   const CandidateBounds& bounds = f.bounds[id];
   const PixelBuffer& out = job.out;
-  const auto colour = hn::Set(di, f.unlit_rgb8[id] | (kChannels == 4 ? kAlpha8 : 0));
+  const auto colour = hn::Set(di, f.unlit_rgb8[id]);
   PrefetchRows(out, job.x0, job.x1, job.y0, std::min(job.y0 + 2, job.y1));
   for (int y = job.y0; y < job.y1; y += 2) {
     if (y + 2 < job.y1) PrefetchRows(out, job.x0, job.x1, y + 2, std::min(y + 4, job.y1));
@@ -608,13 +616,10 @@ HWY_INLINE void UnlitLoneRows(const FrameConstants& f, const TileJob& job, std::
         if (tested)
           hit = hn::And(hit, hn::RebindMask(di, hn::Ge(PixelRowDisc(d, p, u, terms[r]),
                                                        hn::Zero(d))));
-        const auto pixels = hn::IfThenElseZero(hit, colour);
-        std::uint8_t* dst = static_cast<std::uint8_t*>(out.data) +
-                            (y + r - out.y_origin) * out.row_stride + x * kChannels;
-        if constexpr (kChannels == 4)
-          StorePackedRgba8(di, count, pixels, out.non_temporal, dst);
-        else
-          StorePackedRgb8(di, count, pixels, dst);
+        StoreUnlit8(di, out,
+                    static_cast<std::uint8_t*>(out.data) +
+                        (y + r - out.y_origin) * out.row_stride + x * kChannels,
+                    kChannels, count, hit, colour);
         counts.hits += hn::CountTrue(di, hit);
       }
       if (tested) counts.tests += count * std::size_t(rows);
