@@ -595,29 +595,22 @@ HWY_INLINE void ShadeLitSole(D d, const FrameConstants& f, const SoleShade& sole
                                                    red, green, blue);
 }
 
-// floor(255 c + 0.5) per lane (SPEC.md "Colour"), c already in [0, 1]: 255 c + 0.5 is then
-// in [0.5, 255.5], where truncation toward zero is the floor. On x86 that is the bare
-// truncating conversion (TruncateInRange): Highway's ConvertTo adds four operations a vector
-// to saturate values beyond int32's range, which this never is (12 operations a packet of
-// the lit kernel's ~200). PERF: BM_FrameOverFloor/canonical/16384 (kernel_ms)
-#if HWY_ARCH_X86 && HWY_TARGET <= HWY_SSSE3
-HWY_INLINE __m128i TruncateInRange(__m128 v) { return _mm_cvttps_epi32(v); }
-#if HWY_TARGET <= HWY_AVX2
-HWY_INLINE __m256i TruncateInRange(__m256 v) { return _mm256_cvttps_epi32(v); }
-#endif
-#if HWY_TARGET <= HWY_AVX3
-HWY_INLINE __m512i TruncateInRange(__m512 v) { return _mm512_cvttps_epi32(v); }
-#endif
-#endif
+// floor(255 c + 0.5) per lane (SPEC.md "Colour") for c already in [0, 1], in the lane's low
+// byte; its other bytes are those of the float 2^23 (0x4B000000: bytes 1 and 2 zero, byte 3
+// 0x4B), which the packing shifts out or overwrites (StoreLit). One FMA and no conversion:
+// c * 255 + 2^23 is in [2^23, 2^23 + 255], where floats are the integers, so the fused sum
+// is 255 c rounded to the nearest integer (ties to even) plus 2^23, and the integer sits in
+// the float's low mantissa bits. That is floor(255 c + 0.5) but at a tie, 255 c = k + 1/2,
+// i.e. c = (2k + 1) / 510, which is a float only at c = 1/2 (k = 127), where both give 128:
+// with a fused MulAdd (HWY_NATIVE_FMA) the level is QuantizeUnorm8's of the same float,
+// exactly (TestQuantizeIsTheScalarLevel); unfused, the product's rounding can move a value
+// within 2^-16 of a half by one level, as the truncation of 255 c + 0.5 this replaces did
+// on every target. PERF: BM_CanonicalTiles/avx3/lit (3 conversions a packet fewer, six
+// alternating rounds: 13.5-13.8 -> 13.3-13.5 ms)
 template <class D, class V = hn::Vec<D>>
 HWY_INLINE hn::Vec<hn::RebindToSigned<D>> Quantize(D d, V c) {
   const hn::RebindToSigned<D> di;
-  const V scaled = hn::MulAdd(c, hn::Set(d, 255.0f), hn::Set(d, 0.5f));
-#if HWY_ARCH_X86 && HWY_TARGET <= HWY_SSSE3
-  return hn::Vec<decltype(di)>{TruncateInRange(scaled.raw)};
-#else
-  return hn::ConvertTo(di, scaled);
-#endif
+  return hn::BitCast(di, hn::MulAdd(c, hn::Set(d, 255.0f), hn::Set(d, 8388608.0f)));
 }
 
 // Writes `count` pixels (count <= Lanes) from channel vectors, interleaved. A packet that

@@ -204,23 +204,27 @@ HWY_INLINE void StoreLit(D d, const PixelBuffer& out, std::ptrdiff_t offset, std
                          MI hit_i, V red, V green, V blue) {
   const hn::RebindToSigned<D> di;
   const auto hit = hn::RebindMask(d, hit_i);
-  if constexpr (!kAllHit) {
-    red = hn::IfThenElseZero(hit, red);
-    green = hn::IfThenElseZero(hit, green);
-    blue = hn::IfThenElseZero(hit, blue);
-  }
-  if (kU8Channels != 0 || out.type == PixelType::kU8) {  // packed R | G << 8 | B << 16
-    const auto rgb = hn::Or(hn::Or(Quantize(d, red), hn::ShiftLeft<8>(Quantize(d, green))),
-                            hn::ShiftLeft<16>(Quantize(d, blue)));
+  if (kU8Channels != 0 || out.type == PixelType::kU8) {
+    // Packed R | G << 8 | B << 16, its top byte R's 0x4B (Quantize; G's and B's are shifted
+    // out): RGB8 stores only the low three bytes, RGBA8 sets the top one to 255. Then the
+    // lanes that missed are cleared whole (background), one operation where clearing their
+    // colours took three.
+    auto rgb = hn::Or(hn::Or(Quantize(d, red), hn::ShiftLeft<8>(Quantize(d, green))),
+                      hn::ShiftLeft<16>(Quantize(d, blue)));
+    const bool rgba = kU8Channels == 0 ? out.channels == 4 : kU8Channels == 4;
+    if (rgba) rgb = hn::Or(rgb, hn::Set(di, kAlpha8));
+    if constexpr (!kAllHit) rgb = hn::IfThenElseZero(hit_i, rgb);
     std::uint8_t* dst = static_cast<std::uint8_t*>(out.data) + offset;
-    if (kU8Channels == 0 ? out.channels == 4 : kU8Channels == 4)
-      StorePackedRgba8(di, count,
-                       hn::Or(rgb, kAllHit ? hn::Set(di, kAlpha8)
-                                           : hn::IfThenElseZero(hit_i, hn::Set(di, kAlpha8))),
-                       out.non_temporal, dst);
+    if (rgba)
+      StorePackedRgba8(di, count, rgb, out.non_temporal, dst);
     else
       StorePackedRgb8(di, count, rgb, dst);
   } else {
+    if constexpr (!kAllHit) {
+      red = hn::IfThenElseZero(hit, red);
+      green = hn::IfThenElseZero(hit, green);
+      blue = hn::IfThenElseZero(hit, blue);
+    }
     StorePixels(d, out.channels, count, red, green, blue,
                 hn::IfThenElseZero(hit, hn::Set(d, 1.0f)), static_cast<float*>(out.data) + offset);
   }

@@ -7,7 +7,9 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <vector>
 
+#include "src/image/quantize.h"
 #include "src/scene/random_scene.h"
 #include "tests/simd_compare.h"
 
@@ -17,6 +19,7 @@
 // Must come after foreach_target.h.
 #include "hwy/highway.h"
 #include "hwy/tests/hwy_gtest.h"
+#include "kernels/shade-inl.h"  // Quantize, per target
 
 HWY_BEFORE_NAMESPACE();
 namespace ell::HWY_NAMESPACE {
@@ -147,6 +150,52 @@ void TestApproxRsqrtErrorBound() {
               hwy::TargetName(HWY_TARGET), worst, worst_scaled, bound);
   EXPECT_LE(worst, bound);
   EXPECT_LE(worst_scaled, bound);
+}
+
+// Quantize's level (a lane's low byte) is QuantizeUnorm8's of the same float, and the lane's
+// other bits are 2^23's (bytes 1 and 2 zero, which StoreLit's packing relies on): every
+// float within 64 of each level's edge ((k + 1/2) / 255, where 255 c + 0.5 crosses an
+// integer), 0, 1/2, 1 and one float in 4099 of the rest of [0, 1]. Exact where MulAdd is
+// fused (HWY_NATIVE_FMA); unfused, the product is rounded first, which may move a value
+// within 2^-16 of an edge by one level, and only there.
+void TestQuantizeIsTheScalarLevel() {
+  ELL_EXPECT_THIS_TARGET();
+  const hn::ScalableTag<float> d;
+  const hn::RebindToSigned<decltype(d)> di;
+  const std::size_t lanes = hn::Lanes(d);
+  std::vector<float> values = {0.0f, 0.5f, 1.0f};
+  for (int k = 0; k < 255; ++k) {
+    float below = float((k + 0.5) / 255.0), above = below;
+    for (int i = 0; i < 64; ++i) {
+      below = std::nextafter(below, 0.0f), above = std::nextafter(above, 1.0f);
+      values.push_back(below), values.push_back(above);
+    }
+  }
+  for (std::uint32_t bits = 0; bits <= 0x3F800000u; bits += 4099) {
+    float c;
+    std::memcpy(&c, &bits, sizeof c);
+    values.push_back(c);
+  }
+  values.resize((values.size() + lanes - 1) / lanes * lanes, 1.0f);
+  HWY_ALIGN std::int32_t q[hn::MaxLanes(di)];
+  std::size_t off = 0, off_away_from_edges = 0, wrong_upper_bits = 0;
+  for (std::size_t j = 0; j < values.size(); j += lanes) {
+    hn::Store(Quantize(d, hn::LoadU(d, values.data() + j)), di, q);
+    for (std::size_t i = 0; i < lanes; ++i) {
+      const double c = values[j + i];
+      const int level = q[i] & 0xFF, expected = QuantizeUnorm8(c);
+      wrong_upper_bits += std::uint32_t(q[i]) >> 8 != 0x4B0000u;
+      if (level == expected) continue;
+      ++off;
+      const double x = 255.0 * c + 0.5;
+      off_away_from_edges += std::abs(level - expected) > 1 || std::abs(x - std::round(x)) > 0x1p-16;
+    }
+  }
+  std::printf("  [%s] Quantize: %zu floats, %zu a level off the scalar's (%s MulAdd)\n",
+              hwy::TargetName(HWY_TARGET), values.size(), off, HWY_NATIVE_FMA ? "fused" : "unfused");
+  EXPECT_EQ(wrong_upper_bits, 0u);
+  EXPECT_EQ(off_away_from_edges, 0u);
+  if (HWY_NATIVE_FMA) EXPECT_EQ(off, 0u);
 }
 
 // MatteCanonical with a second, dim light among the ellipsoids, which some hit may see nearly
@@ -875,6 +924,7 @@ HWY_EXPORT_AND_TEST_P(TraceTileTest, TestCanonical);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestRandomScenes);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestLightCounts);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestApproxRsqrtErrorBound);
+HWY_EXPORT_AND_TEST_P(TraceTileTest, TestQuantizeIsTheScalarLevel);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestRsqrtModes);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestRowWidthsAroundLanes);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestWritesOnlyItsTile);
