@@ -236,6 +236,12 @@ struct FrameConstants {
   // The same for all four of 1 / |N|, 1 / |H|, 1 / |L| and 1 / |D| (RsqrtToleranceAll): 0
   // where the plan cannot bound |H| from below. Never above rsqrt_tolerance.
   double rsqrt_tolerance_all = 0.0;
+  // Lit plans: every point of every ellipsoid sees each light within 90 degrees of the eye
+  // (ShadeExtremes::cos_min > 0, src/plan/plan_vectors.h), so |H|^2 = 2 + 2 L.V >= 2 at
+  // every hit, and the computed |H|^2, which errs by well under 1 (a few approximate
+  // 1/sqrt's relative errors), is never 0: shading leaves out its guards for L + V = 0
+  // (HLen2ForRsqrt, AddTerms). False: they are made.
+  bool h_bounded = false;
   BigVector<QuadricF> quadric_f;  // empty unless formula is kLagrange or kTextbook
   BigVector<PixelQuadricF> pixel_quadric_f;
   BigVector<ShadeGeomF> shade_geom_f;  // lit plans only

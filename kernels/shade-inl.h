@@ -121,6 +121,17 @@ HWY_INLINE void RsqrtEach(D d, bool refine, const X& x, V (&out)[K]) {
   }
 }
 
+// max(0, x) per lane (SPEC's max(0, N.L) and max(0, N.H)) in one operation: Highway's
+// ZeroIfNegative is a compare into a mask and a masked move on x86, two operations of which
+// the compare issues on this project's machine (AMD Zen 5) about once a cycle, where a max
+// issues twice (a loop of six of each: 7.9 against 2.9 cycles). -0 stays -0 (ZeroIfNegative
+// made it +0), which no sum, product or power below tells apart. PERF:
+// BM_CanonicalTiles/avx3/lit (four alternating rounds: 13.6-13.9 -> 12.9-13.0 ms)
+template <class D, class V = hn::Vec<D>>
+HWY_INLINE V PositivePart(D d, V x) {
+  return hn::Max(hn::Zero(d), x);
+}
+
 template <class D, class V = hn::Vec<D>>
 HWY_INLINE V Dot(V ax, V ay, V az, V bx, V by, V bz) {
   return hn::MulAdd(ax, bx, hn::MulAdd(ay, by, hn::Mul(az, bz)));
@@ -273,10 +284,31 @@ HWY_INLINE void CheapNormalFactors(const Field& field, V (&i2)[3], V (&oi)[3]) {
   }
 }
 
+// Where a frame may have L + V = 0 (a light straight behind a hit, seen from the eye), the
+// |H|^2 below which shading takes it as 0 (SPEC: no specular term). Exactly there the
+// computed |H|^2 is rounding, not 0: H = L / |L| - D / |D| leaves the two unit vectors'
+// length errors, and the one-light dots' 2 + 2 L.V / (|L| |D|) their sum, a few times 1e-6
+// at most with 1 / |L| and 1 / |D| refined (as such frames have them: RsqrtToleranceAll is
+// 0 there), whose direction would make N.H anything (TestLightStraightBehindAHit: 77 levels
+// of specular at that pixel on AVX2 and SSE4). Below it |H| < 0.0055: H's direction from
+// float L and V is unreliable there anyway.
+inline constexpr float kOppositeHLen2 = 3e-5f;
+
+// |H|^2 as 1 / |H| takes it: under kGuardH (a frame where L + V = 0 may occur), 1 where it
+// is at most kOppositeHLen2, a lane AddTerms then leaves without a specular term. Without
+// kGuardH the plan has bounded |H|^2 below by 2 (FrameConstants::h_bounded), so neither
+// select is made.
+template <bool kGuardH, class D, class V = hn::Vec<D>>
+HWY_INLINE V HLen2ForRsqrt(D d, V h_len2) {
+  if constexpr (!kGuardH) return h_len2;
+  return hn::IfThenElse(hn::Gt(h_len2, hn::Set(d, kOppositeHLen2)), h_len2, hn::Set(d, 1.0f));
+}
+
 // One light's diffuse and specular terms of K packets from their N.L / |N| |L|, N.H / |N| |H|
-// and |H|^2 (no specular term where it is 0: L = -V), added to their colours, or with
-// kOntoAmbient to the ambient term.
-template <bool kOntoAmbient, std::size_t K, class D, class Material, class V = hn::Vec<D>>
+// and |H|^2 (no specular term where it is 0, L = -V: at most kOppositeHLen2, which only
+// kGuardH tests), added to their colours, or with kOntoAmbient to the ambient term.
+template <bool kOntoAmbient, bool kGuardH, std::size_t K, class D, class Material,
+          class V = hn::Vec<D>>
 HWY_INLINE void AddTerms(D d, const LightF& light, const Material& m, bool integer_n,
                          const V (&n_dot_l)[K], const V (&n_dot_h)[K], const V (&h_len2)[K],
                          V (&red)[K], V (&green)[K], V (&blue)[K]) {
@@ -295,7 +327,9 @@ HWY_INLINE void AddTerms(D d, const LightF& light, const Material& m, bool integ
   for (std::size_t p = 0; p < K; ++p) {
     if constexpr (kOntoAmbient)
       red[p] = m.Ambient(d, 0), green[p] = m.Ambient(d, 1), blue[p] = m.Ambient(d, 2);
-    const V s = hn::IfThenElseZero(hn::Gt(h_len2[p], hn::Zero(d)), spec[p]);
+    V s = spec[p];
+    if constexpr (kGuardH)
+      s = hn::IfThenElseZero(hn::Gt(h_len2[p], hn::Set(d, kOppositeHLen2)), s);
     red[p] = hn::MulAdd(diffuse[0], n_dot_l[p], hn::MulAdd(specular[0], s, red[p]));
     green[p] = hn::MulAdd(diffuse[1], n_dot_l[p], hn::MulAdd(specular[1], s, green[p]));
     blue[p] = hn::MulAdd(diffuse[2], n_dot_l[p], hn::MulAdd(specular[2], s, blue[p]));
@@ -305,8 +339,8 @@ HWY_INLINE void AddTerms(D d, const LightF& light, const Material& m, bool integ
 // One light's diffuse and specular terms of K packets added to their colours, or with
 // kOntoAmbient to the ambient term (Ka * sum of La, precomputed per ellipsoid by the plan),
 // for ShadeFromNormals. refine_l: 1 / |L| with its Newton step.
-template <bool kRefine, bool kOntoAmbient, std::size_t K, class D, class Dirs, class Material,
-          class V = hn::Vec<D>>
+template <bool kRefine, bool kOntoAmbient, bool kGuardH, std::size_t K, class D, class Dirs,
+          class Material, class V = hn::Vec<D>>
 HWY_INLINE void AddLight(D d, const LightF& light, const Material& m, bool integer_n,
                          bool refine_l, const Dirs& dirs, const V (&t)[K], const V (&nx)[K],
                          const V (&ny)[K], const V (&nz)[K], const V (&inv_n)[K],
@@ -330,7 +364,7 @@ HWY_INLINE void AddLight(D d, const LightF& light, const Material& m, bool integ
     lx[p] = hn::Mul(lx[p], inv[p]), ly[p] = hn::Mul(ly[p], inv[p]);
     lz[p] = hn::Mul(lz[p], inv[p]);
     n_dot_l[p] =
-        hn::ZeroIfNegative(hn::Mul(Dot<D>(nx[p], ny[p], nz[p], lx[p], ly[p], lz[p]), inv_n[p]));
+        PositivePart(d, hn::Mul(Dot<D>(nx[p], ny[p], nz[p], lx[p], ly[p], lz[p]), inv_n[p]));
     // H = normalize(L + V), L + V = L - D / |D|; SPEC: L + V = 0 gives no specular term.
     hx[p] = hn::NegMulAdd(dirs.X(p), inv_d[p], lx[p]);
     hy[p] = hn::NegMulAdd(dirs.Y(d, p), inv_d[p], ly[p]);
@@ -339,14 +373,14 @@ HWY_INLINE void AddLight(D d, const LightF& light, const Material& m, bool integ
   }
   HWY_UNROLL(8)
   for (std::size_t p = 0; p < K; ++p)
-    inv[p] = Rsqrt<kRefine>(
-        d, hn::IfThenElse(hn::Gt(h_len2[p], hn::Zero(d)), h_len2[p], hn::Set(d, 1.0f)));
+    inv[p] = Rsqrt<kRefine>(d, HLen2ForRsqrt<kGuardH>(d, h_len2[p]));
   V n_dot_h[K];
   HWY_UNROLL(8)
   for (std::size_t p = 0; p < K; ++p)
-    n_dot_h[p] = hn::ZeroIfNegative(
-        hn::Mul(Dot<D>(nx[p], ny[p], nz[p], hx[p], hy[p], hz[p]), hn::Mul(inv[p], inv_n[p])));
-  AddTerms<kOntoAmbient>(d, light, m, integer_n, n_dot_l, n_dot_h, h_len2, red, green, blue);
+    n_dot_h[p] = PositivePart(
+        d, hn::Mul(Dot<D>(nx[p], ny[p], nz[p], hx[p], hy[p], hz[p]), hn::Mul(inv[p], inv_n[p])));
+  AddTerms<kOntoAmbient, kGuardH>(d, light, m, integer_n, n_dot_l, n_dot_h, h_len2, red, green,
+                                  blue);
   // [/doc:simd-light]
 }
 
@@ -370,7 +404,8 @@ struct OneLightTerms {
 // (4 operations a packet fewer: BM_CanonicalTiles/avx3/lit, five alternating rounds,
 // 20.2-20.6 -> 19.3-19.7 ms). `facing`: -N.D (PixelNormalFacing), `len2`: |D|^2.
 // PERF: BM_CanonicalTiles/avx3/lit
-template <bool kRefine, std::size_t K, class D, class Dirs, class Material, class V = hn::Vec<D>>
+template <bool kRefine, bool kGuardH, std::size_t K, class D, class Dirs, class Material,
+          class V = hn::Vec<D>>
 HWY_INLINE void AddOneLight(D d, const LightF& light, const OneLightTerms<K>& one,
                             const Material& m, bool integer_n, bool refine_l, const Dirs& dirs,
                             const V (&t)[K], const V (&facing)[K], const V (&len2)[K],
@@ -400,13 +435,12 @@ HWY_INLINE void AddOneLight(D d, const LightF& light, const OneLightTerms<K>& on
   }
   HWY_UNROLL(8)
   for (std::size_t p = 0; p < K; ++p) {
-    const V inv_h = Rsqrt<kRefine>(
-        d, hn::IfThenElse(hn::Gt(h_len2[p], hn::Zero(d)), h_len2[p], hn::Set(d, 1.0f)));
-    n_dot_h[p] = hn::ZeroIfNegative(hn::Mul(hn::MulAdd(facing[p], inv_d[p], n_dot_l_unit[p]),
-                                            hn::Mul(inv_h, inv_n[p])));
-    n_dot_l[p] = hn::ZeroIfNegative(hn::Mul(n_dot_l_unit[p], inv_n[p]));
+    const V inv_h = Rsqrt<kRefine>(d, HLen2ForRsqrt<kGuardH>(d, h_len2[p]));
+    n_dot_h[p] = PositivePart(d, hn::Mul(hn::MulAdd(facing[p], inv_d[p], n_dot_l_unit[p]),
+                                         hn::Mul(inv_h, inv_n[p])));
+    n_dot_l[p] = PositivePart(d, hn::Mul(n_dot_l_unit[p], inv_n[p]));
   }
-  AddTerms<true>(d, light, m, integer_n, n_dot_l, n_dot_h, h_len2, red, green, blue);
+  AddTerms<true, kGuardH>(d, light, m, integer_n, n_dot_l, n_dot_h, h_len2, red, green, blue);
   // [/doc:simd-one-light]
 }
 
@@ -429,9 +463,15 @@ HWY_INLINE void AddOneLight(D d, const LightF& light, const OneLightTerms<K>& on
 // false: 1 / |N| and 1 / |H| without their Newton steps (RsqrtMode), and 1 / |D| and
 // 1 / |L| too where the frame admits it (UseApproxRsqrtAll, a run-time choice: a third
 // template variant would cost the kernels' compile another half). PERF:
-// BM_CanonicalTiles/avx3/lit
-template <bool kRefine, bool kFacing, std::size_t K, bool kOneLight = false, class D, class Dirs,
-          class Material, class V = hn::Vec<D>>
+// BM_CanonicalTiles/avx3/lit. kGuardH = false: the plan has bounded |H| below
+// (FrameConstants::h_bounded), so the tests for L + V = 0 are left out (HLen2ForRsqrt,
+// AddTerms): two compares into masks a packet, which issue about once a cycle on this
+// project's machine. A template variant, chosen once per tile by its caller (a run-time
+// choice here, between two copies of the light loops, took the 8-packet loop from 12.9 to
+// 19.9 ms, its vectors in memory). PERF: BM_CanonicalTiles/avx3/lit (four alternating
+// rounds: 13.0-13.4 -> 12.8-12.9 ms)
+template <bool kRefine, bool kFacing, std::size_t K, bool kOneLight = false, bool kGuardH = true,
+          class D, class Dirs, class Material, class V = hn::Vec<D>>
 HWY_INLINE void ShadeFromNormals(D d, const FrameConstants& f, const Material& m,
                                  const Dirs& dirs, const OneLightTerms<K>& one,
                                  const V (&facing)[K], const V (&t)[K], const V (&nx)[K],
@@ -465,18 +505,18 @@ HWY_INLINE void ShadeFromNormals(D d, const FrameConstants& f, const Material& m
   // PERF: BM_CanonicalTiles/avx3/lit
   const LightF* lights = Reread(f.lights_f.data());
   if (dots) {  // the frame's one light, from dot products
-    AddOneLight<kRefine>(d, lights[0], one, m, integer_n, refine_ld, dirs, t, facing, len2, inv_n,
-                         inv_d, red, green, blue);
+    AddOneLight<kRefine, kGuardH>(d, lights[0], one, m, integer_n, refine_ld, dirs, t, facing,
+                                  len2, inv_n, inv_d, red, green, blue);
   } else if constexpr (kOneLight) {
-    AddLight<kRefine, true>(d, lights[0], m, integer_n, refine_ld, dirs, t, nx, ny, nz, inv_n,
-                            inv_d, red, green, blue);
+    AddLight<kRefine, true, kGuardH>(d, lights[0], m, integer_n, refine_ld, dirs, t, nx, ny, nz,
+                                     inv_n, inv_d, red, green, blue);
   } else {
     HWY_UNROLL(8)
     for (std::size_t p = 0; p < K; ++p)
       red[p] = m.Ambient(d, 0), green[p] = m.Ambient(d, 1), blue[p] = m.Ambient(d, 2);
     for (std::size_t i = 0; i < f.lights_f.size(); ++i)
-      AddLight<kRefine, false>(d, lights[i], m, integer_n, refine_ld, dirs, t, nx, ny, nz,
-                               inv_n, inv_d, red, green, blue);
+      AddLight<kRefine, false, kGuardH>(d, lights[i], m, integer_n, refine_ld, dirs, t, nx, ny,
+                                        nz, inv_n, inv_d, red, green, blue);
   }
   HWY_UNROLL(8)
   for (std::size_t p = 0; p < K; ++p)
@@ -525,7 +565,7 @@ HWY_INLINE void ShadeLit(D d, const FrameConstants& f, const PacketPixels<D>& pi
     };
     const V lx = offset(0), ly = offset(1), lz = offset(2);  // L = d' x o'
     const V a = Dot<D>(px, py, pz, px, py, pz);
-    const V disc = hn::ZeroIfNegative(hn::Sub(a, Dot<D>(lx, ly, lz, lx, ly, lz)));
+    const V disc = PositivePart(d, hn::Sub(a, Dot<D>(lx, ly, lz, lx, ly, lz)));
     const V b = Dot<D>(px, py, pz, field(kShadeOx), field(kShadeOx + 1), field(kShadeOx + 2));
     // t a + b = -+sqrt(disc) says which root t is, but t's rounding swamps it when the roots
     // are close (a small, far ellipsoid): only an ellipsoid the window may cut asks.
@@ -577,8 +617,8 @@ struct SoleShade {
 // winner `sole`, a well-conditioned one (the cheap normal): shaded in step
 // (ShadeFromNormals, with `one` and `facing` as it takes them), every per-ellipsoid value
 // read where it is used (Reread).
-template <bool kRefine, bool kFacing, std::size_t K, bool kOneLight = false, class D, class Dirs,
-          class V = hn::Vec<D>>
+template <bool kRefine, bool kFacing, std::size_t K, bool kOneLight = false, bool kGuardH = true,
+          class D, class Dirs, class V = hn::Vec<D>>
 HWY_INLINE void ShadeLitSole(D d, const FrameConstants& f, const SoleShade& sole,
                              const Dirs& dirs, const OneLightTerms<K>& one,
                              const V (&facing)[K], const V (&t)[K], V (&red)[K], V (&green)[K],
@@ -591,8 +631,8 @@ HWY_INLINE void ShadeLitSole(D d, const FrameConstants& f, const SoleShade& sole
   for (std::size_t p = 0; p < K; ++p)
     CheapNormal(d, dirs, p, t[p], i2, oi, nx[p], ny[p], nz[p]);
   const RecordMaterial<D> m{s->record};
-  ShadeFromNormals<kRefine, kFacing, K, kOneLight>(d, f, m, dirs, one, facing, t, nx, ny, nz,
-                                                   red, green, blue);
+  ShadeFromNormals<kRefine, kFacing, K, kOneLight, kGuardH>(d, f, m, dirs, one, facing, t, nx, ny,
+                                                            nz, red, green, blue);
 }
 
 // floor(255 c + 0.5) per lane (SPEC.md "Colour") for c already in [0, 1], in the lane's low

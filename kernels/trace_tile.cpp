@@ -436,7 +436,7 @@ inline bool AxisCamera(const FrameConstants& f) {
 // four alternating rounds: 15.8-16.1 -> 15.0-15.2 ms; BM_FrameOverFloor/canonical/16384
 // kernel_ms 18.0-18.7 -> 17.1-18.0 on 1 thread, 8.7-9.8 -> 8.5-8.6 on 2). Returns the first
 // row left over.
-template <bool kRefine, int kU8Channels, bool kAxis, bool kOneLight, bool kMasked>
+template <bool kRefine, int kU8Channels, bool kAxis, bool kOneLight, bool kMasked, bool kGuardH>
 HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, std::uint32_t id,
                                 TileCounts& counts) {
   constexpr std::size_t kRows = 8;
@@ -561,8 +561,8 @@ HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, std
         // into the FMAs: left to the compiler, it hoists them out of this loop as whole
         // vectors kept on the stack (with SetScales, PERF: BM_CanonicalTiles/avx3/lit, 4
         // alternating rounds, medians 14.8 -> 14.4 ms; SetScales alone 14.6 -> 15.25).
-        ShadeLitSole<kRefine, true, kRows, kOneLight>(d, f, sole, *Reread(&dirs), one, facing, t,
-                                                      red, green, blue);
+        ShadeLitSole<kRefine, true, kRows, kOneLight, kGuardH>(d, f, sole, *Reread(&dirs), one,
+                                                               facing, t, red, green, blue);
         HWY_UNROLL(8)
         for (std::size_t r = 0; r < kRows; ++r)
           StoreLit<!kMasked, kU8Channels>(d, dst, row_offset[r] + (x - cx0) * kU8Channels,
@@ -749,24 +749,32 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
                                         : lone ? job.candidates[0] : 0;
   if ((covered || lone) && lit && job.out.type == PixelType::kU8 &&
       f.shade_geom_f[sole_id].kappa < kCheapNormalKappa) {
-    const auto rows = [&](auto axis, auto one_light) HWY_ATTR {
+    // kGuardH = false (no tests for L + V = 0, FrameConstants::h_bounded) only for SPEC's
+    // view with one light, the canonical frame's variant: the others keep the tests rather
+    // than double their variants' compile.
+    const auto rows = [&](auto axis, auto one_light, auto guard_h) HWY_ATTR {
       constexpr bool kAxis = decltype(axis)::value, kOneLight = decltype(one_light)::value;
+      constexpr bool kGuardH = decltype(guard_h)::value;
       const auto channels = [&](auto masked) HWY_ATTR {
         constexpr bool kMasked = decltype(masked)::value;
         return job.out.channels == 3
-                   ? ShadeCoveredRows<kRefine, 3, kAxis, kOneLight, kMasked>(f, job, sole_id,
-                                                                              counts)
-                   : ShadeCoveredRows<kRefine, 4, kAxis, kOneLight, kMasked>(f, job, sole_id,
-                                                                              counts);
+                   ? ShadeCoveredRows<kRefine, 3, kAxis, kOneLight, kMasked, kGuardH>(
+                         f, job, sole_id, counts)
+                   : ShadeCoveredRows<kRefine, 4, kAxis, kOneLight, kMasked, kGuardH>(
+                         f, job, sole_id, counts);
       };
       return lone ? channels(std::true_type()) : channels(std::false_type());
     };
+    const std::true_type yes;
+    const std::false_type no;
     if (!AxisCamera(f))
-      y_pairs = rows(std::false_type(), std::false_type());
-    else if (f.lights_f.size() == 1)
-      y_pairs = rows(std::true_type(), std::true_type());
+      y_pairs = rows(no, no, yes);
+    else if (f.lights_f.size() != 1)
+      y_pairs = rows(yes, no, yes);
+    else if (f.h_bounded)
+      y_pairs = rows(yes, yes, no);
     else
-      y_pairs = rows(std::true_type(), std::false_type());
+      y_pairs = rows(yes, yes, yes);
   }
 
   if (y_pairs < job.y1)

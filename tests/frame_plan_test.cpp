@@ -236,12 +236,15 @@ TEST(FramePlan, RsqrtToleranceAllFollowsLightsAndGeometry) {
   // With one light, less the dot products' extra error in 1/|L| (OneLightF).
   EXPECT_DOUBLE_EQ(BuildFramePlan(s, po).frame.rsqrt_tolerance_all,
                    RsqrtToleranceAll(0.6, 0.3, 9.0, 5.0, 1.0 / 3.0, true) - kOneLightRsqrtError);
+  EXPECT_TRUE(BuildFramePlan(s, po).frame.h_bounded);  // cos >= 1/3 > 0: |H|^2 >= 2
   // A light among the ellipsoids: some hit may see it nearly opposite the eye.
   s.lights.push_back({{0.5, 0.5, 1.2}, {0.0, 0.0, 0.0}, {0.1, 0.1, 0.1}, {0.1, 0.1, 0.1}});
   EXPECT_EQ(BuildFramePlan(s, po).frame.rsqrt_tolerance_all, 0.0);
   EXPECT_GT(BuildFramePlan(s, po).frame.rsqrt_tolerance, 0.0);
+  EXPECT_FALSE(BuildFramePlan(s, po).frame.h_bounded);
   po.mode = ShadeMode::kUnlit;
   EXPECT_EQ(BuildFramePlan(s, po).frame.rsqrt_tolerance_all, 0.0);
+  EXPECT_FALSE(BuildFramePlan(test::Canonical(), po).frame.h_bounded);  // no shading
 }
 
 // A seed gives one scene whatever compiler built the program: each ellipsoid takes twelve

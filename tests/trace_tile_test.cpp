@@ -208,6 +208,27 @@ Scene MatteWithLightAmong() {
   return s;
 }
 
+// A light straight behind the middle ellipsoid on the middle pixel's ray (an odd frame, whose
+// centre pixel looks along the view axis), so L + V = 0 there and nearly so around it: the
+// plan cannot bound |H| (FrameConstants::h_bounded false), shading tests for it and agrees
+// with the scalar path, which leaves the specular term out there (SPEC.md). The canonical
+// light, behind the eye, is bounded, and its frames leave the tests out (TestCanonical).
+void TestLightStraightBehindAHit() {
+  ELL_EXPECT_THIS_TARGET();
+  Scene s = test::Canonical();
+  s.lights = {PointLight{{0.5, 0.5, 2.0}, glm::dvec3(0.2), glm::dvec3(1.0), glm::dvec3(1.0)}};
+  s.source += " (the light behind the middle one)";
+  PlanOptions po;
+  po.mode = ShadeMode::kLit;
+  EXPECT_TRUE(BuildFramePlan(test::Canonical(), po).frame.h_bounded);
+  EXPECT_FALSE(BuildFramePlan(s, po).frame.h_bounded);
+  for (int size : {33, 65}) {
+    test::RenderSettings rs;
+    rs.width = rs.height = size;
+    ExpectAgreement(s, rs, "light behind the middle hit");
+  }
+}
+
 // Lit shading with and without Newton steps (RsqrtMode) against the scalar reference:
 // newton always, auto always, and approx (no 1/sqrt refined) where the scene's tolerance
 // for all four admits this target's error. auto's image is approx's where it admits all
@@ -925,6 +946,7 @@ HWY_EXPORT_AND_TEST_P(TraceTileTest, TestRandomScenes);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestLightCounts);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestApproxRsqrtErrorBound);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestQuantizeIsTheScalarLevel);
+HWY_EXPORT_AND_TEST_P(TraceTileTest, TestLightStraightBehindAHit);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestRsqrtModes);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestRowWidthsAroundLanes);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestWritesOnlyItsTile);

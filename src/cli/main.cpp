@@ -173,6 +173,12 @@ int Render(const Options& o) {
                                               : "");
       rsqrt_note += buf;
     }
+    // The guards for L + V = 0 (FrameConstants::h_bounded).
+    rsqrt_note += plan.frame.h_bounded
+                      ? "stats: shading: every hit sees each light within 90 degrees of the "
+                        "eye: no tests for L + V = 0\n"
+                      : "stats: shading: a light may be behind a surface seen from the eye: "
+                        "L + V = 0 tested\n";
   }
 
   const double plan_s = Seconds(t_plan);

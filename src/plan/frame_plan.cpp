@@ -532,6 +532,7 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
     f.rsqrt_tolerance = RsqrtTolerance(extremes.diffuse, extremes.specular, extremes.n);
     f.rsqrt_tolerance_all = RsqrtToleranceAll(extremes.diffuse, extremes.specular, extremes.n,
                                               extremes.n_min, extremes.cos_min, one_light);
+    f.h_bounded = extremes.cos_min > 0.0;
   }
   if (one_light)  // 1/|L| from |L|^2's terms errs by up to kOneLightRsqrtError more
     f.rsqrt_tolerance_all = std::max(0.0, f.rsqrt_tolerance_all - kOneLightRsqrtError);
