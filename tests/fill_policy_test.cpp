@@ -68,6 +68,36 @@ TEST(FillPolicy, FollowsTheMachineWhenTheFasterWayChanges) {
   EXPECT_LE(Count(Feed(policy, 32, 3000, 1500), true), 2);
 }
 
+// A streamed window slowed by something not its own (what ran before it, the VM) does not
+// hand the fills to ordinary stores: a way's speed is its best recent window. Here every
+// other streamed window takes 2.5 times as long; ordinary stores, between the two, are
+// tried in one window in sixteen only (a mean of the last windows had taken them for
+// every window after a slow one).
+TEST(FillPolicy, ASlowStreamedWindowDoesNotHandTheFillsToOrdinaryStores) {
+  FillPolicy policy(kWindow);
+  Feed(policy, 3, 1000, 1600);  // windows 0-1 streamed, 2 ordinary
+  int streamed = 0;
+  std::vector<bool> ways;
+  for (int w = 0; w < 64; ++w) {
+    const bool stream = policy.Stream();
+    const std::int64_t ns = stream ? (streamed++ % 2 == 0 ? 2500 : 1000) : 1600;
+    for (std::uint64_t r = 0; r < kWindow / kRun; ++r) policy.Record(stream, kRun, ns);
+    ways.push_back(stream);
+  }
+  EXPECT_EQ(Count(ways, false), 4);  // windows 16, 32, 48, 64
+}
+
+// Ordinary stores take the fills only when faster by more than kOrdinaryMargin: their tries
+// time without their last write-backs. 10% faster is not enough; 20% is.
+TEST(FillPolicy, OrdinaryStoresWinOnlyByAMargin) {
+  FillPolicy close(kWindow);
+  Feed(close, 3, 1100, 1000);
+  EXPECT_EQ(Count(Feed(close, 32, 1100, 1000), false), 2);  // the tries only
+  FillPolicy clear(kWindow);
+  Feed(clear, 3, 1250, 1000);
+  EXPECT_EQ(Count(Feed(clear, 32, 1250, 1000), true), 2);
+}
+
 // A run begun in one window and recorded after the next began counts in its way's bytes
 // but not in the new window, whose time and bytes are its own way's.
 TEST(FillPolicy, ARunOfTheWindowBeforeCountsOnlyInBytes) {

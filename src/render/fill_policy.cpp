@@ -1,5 +1,7 @@
 #include "src/render/fill_policy.h"
 
+#include <algorithm>
+
 namespace ell {
 
 FillPolicy& FillPolicy::Shared() {
@@ -22,18 +24,23 @@ void FillPolicy::Record(bool streamed, std::uint64_t bytes, std::int64_t ns) {
   if (window_filled_ < window_bytes_) return;
   // The window is closed: its rate is its way's sample, and the next window's way follows.
   const int k = stream_ ? 1 : 0;
-  const double rate = double(window_ns_) / double(window_filled_);
-  ns_per_byte_[k] = ns_per_byte_[k] < 0.0 ? rate : 0.5 * (ns_per_byte_[k] + rate);
+  ns_per_byte_[k][samples_[k] % kSamples] = double(window_ns_) / double(window_filled_);
+  ++samples_[k];
   window_filled_ = 0, window_ns_ = 0;
   ++windows_;
   if (windows_ < kFirstTry) {
     stream_ = true;
-  } else if (ns_per_byte_[0] < 0.0) {
+  } else if (samples_[0] == 0) {
     stream_ = false;  // ordinary stores not yet tried
   } else {
-    const bool stream_faster = ns_per_byte_[1] <= ns_per_byte_[0];
+    const bool stream_faster = Best(0) >= kOrdinaryMargin * Best(1);
     stream_ = windows_ % kTryEvery == 0 ? !stream_faster : stream_faster;
   }
+}
+
+double FillPolicy::Best(int way) const {
+  const int n = int(std::min<std::uint64_t>(samples_[way], kSamples));
+  return *std::min_element(ns_per_byte_[way], ns_per_byte_[way] + n);
 }
 
 std::uint64_t FillPolicy::streamed_bytes() const {

@@ -20,6 +20,16 @@
 // (so a single frame of up to ~512 MB of such runs is all streamed), and from then on each
 // window takes the faster way but every kTryEvery-th, which takes the other.
 //
+// A way's speed is the best of its last kSamples windows, not their mean: what slows a
+// window is mostly not its way (the write-backs a phase of ordinary stores left in the
+// caches, the VM), and on this project's VM streamed windows of one process took from 0.014
+// to 0.032 ns a byte where ordinary ones took 0.026-0.030, so a mean that a slow streamed
+// window or two had raised handed 93% of the fills to ordinary stores at twice the time
+// (tools/floor_ratio.py, 2026-12-24 01:55: 1-thread fills 21-25 ms against an 11.6 ms
+// streamed floor). And ordinary stores win only by more than kOrdinaryMargin: their window
+// after streamed ones (every try of them) leaves its last lines' write-backs, up to the
+// caches' size, to the window after it, so it times faster than they are.
+//
 // One policy serves every frame of the process (Shared), so the windows span frames; a lock
 // a run (a run is rows of a band, 1.5 MB at 16384²).
 #pragma once
@@ -34,6 +44,9 @@ class FillPolicy {
   static constexpr std::uint64_t kWindowBytes = std::uint64_t(256) << 20;
   static constexpr std::uint64_t kFirstTry = 2;  // the first window of ordinary stores
   static constexpr std::uint64_t kTryEvery = 16;
+  static constexpr int kSamples = 4;                // windows a way's speed is the best of
+  static constexpr double kOrdinaryMargin = 0.85;  // ordinary stores' time must be below
+                                                   // this times the streamed time
 
   explicit FillPolicy(std::uint64_t window_bytes = kWindowBytes) : window_bytes_(window_bytes) {}
 
@@ -59,9 +72,11 @@ class FillPolicy {
   std::uint64_t window_filled_ = 0;
   std::int64_t window_ns_ = 0;
   std::uint64_t windows_ = 0;
-  // Per way (0 ordinary stores, 1 streamed): nanoseconds a byte, the mean of the last
-  // window's and those before (each new window half of it); negative: never sampled.
-  double ns_per_byte_[2] = {-1.0, -1.0};
+  // Per way (0 ordinary stores, 1 streamed): nanoseconds a byte of its last kSamples
+  // windows (a ring, written at samples_ % kSamples), and their best (samples_ > 0).
+  double ns_per_byte_[2][kSamples] = {};
+  std::uint64_t samples_[2] = {0, 0};
+  double Best(int way) const;
   std::uint64_t bytes_[2] = {0, 0};
   mutable std::mutex mutex_;
 };
