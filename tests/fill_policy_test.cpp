@@ -75,16 +75,27 @@ TEST(FillPolicy, FollowsTheMachineWhenTheFasterWayChanges) {
 // every window after a slow one).
 TEST(FillPolicy, ASlowStreamedWindowDoesNotHandTheFillsToOrdinaryStores) {
   FillPolicy policy(kWindow);
-  Feed(policy, 3, 1000, 1600);  // windows 0-1 streamed, 2 ordinary
+  Feed(policy, 3, 1000, 1400);  // windows 0-1 streamed, 2 ordinary
   int streamed = 0;
   std::vector<bool> ways;
   for (int w = 0; w < 64; ++w) {
     const bool stream = policy.Stream();
-    const std::int64_t ns = stream ? (streamed++ % 2 == 0 ? 2500 : 1000) : 1600;
+    const std::int64_t ns = stream ? (streamed++ % 2 == 0 ? 2500 : 1000) : 1400;
     for (std::uint64_t r = 0; r < kWindow / kRun; ++r) policy.Record(stream, kRun, ns);
     ways.push_back(stream);
   }
   EXPECT_EQ(Count(ways, false), 4);  // windows 16, 32, 48, 64
+}
+
+// Ways far apart (the slower more than kFarRatio times the faster) try the other way in one
+// window in kTryEveryFar, either way round.
+TEST(FillPolicy, WaysFarApartTryTheOtherOneInSixtyFourWindows) {
+  FillPolicy streams(kWindow);
+  Feed(streams, 3, 1000, 2000);
+  EXPECT_EQ(Count(Feed(streams, 128, 1000, 2000), false), 2);  // windows 64 and 128
+  FillPolicy stores(kWindow);
+  Feed(stores, 3, 2000, 1000);
+  EXPECT_EQ(Count(Feed(stores, 128, 2000, 1000), true), 2);
 }
 
 // Ordinary stores take the fills only when faster by more than kOrdinaryMargin: their tries

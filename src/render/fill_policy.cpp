@@ -33,8 +33,10 @@ void FillPolicy::Record(bool streamed, std::uint64_t bytes, std::int64_t ns) {
   } else if (samples_[0] == 0) {
     stream_ = false;  // ordinary stores not yet tried
   } else {
-    const bool stream_faster = Best(0) >= kOrdinaryMargin * Best(1);
-    stream_ = windows_ % kTryEvery == 0 ? !stream_faster : stream_faster;
+    const double ordinary = Best(0), streamed = Best(1);
+    const bool stream_faster = ordinary >= kOrdinaryMargin * streamed;
+    const bool far = std::max(ordinary, streamed) > kFarRatio * std::min(ordinary, streamed);
+    stream_ = windows_ % (far ? kTryEveryFar : kTryEvery) == 0 ? !stream_faster : stream_faster;
   }
 }
 

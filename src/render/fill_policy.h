@@ -18,7 +18,8 @@
 // runs with ordinary stores there). A window hundreds of megabytes long holds that carry-
 // over to a small part of its time. Windows 0 and 1 stream; window 2 tries ordinary stores
 // (so a single frame of up to ~512 MB of such runs is all streamed), and from then on each
-// window takes the faster way but every kTryEvery-th, which takes the other.
+// window takes the faster way but every kTryEvery-th (kTryEveryFar-th where the two are far
+// apart), which takes the other.
 //
 // A way's speed is the best of its last kSamples windows, not their mean: what slows a
 // window is mostly not its way (the write-backs a phase of ordinary stores left in the
@@ -44,6 +45,11 @@ class FillPolicy {
   static constexpr std::uint64_t kWindowBytes = std::uint64_t(256) << 20;
   static constexpr std::uint64_t kFirstTry = 2;  // the first window of ordinary stores
   static constexpr std::uint64_t kTryEvery = 16;
+  // Where the slower way's best is more than kFarRatio times the faster's (ordinary stores
+  // at twice the streamed time in this VM's fast phases), a try costs most and says least:
+  // one window in kTryEveryFar. PERF: tools/floor_ratio.py (fills_ms, streamed_share)
+  static constexpr double kFarRatio = 1.5;
+  static constexpr std::uint64_t kTryEveryFar = 64;
   static constexpr int kSamples = 4;                // windows a way's speed is the best of
   static constexpr double kOrdinaryMargin = 0.85;  // ordinary stores' time must be below
                                                    // this times the streamed time
