@@ -38,6 +38,14 @@ int Count(const std::vector<bool>& ways, bool way) {
   return int(std::count(ways.begin(), ways.end(), way));
 }
 
+// A fresh policy fed its first three windows (two streamed, one ordinary) and then `windows`
+// more, every run at these times: how many of those went `way` (streamed true).
+int WindowsOfWay(std::int64_t stream_ns, std::int64_t plain_ns, int windows, bool way) {
+  FillPolicy policy(kWindow);
+  Feed(policy, 3, stream_ns, plain_ns);
+  return Count(Feed(policy, windows, stream_ns, plain_ns), way);
+}
+
 TEST(FillPolicy, StreamsTwoWindowsThenTriesOrdinaryStores) {
   FillPolicy policy(kWindow);
   const std::vector<bool> ways = Feed(policy, 3, 1000, 1000);
@@ -90,23 +98,15 @@ TEST(FillPolicy, ASlowStreamedWindowDoesNotHandTheFillsToOrdinaryStores) {
 // Ways far apart (the slower more than kFarRatio times the faster) try the other way in one
 // window in kTryEveryFar, either way round.
 TEST(FillPolicy, WaysFarApartTryTheOtherOneInSixtyFourWindows) {
-  FillPolicy streams(kWindow);
-  Feed(streams, 3, 1000, 2000);
-  EXPECT_EQ(Count(Feed(streams, 128, 1000, 2000), false), 2);  // windows 64 and 128
-  FillPolicy stores(kWindow);
-  Feed(stores, 3, 2000, 1000);
-  EXPECT_EQ(Count(Feed(stores, 128, 2000, 1000), true), 2);
+  EXPECT_EQ(WindowsOfWay(1000, 2000, 128, false), 2);  // windows 64 and 128
+  EXPECT_EQ(WindowsOfWay(2000, 1000, 128, true), 2);
 }
 
 // Ordinary stores take the fills only when faster by more than kOrdinaryMargin: their tries
 // time without their last write-backs. 10% faster is not enough; 20% is.
 TEST(FillPolicy, OrdinaryStoresWinOnlyByAMargin) {
-  FillPolicy close(kWindow);
-  Feed(close, 3, 1100, 1000);
-  EXPECT_EQ(Count(Feed(close, 32, 1100, 1000), false), 2);  // the tries only
-  FillPolicy clear(kWindow);
-  Feed(clear, 3, 1250, 1000);
-  EXPECT_EQ(Count(Feed(clear, 32, 1250, 1000), true), 2);
+  EXPECT_EQ(WindowsOfWay(1100, 1000, 32, false), 2);  // the tries only
+  EXPECT_EQ(WindowsOfWay(1250, 1000, 32, true), 2);
 }
 
 // A run begun in one window and recorded after the next began counts in its way's bytes
