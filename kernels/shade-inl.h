@@ -289,9 +289,10 @@ HWY_INLINE void CheapNormalFactors(const Field& field, V (&i2)[3], V (&oi)[3]) {
 // computed |H|^2 is rounding, not 0: H = L / |L| - D / |D| leaves the two unit vectors'
 // length errors, and the one-light dots' 2 + 2 L.V / (|L| |D|) their sum, a few times 1e-6
 // at most with 1 / |L| and 1 / |D| refined (as such frames have them: RsqrtToleranceAll is
-// 0 there), whose direction would make N.H anything (TestLightStraightBehindAHit: 77 levels
-// of specular at that pixel on AVX2 and SSE4). Below it |H| < 0.0055: H's direction from
-// float L and V is unreliable there anyway.
+// 0 there; `--rsqrt approx` forces the approximations and their ~1e-4 on it), whose
+// direction would make N.H anything (TestLightStraightBehindAHit: 77 levels of specular at
+// that pixel on AVX2 and SSE4). Below it |H| < 0.0055: H's direction from float L and V is
+// unreliable there anyway.
 inline constexpr float kOppositeHLen2 = 3e-5f;
 
 // |H|^2 as 1 / |H| takes it: under kGuardH (a frame where L + V = 0 may occur), 1 where it
@@ -637,10 +638,10 @@ HWY_INLINE void ShadeLitSole(D d, const FrameConstants& f, const SoleShade& sole
 
 // floor(255 c + 0.5) per lane (SPEC.md "Colour") for c already in [0, 1], in the lane's low
 // byte; its other bytes are those of the float 2^23 (0x4B000000: bytes 1 and 2 zero, byte 3
-// 0x4B), which the packing shifts out or overwrites (StoreLit). One FMA and no conversion:
-// c * 255 + 2^23 is in [2^23, 2^23 + 255], where floats are the integers, so the fused sum
-// is 255 c rounded to the nearest integer (ties to even) plus 2^23, and the integer sits in
-// the float's low mantissa bits. That is floor(255 c + 0.5) but at a tie, 255 c = k + 1/2,
+// 0x4B), which the packing shifts out, leaves unstored or overwrites (StoreLit). One FMA and
+// no conversion: c * 255 + 2^23 is in [2^23, 2^23 + 255], where floats are the integers, so
+// the fused sum is 255 c rounded to the nearest integer (ties to even) plus 2^23, and the
+// integer sits in the float's low mantissa bits. That is floor(255 c + 0.5) but at a tie, 255 c = k + 1/2,
 // i.e. c = (2k + 1) / 510, which is a float only at c = 1/2 (k = 127), where both give 128:
 // with a fused MulAdd (HWY_NATIVE_FMA) the level is QuantizeUnorm8's of the same float,
 // exactly (TestQuantizeIsTheScalarLevel); unfused, the product's rounding can move a value
