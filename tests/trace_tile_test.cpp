@@ -188,11 +188,13 @@ void TestQuantizeIsTheScalarLevel() {
       if (level == expected) continue;
       ++off;
       const double x = 255.0 * c + 0.5;
-      off_away_from_edges += std::abs(level - expected) > 1 || std::abs(x - std::round(x)) > 0x1p-16;
+      off_away_from_edges +=
+          std::abs(level - expected) > 1 || std::abs(x - std::round(x)) > 0x1p-16;
     }
   }
   std::printf("  [%s] Quantize: %zu floats, %zu a level off the scalar's (%s MulAdd)\n",
-              hwy::TargetName(HWY_TARGET), values.size(), off, HWY_NATIVE_FMA ? "fused" : "unfused");
+              hwy::TargetName(HWY_TARGET), values.size(), off,
+              HWY_NATIVE_FMA ? "fused" : "unfused");
   EXPECT_EQ(wrong_upper_bits, 0u);
   EXPECT_EQ(off_away_from_edges, 0u);
   if (HWY_NATIVE_FMA) EXPECT_EQ(off, 0u);
@@ -211,8 +213,11 @@ Scene MatteWithLightAmong() {
 // A light straight behind the middle ellipsoid on the middle pixel's ray (an odd frame, whose
 // centre pixel looks along the view axis), so L + V = 0 there and nearly so around it: the
 // plan cannot bound |H| (FrameConstants::h_bounded false), shading tests for it and agrees
-// with the scalar path, which leaves the specular term out there (SPEC.md). The canonical
-// light, behind the eye, is bounded, and its frames leave the tests out (TestCanonical).
+// with the scalar path, which leaves the specular term out there (SPEC.md): at 33² through
+// the pair loop, at 511² (32 px tiles) also through the lone-tile rows, ShadeCoveredRows's
+// guarded variant (these plans carry double records, so no tile is marked covered). The
+// canonical light, behind the eye, is bounded, and its frames leave the tests out
+// (TestCanonical).
 void TestLightStraightBehindAHit() {
   ELL_EXPECT_THIS_TARGET();
   Scene s = test::Canonical();
@@ -222,7 +227,7 @@ void TestLightStraightBehindAHit() {
   po.mode = ShadeMode::kLit;
   EXPECT_TRUE(BuildFramePlan(test::Canonical(), po).frame.h_bounded);
   EXPECT_FALSE(BuildFramePlan(s, po).frame.h_bounded);
-  for (int size : {33, 65}) {
+  for (int size : {33, 511}) {
     test::RenderSettings rs;
     rs.width = rs.height = size;
     ExpectAgreement(s, rs, "light behind the middle hit");
