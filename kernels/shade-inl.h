@@ -295,6 +295,13 @@ HWY_INLINE void CheapNormalFactors(const Field& field, V (&i2)[3], V (&oi)[3]) {
 // unreliable there anyway.
 inline constexpr float kOppositeHLen2 = 3e-5f;
 
+// The lanes whose H is taken to exist (|H|^2 above kOppositeHLen2): the one rule for both
+// of its uses, 1 / |H|'s input (HLen2ForRsqrt) and the specular term (AddTerms).
+template <class D, class V = hn::Vec<D>>
+HWY_INLINE hn::Mask<D> HasHalfVector(D d, V h_len2) {
+  return hn::Gt(h_len2, hn::Set(d, kOppositeHLen2));
+}
+
 // |H|^2 as 1 / |H| takes it: under kGuardH (a frame where L + V = 0 may occur), 1 where it
 // is at most kOppositeHLen2, a lane AddTerms then leaves without a specular term. Without
 // kGuardH the plan has bounded |H|^2 below by 2 (FrameConstants::h_bounded), so neither
@@ -302,7 +309,7 @@ inline constexpr float kOppositeHLen2 = 3e-5f;
 template <bool kGuardH, class D, class V = hn::Vec<D>>
 HWY_INLINE V HLen2ForRsqrt(D d, V h_len2) {
   if constexpr (!kGuardH) return h_len2;
-  return hn::IfThenElse(hn::Gt(h_len2, hn::Set(d, kOppositeHLen2)), h_len2, hn::Set(d, 1.0f));
+  return hn::IfThenElse(HasHalfVector(d, h_len2), h_len2, hn::Set(d, 1.0f));
 }
 
 // One light's diffuse and specular terms of K packets from their N.L / |N| |L|, N.H / |N| |H|
@@ -329,8 +336,7 @@ HWY_INLINE void AddTerms(D d, const LightF& light, const Material& m, bool integ
     if constexpr (kOntoAmbient)
       red[p] = m.Ambient(d, 0), green[p] = m.Ambient(d, 1), blue[p] = m.Ambient(d, 2);
     V s = spec[p];
-    if constexpr (kGuardH)
-      s = hn::IfThenElseZero(hn::Gt(h_len2[p], hn::Set(d, kOppositeHLen2)), s);
+    if constexpr (kGuardH) s = hn::IfThenElseZero(HasHalfVector(d, h_len2[p]), s);
     red[p] = hn::MulAdd(diffuse[0], n_dot_l[p], hn::MulAdd(specular[0], s, red[p]));
     green[p] = hn::MulAdd(diffuse[1], n_dot_l[p], hn::MulAdd(specular[1], s, green[p]));
     blue[p] = hn::MulAdd(diffuse[2], n_dot_l[p], hn::MulAdd(specular[2], s, blue[p]));

@@ -193,6 +193,22 @@ HWY_INLINE int SecondWinner(D d, VI id_best, M hit, int first) {
   return hn::AllFalse(d, rest) ? second : -1;
 }
 
+// 8-bit pixels, `count` of them from `dst` (`channels` 3 or 4), from lanes packed R | G << 8
+// | B << 16 (`rgb`; the top byte is not read: RGB8 leaves it unstored, RGBA8 sets it to 255):
+// background (all zero) where a lane missed (`hit_i`; kAllHit: none did), alpha 255 where
+// it hit. The lit colours (StoreLit) and the plan's unlit ones (FrameConstants::unlit_rgb8)
+// alike.
+template <bool kAllHit = false, class DI, class MI, class VI = hn::Vec<DI>>
+HWY_INLINE void StorePacked8(DI di, const PixelBuffer& out, std::uint8_t* HWY_RESTRICT dst,
+                             int channels, std::size_t count, MI hit_i, VI rgb) {
+  if (channels == 4) rgb = hn::Or(rgb, hn::Set(di, kAlpha8));
+  if constexpr (!kAllHit) rgb = hn::IfThenElseZero(hit_i, rgb);
+  if (channels == 4)
+    StorePackedRgba8(di, count, rgb, out.non_temporal, dst);
+  else
+    StorePackedRgb8(di, count, rgb, dst);
+}
+
 // Lit colours of `count` pixels to the frame from element `offset`, interleaved: black
 // where no lane hit (`hit_i`), alpha = coverage, quantized for 8-bit frames.
 // kAllHit: every lane hit (a covered tile), so no lane is masked. kU8Channels 3 or 4: the
@@ -206,19 +222,12 @@ HWY_INLINE void StoreLit(D d, const PixelBuffer& out, std::ptrdiff_t offset, std
   const auto hit = hn::RebindMask(d, hit_i);
   if (kU8Channels != 0 || out.type == PixelType::kU8) {
     // Packed R | G << 8 | B << 16, its top byte R's 0x4B (Quantize; G's and B's are shifted
-    // out): RGB8 stores only the low three bytes, RGBA8 sets the top one to 255. Then the
-    // lanes that missed are cleared whole (background), one operation where clearing their
-    // colours took three.
-    auto rgb = hn::Or(hn::Or(Quantize(d, red), hn::ShiftLeft<8>(Quantize(d, green))),
-                      hn::ShiftLeft<16>(Quantize(d, blue)));
-    const bool rgba = kU8Channels == 0 ? out.channels == 4 : kU8Channels == 4;
-    if (rgba) rgb = hn::Or(rgb, hn::Set(di, kAlpha8));
-    if constexpr (!kAllHit) rgb = hn::IfThenElseZero(hit_i, rgb);
-    std::uint8_t* dst = static_cast<std::uint8_t*>(out.data) + offset;
-    if (rgba)
-      StorePackedRgba8(di, count, rgb, out.non_temporal, dst);
-    else
-      StorePackedRgb8(di, count, rgb, dst);
+    // out), which StorePacked8 does not read; the lanes that missed are cleared there whole,
+    // one operation where clearing their colours took three.
+    const auto rgb = hn::Or(hn::Or(Quantize(d, red), hn::ShiftLeft<8>(Quantize(d, green))),
+                            hn::ShiftLeft<16>(Quantize(d, blue)));
+    StorePacked8<kAllHit>(di, out, static_cast<std::uint8_t*>(out.data) + offset,
+                          kU8Channels == 0 ? out.channels : kU8Channels, count, hit_i, rgb);
   } else {
     if constexpr (!kAllHit) {
       red = hn::IfThenElseZero(hit, red);
@@ -228,20 +237,6 @@ HWY_INLINE void StoreLit(D d, const PixelBuffer& out, std::ptrdiff_t offset, std
     StorePixels(d, out.channels, count, red, green, blue,
                 hn::IfThenElseZero(hit, hn::Set(d, 1.0f)), static_cast<float*>(out.data) + offset);
   }
-}
-
-// Unlit 8-bit pixels, `count` of them from `dst` (`channels` 3 or 4): each lane's packed
-// colour from the plan (`rgb`, FrameConstants::unlit_rgb8: the pixel, bar its alpha) where
-// `hit_i`, background elsewhere, alpha 255 where it hit.
-template <class DI, class MI, class VI = hn::Vec<DI>>
-HWY_INLINE void StoreUnlit8(DI di, const PixelBuffer& out, std::uint8_t* HWY_RESTRICT dst,
-                            int channels, std::size_t count, MI hit_i, VI rgb) {
-  rgb = hn::IfThenElseZero(hit_i, rgb);
-  if (channels == 4)
-    StorePackedRgba8(di, count, hn::Or(rgb, hn::IfThenElseZero(hit_i, hn::Set(di, kAlpha8))),
-                     out.non_temporal, dst);
-  else
-    StorePackedRgb8(di, count, rgb, dst);
 }
 
 // Shades and stores one packet of `count` pixels starting at (x, y), given its closest hits.
@@ -317,10 +312,10 @@ HWY_INLINE std::size_t FinishPacket(D d, const FrameConstants& f, const TileJob&
     return hn::CountTrue(d, hn::And(hit, hn::FirstN(d, count)));
   } else if (out.type == PixelType::kU8) {
     // Unlit 8-bit: the plan's double-precision quantized diffuse (SPEC.md "Colour").
-    StoreUnlit8(di, out, static_cast<std::uint8_t*>(out.data) + offset, out.channels, count,
-                hit_i,
-                uniform ? hn::Set(di, f.unlit_rgb8[std::size_t(first)])
-                        : hn::GatherIndex(di, f.unlit_rgb8.data(), index));
+    StorePacked8(di, out, static_cast<std::uint8_t*>(out.data) + offset, out.channels, count,
+                 hit_i,
+                 uniform ? hn::Set(di, f.unlit_rgb8[std::size_t(first)])
+                         : hn::GatherIndex(di, f.unlit_rgb8.data(), index));
     return hn::CountTrue(d, hn::And(hit, hn::FirstN(d, count)));
   } else {
     // Unlit float: the plan's float diffuse.
@@ -620,10 +615,10 @@ HWY_INLINE void UnlitLoneRows(const FrameConstants& f, const TileJob& job, std::
         if (tested)
           hit = hn::And(hit, hn::RebindMask(di, hn::Ge(PixelRowDisc(d, p, u, terms[r]),
                                                        hn::Zero(d))));
-        StoreUnlit8(di, out,
-                    static_cast<std::uint8_t*>(out.data) +
-                        (y + r - out.y_origin) * out.row_stride + x * kChannels,
-                    kChannels, count, hit, colour);
+        StorePacked8(di, out,
+                     static_cast<std::uint8_t*>(out.data) +
+                         (y + r - out.y_origin) * out.row_stride + x * kChannels,
+                     kChannels, count, hit, colour);
         counts.hits += hn::CountTrue(di, hit);
       }
       if (tested) counts.tests += count * std::size_t(rows);
