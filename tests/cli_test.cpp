@@ -282,6 +282,18 @@ TEST_F(Cli, RsqrtAutoFollowsTheSceneAndTheTarget) {
   EXPECT_EQ(Ellipsoids("render " + shiny + " --no-write --stats --formula lagrange")
                 .out.find("from dot products"),
             std::string::npos);
+  // The guards for L + V = 0: left out under the canonical light (behind the eye), made with
+  // a light behind the ellipsoid (FrameConstants::h_bounded).
+  EXPECT_NE(one.out.find("no tests for L + V = 0"), std::string::npos) << one.out;
+  const std::string behind =
+      Write("behind.json",
+            R"({"ellipsoids": [{"x":0.5,"y":0.5,"z":0.5,"a":0.2,"b":0.2,"c":0.2,)"
+            R"("ambient":[0.1,0.1,0.1],"diffuse":[0.5,0.5,0.5],"specular":[0.3,0.3,0.3],)"
+            R"("n":5}], "lights": [{"x":0.5,"y":0.5,"z":2,"ambient":[0.2,0.2,0.2],)"
+            R"("diffuse":[1,1,1],"specular":[1,1,1]}]})");
+  const RunResult guarded = Ellipsoids("render " + behind + " --no-write --stats");
+  ASSERT_EQ(guarded.code, 0) << guarded.out;
+  EXPECT_NE(guarded.out.find("L + V = 0 tested"), std::string::npos) << guarded.out;
   const RunResult unlit = Ellipsoids("render " + Canonical() + " --no-write --stats --mode unlit");
   ASSERT_EQ(unlit.code, 0) << unlit.out;
   EXPECT_EQ(unlit.out.find("stats: shading:"), std::string::npos) << unlit.out;
