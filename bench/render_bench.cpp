@@ -159,7 +159,19 @@ void BM_FrameOverFloor(benchmark::State& state, ShadeMode mode, int threads) {
     traced_pixels += std::uint64_t(b.x1 - a.x0) * std::uint64_t(a.y1 - a.y0);
   }
   tbb::task_arena arena(threads);
-  const auto timed = [&](const auto& work) { return Seconds([&] { arena.execute(work); }); };
+  // Each timed step starts after an untimed streamed write of the whole frame, so that none
+  // pays for the state the one before left: ordinary stores (PlainZeros's, the kernel's)
+  // leave the caches full of the frame's dirty lines, and on this VM the streamed writes
+  // after them ran 2.5-4.5 ms slower. Without it, the steps in this order, the frame (after
+  // the kernel alone, after PlainZeros) took 2.5-4.4 ms more than fills_ms + kernel_ms, its
+  // band fills that much more than the fills alone; with the fills timed first the excess
+  // moved to them, and with the frame after StreamZeros it was within 1 ms (2026-12-24,
+  // docs/benchmarks/latest.md). It is also a frame's state in the CLI, after the plan.
+  const auto timed = [&](const auto& work) {
+    arena.execute([&] { StreamZeros(frame); });
+    benchmark::ClobberMemory();
+    return Seconds([&] { arena.execute(work); });
+  };
   const auto kernel_alone = [&] {
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, traced.size(), 1), [&](const auto& r) {
       for (std::size_t i = r.begin(); i != r.end(); ++i)
