@@ -122,6 +122,23 @@ TEST(Render, ManyEllipsoidsCustomCameraAndLightsMatchOracle) {
   }
 }
 
+// A light straight behind the middle ellipsoid, on the middle pixel's ray at odd sizes: there
+// L = -V, so SPEC gives no specular term, and a float |L + V| is rounding, whose direction
+// would make N.H anything. Both scalar paths against the oracle (the SIMD ones:
+// TestLightStraightBehindAHit).
+TEST(Render, LightStraightBehindAHitMatchesOracle) {
+  Scene s = test::Canonical();
+  s.lights = {PointLight{{0.5, 0.5, 2.0}, glm::dvec3(0.2), glm::dvec3(1.0), glm::dvec3(1.0)}};
+  for (const char* simd : {"scalar", "scalar-float"})
+    for (int size : {33, 511}) {
+      test::RenderSettings rs;
+      rs.width = rs.height = size, rs.simd = simd;
+      const Agreement a = CompareWithOracle(s, rs);
+      EXPECT_EQ(a.colour_mismatch, 0) << simd << " at " << size << ": max error " << a.max_lsb
+                                      << " LSB";
+    }
+}
+
 // Determinism (DESIGN.md): the same bytes for any thread count and tile size.
 TEST(Render, IdenticalForAnyThreadCountAndTileSize) {
   const Scene s = test::Canonical();
