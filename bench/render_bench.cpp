@@ -160,9 +160,9 @@ void BM_FrameOverFloor(benchmark::State& state, ShadeMode mode, int threads) {
   }
   tbb::task_arena arena(threads);
   // Each timed step starts after an untimed streamed write of the whole frame, so that none
-  // pays for the state the one before left: ordinary stores (PlainZeros's, the kernel's)
-  // leave the caches full of the frame's dirty lines, and on this VM the streamed writes
-  // after them ran 2.5-4.5 ms slower. Without it, the steps in this order, the frame (after
+  // pays for the state the one before left: PlainZeros's ordinary stores leave the caches
+  // full of the frame's dirty lines, and on this VM the streamed writes after them ran
+  // 2.5-4.5 ms slower. Without it, the steps in this order, the frame (after
   // the kernel alone, after PlainZeros) took 2.5-4.4 ms more than fills_ms + kernel_ms, its
   // band fills that much more than the fills alone; with the fills timed first the excess
   // moved to them, and with the frame after StreamZeros it was within 1 ms (2026-12-24,

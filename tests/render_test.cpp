@@ -123,9 +123,9 @@ TEST(Render, ManyEllipsoidsCustomCameraAndLightsMatchOracle) {
 }
 
 // A light straight behind the middle ellipsoid, on the middle pixel's ray at odd sizes: there
-// L = -V, so SPEC gives no specular term, and a float |L + V| is rounding, whose direction
-// would make N.H anything. Both scalar paths against the oracle (the SIMD ones:
-// TestLightStraightBehindAHit).
+// L = -V, so SPEC gives no specular term; where a path's L + V is rounding instead of 0, its
+// direction makes N.H anything (the SIMD paths' 77 LSB before kOppositeHLen2). Both scalar
+// paths against the oracle (the SIMD ones: TestLightStraightBehindAHit).
 TEST(Render, LightStraightBehindAHitMatchesOracle) {
   Scene s = test::Canonical();
   s.lights = {PointLight{{0.5, 0.5, 2.0}, glm::dvec3(0.2), glm::dvec3(1.0), glm::dvec3(1.0)}};
