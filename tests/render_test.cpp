@@ -127,8 +127,7 @@ TEST(Render, ManyEllipsoidsCustomCameraAndLightsMatchOracle) {
 // direction makes N.H anything (the SIMD paths' 77 LSB before kOppositeHLen2). Both scalar
 // paths against the oracle (the SIMD ones: TestLightStraightBehindAHit).
 TEST(Render, LightStraightBehindAHitMatchesOracle) {
-  Scene s = test::Canonical();
-  s.lights = {PointLight{{0.5, 0.5, 2.0}, glm::dvec3(0.2), glm::dvec3(1.0), glm::dvec3(1.0)}};
+  const Scene s = test::CanonicalLitFromBehind();
   for (const char* simd : {"scalar", "scalar-float"})
     for (int size : {33, 511}) {
       test::RenderSettings rs;

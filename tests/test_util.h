@@ -46,6 +46,16 @@ inline Scene CanonicalBeforeAWideOne() {
   return s;
 }
 
+// The canonical scene with its one light straight behind the middle ellipsoid, on the middle
+// pixel's ray at odd frame sizes: L + V = 0 there (SPEC: no specular term), and the plan
+// cannot bound |H| (FrameConstants::h_bounded false).
+inline Scene CanonicalLitFromBehind() {
+  Scene s = Canonical();
+  s.lights = {PointLight{{0.5, 0.5, 2.0}, glm::dvec3(0.2), glm::dvec3(1.0), glm::dvec3(1.0)}};
+  s.source += " (the light behind the middle one)";
+  return s;
+}
+
 // One class-format ellipsoid element.
 inline std::string Element(double x, double y, double z, double a, double b, double c,
                            const std::string& diffuse = "[0.5,0.5,0.5]", double n = 5) {

@@ -220,9 +220,7 @@ Scene MatteWithLightAmong() {
 // (TestCanonical).
 void TestLightStraightBehindAHit() {
   ELL_EXPECT_THIS_TARGET();
-  Scene s = test::Canonical();
-  s.lights = {PointLight{{0.5, 0.5, 2.0}, glm::dvec3(0.2), glm::dvec3(1.0), glm::dvec3(1.0)}};
-  s.source += " (the light behind the middle one)";
+  const Scene s = test::CanonicalLitFromBehind();
   PlanOptions po;
   po.mode = ShadeMode::kLit;
   EXPECT_TRUE(BuildFramePlan(test::Canonical(), po).frame.h_bounded);
