@@ -140,10 +140,12 @@ function(ell_add_program suffix compile_flags link_flags)
     src/scene/random_scene.cpp
     src/scene/fast_reader.cpp
     src/plan/frame_plan.cpp
+    src/plan/precision.cpp
     src/plan/plan_vectors.cpp
     src/plan/screen_bounds.cpp
     src/plan/tile_sort.cpp
     src/render/fill_policy.cpp
+    src/render/frame_setup.cpp
     src/render/progress.cpp
     src/render/render_frame.cpp
     src/render/stream_frame.cpp

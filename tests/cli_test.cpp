@@ -41,7 +41,7 @@ class Cli : public test::TempDirTest {
   // Nothing at all was left in the directory but the inputs.
   void ExpectNoOutput(const std::string& out) const {
     EXPECT_FALSE(fs::exists(out)) << out;
-    EXPECT_FALSE(fs::exists(out + ".tmp")) << out;
+    EXPECT_TRUE(test::Temporaries(out).empty()) << out;
   }
   static std::string Canonical() { return test::SourceDir() + "/scenes/ellipsoids.json"; }
 };
@@ -53,7 +53,7 @@ TEST_F(Cli, RendersTheCanonicalScene) {
   const RunResult r = Ellipsoids("render " + Canonical() + " -o " + out + " --stats");
   EXPECT_EQ(r.code, 0) << r.out;
   EXPECT_TRUE(fs::exists(out));
-  EXPECT_FALSE(fs::exists(out + ".tmp"));
+  EXPECT_TRUE(test::Temporaries(out).empty());
   EXPECT_NE(r.out.find("Rendering 512x512, 3 ellipsoids"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("stats: load"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("Mpixel/s"), std::string::npos) << r.out;

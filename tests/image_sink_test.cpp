@@ -3,9 +3,16 @@
 #include <gtest/gtest.h>
 
 #include <OpenImageIO/imageio.h>
+#include <sys/resource.h>
 
+#include <algorithm>
+#include <atomic>
+#include <csignal>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <thread>
+#include <vector>
 
 #include "tests/test_util.h"
 
@@ -55,7 +62,7 @@ TEST_F(ImageSinkTest, EveryFormatWritesAndReadsBack) {
       EXPECT_TRUE(fs::exists(sink.temp_path()));
       sink.Write(frame);
     }
-    EXPECT_FALSE(fs::exists(Path(c.name) + ".tmp")) << c.name;
+    EXPECT_TRUE(test::Temporaries(Path(c.name)).empty()) << c.name;
     OIIO::ImageSpec config;
     config.attribute("oiio:UnassociatedAlpha", 1);  // read the straight alpha back as is
     auto in = OIIO::ImageInput::open(Path(c.name), &config);
@@ -101,7 +108,7 @@ TEST_F(ImageSinkTest, MissingDirectoryFailsBeforeWritingAnything) {
     EXPECT_NE(std::string(e.what()).find("does not exist"), std::string::npos) << e.what();
   }
   EXPECT_FALSE(fs::exists(target));
-  EXPECT_FALSE(fs::exists(target + ".tmp"));
+  EXPECT_TRUE(test::Temporaries(target).empty());
 }
 
 // A sink abandoned before Write (an error while rendering) leaves the old target as it was.
@@ -113,19 +120,63 @@ TEST_F(ImageSinkTest, AbandonedSinkLeavesExistingTargetUntouched) {
   std::ifstream in(target);
   std::string s((std::istreambuf_iterator<char>(in)), {});
   EXPECT_EQ(s, "old contents");
-  EXPECT_FALSE(fs::exists(target + ".tmp"));
+  EXPECT_TRUE(test::Temporaries(target).empty());
 }
 
-// A full disk: /dev/full takes the open but fails every write.
+// A full disk: a file size limit (RLIMIT_FSIZE, with SIGXFSZ ignored) fails every write
+// past the first bytes with EFBIG, as ENOSPC would.
 TEST_F(ImageSinkTest, WriteFailureReportsAndLeavesNoFile) {
-  if (!fs::exists("/dev/full")) GTEST_SKIP() << "no /dev/full";
   const std::string target = Path("full.ppm");
-  fs::create_symlink("/dev/full", target + ".tmp");
   const OutputSpec spec = ChooseOutputSpec(target, 256, 256, false, false);
   const Framebuffer frame = Pattern(spec);
   ImageSink sink(target, spec);
+  rlimit old{};
+  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &old), 0);
+  const auto old_handler = std::signal(SIGXFSZ, SIG_IGN);
+  rlimit small = old;
+  small.rlim_cur = 1024;
+  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &small), 0);
   EXPECT_THROW(sink.Write(frame), ImageError);
+  setrlimit(RLIMIT_FSIZE, &old);
+  std::signal(SIGXFSZ, old_handler);
   EXPECT_FALSE(fs::exists(target));
+  EXPECT_TRUE(test::Temporaries(target).empty());
+}
+
+// Several renders to one target at once: each writes a temporary of its own, so all of them
+// succeed and the target is one whole image of one of them, with no temporary left.
+TEST_F(ImageSinkTest, ConcurrentWritersToOneTargetLeaveOneWholeImage) {
+  const std::string target = Path("same.png");
+  constexpr int kWriters = 6;
+  const OutputSpec spec = ChooseOutputSpec(target, 300, 200, false, false);
+  std::vector<Framebuffer> frames;
+  for (int k = 0; k < kWriters; ++k) {
+    frames.emplace_back(spec);
+    std::memset(frames.back().View().data, 20 * (k + 1), frames.back().bytes());
+  }
+  std::vector<std::thread> writers;
+  std::atomic<int> failures{0};
+  for (int k = 0; k < kWriters; ++k)
+    writers.emplace_back([&, k] {
+      try {
+        ImageSink sink(target, spec);
+        for (int y = 0; y < spec.height; y += 10)
+          sink.WriteRows(y, y + 10, static_cast<const std::uint8_t*>(frames[k].data()) +
+                                        std::size_t(y) * spec.width * 3);
+        sink.Commit();
+      } catch (const ImageError&) {
+        ++failures;
+      }
+    });
+  for (std::thread& t : writers) t.join();
+  EXPECT_EQ(failures.load(), 0);
+  EXPECT_TRUE(test::Temporaries(target).empty());
+  auto in = OIIO::ImageInput::open(target);
+  ASSERT_TRUE(in) << OIIO::geterror();
+  std::vector<std::uint8_t> got(std::size_t(spec.width) * spec.height * 3);
+  ASSERT_TRUE(in->read_image(0, 0, 0, 3, OIIO::TypeDesc::UINT8, got.data())) << in->geterror();
+  EXPECT_EQ(got[0] % 20, 0);
+  EXPECT_EQ(std::count(got.begin(), got.end(), got[0]), std::ptrdiff_t(got.size()));
 }
 
 TEST(FrameLimits, HugeFramesAreRefusedBeforeAllocation) {

@@ -67,7 +67,7 @@ TEST_F(StreamFrameTest, StreamedEqualsWholeFrameForEveryBandHeight) {
           StreamFrame(plan, kernel, &sink, spec, band, nullptr, nullptr, nullptr);
           sink.Commit();
         }
-        EXPECT_FALSE(fs::exists(path + ".tmp"));
+        EXPECT_TRUE(test::Temporaries(path).empty());
         ASSERT_EQ(ReadBack(path), want) << ext << " alpha " << alpha << " band " << band;
       }
     }
@@ -86,7 +86,7 @@ TEST_F(StreamFrameTest, CancelThrowsAndTheSinkLeavesNothing) {
                              nullptr, &cancel),
                  Interrupted);
   }
-  EXPECT_FALSE(fs::exists(path + ".tmp"));
+  EXPECT_TRUE(test::Temporaries(path).empty());
   std::ifstream in(path);
   std::string s((std::istreambuf_iterator<char>(in)), {});
   EXPECT_EQ(s, "previous");
@@ -107,16 +107,16 @@ TEST_F(StreamFrameTest, SigintLeavesTheTargetUntouchedAndNoTemporary) {
   }
   // Wait until the temporary exists (the frame has started), then interrupt.
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-  while (!fs::exists(out + ".tmp") && std::chrono::steady_clock::now() < deadline)
+  while (test::Temporaries(out).empty() && std::chrono::steady_clock::now() < deadline)
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  ASSERT_TRUE(fs::exists(out + ".tmp")) << "the render never started";
+  ASSERT_FALSE(test::Temporaries(out).empty()) << "the render never started";
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
   kill(pid, SIGINT);
   int status = 0;
   waitpid(pid, &status, 0);
   ASSERT_TRUE(WIFEXITED(status));
   EXPECT_EQ(WEXITSTATUS(status), 130);
-  EXPECT_FALSE(fs::exists(out + ".tmp"));
+  EXPECT_TRUE(test::Temporaries(out).empty());
   std::ifstream in(out);
   std::string s((std::istreambuf_iterator<char>(in)), {});
   EXPECT_EQ(s, "previous");

@@ -35,6 +35,23 @@ class TempDirTest : public testing::Test {
   std::filesystem::path dir_;
 };
 
+// The temporaries a render to `target` left beside it (ImageSink: target + ".XXXXXX.tmp").
+inline std::vector<std::string> Temporaries(const std::string& target) {
+  namespace fs = std::filesystem;
+  const fs::path t(target);
+  const fs::path dir = t.has_parent_path() ? t.parent_path() : fs::path(".");
+  const std::string prefix = t.filename().string() + ".";
+  std::vector<std::string> found;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(dir, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.size() >= prefix.size() + 4 && name.rfind(prefix, 0) == 0 &&
+        name.compare(name.size() - 4, 4, ".tmp") == 0)
+      found.push_back(entry.path().string());
+  }
+  return found;
+}
+
 inline Scene Canonical() { return LoadScene(SourceDir() + "/scenes/ellipsoids.json"); }
 
 // The canonical scene in front of a wide ellipsoid, whose covered tiles make long runs

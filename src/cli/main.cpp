@@ -23,6 +23,7 @@
 #include "src/image/image_sink.h"
 #include "src/plan/frame_plan.h"
 #include "src/profile/tile_profile.h"
+#include "src/render/frame_setup.h"
 #include "src/render/progress.h"
 #include "src/render/render_frame.h"
 #include "src/render/stream_frame.h"
@@ -95,18 +96,8 @@ int Render(const Options& o) {
   const OutputSpec spec = o.no_write ? OutputSpec{width, height, o.alpha ? 4 : 3,
                                             o.want_float ? PixelType::kF32 : PixelType::kU8}
                                : ChooseOutputSpec(o.output, width, height, o.alpha, o.want_float);
-  KernelChoice kernel;
-  try {
-    kernel = SelectKernel(o.simd);
-  } catch (const std::invalid_argument& e) {
-    throw UsageError(e.what());
-  }
   if (o.rsqrt == RsqrtMode::kApprox && o.formula != Formula::kPixel)
     throw UsageError("--rsqrt approx goes with --formula pixel only");
-  // The scalar paths have one formula of their own (kernels/scalar.h); SIMD paths name theirs.
-  const bool simd_path = kernel.name.rfind("scalar", 0) != 0;
-  std::string path_name =
-      simd_path ? kernel.name + ", formula " + FormulaName(o.formula) : kernel.name;
 
   std::unique_ptr<tbb::global_control> limit;
   if (o.threads > 0)
@@ -124,26 +115,16 @@ int Render(const Options& o) {
   plan_options.cull = o.cull;
   plan_options.formula = o.formula;
   plan_options.rsqrt = o.rsqrt;
-  plan_options.double_records = !simd_path;
-  FramePlan plan = BuildFramePlan(scene, plan_options);
-  // Magnitudes beyond float's reach (radii near 1e-30, or a tiny ellipsoid very far away):
-  // the float kernels would overflow, so `auto` takes the double path, and a float path
-  // asked for by name is warned about.
-  if (const std::int64_t bad = plan.frame.first_float_overflow;
-      bad >= 0 && kernel.name != "scalar-double") {
-    if (o.simd == "auto") {
-      kernel = SelectKernel("scalar");
-      path_name = kernel.name;
-      plan_options.double_records = true;  // the double path's constants
-      plan = BuildFramePlan(scene, plan_options);
-    }
-    std::fprintf(stderr,
-                 "%s: warning: ellipsoids[%lld]'s size or distance is beyond the float "
-                 "kernels' range; %s\n",
-                 o.scene.c_str(), static_cast<long long>(bad),
-                 o.simd == "auto" ? "rendering with the double-precision path (--simd scalar)"
-                                  : "the image may be wrong (use --simd auto or scalar)");
+  FrameSetup setup;
+  try {
+    setup = SetUpFrame(scene, plan_options, o.simd);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
   }
+  if (!setup.warning.empty()) std::fprintf(stderr, "%s\n", setup.warning.c_str());
+  const KernelChoice& kernel = setup.kernel;
+  const FramePlan& plan = setup.plan;
+  std::string path_name = setup.path_name;
   // Lit SIMD shading's 1/sqrt (RsqrtMode): which variant runs, and why.
   std::string rsqrt_note;
   if (kernel.name.rfind("scalar", 0) != 0 && o.mode == ShadeMode::kLit &&
@@ -224,6 +205,13 @@ int Render(const Options& o) {
                  plan.timings.constants_ms, plan.timings.bounds_ms, plan.timings.lists_ms,
                  plan.timings.sort_ms);
     std::fputs(rsqrt_note.c_str(), stderr);
+    if (FamilyOf(kernel) != KernelFamily::kScalarDouble)
+      std::fprintf(stderr,
+                   "stats: precision: %zu of %zu ellipsoids on the float path, %zu on the "
+                   "double path (their float errors could exceed the stated precision: "
+                   "docs/accuracy.md)\n",
+                   plan.frame.count() - plan.double_path_count, plan.frame.count(),
+                   plan.double_path_count);
     std::fprintf(stderr,
                  "stats: %s, %.4g ray-ellipsoid tests (%.3g per pixel; brute force %.4g, "
                  "%zu per pixel), %.1f%% of pixels hit\n",
@@ -326,7 +314,9 @@ void AddEnumOption(CLI::App& app, const std::string& name, E& target,
 }
 
 void AddSceneOption(CLI::App& cmd, Options& o) {
-  cmd.add_option("scene", o.scene, "Scene file (JSON, class or extended format)")->required();
+  cmd.add_option("scene", o.scene,
+                 "Scene file (JSON, class or extended format); - reads it from standard input")
+      ->required();
   cmd.add_option("--width", o.width, "Image width in pixels (overrides the scene's image)")
       ->check(CLI::Range(1, kMaxImageSide));
   cmd.add_option("--height", o.height, "Image height in pixels (overrides the scene's image)")

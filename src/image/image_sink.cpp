@@ -1,8 +1,11 @@
 #include "src/image/image_sink.h"
 
+#include <sys/stat.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <system_error>
 
@@ -39,6 +42,20 @@ OIIO::ImageSpec MakeSpec(const OutputSpec& s, const std::string& ext,
   // un-premultiply it on the way out.
   spec.attribute("oiio:UnassociatedAlpha", 1);
   return spec;
+}
+
+// Creates a new, empty file beside `path`, named `path` + ".XXXXXX.tmp" with a random part
+// no other render shares (mkstemps creates it exclusively), with the permissions an
+// ordinary new file gets (0666 less the umask: mkstemps makes it 0600). Returns its name.
+std::string CreateTemporary(const std::string& path) {
+  std::string name = path + ".XXXXXX.tmp";
+  const int fd = mkstemps(name.data(), 4);
+  if (fd < 0) throw ImageError("cannot write '" + path + "': " + std::strerror(errno));
+  const mode_t mask = umask(0);
+  umask(mask);
+  fchmod(fd, 0666 & ~mask);
+  close(fd);
+  return name;
 }
 
 }  // namespace
@@ -109,7 +126,7 @@ PixelBuffer Framebuffer::View() {
 
 ImageSink::ImageSink(const std::string& path, const OutputSpec& spec,
                      const std::string& compression)
-    : path_(path), temp_path_(path + ".tmp"), spec_(spec) {
+    : path_(path), spec_(spec) {
   out_ = OIIO::ImageOutput::create(path);
   if (!out_) Fail("unknown image format");
   OIIO::ImageSpec oiio_spec = MakeSpec(spec, Extension(path), compression);
@@ -117,6 +134,7 @@ ImageSink::ImageSink(const std::string& path, const OutputSpec& spec,
   const auto parent = std::filesystem::path(path).parent_path();
   if (!parent.empty() && !std::filesystem::is_directory(parent, ec))
     Fail("directory '" + parent.string() + "' does not exist");
+  temp_path_ = CreateTemporary(path);
   if (!out_->open(temp_path_, oiio_spec)) Fail(out_->geterror());
 }
 

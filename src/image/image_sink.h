@@ -1,6 +1,8 @@
 // Image output through OpenImageIO (DESIGN.md "ImageSink"): the format follows the file's
-// extension; pixels go to OUT.tmp beside the target, renamed onto OUT only when everything
-// was written, so a failure never leaves a partial or half-written file.
+// extension; pixels go to a temporary of the render's own beside the target (OUT.XXXXXX.tmp,
+// created exclusively), renamed onto OUT only when everything was written, so a failure never
+// leaves a partial or half-written file, and renders writing one target at once each leave a
+// whole image (the last rename wins).
 #pragma once
 
 #include <cstddef>
@@ -61,7 +63,7 @@ std::uint64_t FrameBytes(const OutputSpec& spec);
 // Refuses frames whose buffer this machine cannot hold (physical memory), before any work.
 void CheckFrameFits(const OutputSpec& spec);
 
-// Writes one image file. The constructor opens OUT.tmp (so a bad path fails before any
+// Writes one image file. The constructor opens the temporary (so a bad path fails before any
 // rendering); WriteRows() streams rows in order, Commit() closes and renames onto the
 // target; Write() does both for a whole frame. Destroying a sink that was not committed
 // removes the temporary.

@@ -339,7 +339,8 @@ void BinIntoTiles(FramePlan& plan, bool miss_test) {
         // spans the rectangle, so it crosses every tile of a single column or row), and one
         // two tiles wide or high few: only rectangles of at least 3 x 3 tiles are tested.
         // PERF: BM_Plan/random1000000 (every 2 x 2 rectangle tested: lists 33 -> 83 ms)
-        if (!miss_test || tile(b.x1 - 1) - tile(b.x0) < 2 || tile(b.y1 - 1) - tile(b.y0) < 2 ||
+        if (!miss_test || (!plan.double_path.empty() && plan.double_path[i]) ||
+            tile(b.x1 - 1) - tile(b.x0) < 2 || tile(b.y1 - 1) - tile(b.y0) < 2 ||
             !BoundedSilhouette(p))
           return ForEachTile(plan, tile, b, [&](std::size_t k, int, int) { emit(k); });
         const SilhouetteMiss miss(p);
@@ -380,6 +381,7 @@ void MarkCoveredTiles(FramePlan& plan) {
       plan.tile_cover[k] = -1;
       if (plan.NumCandidates(k) != 1) continue;
       const std::uint32_t id = plan.Candidates(k)[0];
+      if (!plan.double_path.empty() && plan.double_path[id]) continue;
       const Tile t = plan.tiles[k];
       const CandidateBounds& b = f.bounds[id];
       const PixelQuadricF& p = f.pixel_quadric_f[id];
@@ -399,6 +401,42 @@ DepthRange DepthAlongLook(const glm::dvec3& eye, const glm::dvec3& look, const g
                           const glm::dvec3& axes) {
   const double mid = glm::dot(centre - eye, look), support = glm::length(look * axes);
   return {mid - support, mid + support};
+}
+
+// FramePlan::double_path: each ellipsoid whose float path FloatPathHolds refuses, in the
+// plan's order, from its screen rectangle (the bounds of |D| over its rays).
+void RouteEllipsoids(const Scene& scene, const PlanOptions& options,
+                     const glm::dvec3& diffuse_light, const glm::dvec3& specular_light,
+                     const BigVector<std::uint32_t>& order, FramePlan& plan) {
+  const FrameConstants& f = plan.frame;
+  const std::size_t n = scene.ellipsoids.size();
+  if (options.family == KernelFamily::kScalarDouble || n == 0) return;
+  BigVector<std::uint8_t> route(n);
+  const std::size_t routed = tbb::parallel_reduce(
+      tbb::blocked_range<std::size_t>(0, n, 4096), std::size_t(0),
+      [&](const auto& range, std::size_t count) {
+        for (std::size_t k = range.begin(); k != range.end(); ++k) {
+          const std::size_t i = order.empty() ? k : order[k];
+          const CandidateBounds& b = f.bounds[k];
+          double len2_max = 0.0;
+          for (const int x : {b.x0, std::max(b.x0, b.x1 - 1)})
+            for (const int y : {b.y0, std::max(b.y0, b.y1 - 1)}) {
+              const glm::dvec3 d = f.dir00 + double(x) * f.dir_dx + double(y) * f.dir_dy;
+              len2_max = std::max(len2_max, glm::dot(d, d));
+            }
+          const PrecisionInput in{scene.ellipsoids.Centre(i), scene.ellipsoids.Axes(i),
+                                  &scene.ellipsoids.material[i], scene.camera.eye,
+                                  diffuse_light, specular_light, len2_max,
+                                  scene.camera.window_distance, f.mode};
+          route[k] = Hidden(b) ? 0 : !FloatPathHolds(options.family, in);
+          count += route[k];
+        }
+        return count;
+      },
+      std::plus<>());
+  if (routed == 0) return;
+  plan.double_path.swap(route);
+  plan.double_path_count = routed;
 }
 
 }  // namespace
@@ -475,12 +513,14 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
     plan.tile_range.assign(plan.tiles.size(), {0, std::uint32_t(n)});
   }
 
+  RouteEllipsoids(scene, options, diffuse_light, specular_light, order, plan);
+
   // Per ellipsoid, in parallel, in the plan's order: the eye-space constants in double from
   // the scene's values, then the float records for the SIMD kernels rounded from them. Each
   // array is written only here (BigVector's resize leaves it untouched), so its pages are
   // first touched by the thread that fills them.
   const auto t_constants = std::chrono::steady_clock::now();
-  const bool double_records = options.double_records;
+  const bool double_records = options.double_records || plan.double_path_count > 0;
   for (auto* v : {&f.ox, &f.oy, &f.oz, &f.ix, &f.iy, &f.iz, &f.c})
     v->resize(double_records ? n : 0);
   f.material.resize(double_records ? n : 0);

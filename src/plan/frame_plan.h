@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "kernels/frame_constants.h"
+#include "src/plan/precision.h"
 #include "src/plan/screen_bounds.h"
 #include "src/scene/scene.h"
 
@@ -29,6 +30,10 @@ struct PlanOptions {
   // material; kernels/scalar.h). The SIMD kernels read only the float records, so a plan
   // for them leaves these out: at a million ellipsoids, 144 MB less to write.
   bool double_records = true;
+  // The kernel the plan is for: which ellipsoids its float arithmetic renders within the
+  // stated precision, the others routed to the double path (FramePlan::double_path). A plan
+  // that routes any has the double records whatever `double_records` says.
+  KernelFamily family = KernelFamily::kSimd;
 };
 
 struct Tile {
@@ -113,6 +118,12 @@ struct FramePlan {
   // renderer fills such tiles with its colour, a lit one's kernel shades them without
   // tests), else -1. Empty for other plans.
   BigVector<std::int32_t> tile_cover;
+  // Per ellipsoid (the plan's number), 1 where the plan's float kernel cannot meet the stated
+  // precision (FloatPathHolds): the renderer traces every pixel of its screen rectangle with
+  // the double path after the kernel. Such an ellipsoid covers no tile and is never left out
+  // of a tile's list by its float polynomial. Empty when none is routed.
+  BigVector<std::uint8_t> double_path;
+  std::size_t double_path_count = 0;
 
   std::size_t NumCandidates(std::size_t tile) const {
     return tile_range[tile].end - tile_range[tile].begin;

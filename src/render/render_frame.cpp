@@ -9,6 +9,7 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
+#include "kernels/scalar.h"
 #include "src/profile/tile_profile.h"
 #include "src/render/fill_policy.h"
 #include "src/render/progress.h"
@@ -131,6 +132,29 @@ std::uint64_t FillPlainTiles(const FramePlan& plan, const PixelBuffer& out,
   return hits;
 }
 
+// The pixels of tile k, rows [y_begin, y_end), within the screen rectangle of a candidate the
+// plan routed to the double path (FramePlan::double_path), traced again by that path with
+// the tile's candidates: what the kernel wrote there is replaced. A pixel in two such
+// rectangles is traced twice, to the same bytes. Every pixel of a routed ellipsoid's
+// rectangle is traced so whatever the tiles, so the image does not depend on them.
+TileCounts TraceDoublePath(const FramePlan& plan, std::size_t k, const PixelBuffer& out,
+                           int y_begin, int y_end) {
+  TileCounts counts;
+  const TileJob tile = MakeTileJob(plan, k, out, y_begin, y_end);
+  for (std::size_t c = 0; c < tile.num_candidates; ++c) {
+    const std::uint32_t id = tile.candidates[c];
+    if (!plan.double_path[id]) continue;
+    const CandidateBounds& b = plan.frame.bounds[id];
+    TileJob job = tile;
+    job.x0 = std::max(tile.x0, b.x0), job.x1 = std::min(tile.x1, b.x1);
+    job.y0 = std::max(tile.y0, b.y0), job.y1 = std::min(tile.y1, b.y1);
+    if (job.x0 >= job.x1 || job.y0 >= job.y1) continue;
+    job.cover = -1;
+    counts += scalar::TraceTile<double>(plan.frame, job);
+  }
+  return counts;
+}
+
 // One job of the kernel, tiles [k, end) (KernelJobEnd), with its measurements: thread,
 // interval, tests, hits (the rest of each record was laid out from the plan). A run of
 // covered tiles is one call: its interval is split over its tiles by their pixels, and
@@ -205,6 +229,9 @@ TileCounts RenderRows(const FramePlan& plan, TileKernel kernel, const PixelBuffe
           counts.local() += profile ? RunProfiled(plan, kernel, job, k, job_end, thread, clock,
                                                   *profile)
                                     : kernel(plan.frame, job);
+          if (plan.double_path_count > 0)
+            for (std::size_t i = k; i < job_end; ++i)
+              counts.local() += TraceDoublePath(plan, i, out, y_begin, y_end);
         });
       });
       if (progress) progress->Add(std::uint64_t(y1 - y0));  // rows

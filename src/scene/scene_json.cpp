@@ -13,6 +13,7 @@
 #include <cerrno>
 #include <thread>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <initializer_list>
@@ -95,8 +96,15 @@ void CheckStructure(std::string_view text, const std::string& source) {
                      "line " + std::to_string(line) + ", column " +
                          std::to_string(i - line_start + 1) + ": " + msg);
   };
+  bool closed = false;  // the top-level array or object has ended
   for (std::size_t i = 0; i < text.size(); ++i) {
     const char c = text[i];
+    // After the scene's value only whitespace may follow; nlohmann refuses most trailing
+    // bytes but stops reading at a NUL byte.
+    if (closed && c != ' ' && c != '\t' && c != '\r' && c != '\n')
+      fail(i, c == '\0' ? "a NUL byte after the end of the JSON value"
+                        : "unexpected content after the end of the JSON value");
+    if (c == '\0') fail(i, "a NUL byte (JSON text holds none)");
     if (c == '"') {
       const std::size_t start = i + 1;
       for (++i; i < text.size() && text[i] != '"'; ++i)
@@ -119,7 +127,10 @@ void CheckStructure(std::string_view text, const std::string& source) {
         fail(i, "JSON nested deeper than " + std::to_string(kMaxNesting) + " levels");
       levels.push_back({c == '{', c == '{', 0, {}});
     } else if (c == ']' || c == '}') {
-      if (!levels.empty()) levels.pop_back();
+      if (!levels.empty()) {
+        levels.pop_back();
+        closed = levels.empty();
+      }
     } else if (c == ',' && !levels.empty()) {
       Level& l = levels.back();
       l.expect_key = l.object;
@@ -447,6 +458,14 @@ class MappedFile {
 }  // namespace
 
 Scene LoadScene(const std::string& path) {
+  if (path == "-") {
+    std::string text;
+    char buf[1 << 16];
+    while (std::size_t n = std::fread(buf, 1, sizeof buf, stdin)) text.append(buf, n);
+    if (std::ferror(stdin))
+      throw SceneError(kStdinName, "", std::string("cannot read: ") + std::strerror(errno));
+    return ParseScene(text, kStdinName);
+  }
   const MappedFile file(path);
   return ParseScene(file.text(), path);
 }

@@ -37,7 +37,9 @@ Scene ParseSceneDom(std::string_view text, const std::string& source);
 // reaches the DOM: the pre-scan refuses it).
 void CheckSceneSize(std::size_t count, const std::string& source);
 
-// Reads and parses a file. Throws SceneError (unreadable file, bad JSON, bad values).
+// Reads and parses a file, or standard input when `path` is "-" (named kStdinName in
+// messages). Throws SceneError (unreadable file, bad JSON, bad values).
+inline constexpr const char* kStdinName = "<stdin>";
 Scene LoadScene(const std::string& path);
 
 }  // namespace ell

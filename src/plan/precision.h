@@ -1,0 +1,64 @@
+// Which arithmetic each ellipsoid's pixels need (docs/accuracy.md, "Which path an ellipsoid
+// takes"). The float kernels meet the stated precision only for ellipsoids whose shape,
+// position and material keep their float errors small; the plan decides per ellipsoid, from
+// the scene's values, whether the frame's float path may render it, and routes the others to
+// the double-precision path (the renderer traces every pixel of their screen rectangles with
+// it: RenderRows).
+#pragma once
+
+#include <cstdint>
+
+#include <glm/vec3.hpp>
+
+#include "kernels/frame_constants.h"
+#include "src/scene/scene.h"
+
+namespace ell {
+
+// The arithmetic of the kernel a plan is for: the float SIMD kernels (formula kPixel), the
+// float scalar path, or the double scalar path (which takes every ellipsoid itself).
+enum class KernelFamily : std::uint8_t { kSimd, kScalarFloat, kScalarDouble };
+
+// The largest error, in units of the colour's [0, 1] scale, that a float normal may add to a
+// lit colour: with the approximate 1/sqrt's kApproxRsqrtBudgetLevels (half a level) and the
+// float path's own rounding (about 1e-3 levels) it keeps every colour within 1 level of the
+// exact one.
+inline constexpr double kNormalBudget = 0.45 / 255.0;
+
+// Float's unit roundoff, 2^-24.
+inline constexpr double kFloatEpsilon = 0x1p-24;
+
+// The scalar float path (Lagrange discriminant from the float ray) moves a ray by about
+// kappa ulps in the ellipsoid's unit space, where kappa = max |o'_k|: up to this kappa that
+// stays two orders of magnitude inside the stated grazing precision (tests/tolerances.h:
+// 1e-4 in |1 - r^2|), and depths within its 1e-5 depth-tie precision.
+inline constexpr double kScalarFloatMaxKappa = 64.0;
+
+// The float SIMD kernels' largest intermediate magnitude that stays clear of float overflow
+// when squared and summed (|N|^2 of the offset normal, p' a / A, and of the cheap one), and
+// the smallest one whose square stays clear of float's subnormals.
+inline constexpr double kFloatNormalMax = 1e17, kFloatNormalMin = 1e-17;
+
+// What the plan knows about one ellipsoid when it decides.
+struct PrecisionInput {
+  glm::dvec3 centre, axes;
+  const Material* material;
+  glm::dvec3 eye;
+  // The lights' summed diffuse and specular intensities (per channel).
+  glm::dvec3 diffuse_light, specular_light;
+  // Bounds of |D|^2 over the rays that may hit it (its screen rectangle's corners) and of
+  // |D| from below (the window distance: D's component along the look direction).
+  double dir_len2_max, dir_len_min;
+  ShadeMode mode;
+};
+
+// A bound of the float kernels' relative error in the normal's direction at any hit of the
+// ellipsoid, divided by float's epsilon: kernels/shade-inl.h forms the normal as
+// t D / A^2 + o' / A where kappa < kCheapNormalKappa, else as (L x d' + s d') / A.
+double FloatNormalGrowth(const PrecisionInput& in);
+
+// Whether `family`'s float arithmetic meets the stated precision for this ellipsoid (always
+// true for kScalarDouble).
+bool FloatPathHolds(KernelFamily family, const PrecisionInput& in);
+
+}  // namespace ell
