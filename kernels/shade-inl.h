@@ -93,7 +93,7 @@ HWY_INLINE double ApproxRsqrtError() {
 
 // 1 / sqrt(x) per lane: the approximate reciprocal square root refined by one Newton step,
 // r' = r (1.5 - 0.5 x r^2), which leaves a relative error near 1e-7 (float's own), inside
-// tests/tolerances.h's 1 LSB. kRefine = false keeps the bare approximation (relative error
+// src/verify/tolerances.h's 1 LSB. kRefine = false keeps the bare approximation (relative error
 // up to ApproxRsqrtError()): shading takes it where the scene tolerates it (RsqrtMode).
 // x > 0. NewtonRsqrt is the step alone, from r ~ 1 / sqrt(x).
 // PERF: BM_Frame/*/canonical/16384

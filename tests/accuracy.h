@@ -1,4 +1,4 @@
-// Error against the long-double oracle (tests/oracle.h), per pixel and summed over a frame:
+// Error against the long-double oracle (src/verify/oracle.h), per pixel and summed over a frame:
 // what tools/error_vs_time reports and what the stiff-scene tests assert. Free of gtest so
 // the tool can use it.
 #pragma once
@@ -19,8 +19,8 @@
 #include "src/image/image_sink.h"
 #include "src/plan/frame_plan.h"
 #include "src/render/render_frame.h"
-#include "tests/oracle.h"
-#include "tests/tolerances.h"
+#include "src/verify/oracle.h"
+#include "src/verify/tolerances.h"
 
 namespace ell::accuracy {
 
@@ -84,7 +84,7 @@ inline const OracleFrame& CachedOracle(const std::string& path, const Scene& sce
 // A lit frame against the oracle. A hit flip is a pixel whose winner (or hit/miss) differs;
 // it is near-tangent when the oracle's ray grazes some ellipsoid within kTangency, near a
 // tie or the window when two depths are within kTie or a root within kWindow of t = 1 (the
-// stated precision, tests/tolerances.h), and "other" otherwise: a real error. Colour and t
+// stated precision, src/verify/tolerances.h), and "other" otherwise: a real error. Colour and t
 // errors are over the pixels with the oracle's winner.
 struct ErrorStats {
   std::int64_t pixels = 0, hits = 0;

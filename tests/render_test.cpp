@@ -1,4 +1,4 @@
-// Whole frames: the renderer against the independent long-double oracle (tests/oracle.h),
+// Whole frames: the renderer against the independent long-double oracle (src/verify/oracle.h),
 // golden images, and invariance under thread count and tile size.
 #include <gtest/gtest.h>
 
@@ -9,7 +9,7 @@
 #include <cstdlib>
 
 #include "src/render/fill_policy.h"
-#include "tests/oracle.h"
+#include "src/verify/oracle.h"
 #include "tests/test_util.h"
 
 namespace ell {

@@ -8,9 +8,9 @@
 #include <vector>
 
 #include "tests/accuracy.h"
-#include "tests/oracle.h"
+#include "src/verify/oracle.h"
 #include "tests/test_util.h"
-#include "tests/tolerances.h"
+#include "src/verify/tolerances.h"
 
 namespace ell::test {
 

@@ -911,7 +911,7 @@ void TestFillsWriteExactlyTheirRectangle() {
 
 // Issue 6: the default formula on every stiff scene (scenes/stiff) against the long-double
 // oracle: no hit flip outside the stated precision (near-tangent, near-tie or near-window,
-// tests/tolerances.h) and at most 1 LSB wherever the winner agrees.
+// src/verify/tolerances.h) and at most 1 LSB wherever the winner agrees.
 void TestStiffScenes() {
   ELL_EXPECT_THIS_TARGET();
   int scenes = 0;

@@ -28,6 +28,7 @@
 #include "src/render/render_frame.h"
 #include "src/render/stream_frame.h"
 #include "src/scene/scene_json.h"
+#include "src/verify/verify.h"
 
 #ifndef ELL_VERSION
 #define ELL_VERSION "0.0.0"
@@ -294,6 +295,57 @@ int Info(const Options& o) {
   return 0;
 }
 
+// `verify`: the scene by each path against the long-double oracle; exit 1 when any pixel
+// falls outside the stated precision.
+int Verify(const Options& o) {
+  const Scene scene = LoadAndWarn(o);
+  int width, height;
+  ImageSize(o, scene, width, height);
+  std::vector<std::string> paths;
+  for (const std::string& p : o.verify_paths) {
+    if (p == "all") {
+      for (const std::string& q : DefaultVerifyPaths(true)) paths.push_back(q);
+    } else {
+      paths.push_back(p);
+    }
+  }
+  if (paths.empty()) paths = DefaultVerifyPaths(false);
+  std::unique_ptr<tbb::global_control> limit;
+  if (o.threads > 0)
+    limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
+                                                  o.threads);
+  const auto t_oracle = Clock::now();
+  const OracleImage oracle = TraceOracle(scene, width, height);
+  std::printf("verify %s: %dx%d %s, %zu ellipsoids; the long-double oracle took %.0f ms\n",
+              scene.source.c_str(), width, height, o.mode == ShadeMode::kLit ? "lit" : "unlit",
+              scene.ellipsoids.size(), Seconds(t_oracle) * 1e3);
+  PlanOptions po;
+  po.mode = o.mode;
+  po.tile_size = o.tile;
+  po.threads = static_cast<int>(
+      tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
+  std::vector<PathReport> reports;
+  bool holds = true;
+  for (const std::string& path : paths) {
+    try {
+      reports.push_back(VerifyPath(scene, oracle, po, path));
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(e.what());
+    }
+    holds = holds && reports.back().Holds();
+  }
+  std::fputs(FormatReports(reports).c_str(), stdout);
+  for (const PathReport& r : reports)
+    if (!r.Holds())
+      std::printf("%s: %lld pixels outside the stated precision, the first at (%d, %d) "
+                  "(ellipsoids render --simd %s, then compare that pixel)\n",
+                  r.path.c_str(), static_cast<long long>(r.wrong_hit + r.wrong_colour),
+                  r.worst_x, r.worst_y, r.path.substr(0, r.path.find(',')).c_str());
+  std::printf("%s\n", holds ? "every pixel within the stated precision"
+                            : "FAILED: pixels outside the stated precision");
+  return holds ? 0 : kExitFailure;
+}
+
 // An option taking one of a few names (case-insensitive), stored as the enum value.
 template <class E>
 void AddEnumOption(CLI::App& app, const std::string& name, E& target,
@@ -422,6 +474,23 @@ int Main(int argc, char** argv) {
   CLI::App* info = app.add_subcommand("info", "Validate a scene and summarise it");
   AddSceneOption(*info, o);
 
+  CLI::App* verify = app.add_subcommand(
+      "verify",
+      "Render a scene with each kernel path as `render` does and compare every pixel with a "
+      "long-double reference; prints a row per path and exits 1 if any pixel is outside the "
+      "stated precision (README, \"What it guarantees\")");
+  AddSceneOption(*verify, o);
+  AddEnumOption<ShadeMode>(*verify, "--mode", o.mode,
+                           {{"lit", ShadeMode::kLit}, {"unlit", ShadeMode::kUnlit}},
+                           "lit (default) or unlit");
+  verify->add_option("--simd", o.verify_paths,
+                     "Paths to check (default: every SIMD target this CPU supports and "
+                     "scalar-float; all: those and scalar)");
+  verify->add_option("--threads", o.threads, "Worker threads (default: every core)")
+      ->check(CLI::Range(1, 1024));
+  verify->add_option("--tile", o.tile, "Tile edge in pixels (default: chosen from the frame)")
+      ->check(CLI::Range(1, 4096));
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -432,6 +501,7 @@ int Main(int argc, char** argv) {
 
   try {
     if (render->parsed()) InstallSignalHandlers();
+    if (verify->parsed()) return Verify(o);
     return render->parsed() ? Render(o) : Info(o);
   } catch (const Interrupted&) {
     std::fprintf(stderr, "ellipsoids: interrupted; no output written\n");

@@ -3,6 +3,7 @@
 
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "kernels/frame_constants.h"
 
@@ -33,6 +34,7 @@ struct Options {
   int band_rows = 0;        // 0: about 32 MiB a band
   bool no_write = false;
   bool progress = false;    // force the progress bar even when stderr is not a terminal
+  std::vector<std::string> verify_paths;  // verify --simd: "all" or kernel paths
 };
 
 }  // namespace ell

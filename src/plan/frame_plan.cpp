@@ -478,9 +478,13 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   // Tiles, and the plan's order of the ellipsoids: a culled plan bins them by screen
   // bounds (computed in the scene's order) and numbers them in tile order; brute force
   // keeps the scene's order.
-  plan.tile_size = options.tile_size > 0
-                       ? options.tile_size
-                       : ChooseTileSize(f.width, f.height, options.threads);
+  // The edge a multiple of kMaxPacketLanes, whatever was asked: every target's packets then
+  // begin at the same columns and hold the same pixels in any tile, and a lit covered tile's
+  // groups of rows begin at the same rows, so the image does not depend on the tile size
+  // (nor on the thread count, which the chosen size follows).
+  const int asked = options.tile_size > 0 ? options.tile_size
+                                          : ChooseTileSize(f.width, f.height, options.threads);
+  plan.tile_size = (asked + kMaxPacketLanes - 1) / kMaxPacketLanes * kMaxPacketLanes;
   plan.culled = options.cull;
   BigVector<std::uint32_t> order;  // the plan's number -> the scene's index; empty: same
   if (options.cull) {

@@ -21,7 +21,9 @@ struct PlanOptions {
   int width = kDefaultImageSize;
   int height = kDefaultImageSize;
   ShadeMode mode = ShadeMode::kLit;
-  int tile_size = 0;  // 0: chosen from the frame size and thread count (see ChooseTileSize)
+  // 0: chosen from the frame size and thread count (see ChooseTileSize). Either way the plan
+  // rounds it up to a multiple of kMaxPacketLanes (FramePlan::tile_size).
+  int tile_size = 0;
   int threads = 1;    // only used to choose the tile size
   bool cull = true;   // false: every ellipsoid is a candidate of every tile (brute force)
   Formula formula = Formula::kPixel;  // the SIMD kernels' quadratic (kernels/frame_constants.h)

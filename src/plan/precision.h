@@ -30,7 +30,7 @@ inline constexpr double kFloatEpsilon = 0x1p-24;
 
 // The scalar float path (Lagrange discriminant from the float ray) moves a ray by about
 // kappa ulps in the ellipsoid's unit space, where kappa = max |o'_k|: up to this kappa that
-// stays two orders of magnitude inside the stated grazing precision (tests/tolerances.h:
+// stays two orders of magnitude inside the stated grazing precision (src/verify/tolerances.h:
 // 1e-4 in |1 - r^2|), and depths within its 1e-5 depth-tie precision.
 inline constexpr double kScalarFloatMaxKappa = 64.0;
 

@@ -2,7 +2,7 @@
 // scenes that load are rendered at 16x16 with the scalar double reference and the SIMD
 // kernel. Any crash, hang or sanitizer report is a finding; so is a winner that differs
 // between the paths on a well-conditioned scene (coordinates and radii within a few decades
-// of the unit box) at a pixel the long-double oracle does not put within tests/tolerances.h
+// of the unit box) at a pixel the long-double oracle does not put within src/verify/tolerances.h
 // of a tangency, a depth tie or t = 1 (the classification the SIMD tests use).
 #include <cmath>
 #include <cstdint>
@@ -16,8 +16,8 @@
 #include "src/plan/frame_plan.h"
 #include "src/render/render_frame.h"
 #include "src/scene/scene_json.h"
-#include "tests/oracle.h"
-#include "tests/tolerances.h"
+#include "src/verify/oracle.h"
+#include "src/verify/tolerances.h"
 
 namespace {
 
