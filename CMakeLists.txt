@@ -151,6 +151,7 @@ function(ell_add_program suffix compile_flags link_flags)
     src/render/stream_frame.cpp
     src/profile/tile_profile.cpp
     src/verify/verify.cpp
+    src/verify/stress_scene.cpp
     src/image/image_sink.cpp)
   target_link_libraries(ell_core${suffix} PUBLIC ell_kernels${suffix} nlohmann_json::nlohmann_json
                         TBB::tbb OpenImageIO::OpenImageIO)

@@ -403,6 +403,49 @@ DepthRange DepthAlongLook(const glm::dvec3& eye, const glm::dvec3& look, const g
   return {mid - support, mid + support};
 }
 
+// The smallest a = |D / A|^2 over the pixel centres of rectangle b (a convex quadratic in the
+// pixel coordinates: its minimum over the rectangle is its stationary point when that lies
+// inside, else on an edge, at that edge's own minimum).
+double SmallestA(const FrameConstants& f, std::size_t k, const CandidateBounds& b) {
+  const glm::dvec3 inv(1.0 / f.pixel_quadric_f[k].inv2[0], 1.0 / f.pixel_quadric_f[k].inv2[1],
+                       1.0 / f.pixel_quadric_f[k].inv2[2]);  // A^2
+  const glm::dvec3 i2 = 1.0 / inv;
+  const auto a_at = [&](double x, double y) {
+    const glm::dvec3 d = f.dir00 + x * f.dir_dx + y * f.dir_dy;
+    return glm::dot(d * d, i2);
+  };
+  // a(x, y) = |P0 + x Px + y Py|^2 in the metric i2.
+  const glm::dvec3 p0 = f.dir00, px = f.dir_dx, py = f.dir_dy;
+  const double xx = glm::dot(px * px, i2), yy = glm::dot(py * py, i2), xy = glm::dot(px * py, i2);
+  const double x0 = glm::dot(p0 * px, i2), y0 = glm::dot(p0 * py, i2);
+  const double lo_x = b.x0, hi_x = b.x1 - 1, lo_y = b.y0, hi_y = b.y1 - 1;
+  double best = std::numeric_limits<double>::infinity();
+  const double det = xx * yy - xy * xy;
+  if (det > 0) {
+    const double sx = (xy * y0 - yy * x0) / det, sy = (xy * x0 - xx * y0) / det;
+    if (lo_x <= sx && sx <= hi_x && lo_y <= sy && sy <= hi_y) return a_at(sx, sy);
+  }
+  for (const double y : {lo_y, hi_y})
+    best = std::min(best, a_at(xx > 0 ? std::clamp(-(x0 + xy * y) / xx, lo_x, hi_x) : lo_x, y));
+  for (const double x : {lo_x, hi_x})
+    best = std::min(best, a_at(x, yy > 0 ? std::clamp(-(y0 + xy * x) / yy, lo_y, hi_y) : lo_y));
+  return best;
+}
+
+// Whether the SIMD kernels' float discriminant polynomial of plan number k decides hits within
+// the stated grazing precision over its rectangle b: evaluated in float it errs by a few
+// ulps (8, unfused multiplies and adds included) of the sum of its terms' magnitudes
+// (PixelPolynomial::Size), and the discriminant is a (1 - r^2): the error in 1 - r^2 must
+// stay within half the precision, 1e-4 (src/verify/tolerances.h), at the smallest a.
+constexpr double kPixelDiscMaxGrowth = 0.5 * 1e-4 / (8.0 * 0x1p-24);
+bool PixelDiscHolds(const FrameConstants& f, std::size_t k, const CandidateBounds& b) {
+  const PixelQuadricF& p = f.pixel_quadric_f[k];
+  const double u_max = std::max(std::abs(b.x0 - double(p.xe)), std::abs(b.x1 - 1 - double(p.xe)));
+  const double v_max = std::max(std::abs(b.y0 - double(p.ye)), std::abs(b.y1 - 1 - double(p.ye)));
+  const double size = PixelPolynomial(p).Size(u_max, v_max);
+  return size <= kPixelDiscMaxGrowth * SmallestA(f, k, b);
+}
+
 // FramePlan::double_path: each ellipsoid whose float path FloatPathHolds refuses, in the
 // plan's order, from its screen rectangle (the bounds of |D| over its rays).
 void RouteEllipsoids(const Scene& scene, const PlanOptions& options,
@@ -427,8 +470,11 @@ void RouteEllipsoids(const Scene& scene, const PlanOptions& options,
           const PrecisionInput in{scene.ellipsoids.Centre(i), scene.ellipsoids.Axes(i),
                                   &scene.ellipsoids.material[i], scene.camera.eye,
                                   diffuse_light, specular_light, len2_max,
-                                  scene.camera.window_distance, f.mode};
-          route[k] = Hidden(b) ? 0 : !FloatPathHolds(options.family, in);
+                                  scene.camera.window_distance, f.mode,
+                                  scene.lights.data(), scene.lights.size()};
+          route[k] = !Hidden(b) && (!FloatPathHolds(options.family, in) ||
+                                    (options.family == KernelFamily::kSimd &&
+                                     !PixelDiscHolds(f, k, b)));
           count += route[k];
         }
         return count;
@@ -455,7 +501,11 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   const Camera& cam = scene.camera;
   plan.view = MakeViewBasis(cam, f.width, f.height);
   f.eye = cam.eye;
-  f.dir00 = WindowPoint(cam, plan.view, f.width, f.height, 0, 0) - cam.eye;
+  // D relative to the eye, never P - E: far from the origin (coordinates of 1e6, a window
+  // 1e-8 across) P's rounding would move every ray by much of a pixel.
+  Camera at_eye = cam;
+  at_eye.eye = glm::dvec3(0.0);
+  f.dir00 = WindowPoint(at_eye, plan.view, f.width, f.height, 0, 0);
   f.dir_dx = plan.view.right * (plan.view.window_width / f.width);
   f.dir_dy = plan.view.down * (plan.view.window_height / f.height);
   // [/doc:pixel-rays]
@@ -517,14 +567,12 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
     plan.tile_range.assign(plan.tiles.size(), {0, std::uint32_t(n)});
   }
 
-  RouteEllipsoids(scene, options, diffuse_light, specular_light, order, plan);
-
   // Per ellipsoid, in parallel, in the plan's order: the eye-space constants in double from
   // the scene's values, then the float records for the SIMD kernels rounded from them. Each
   // array is written only here (BigVector's resize leaves it untouched), so its pages are
   // first touched by the thread that fills them.
   const auto t_constants = std::chrono::steady_clock::now();
-  const bool double_records = options.double_records || plan.double_path_count > 0;
+  const bool double_records = options.double_records;
   for (auto* v : {&f.ox, &f.oy, &f.oz, &f.ix, &f.iy, &f.iz, &f.c})
     v->resize(double_records ? n : 0);
   f.material.resize(double_records ? n : 0);
@@ -580,6 +628,18 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   }
   if (one_light)  // 1/|L| from |L|^2's terms errs by up to kOneLightRsqrtError more
     f.rsqrt_tolerance_all = std::max(0.0, f.rsqrt_tolerance_all - kOneLightRsqrtError);
+  // The ellipsoids the float path cannot render within the stated precision; the double
+  // path that takes them reads the double records, formed now if the plan had left them out.
+  RouteEllipsoids(scene, options, diffuse_light, specular_light, order, plan);
+  if (plan.double_path_count > 0 && !double_records) {
+    for (auto* v : {&f.ox, &f.oy, &f.oz, &f.ix, &f.iy, &f.iz, &f.c}) v->resize(n);
+    f.material.resize(n);
+    job.double_records = true;
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& range) {
+      ShadeExtremes unused;
+      FillRecords(job, f, range.begin(), range.end(), unused);
+    });
+  }
   plan.timings.constants_ms = Ms(t_constants);
 
   if (options.cull) {

@@ -69,7 +69,22 @@ bool FloatPathHolds(KernelFamily family, const PrecisionInput& in) {
   if (!(2.0 * a_max * inv_max <= kFloatNormalMax && a_min * inv_min >= kFloatNormalMin &&
         cheap_max <= kFloatNormalMax && inv_min >= kFloatNormalMin))
     return false;
-  const double normal_error = FloatNormalGrowth(in) * kFloatEpsilon;
+  double normal_error = FloatNormalGrowth(in) * kFloatEpsilon;
+  if (family == KernelFamily::kScalarFloat) {
+    // The scalar float path forms the hit S = E + t D and L = P - S in the scene's own
+    // coordinates: L errs by a few ulps of |P| + |E| + |S - E| against its length, which
+    // is at least the light's distance from the ellipsoid's bounding sphere. A direction
+    // error of L moves N.L and N.H as one of N does.
+    const double r_max = std::max({in.axes.x, in.axes.y, in.axes.z});
+    const double reach = glm::length(in.centre - in.eye) + r_max;
+    for (std::size_t l = 0; l < in.num_lights; ++l) {
+      const glm::dvec3 p = in.lights[l].position;
+      const double gap = glm::length(p - in.centre) - r_max;
+      if (!(gap > 0.0)) return false;
+      const double scale = glm::length(p) + glm::length(in.eye) + reach;
+      normal_error = std::max(normal_error, 8.0 * kFloatEpsilon * scale / gap);
+    }
+  }
   return ColourError(*in.material, in.diffuse_light, in.specular_light, normal_error) <=
          kNormalBudget;
 }

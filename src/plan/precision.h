@@ -50,6 +50,8 @@ struct PrecisionInput {
   // |D| from below (the window distance: D's component along the look direction).
   double dir_len2_max, dir_len_min;
   ShadeMode mode;
+  const PointLight* lights = nullptr;  // the scene's lights (for the scalar float path)
+  std::size_t num_lights = 0;
 };
 
 // A bound of the float kernels' relative error in the normal's direction at any hit of the
