@@ -14,7 +14,8 @@ set(ELL_TEST_SOURCES
   stream_frame_test.cpp
   fill_policy_test.cpp
   fast_reader_test.cpp
-  accuracy_test.cpp)
+  accuracy_test.cpp
+  contract_test.cpp)
 
 # The suite (or the SOURCES given) against one build of the program (ell_add_program's
 # SUFFIX); ctest names its tests PREFIX + the gtest name, and runs those FILTER selects.

@@ -458,8 +458,11 @@ TEST(FramePlan, LeanPlansKeepTheSameFloatRecords) {
     ASSERT_EQ(b.count(), s.ellipsoids.size());
     EXPECT_EQ(a.c.size(), s.ellipsoids.size());
     EXPECT_EQ(a.material.size(), s.ellipsoids.size());
-    for (const auto* v : {&b.ox, &b.oy, &b.oz, &b.ix, &b.iy, &b.iz, &b.c}) EXPECT_TRUE(v->empty());
-    EXPECT_TRUE(b.material.empty());
+    // (A plan that routes ellipsoids to the double path forms its records for it.)
+    const std::size_t doubles = lean.double_path_count > 0 ? s.ellipsoids.size() : 0;
+    for (const auto* v : {&b.ox, &b.oy, &b.oz, &b.ix, &b.iy, &b.iz, &b.c})
+      EXPECT_EQ(v->size(), doubles);
+    EXPECT_EQ(b.material.size(), doubles);
     const auto same_bytes = [](const auto& x, const auto& y) {
       return x.size() == y.size() &&
              (x.empty() || std::memcmp(x.data(), y.data(), x.size() * sizeof(x[0])) == 0);

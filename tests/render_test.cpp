@@ -90,6 +90,11 @@ const OracleCase kOracleCases[] = {
     {"UnlitTall360x640", 360, 640, ShadeMode::kUnlit, "scalar"},
     {"LitFloat512", 512, 512, ShadeMode::kLit, "scalar-float"},
     {"UnlitFloatWide300x200", 300, 200, ShadeMode::kUnlit, "scalar-float"},
+    // The default path, as `render` runs it (the best SIMD target here, its plan).
+    {"LitAuto512", 512, 512, ShadeMode::kLit, "auto"},
+    {"UnlitAuto512", 512, 512, ShadeMode::kUnlit, "auto"},
+    {"LitAutoWide640x360", 640, 360, ShadeMode::kLit, "auto"},
+    {"UnlitAutoTall360x640", 360, 640, ShadeMode::kUnlit, "auto"},
 };
 INSTANTIATE_TEST_SUITE_P(All, RenderVsOracle, testing::ValuesIn(kOracleCases),
                          [](const auto& info) { return std::string(info.param.name); });

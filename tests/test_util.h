@@ -13,6 +13,7 @@
 #include "kernels/trace_tile.h"
 #include "src/image/image_sink.h"
 #include "src/plan/frame_plan.h"
+#include "src/render/frame_setup.h"
 #include "src/render/render_frame.h"
 #include "src/scene/scene_json.h"
 
@@ -98,27 +99,27 @@ struct RenderSettings {
   int tile = 0;
   bool alpha = false;
   PixelType type = PixelType::kU8;
-  std::string simd = "scalar";
+  std::string simd = "auto";  // what `render` runs by default
   bool non_temporal = false;  // clear backgrounds as frames beyond kNonTemporalBytes do
   std::uint8_t prefill = 0;   // the buffer's bytes before the frame: every one is written
   RsqrtMode rsqrt = RsqrtMode::kAuto;
   FillPolicy* fills = nullptr;  // how long fills are written; null: the process's
 };
 
-// Renders in memory through the same plan -> kernel path as the CLI (whose plans for SIMD
-// kernels leave the double records out). Returns the pixels as bytes.
+// Renders in memory with the kernel and plan the CLI chooses (SetUpFrame). Returns the
+// pixels as bytes.
 inline std::vector<std::uint8_t> Render8(const Scene& scene, const RenderSettings& s) {
   PlanOptions po;
   po.width = s.width, po.height = s.height, po.mode = s.mode, po.tile_size = s.tile;
   po.rsqrt = s.rsqrt;
-  po.double_records = s.simd.rfind("scalar", 0) == 0;
-  const FramePlan plan = BuildFramePlan(scene, po);
+  const FrameSetup setup = SetUpFrame(scene, po, s.simd);
+  const FramePlan& plan = setup.plan;
   OutputSpec spec{s.width, s.height, s.alpha ? 4 : 3, PixelType::kU8};
   Framebuffer frame(spec);
   PixelBuffer view = frame.View();
   view.non_temporal = s.non_temporal;
   std::memset(view.data, s.prefill, frame.bytes());
-  RenderRows(plan, SelectKernel(s.simd).kernel, view, 0, s.height, nullptr, nullptr, s.fills);
+  RenderRows(plan, setup.kernel.kernel, view, 0, s.height, nullptr, nullptr, s.fills);
   const auto* p = static_cast<const std::uint8_t*>(frame.data());
   return std::vector<std::uint8_t>(p, p + frame.bytes());
 }

@@ -455,12 +455,20 @@ void RouteEllipsoids(const Scene& scene, const PlanOptions& options,
   const std::size_t n = scene.ellipsoids.size();
   if (options.family == KernelFamily::kScalarDouble || n == 0) return;
   BigVector<std::uint8_t> route(n);
+  // The exact screen rectangles, computed here for a brute-force plan (its bounds are the
+  // whole frame), so that both plans route the same ellipsoids over the same pixels.
+  BigVector<CandidateBounds> exact;
+  if (!options.cull) {
+    exact.resize(n);
+    FillBounds(scene.ellipsoids, scene.camera.eye, plan.view, scene.camera.window_distance,
+               f.width, f.height, 0, n, exact.data());
+  }
   const std::size_t routed = tbb::parallel_reduce(
       tbb::blocked_range<std::size_t>(0, n, 4096), std::size_t(0),
       [&](const auto& range, std::size_t count) {
         for (std::size_t k = range.begin(); k != range.end(); ++k) {
           const std::size_t i = order.empty() ? k : order[k];
-          const CandidateBounds& b = f.bounds[k];
+          const CandidateBounds& b = exact.empty() ? f.bounds[k] : exact[k];
           double len2_max = 0.0;
           for (const int x : {b.x0, std::max(b.x0, b.x1 - 1)})
             for (const int y : {b.y0, std::max(b.y0, b.y1 - 1)}) {
@@ -483,6 +491,7 @@ void RouteEllipsoids(const Scene& scene, const PlanOptions& options,
   if (routed == 0) return;
   plan.double_path.swap(route);
   plan.double_path_count = routed;
+  plan.double_path_bounds.swap(exact);
 }
 
 }  // namespace

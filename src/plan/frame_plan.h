@@ -126,6 +126,13 @@ struct FramePlan {
   // of a tile's list by its float polynomial. Empty when none is routed.
   BigVector<std::uint8_t> double_path;
   std::size_t double_path_count = 0;
+  // The screen rectangles the double path traces, where they are not frame.bounds (a brute-
+  // force plan, whose bounds are the whole frame: the same pixels as a culled plan's); else
+  // empty.
+  BigVector<CandidateBounds> double_path_bounds;
+  const CandidateBounds& DoublePathBounds(std::size_t id) const {
+    return double_path_bounds.empty() ? frame.bounds[id] : double_path_bounds[id];
+  }
 
   std::size_t NumCandidates(std::size_t tile) const {
     return tile_range[tile].end - tile_range[tile].begin;

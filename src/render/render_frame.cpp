@@ -144,7 +144,7 @@ TileCounts TraceDoublePath(const FramePlan& plan, std::size_t k, const PixelBuff
   for (std::size_t c = 0; c < tile.num_candidates; ++c) {
     const std::uint32_t id = tile.candidates[c];
     if (!plan.double_path[id]) continue;
-    const CandidateBounds& b = plan.frame.bounds[id];
+    const CandidateBounds& b = plan.DoublePathBounds(id);
     TileJob job = tile;
     job.x0 = std::max(tile.x0, b.x0), job.x1 = std::min(tile.x1, b.x1);
     job.y0 = std::max(tile.y0, b.y0), job.y1 = std::min(tile.y1, b.y1);

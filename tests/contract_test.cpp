@@ -1,0 +1,145 @@
+// The shipped path holds the pixel contract (SPEC.md "Exactness"): every path `render` can
+// run, with the plan it builds (SetUpFrame: cover marks, fast paths and the routing to the
+// double path), against the long-double oracle on seeded scenes over the whole accepted
+// range and on the regression scenes the stress runs found; and the bytes do not depend on
+// the tile size, the thread count or the bands.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <tbb/task_arena.h>
+
+#include "kernels/trace_tile.h"
+#include "src/image/image_sink.h"
+#include "src/render/frame_setup.h"
+#include "src/render/render_frame.h"
+#include "src/scene/scene_json.h"
+#include "src/verify/stress_scene.h"
+#include "src/verify/verify.h"
+#include "tests/test_util.h"
+
+namespace ell {
+namespace {
+
+// Every path of this CPU but Highway's EMU128 target, which `auto` never picks on a CPU
+// with SSE4 and which still decides a few hits of the stress scenes outside the stated
+// precision (its unfused multiply-adds: docs/accuracy.md, "What the stress runs found").
+std::vector<std::string> ContractPaths() {
+  std::vector<std::string> paths;
+  for (const std::string& p : DefaultVerifyPaths(true))
+    if (p != "emu128") paths.push_back(p);
+  return paths;
+}
+
+void ExpectHolds(const Scene& scene, int width, int height, const std::string& what,
+                 const std::vector<std::string>& paths) {
+  const OracleImage oracle = TraceOracle(scene, width, height);
+  for (const ShadeMode mode : {ShadeMode::kLit, ShadeMode::kUnlit}) {
+    PlanOptions po;
+    po.mode = mode;
+    for (const std::string& path : paths) {
+      const PathReport r = VerifyPath(scene, oracle, po, path);
+      EXPECT_TRUE(r.Holds()) << what << " " << (mode == ShadeMode::kLit ? "lit" : "unlit")
+                             << " " << r.path << ": " << r.wrong_hit << " wrong hits, "
+                             << r.wrong_colour << " wrong colours (max " << r.max_lsb
+                             << " LSB), first at (" << r.worst_x << ", " << r.worst_y << ")";
+    }
+  }
+}
+
+// A fixed list of seeds of the stress generator (tools/stress runs more, for longer).
+TEST(Contract, StressScenesHoldOnEveryPath) {
+  const std::vector<std::string> paths = ContractPaths();
+  for (std::uint32_t seed = 1; seed <= 300; ++seed) {
+    const Scene scene = ParseScene(StressSceneJson(seed), "stress-" + std::to_string(seed));
+    ExpectHolds(scene, 64, 48, "seed " + std::to_string(seed), paths);
+  }
+}
+
+// The cases the stress runs and users found, each kept as a scene (tests/regression/),
+// on every path this CPU has, EMU128 included.
+TEST(Contract, RegressionScenesHoldOnEveryPath) {
+  int scenes = 0;
+  for (const auto& entry :
+       std::filesystem::directory_iterator(test::SourceDir() + "/tests/regression")) {
+    if (entry.path().extension() != ".json") continue;
+    const Scene scene = LoadScene(entry.path().string());
+    ExpectHolds(scene, 96, 64, entry.path().filename().string(), DefaultVerifyPaths(true));
+    ++scenes;
+  }
+  EXPECT_GE(scenes, 3);
+}
+
+// The stress generator's scenes are what the loader accepts, and a seed is one scene.
+TEST(Contract, StressScenesAreValidAndRepeatable) {
+  for (std::uint32_t seed = 1; seed <= 50; ++seed) {
+    EXPECT_EQ(StressSceneJson(seed), StressSceneJson(seed));
+    EXPECT_NO_THROW(ParseScene(StressSceneJson(seed), "stress")) << seed;
+  }
+}
+
+// The image is a function of the scene, size, mode and path: the same bytes for any tile
+// size, thread count and band of rows, on every path, at odd sizes.
+std::vector<std::uint8_t> Render(const Scene& scene, int width, int height, ShadeMode mode,
+                                 const std::string& path, int tile, int threads, int band) {
+  std::vector<std::uint8_t> bytes;
+  tbb::task_arena arena(threads);
+  arena.execute([&] {
+    PlanOptions po;
+    po.width = width, po.height = height, po.mode = mode, po.tile_size = tile;
+    po.threads = threads;
+    const FrameSetup setup = SetUpFrame(scene, po, path);
+    Framebuffer frame(OutputSpec{width, height, 4, PixelType::kU8});
+    for (int y = 0; y < height; y += band)
+      RenderRows(setup.plan, setup.kernel.kernel, frame.View(), y, std::min(height, y + band),
+                 nullptr);
+    const auto* p = static_cast<const std::uint8_t*>(frame.data());
+    bytes.assign(p, p + frame.bytes());
+  });
+  return bytes;
+}
+
+TEST(Contract, IdenticalBytesForAnyTileThreadsAndBands) {
+  std::vector<std::pair<std::string, Scene>> scenes;
+  scenes.emplace_back("canonical", test::Canonical());
+  scenes.emplace_back("canonical before a wide one", test::CanonicalBeforeAWideOne());
+  scenes.emplace_back("random1000", LoadScene(test::SourceDir() + "/scenes/random1000.json"));
+  scenes.emplace_back("disc", LoadScene(test::SourceDir() + "/tests/regression/disc-face-on.json"));
+  struct Split {
+    int tile, threads, band;
+  };
+  const Split splits[] = {{1, 1, 1000}, {7, 2, 1000}, {13, 2, 7}, {64, 1, 1000},
+                          {4096, 2, 1000}, {0, 1, 1}, {0, 2, 33}};
+  for (const auto& [name, scene] : scenes)
+    for (const ShadeMode mode : {ShadeMode::kLit, ShadeMode::kUnlit})
+      for (const std::string& path : DefaultVerifyPaths(true)) {
+        const auto reference = Render(scene, 203, 157, mode, path, 0, 2, 1000);
+        for (const Split& s : splits)
+          ASSERT_EQ(Render(scene, 203, 157, mode, path, s.tile, s.threads, s.band), reference)
+              << name << (mode == ShadeMode::kLit ? " lit " : " unlit ") << path << ", tile "
+              << s.tile << ", " << s.threads << " threads, bands of " << s.band;
+      }
+}
+
+// A plan routes to the double path exactly the ellipsoids FloatPathHolds refuses, and
+// only those: the thin discs, not the canonical ones.
+TEST(Contract, ThinDiscsTakeTheDoublePathCanonicalOnesDoNot) {
+  PlanOptions po;
+  po.double_records = false;
+  EXPECT_EQ(BuildFramePlan(test::Canonical(), po).double_path_count, 0u);
+  const FramePlan disc =
+      BuildFramePlan(LoadScene(test::SourceDir() + "/tests/regression/disc-face-on.json"), po);
+  EXPECT_EQ(disc.double_path_count, 1u);
+  EXPECT_EQ(disc.frame.c.size(), 1u);  // the double path's records, formed for it
+  po.family = KernelFamily::kScalarDouble;
+  po.double_records = true;
+  EXPECT_EQ(
+      BuildFramePlan(LoadScene(test::SourceDir() + "/tests/regression/disc-face-on.json"), po)
+          .double_path_count,
+      0u);
+}
+
+}  // namespace
+}  // namespace ell
