@@ -489,7 +489,9 @@ TEST(FramePlan, LeanPlansKeepTheSameFloatRecords) {
 TEST(FramePlan, LeanListsLeaveOutTilesTheSilhouetteMisses) {
   for (ShadeMode mode : {ShadeMode::kLit, ShadeMode::kUnlit}) {
     PlanOptions po;
-    po.width = 256, po.height = 200, po.mode = mode, po.tile_size = 8;
+    // 8 px asked, 16 px planned (a multiple of kMaxPacketLanes): a frame twice as wide and
+    // high as 8 px tiles needed.
+    po.width = 512, po.height = 400, po.mode = mode, po.tile_size = 8;
     const FramePlan full = BuildFramePlan(test::Canonical(), po);
     po.double_records = false;
     const FramePlan lean = BuildFramePlan(test::Canonical(), po);

@@ -169,7 +169,7 @@ TEST(Render, IdenticalForAnyThreadCountAndTileSize) {
 TEST(Render, CoveredRunsAreTheirTilesRenderedApart) {
   const Scene s = test::CanonicalBeforeAWideOne();
   for (const ShadeMode mode : {ShadeMode::kLit, ShadeMode::kUnlit})
-    for (const int tile : {16, 8}) {
+    for (const int tile : {16, 32}) {  // (the plan rounds other sizes up to a multiple of 16)
       PlanOptions po;
       po.width = po.height = 768, po.mode = mode, po.tile_size = tile;
       po.double_records = false;  // the SIMD kernels' plan, with covered tiles marked
@@ -203,7 +203,7 @@ TEST(Render, CoveredRunsAreTheirTilesRenderedApart) {
         next = job.end;
       }
       for (; next < plan.tiles.size(); ++next) ASSERT_FALSE(NeedsKernel(plan, next)) << next;
-      if (mode == ShadeMode::kUnlit || tile % kMaxPacketLanes != 0) {
+      if (mode == ShadeMode::kUnlit) {
         EXPECT_EQ(runs, 0u) << tile << " px tiles";
         continue;
       }

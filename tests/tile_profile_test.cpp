@@ -72,7 +72,7 @@ TEST(TileProfile, CoveredTilesCountEveryRayAsAHitWithoutTests) {
   PlanOptions po;
   po.mode = ShadeMode::kUnlit;
   po.double_records = false;  // the SIMD kernels' plan: the one that marks covered tiles
-  const Profiled r = RenderProfiled(test::Canonical(), 256, 256, 8, 2, po);
+  const Profiled r = RenderProfiled(test::Canonical(), 512, 512, 16, 2, po);
   const auto& recs = r.profile->records();
   ASSERT_EQ(recs.size(), r.plan.tiles.size());
   std::size_t covers = 0;

@@ -644,7 +644,9 @@ void TestCoveredTilesFillTheirColour() {
     for (const ShadeMode mode : {ShadeMode::kUnlit, ShadeMode::kLit})
       for (int tile : {8, 13, 16}) {  // 16: runs of covered tiles one job (KernelJobEnd)
         PlanOptions po;
-        po.width = 256, po.height = 200, po.mode = mode, po.tile_size = tile;
+        // (The plan rounds 8 and 13 up to 16: tiles are 16 px here, so the frame is twice as
+        // wide and high as 8 px tiles needed.)
+        po.width = 512, po.height = 400, po.mode = mode, po.tile_size = tile;
         po.double_records = false;  // a plan for the SIMD kernels
         const FramePlan plan = BuildFramePlan(s, po);
         PlanOptions scalar_po = po, lagrange_po = po;
