@@ -12,14 +12,13 @@
 #include <string>
 #include <vector>
 
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
 
 #include "kernels/trace_tile.h"
 #include "src/image/image_sink.h"
 #include "src/plan/frame_plan.h"
 #include "src/render/render_frame.h"
 #include "src/verify/oracle.h"
+#include "src/verify/verify.h"
 #include "src/verify/tolerances.h"
 
 namespace ell::accuracy {
@@ -51,22 +50,9 @@ inline FrameResult RenderWithIds(const FramePlan& plan, TileKernel kernel, bool 
   return r;
 }
 
-// The oracle's sample of every pixel, rows in parallel.
-struct OracleFrame {
-  int width = 0, height = 0;
-  std::vector<oracle::Sample> samples;
-  const oracle::Sample& at(int x, int y) const { return samples[std::size_t(y) * width + x]; }
-};
-
-inline OracleFrame TraceOracle(const Scene& scene, int width, int height) {
-  OracleFrame o{width, height, std::vector<oracle::Sample>(std::size_t(width) * height)};
-  tbb::parallel_for(tbb::blocked_range<int>(0, height), [&](const auto& rows) {
-    for (int y = rows.begin(); y != rows.end(); ++y)
-      for (int x = 0; x < width; ++x)
-        o.samples[std::size_t(y) * width + x] = oracle::Trace(scene, width, height, x, y);
-  });
-  return o;
-}
+// The oracle's sample of every pixel (src/verify/verify.h, what `verify` compares with).
+using OracleFrame = OracleImage;
+using ell::TraceOracle;
 
 // The oracle frame of a scene file at the scene's own image size, computed once per
 // process (tests run it for every SIMD target).

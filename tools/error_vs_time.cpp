@@ -129,7 +129,7 @@ int Main(int argc, char** argv) {
       std::fflush(stdout);
       if (verbose && e.worst_x >= 0) {
         const std::size_t i = std::size_t(e.worst_y) * w + e.worst_x;
-        const oracle::Sample& ref = oracle.at(e.worst_x, e.worst_y);
+        const oracle::Sample& ref = oracle.At(e.worst_x, e.worst_y);
         std::fprintf(stderr, "  worst pixel (%d, %d): id %d vs oracle %d, t %.9g vs %.9Lg, "
                      "oracle rgb %.4Lf %.4Lf %.4Lf, tangency %.3Lg\n", e.worst_x, e.worst_y,
                      r.ids[i], ref.id, r.ts[i], ref.t, ref.colour.x, ref.colour.y,
@@ -139,7 +139,7 @@ int Main(int argc, char** argv) {
       }
       if (verbose && e.worst_t_x >= 0) {
         const std::size_t i = std::size_t(e.worst_t_y) * w + e.worst_t_x;
-        const oracle::Sample& ref = oracle.at(e.worst_t_x, e.worst_t_y);
+        const oracle::Sample& ref = oracle.At(e.worst_t_x, e.worst_t_y);
         std::fprintf(stderr, "  worst t (%d, %d): id %d, t %.9g vs %.12Lg, tangency %.3Lg, window %.3Lg\n",
                      e.worst_t_x, e.worst_t_y, r.ids[i], r.ts[i], ref.t, ref.tangency, ref.window);
       }
