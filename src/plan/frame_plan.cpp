@@ -407,9 +407,8 @@ DepthRange DepthAlongLook(const glm::dvec3& eye, const glm::dvec3& look, const g
 // pixel coordinates: its minimum over the rectangle is its stationary point when that lies
 // inside, else on an edge, at that edge's own minimum).
 double SmallestA(const FrameConstants& f, std::size_t k, const CandidateBounds& b) {
-  const glm::dvec3 inv(1.0 / f.pixel_quadric_f[k].inv2[0], 1.0 / f.pixel_quadric_f[k].inv2[1],
-                       1.0 / f.pixel_quadric_f[k].inv2[2]);  // A^2
-  const glm::dvec3 i2 = 1.0 / inv;
+  const float* inv2 = f.pixel_quadric_f[k].inv2;  // 1 / A^2
+  const glm::dvec3 i2(inv2[0], inv2[1], inv2[2]);
   const auto a_at = [&](double x, double y) {
     const glm::dvec3 d = f.dir00 + x * f.dir_dx + y * f.dir_dy;
     return glm::dot(d * d, i2);

@@ -136,10 +136,11 @@ std::uint64_t FillPlainTiles(const FramePlan& plan, const PixelBuffer& out,
 // plan routed to the double path (FramePlan::double_path), traced again by that path with
 // the tile's candidates: what the kernel wrote there is replaced. A pixel in two such
 // rectangles is traced twice, to the same bytes. Every pixel of a routed ellipsoid's
-// rectangle is traced so whatever the tiles, so the image does not depend on them.
-TileCounts TraceDoublePath(const FramePlan& plan, std::size_t k, const PixelBuffer& out,
+// rectangle is traced so whatever the tiles, so the image does not depend on them. Returns
+// the tests made; its hits are already the kernel's count.
+std::uint64_t TraceDoublePath(const FramePlan& plan, std::size_t k, const PixelBuffer& out,
                            int y_begin, int y_end) {
-  TileCounts counts;
+  std::uint64_t tests = 0;
   const TileJob tile = MakeTileJob(plan, k, out, y_begin, y_end);
   for (std::size_t c = 0; c < tile.num_candidates; ++c) {
     const std::uint32_t id = tile.candidates[c];
@@ -150,9 +151,9 @@ TileCounts TraceDoublePath(const FramePlan& plan, std::size_t k, const PixelBuff
     job.y0 = std::max(tile.y0, b.y0), job.y1 = std::min(tile.y1, b.y1);
     if (job.x0 >= job.x1 || job.y0 >= job.y1) continue;
     job.cover = -1;
-    counts += scalar::TraceTile<double>(plan.frame, job);
+    tests += scalar::TraceTile<double>(plan.frame, job).tests;
   }
-  return counts;
+  return tests;
 }
 
 // One job of the kernel, tiles [k, end) (KernelJobEnd), with its measurements: thread,
@@ -231,7 +232,7 @@ TileCounts RenderRows(const FramePlan& plan, TileKernel kernel, const PixelBuffe
                                     : kernel(plan.frame, job);
           if (plan.double_path_count > 0)
             for (std::size_t i = k; i < job_end; ++i)
-              counts.local() += TraceDoublePath(plan, i, out, y_begin, y_end);
+              counts.local().tests += TraceDoublePath(plan, i, out, y_begin, y_end);
         });
       });
       if (progress) progress->Add(std::uint64_t(y1 - y0));  // rows
