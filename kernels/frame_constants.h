@@ -317,8 +317,9 @@ struct PixelBuffer {
 // The most float lanes a kernel's packet holds on any target built here (AVX-512: 16). A
 // packet's lanes step from its first direction, formed in double at its first pixel
 // (PixelDirection), so two jobs give a pixel the same bits only where their packets begin
-// at the same columns: runs of tiles are one job only where the tile edge is a multiple of
-// this (KernelJobEnd), as every target's packet width divides it.
+// at the same columns: the plan makes every tile edge a multiple of this (BuildFramePlan), as
+// every target's packet width divides it, so a pixel's packet holds the same pixels in any
+// tile and in a run of tiles (KernelJobEnd).
 inline constexpr int kMaxPacketLanes = 16;
 // A lit covered tile's rows in a non-temporal RGB8 frame are staged in the caches up to this
 // many pixels of a row at a time, then streamed into the frame (ShadeCoveredRows).

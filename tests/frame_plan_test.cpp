@@ -484,14 +484,14 @@ TEST(FramePlan, LeanPlansKeepTheSameFloatRecords) {
   }
 }
 
-// The canonical scene's big ellipsoids on 8 px tiles: the lean plan leaves them out of the
+// The canonical scene's big ellipsoids on small tiles: the lean plan leaves them out of the
 // corner tiles of their rectangles, and only of tiles they miss.
 TEST(FramePlan, LeanListsLeaveOutTilesTheSilhouetteMisses) {
   for (ShadeMode mode : {ShadeMode::kLit, ShadeMode::kUnlit}) {
     PlanOptions po;
-    // 8 px asked, 16 px planned (a multiple of kMaxPacketLanes): a frame twice as wide and
-    // high as 8 px tiles needed.
-    po.width = 512, po.height = 400, po.mode = mode, po.tile_size = 8;
+    // 8 px asked, 16 px planned (a multiple of kMaxPacketLanes): a frame three times as wide
+    // and high as the 8 px tiles needed, so that enough corner tiles lie outside.
+    po.width = 768, po.height = 600, po.mode = mode, po.tile_size = 8;
     const FramePlan full = BuildFramePlan(test::Canonical(), po);
     po.double_records = false;
     const FramePlan lean = BuildFramePlan(test::Canonical(), po);

@@ -164,12 +164,11 @@ TEST(Render, IdenticalForAnyThreadCountAndTileSize) {
 // tiles is side by side in one row, all covered by the same ellipsoid, within one aligned
 // block of kCoveredRunTiles columns, and ends only where its block or its run does; and
 // the frame is the same bytes as each of its tiles rendered by a call of its own. Unlit
-// frames (whose covered tiles are fills) and tiles whose edge is not a multiple of
-// kMaxPacketLanes keep one tile a job.
+// frames (whose covered tiles are fills) keep one tile a job.
 TEST(Render, CoveredRunsAreTheirTilesRenderedApart) {
   const Scene s = test::CanonicalBeforeAWideOne();
   for (const ShadeMode mode : {ShadeMode::kLit, ShadeMode::kUnlit})
-    for (const int tile : {16, 32}) {  // (the plan rounds other sizes up to a multiple of 16)
+    for (const int tile : {16, 8}) {  // (8 is planned as 16: a multiple of kMaxPacketLanes)
       PlanOptions po;
       po.width = po.height = 768, po.mode = mode, po.tile_size = tile;
       po.double_records = false;  // the SIMD kernels' plan, with covered tiles marked
@@ -195,7 +194,7 @@ TEST(Render, CoveredRunsAreTheirTilesRenderedApart) {
                                           (column / kCoveredRunTiles + 1) * kCoveredRunTiles);
         ASSERT_LE(job.end, block_end) << job.first;
         if (job.end < block_end && plan.TileCover(job.first) >= 0 && mode == ShadeMode::kLit &&
-            tile % kMaxPacketLanes == 0) {
+            plan.tile_size % kMaxPacketLanes == 0) {
           EXPECT_NE(plan.TileCover(job.end), plan.TileCover(job.first)) << job.end;
         }
         runs += job.end - job.first > 1;

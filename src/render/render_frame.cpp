@@ -52,8 +52,9 @@ bool NeedsKernel(const FramePlan& plan, std::size_t k) { return PlainContent(pla
 std::size_t KernelJobEnd(const FramePlan& plan, std::size_t k) {
   const std::int32_t cover = plan.TileCover(k);
   std::size_t b = k + 1;
-  if (cover < 0 || plan.frame.mode != ShadeMode::kLit || plan.tile_size % kMaxPacketLanes != 0)
-    return b;
+  // (The plan's tile edge is a multiple of kMaxPacketLanes, so the run's packets begin
+  // where its tiles' would.)
+  if (cover < 0 || plan.frame.mode != ShadeMode::kLit) return b;
   // The end of k's block: kCoveredRunTiles columns, aligned, cut by the row's end.
   const std::size_t tiles_x = plan.tiles.tiles_x(), column = k % tiles_x;
   const std::size_t block_end = (column / kCoveredRunTiles + 1) * kCoveredRunTiles;

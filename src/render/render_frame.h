@@ -32,8 +32,8 @@ TileJob MakeRunJob(const FramePlan& plan, std::size_t k, std::size_t end, const 
 // colour). A lit covered tile is the kernel's: its shading varies per pixel.
 bool NeedsKernel(const FramePlan& plan, std::size_t k);
 
-// Tiles the kernel renders in one call: in a lit frame whose tile edge is a multiple of
-// kMaxPacketLanes (so that the run's packets begin where its tiles' would), a run of tiles
+// Tiles the kernel renders in one call: in a lit frame (whose tile edge, a multiple of
+// kMaxPacketLanes, makes the run's packets begin where its tiles' would), a run of tiles
 // side by side in one row, covered by the same ellipsoid (FramePlan::TileCover), each with
 // that one candidate, within one of the row's aligned blocks of kCoveredRunTiles tiles;
 // else one tile. The
