@@ -755,7 +755,9 @@ void TestLoneEdgeTilesAreThePairLoops() {
 // 8-bit frames by one level at rounding ties only (at most 0.5% of pixels). On the
 // canonical scene (covered tiles: AxisDirs), rolled (LaneDirs), with a window-cut ellipsoid
 // (far roots) and every special kind of ellipsoid (some near the light or the eye: those
-// keep the vectors).
+// keep the vectors). (Not SpecialScene(2): under its turned camera the ellipsoid across the
+// eye plane, whose rectangle is the frame, takes the double path, PixelDiscHolds, and no
+// pixel is left to the float shading compared here.)
 void TestOneLightDotsMatchVectors() {
   ELL_EXPECT_THIS_TARGET();
   const Scene rolled = RolledCanonical();
@@ -763,7 +765,7 @@ void TestOneLightDotsMatchVectors() {
   cut.ellipsoids.Add({0.3, 0.6, 0.0}, {0.2, 0.1, 0.15},
                      {{0.1, 0.1, 0.1}, {0.3, 0.6, 0.9}, {0.4, 0.4, 0.4}, 11});
   cut.source += " (and one the window cuts)";
-  std::vector<Scene> scenes{test::Canonical(), rolled, cut, SpecialScene(1), SpecialScene(2)};
+  std::vector<Scene> scenes{test::Canonical(), rolled, cut, SpecialScene(1), SpecialScene(3)};
   for (const Scene& s : scenes)
     for (const RsqrtMode rsqrt : {RsqrtMode::kNewton, RsqrtMode::kAuto}) {
       PlanOptions po;
