@@ -140,7 +140,7 @@ std::uint64_t FillPlainTiles(const FramePlan& plan, const PixelBuffer& out,
 // rectangle is traced so whatever the tiles, so the image does not depend on them. Returns
 // the tests made; its hits are already the kernel's count.
 std::uint64_t TraceDoublePath(const FramePlan& plan, std::size_t k, const PixelBuffer& out,
-                           int y_begin, int y_end) {
+                              int y_begin, int y_end) {
   std::uint64_t tests = 0;
   const TileJob tile = MakeTileJob(plan, k, out, y_begin, y_end);
   for (std::size_t c = 0; c < tile.num_candidates; ++c) {

@@ -40,7 +40,9 @@ std::string Num(double v) {
   std::snprintf(buf, sizeof buf, "%.17g", v);
   return buf;
 }
-std::string Vec(const glm::dvec3& v) { return "[" + Num(v.x) + "," + Num(v.y) + "," + Num(v.z) + "]"; }
+std::string Vec(const glm::dvec3& v) {
+  return "[" + Num(v.x) + "," + Num(v.y) + "," + Num(v.z) + "]";
+}
 
 }  // namespace
 
@@ -87,7 +89,8 @@ std::string StressSceneJson(std::uint32_t seed) {
     // thinner by up to 1e12.
     double base = draw.Chance(0.2) ? std::pow(10.0, draw.Range(-9, 9))
                                    : scale * draw.Log(0.01, 3.0);
-    glm::dvec3 axes(base * draw.Log(0.5, 2.0), base * draw.Log(0.5, 2.0), base * draw.Log(0.5, 2.0));
+    glm::dvec3 axes(base, base, base);
+    for (int c = 0; c < 3; ++c) axes[c] *= draw.Log(0.5, 2.0);
     const double shape = draw.Uniform();
     if (shape < 0.5) {
       const int thin = draw.Int(0, 2);

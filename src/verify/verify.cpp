@@ -91,7 +91,8 @@ std::string FormatReports(const std::vector<PathReport>& reports) {
                 "max LSB", "double-path ellipsoids");
   s += buf;
   for (const PathReport& r : reports) {
-    std::snprintf(buf, sizeof buf, "%-34s %9.2f %10lld %9lld %6lld %7lld %10lld %13lld %8d %zu%s\n",
+    std::snprintf(buf, sizeof buf,
+                  "%-34s %9.2f %10lld %9lld %6lld %7lld %10lld %13lld %8d %zu%s\n",
                   r.path.c_str(), r.render_ms, static_cast<long long>(r.agree),
                   static_cast<long long>(r.near_tangent), static_cast<long long>(r.near_tie),
                   static_cast<long long>(r.near_window), static_cast<long long>(r.wrong_hit),
