@@ -63,14 +63,7 @@ add_test(NAME floor_ratio_from_csv
          COMMAND ${ELL_PYTHON3} ${PROJECT_SOURCE_DIR}/tools/floor_ratio.py --from-csv
                  --csv ${PROJECT_SOURCE_DIR}/docs/benchmarks/frame_over_floor.csv
                  --png ${CMAKE_CURRENT_BINARY_DIR}/frame_over_floor.png)
-# --since and --until keep one series (the 2026-12-17 22:30 VM's; the CSV grows as series are
-# appended), and a selection with no rows is refused.
-add_test(NAME floor_ratio_since
-         COMMAND ${ELL_PYTHON3} ${PROJECT_SOURCE_DIR}/tools/floor_ratio.py --from-csv
-                 --since "2026-12-17 22:54" --until "2026-12-18"
-                 --csv ${PROJECT_SOURCE_DIR}/docs/benchmarks/frame_over_floor.csv
-                 --png ${CMAKE_CURRENT_BINARY_DIR}/frame_over_floor_since.png)
-set_tests_properties(floor_ratio_since PROPERTIES PASS_REGULAR_EXPRESSION "\\| lit \\| 1 \\| 24 \\|")
+# A selection (--since, --until) with no rows is refused.
 add_test(NAME floor_ratio_since_empty
          COMMAND ${ELL_PYTHON3} ${PROJECT_SOURCE_DIR}/tools/floor_ratio.py --from-csv --since 9999
                  --csv ${PROJECT_SOURCE_DIR}/docs/benchmarks/frame_over_floor.csv

@@ -1,6 +1,7 @@
 // The `ellipsoids` program end to end: exit codes, the one-line errors, no file on failure.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cctype>
 
 #include <sys/wait.h>
@@ -8,6 +9,10 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <string>
+#include <vector>
+
+#include <OpenImageIO/imageio.h>
 
 #include "kernels/trace_tile.h"
 #include "tests/test_util.h"
@@ -112,6 +117,85 @@ TEST_F(Cli, MalformedJsonGivesLineAndColumn) {
   EXPECT_NE(r.out.find(scene + ": parse error at line 2, column 8"), std::string::npos) << r.out;
   EXPECT_EQ(Lines(r.out), 1);
   ExpectNoOutput(Path("b.png"));
+}
+
+// Only whitespace may follow the scene's JSON value: a NUL byte, or anything else, is an
+// error with its line and column.
+TEST_F(Cli, TrailingBytesAfterTheSceneAreRefused) {
+  std::string canonical;
+  {
+    std::ifstream in(Canonical(), std::ios::binary);
+    canonical.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  const std::size_t end = canonical.find_last_of(']');
+  const int line = int(std::count(canonical.begin(), canonical.begin() + end, '\n')) + 1;
+  for (const std::string tail : {std::string("\n\0", 2), std::string(" x")}) {
+    const std::string scene = Write("tail.json", canonical.substr(0, end + 1) + tail);
+    const RunResult r = Ellipsoids("render " + scene + " -o " + Path("t.png"));
+    EXPECT_EQ(r.code, 1) << r.out;
+    EXPECT_NE(r.out.find(scene + ": line " + std::to_string(line + (tail[0] == '\n'))),
+              std::string::npos)
+        << r.out;
+    EXPECT_NE(r.out.find("after the end of the JSON value"), std::string::npos) << r.out;
+    EXPECT_EQ(Lines(r.out), 1) << r.out;
+    ExpectNoOutput(Path("t.png"));
+  }
+}
+
+// `-` reads the scene from standard input: the same image as from the file, and messages
+// name it <stdin>.
+TEST_F(Cli, SceneFromStandardInput) {
+  const std::string a = Path("file.ppm"), b = Path("stdin.ppm");
+  ASSERT_EQ(Ellipsoids("render " + Canonical() + " -o " + a + " -q").code, 0);
+  const RunResult r = Ellipsoids("render - -o " + b + " -q < " + Canonical());
+  ASSERT_EQ(r.code, 0) << r.out;
+  auto read = [](const std::string& p) {
+    std::ifstream in(p, std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(in)), {});
+  };
+  EXPECT_EQ(read(a), read(b));
+  const std::string bad = Write("bad.json", R"([{"x":0,"y":0,"z":0,"a":1,"b":-0.1,"c":1,
+    "ambient":[0,0,0],"diffuse":[0,0,0],"specular":[0,0,0],"n":1}])");
+  const RunResult e = Ellipsoids("render - -o " + Path("e.png") + " < " + bad);
+  EXPECT_EQ(e.code, 1);
+  EXPECT_EQ(e.out, "<stdin>: ellipsoids[0].b: must be a positive finite number, got -0.1\n");
+  ExpectNoOutput(Path("e.png"));
+}
+
+// Several renders to one output at once (a script run twice): every one succeeds, and what
+// is left is one whole image of one of them, with no temporary beside it.
+TEST_F(Cli, ConcurrentRendersToOneOutputLeaveOneWholeImage) {
+  const std::string out = Path("same.png");
+  const std::string common = " -o " + out + " -q --width 1200 --height 1000";
+  std::string script;
+  for (int k = 0; k < 4; ++k)
+    script += std::string(ELL_BINARY) + " render " + Canonical() + common +
+              (k % 2 ? " --mode unlit" : "") + " & p" + std::to_string(k) + "=$!; ";
+  script += "wait $p0 && wait $p1 && wait $p2 && wait $p3";
+  const std::string cmd = "sh -c '" + script + "' 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  std::string text;
+  char buf[4096];
+  while (std::size_t n = std::fread(buf, 1, sizeof buf, p)) text.append(buf, n);
+  const int status = pclose(p);
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << text;
+  EXPECT_TRUE(test::Temporaries(out).empty());
+  auto pixels = [](const std::string& path) {
+    auto in = OIIO::ImageInput::open(path);
+    std::vector<std::uint8_t> px;
+    if (!in) return px;
+    px.resize(std::size_t(in->spec().width) * in->spec().height * in->spec().nchannels);
+    if (!in->read_image(0, 0, 0, in->spec().nchannels, OIIO::TypeDesc::UINT8, px.data()))
+      px.clear();
+    return px;
+  };
+  const std::vector<std::uint8_t> got = pixels(out);
+  ASSERT_FALSE(got.empty()) << "the output does not decode";
+  ASSERT_EQ(Ellipsoids("render " + Canonical() + " -o " + Path("lit.png") + " -q --width 1200 "
+                       "--height 1000").code, 0);
+  ASSERT_EQ(Ellipsoids("render " + Canonical() + " -o " + Path("unlit.png") +
+                       " -q --width 1200 --height 1000 --mode unlit").code, 0);
+  EXPECT_TRUE(got == pixels(Path("lit.png")) || got == pixels(Path("unlit.png")));
 }
 
 TEST_F(Cli, UnreadableSceneExitsOne) {
@@ -352,6 +436,19 @@ TEST_F(Cli, SceneImageSizeAndCommandLineOverride) {
   EXPECT_NE(r.out.find("Rendering 40x30"), std::string::npos) << r.out;
   const RunResult o = Ellipsoids("render " + scene + " -o " + Path("b.png") + " --width 50");
   EXPECT_NE(o.out.find("Rendering 50x30"), std::string::npos) << o.out;
+}
+
+// `verify`: one row per path, and exit 0 when every pixel is within the stated precision.
+TEST_F(Cli, VerifyPrintsARowPerPathAndExitsZeroWhenAllHold) {
+  const RunResult r = Ellipsoids("verify " + Canonical() + " --width 96 --height 64 --simd all");
+  EXPECT_EQ(r.code, 0) << r.out;
+  for (const std::string& path : SupportedTargetNames())
+    EXPECT_NE(r.out.find("\n" + path + ", formula pixel "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\nscalar-float "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\nscalar-double "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("every pixel within the stated precision"), std::string::npos) << r.out;
+  const RunResult bad = Ellipsoids("verify " + Canonical() + " --simd nosuch");
+  EXPECT_EQ(bad.code, 2) << bad.out;
 }
 
 TEST_F(Cli, UnknownKeysWarnButRender) {

@@ -170,7 +170,7 @@ int Render(const Options& o) {
   if (!o.profile.empty())
     band_rows = (band_rows + plan.tile_size - 1) / plan.tile_size * plan.tile_size;
 
-  // Opens OUT.tmp now: a bad path fails before rendering.
+  // Creates the temporary now: a bad path fails before rendering.
   std::unique_ptr<ImageSink> sink;
   if (!o.no_write) sink = std::make_unique<ImageSink>(o.output, spec, o.compression);
   if (!o.quiet)
@@ -408,7 +408,8 @@ int Main(int argc, char** argv) {
                      "Output image; the format follows the extension (png, jpg, tif, exr, "
                      "ppm, ...). Streamed in bands of rows through OpenImageIO's scanline "
                      "writes (formats whose writer cannot stream are buffered whole by "
-                     "OpenImageIO) to OUT.tmp, renamed onto OUT only on success");
+                     "OpenImageIO) to a temporary of its own beside OUT, renamed onto OUT "
+                     "only on success");
   AddEnumOption<ShadeMode>(*render, "--mode", o.mode,
                            {{"lit", ShadeMode::kLit}, {"unlit", ShadeMode::kUnlit}},
                            "lit (Blinn-Phong, default) or unlit (diffuse colour)");
