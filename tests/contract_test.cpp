@@ -5,6 +5,7 @@
 // the tile size, the thread count or the bands.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -123,22 +124,34 @@ TEST(Contract, IdenticalBytesForAnyTileThreadsAndBands) {
       }
 }
 
-// A plan routes to the double path exactly the ellipsoids FloatPathHolds refuses, and
-// only those: the thin discs, not the canonical ones.
-TEST(Contract, ThinDiscsTakeTheDoublePathCanonicalOnesDoNot) {
+// The plan's routes (ChooseRoute): the thin disc takes the double path, the canonical
+// ellipsoids the float path as it is, and the small far ones of random1000 whose cheap normal
+// falls short the offset normal (their records marked so that no kernel takes the cheap one,
+// and no one-light dot products); a plan for the double path routes nothing.
+TEST(Contract, EachEllipsoidTakesTheRouteItsErrorsAllow) {
   PlanOptions po;
   po.double_records = false;
-  EXPECT_EQ(BuildFramePlan(test::Canonical(), po).double_path_count, 0u);
-  const FramePlan disc =
-      BuildFramePlan(LoadScene(test::SourceDir() + "/tests/regression/disc-face-on.json"), po);
-  EXPECT_EQ(disc.double_path_count, 1u);
-  EXPECT_EQ(disc.frame.c.size(), 1u);  // the double path's records, formed for it
+  const FramePlan canonical = BuildFramePlan(test::Canonical(), po);
+  EXPECT_EQ(canonical.double_path_count, 0u);
+  EXPECT_EQ(canonical.offset_normal_count, 0u);
+  const Scene disc = LoadScene(test::SourceDir() + "/tests/regression/disc-face-on.json");
+  const FramePlan routed = BuildFramePlan(disc, po);
+  EXPECT_EQ(routed.double_path_count, 1u);
+  EXPECT_EQ(routed.frame.c.size(), 1u);  // the double path's records, formed for it
+  const FramePlan random = BuildFramePlan(
+      LoadScene(test::SourceDir() + "/scenes/random1000.json"), po);
+  EXPECT_EQ(random.double_path_count, 0u);
+  EXPECT_GT(random.offset_normal_count, 0u);
+  std::size_t marked = 0;  // (a kappa of its own is finite)
+  for (std::size_t k = 0; k < random.frame.count(); ++k) {
+    if (!std::isinf(random.frame.shade_geom_f[k].kappa)) continue;
+    ++marked;
+    EXPECT_EQ(OneLightFor(random.frame, k), nullptr) << k;
+  }
+  EXPECT_EQ(marked, random.offset_normal_count);
   po.family = KernelFamily::kScalarDouble;
   po.double_records = true;
-  EXPECT_EQ(
-      BuildFramePlan(LoadScene(test::SourceDir() + "/tests/regression/disc-face-on.json"), po)
-          .double_path_count,
-      0u);
+  EXPECT_EQ(BuildFramePlan(disc, po).double_path_count, 0u);
 }
 
 }  // namespace

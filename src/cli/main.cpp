@@ -208,11 +208,11 @@ int Render(const Options& o) {
     std::fputs(rsqrt_note.c_str(), stderr);
     if (FamilyOf(kernel) != KernelFamily::kScalarDouble)
       std::fprintf(stderr,
-                   "stats: precision: %zu of %zu ellipsoids on the float path, %zu on the "
-                   "double path (their float errors could exceed the stated precision: "
-                   "docs/accuracy.md)\n",
+                   "stats: precision: %zu of %zu ellipsoids on the float path (%zu of them "
+                   "with the offset normal only), %zu on the double path (docs/accuracy.md, "
+                   "which path an ellipsoid takes)\n",
                    plan.frame.count() - plan.double_path_count, plan.frame.count(),
-                   plan.double_path_count);
+                   plan.offset_normal_count, plan.double_path_count);
     std::fprintf(stderr,
                  "stats: %s, %.4g ray-ellipsoid tests (%.3g per pixel; brute force %.4g, "
                  "%zu per pixel), %.1f%% of pixels hit\n",

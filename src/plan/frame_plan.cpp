@@ -445,15 +445,17 @@ bool PixelDiscHolds(const FrameConstants& f, std::size_t k, const CandidateBound
   return size <= kPixelDiscMaxGrowth * SmallestA(f, k, b);
 }
 
-// FramePlan::double_path: each ellipsoid whose float path FloatPathHolds refuses, in the
-// plan's order, from its screen rectangle (the bounds of |D| over its rays).
-void RouteEllipsoids(const Scene& scene, const PlanOptions& options,
+// Each ellipsoid's route (ChooseRoute, and for the SIMD kernels PixelDiscHolds), in the
+// plan's order, from its screen rectangle (the bounds of |D| over its rays): those for the
+// double path into FramePlan::double_path. Returns 1 for those whose float shading must not
+// take the cheap normal (MarkOffsetNormals), or nothing when there are none.
+BigVector<std::uint8_t> RouteEllipsoids(const Scene& scene, const PlanOptions& options,
                      const glm::dvec3& diffuse_light, const glm::dvec3& specular_light,
                      const BigVector<std::uint32_t>& order, FramePlan& plan) {
   const FrameConstants& f = plan.frame;
   const std::size_t n = scene.ellipsoids.size();
-  if (options.family == KernelFamily::kScalarDouble || n == 0) return;
-  BigVector<std::uint8_t> route(n);
+  if (options.family == KernelFamily::kScalarDouble || n == 0) return {};
+  BigVector<std::uint8_t> route(n), offset(n);
   // The exact screen rectangles, computed here for a brute-force plan (its bounds are the
   // whole frame), so that both plans route the same ellipsoids over the same pixels.
   BigVector<CandidateBounds> exact;
@@ -462,12 +464,17 @@ void RouteEllipsoids(const Scene& scene, const PlanOptions& options,
     FillBounds(scene.ellipsoids, scene.camera.eye, plan.view, scene.camera.window_distance,
                f.width, f.height, 0, n, exact.data());
   }
-  const std::size_t routed = tbb::parallel_reduce(
-      tbb::blocked_range<std::size_t>(0, n, 4096), std::size_t(0),
-      [&](const auto& range, std::size_t count) {
+  struct Counts {
+    std::size_t double_path = 0, offset_normal = 0;
+  };
+  const Counts counts = tbb::parallel_reduce(
+      tbb::blocked_range<std::size_t>(0, n, 4096), Counts{},
+      [&](const auto& range, Counts c) {
         for (std::size_t k = range.begin(); k != range.end(); ++k) {
-          const std::size_t i = order.empty() ? k : order[k];
+          route[k] = offset[k] = 0;
           const CandidateBounds& b = exact.empty() ? f.bounds[k] : exact[k];
+          if (Hidden(b)) continue;
+          const std::size_t i = order.empty() ? k : order[k];
           double len2_max = 0.0;
           for (const int x : {b.x0, std::max(b.x0, b.x1 - 1)})
             for (const int y : {b.y0, std::max(b.y0, b.y1 - 1)}) {
@@ -479,18 +486,41 @@ void RouteEllipsoids(const Scene& scene, const PlanOptions& options,
                                   diffuse_light, specular_light, len2_max,
                                   scene.camera.window_distance, f.mode,
                                   scene.lights.data(), scene.lights.size()};
-          route[k] = !Hidden(b) && (!FloatPathHolds(options.family, in) ||
-                                    (options.family == KernelFamily::kSimd &&
-                                     !PixelDiscHolds(f, k, b)));
-          count += route[k];
+          Route r = ChooseRoute(options.family, in);
+          if (options.family == KernelFamily::kSimd && !PixelDiscHolds(f, k, b))
+            r = Route::kDouble;
+          // Only kPixel's kernels have the offset normal.
+          if (r == Route::kFloatOffsetNormal && f.formula != Formula::kPixel) r = Route::kDouble;
+          offset[k] = r == Route::kFloatOffsetNormal;
+          c.offset_normal += offset[k];
+          route[k] = r == Route::kDouble;
+          c.double_path += route[k];
         }
-        return count;
+        return c;
       },
-      std::plus<>());
-  if (routed == 0) return;
-  plan.double_path.swap(route);
-  plan.double_path_count = routed;
-  plan.double_path_bounds.swap(exact);
+      [](Counts a, const Counts& b) {
+        a.double_path += b.double_path, a.offset_normal += b.offset_normal;
+        return a;
+      });
+  plan.offset_normal_count = counts.offset_normal;
+  if (counts.double_path > 0) {
+    plan.double_path.swap(route);
+    plan.double_path_count = counts.double_path;
+    plan.double_path_bounds.swap(exact);
+  }
+  if (counts.offset_normal == 0) return {};
+  return offset;
+}
+
+// The ellipsoids `offset` marks (RouteEllipsoids) get a kappa in their ShadeGeomF record
+// that the kernels never take the cheap normal for, and no one-light dot products (which
+// are formed from it). After the records are formed.
+void MarkOffsetNormals(const BigVector<std::uint8_t>& offset, FrameConstants& f) {
+  for (std::size_t k = 0; k < offset.size(); ++k) {
+    if (!offset[k]) continue;
+    f.shade_geom_f[k].kappa = std::numeric_limits<float>::infinity();
+    if (!f.one_light_f.empty()) f.one_light_f[k].oi_p = std::nanf("");
+  }
 }
 
 }  // namespace
@@ -636,9 +666,11 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   }
   if (one_light)  // 1/|L| from |L|^2's terms errs by up to kOneLightRsqrtError more
     f.rsqrt_tolerance_all = std::max(0.0, f.rsqrt_tolerance_all - kOneLightRsqrtError);
-  // The ellipsoids the float path cannot render within the stated precision; the double
-  // path that takes them reads the double records, formed now if the plan had left them out.
-  RouteEllipsoids(scene, options, diffuse_light, specular_light, order, plan);
+  // The ellipsoids the float path cannot render within the stated precision as it is; the
+  // double path that takes some reads the double records, formed now if the plan had left
+  // them out.
+  const BigVector<std::uint8_t> offset =
+      RouteEllipsoids(scene, options, diffuse_light, specular_light, order, plan);
   if (plan.double_path_count > 0 && !double_records) {
     for (auto* v : {&f.ox, &f.oy, &f.oz, &f.ix, &f.iy, &f.iz, &f.c}) v->resize(n);
     f.material.resize(n);
@@ -648,6 +680,7 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
       FillRecords(job, f, range.begin(), range.end(), unused);
     });
   }
+  MarkOffsetNormals(offset, f);
   plan.timings.constants_ms = Ms(t_constants);
 
   if (options.cull) {

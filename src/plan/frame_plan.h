@@ -121,11 +121,13 @@ struct FramePlan {
   // tests), else -1. Empty for other plans.
   BigVector<std::int32_t> tile_cover;
   // Per ellipsoid (the plan's number), 1 where the plan's float kernel cannot meet the stated
-  // precision (FloatPathHolds): the renderer traces every pixel of its screen rectangle with
-  // the double path after the kernel. Such an ellipsoid covers no tile and is never left out
-  // of a tile's list by its float polynomial. Empty when none is routed.
+  // precision (ChooseRoute, src/plan/precision.h): the renderer traces every pixel of its
+  // screen rectangle with the double path after the kernel. Such an ellipsoid covers no tile
+  // and is never left out of a tile's list by its float polynomial. Empty when none is routed.
   BigVector<std::uint8_t> double_path;
   std::size_t double_path_count = 0;
+  // Ellipsoids the float path renders without the cheap normal (Route::kFloatOffsetNormal).
+  std::size_t offset_normal_count = 0;
   // The screen rectangles the double path traces, where they are not frame.bounds (a brute-
   // force plan, whose bounds are the whole frame: the same pixels as a culled plan's); else
   // empty.
