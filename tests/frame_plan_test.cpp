@@ -323,7 +323,10 @@ TEST(FramePlan, OneLightFactorsWhereTheLightIsFarEnough) {
     const glm::dvec3 inv = 1.0 / g.axes, o = (s.camera.eye - g.centre) * inv;
     const double kappa = std::max({std::abs(o.x), std::abs(o.y), std::abs(o.z)});
     const OneLightF* r = OneLightFor(f, k);
-    ASSERT_EQ(r != nullptr, ratio <= kOneLightRatio && kappa <= kOneLightKappa)
+    // (An ellipsoid routed to the offset normal, whose kappa record is infinite, forms no
+    // dot products: ChooseRoute.)
+    const bool offset_normal = std::isinf(f.shade_geom_f[k].kappa);
+    ASSERT_EQ(r != nullptr, ratio <= kOneLightRatio && kappa <= kOneLightKappa && !offset_normal)
         << "ellipsoid " << i << ", ratio " << ratio << ", kappa " << kappa;
     if (!r) continue;
     ++usable;
