@@ -255,11 +255,6 @@ struct FrameConstants {
   // OneLightFor); else empty, and shading forms L and H.
   BigVector<OneLightF> one_light_f;
   BigVector<CandidateBounds> bounds;  // per ellipsoid, for the early exits and ties
-  // The lowest scene index of an ellipsoid whose float records leave the range the float
-  // kernels can square and multiply without overflow (|value| <= kFloatRecordLimit), or -1:
-  // then only the double path (scalar) renders the scene right. The plan checks; callers
-  // choose.
-  std::int64_t first_float_overflow = -1;
 
   std::size_t count() const { return pixel_quadric_f.size(); }  // every plan has these
 };

@@ -44,6 +44,7 @@ inline FrameResult RenderWithIds(const FramePlan& plan, TileKernel kernel, bool 
     TileJob job = MakeTileJob(plan, k, frame.View(), 0, h);
     job.aux = aux;
     kernel(plan.frame, job);
+    if (plan.HasDoublePath(k)) TraceDoublePath(plan, k, frame.View(), 0, h, aux);
   }
   const auto* p = static_cast<const std::uint8_t*>(frame.data());
   r.pixels.assign(p, p + frame.bytes());

@@ -13,13 +13,15 @@
 namespace ell {
 namespace {
 
+// `route` false: the path's float arithmetic alone (PlanOptions::route), as the report
+// compares the formulas.
 accuracy::ErrorStats Measure(const std::string& name, const std::string& kernel,
-                             Formula formula = Formula::kPixel) {
+                             Formula formula = Formula::kPixel, bool route = true) {
   const std::string path = test::SourceDir() + "/scenes/stiff/" + name + ".json";
   const Scene scene = LoadScene(path);
   const accuracy::OracleFrame& oracle = accuracy::CachedOracle(path, scene);
   PlanOptions po;
-  po.width = oracle.width, po.height = oracle.height, po.formula = formula;
+  po.width = oracle.width, po.height = oracle.height, po.formula = formula, po.route = route;
   const FramePlan plan = BuildFramePlan(scene, po);
   return accuracy::CompareWithOracle(
       accuracy::RenderWithIds(plan, SelectKernel(kernel).kernel, false), oracle, 3);
@@ -85,7 +87,7 @@ TEST(PixelFormula, PolynomialMatchesTheDiscriminant) {
 // are not. These scenes are the report's; the counts are the best target's.
 TEST(StiffScenes, TextbookFormFlipsHitsOnTinyFarAndHugeEllipsoids) {
   for (const char* name : {"tiny-far", "huge", "ratio-1e6"}) {
-    const accuracy::ErrorStats e = Measure(name, "auto", Formula::kTextbook);
+    const accuracy::ErrorStats e = Measure(name, "auto", Formula::kTextbook, false);
     EXPECT_GT(e.flips_other, 0) << name << ": b^2 - ac cancels as |o'|^2";
     EXPECT_EQ(Measure(name, "auto").flips_other, 0) << name;
   }
@@ -94,8 +96,8 @@ TEST(StiffScenes, TextbookFormFlipsHitsOnTinyFarAndHugeEllipsoids) {
 TEST(StiffScenes, DirectionFormsMissColoursOfTinyFarAndFlatEllipsoids) {
   // The Lagrange form from the float ray: o' + t d' and the ray's own rounding cost tens of
   // LSB on 1e-6 ellipsoids; the scalar float path likewise on 1e6 pancakes.
-  EXPECT_GT(Measure("tiny-far", "auto", Formula::kLagrange).max_lsb, 10);
-  EXPECT_GT(Measure("ratio-1e6", "scalar-float").max_lsb, 10);
+  EXPECT_GT(Measure("tiny-far", "auto", Formula::kLagrange, false).max_lsb, 10);
+  EXPECT_GT(Measure("ratio-1e6", "scalar-float", Formula::kPixel, false).max_lsb, 10);
   EXPECT_LE(Measure("tiny-far", "auto").max_lsb, tolerance::kMaxLsb);
   EXPECT_LE(Measure("ratio-1e6", "auto").max_lsb, tolerance::kMaxLsb);
   // The double reference path is exact on both.

@@ -53,6 +53,11 @@ class Cli : public test::TempDirTest {
 
 int Lines(const std::string& s) { return int(std::count(s.begin(), s.end(), '\n')); }
 
+std::string Bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
 TEST_F(Cli, RendersTheCanonicalScene) {
   const std::string out = Path("c.png");
   const RunResult r = Ellipsoids("render " + Canonical() + " -o " + out + " --stats");
@@ -129,7 +134,7 @@ TEST_F(Cli, TrailingBytesAfterTheSceneAreRefused) {
   }
   const std::size_t end = canonical.find_last_of(']');
   const int line = int(std::count(canonical.begin(), canonical.begin() + end, '\n')) + 1;
-  for (const std::string tail : {std::string("\n\0", 2), std::string(" x")}) {
+  for (const std::string& tail : {std::string("\n\0", 2), std::string(" x")}) {
     const std::string scene = Write("tail.json", canonical.substr(0, end + 1) + tail);
     const RunResult r = Ellipsoids("render " + scene + " -o " + Path("t.png"));
     EXPECT_EQ(r.code, 1) << r.out;
@@ -383,18 +388,31 @@ TEST_F(Cli, RsqrtAutoFollowsTheSceneAndTheTarget) {
   EXPECT_EQ(unlit.out.find("stats: shading:"), std::string::npos) << unlit.out;
 }
 
-// A scene beyond float's range renders with the double path under --simd auto, and says so.
-TEST_F(Cli, FloatOverflowFallsBackToDoubleWithAWarning) {
+// An ellipsoid beyond float's range takes the double path on every path: the image is the
+// double path's, and --stats counts it.
+TEST_F(Cli, FloatOverflowTakesTheDoublePath) {
   const std::string scene = Write("tiny.json", R"([{"x":0.5,"y":0.5,"z":0.5,"a":1e-25,"b":0.2,)"
                                    R"("c":0.2,"ambient":[0,0,0],"diffuse":[1,1,1],)"
                                    R"("specular":[0,0,0],"n":1}])");
-  const RunResult r = Ellipsoids("render " + scene + " --no-write");
-  EXPECT_EQ(r.code, 0) << r.out;
-  EXPECT_NE(r.out.find("ellipsoids[0]'s size or distance is beyond the float kernels' range; "
-                       "rendering with the double-precision path"),
-            std::string::npos)
-      << r.out;
-  EXPECT_NE(r.out.find("target scalar-double"), std::string::npos) << r.out;
+  const std::string reference = Path("tiny-scalar.ppm");
+  ASSERT_EQ(Ellipsoids("render " + scene + " --width 48 --height 40 --simd scalar -o " +
+                       reference).code, 0);
+  std::vector<std::string> paths = SupportedTargetNames();
+  paths.push_back("scalar-float");
+  paths.push_back("auto");
+  for (const std::string& simd : paths) {
+    SCOPED_TRACE(simd);
+    const std::string out = Path("tiny-" + simd + ".ppm");
+    const RunResult r = Ellipsoids("render " + scene + " --width 48 --height 40 --stats --simd " +
+                                   simd + " -o " + out);
+    ASSERT_EQ(r.code, 0) << r.out;
+    EXPECT_EQ(r.out.find("warning"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("0 of 1 ellipsoids on the float path (0 of them with the offset "
+                         "normal only), 1 on the double path"),
+              std::string::npos)
+        << r.out;
+    EXPECT_EQ(Bytes(out), Bytes(reference));
+  }
 }
 
 TEST_F(Cli, HelpAndVersion) {

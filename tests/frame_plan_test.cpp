@@ -411,18 +411,34 @@ TEST(FramePlan, CrowdedTileListsGetSmallerTiles) {
   EXPECT_EQ(BuildFramePlan(crowded, po).tile_size, 32);
 }
 
-// Radii the loader accepts but float cannot square (1e-25: 1 / a^2 = 1e50) are flagged, so
-// callers can take the double path instead of rendering NaN.
-// Unlit plans too, though they check only the records they keep.
-TEST(FramePlan, FloatOverflowIsFlagged) {
-  for (ShadeMode mode : {ShadeMode::kLit, ShadeMode::kUnlit}) {
-    PlanOptions po;
-    po.width = po.height = 64, po.mode = mode;
-    EXPECT_EQ(BuildFramePlan(test::Canonical(), po).frame.first_float_overflow, -1);
-    Scene s = test::Canonical();
-    s.ellipsoids.Add({0.5, 0.5, 0.5}, {0.2, 1e-25, 0.2}, Material{});
-    EXPECT_EQ(BuildFramePlan(s, po).frame.first_float_overflow, 3);
-  }
+// Radii the loader accepts but float cannot square (1e-25: 1 / a^2 = 1e50) take the double
+// path, lit and unlit, culled or not: the float kernel never sees them (no tile's list up to
+// tile_range's end holds them) and the double path's lists do.
+TEST(FramePlan, FloatOverflowIsRoutedToTheDoublePath) {
+  for (ShadeMode mode : {ShadeMode::kLit, ShadeMode::kUnlit})
+    for (bool cull : {true, false}) {
+      SCOPED_TRACE(testing::Message() << "mode " << int(mode) << " cull " << cull);
+      PlanOptions po;
+      po.width = po.height = 64, po.mode = mode, po.cull = cull;
+      EXPECT_EQ(BuildFramePlan(test::Canonical(), po).double_path_count, 0u);
+      Scene s = test::Canonical();
+      s.ellipsoids.Add({0.5, 0.5, 0.5}, {0.2, 1e-25, 0.2}, Material{});
+      const FramePlan plan = BuildFramePlan(s, po);
+      ASSERT_EQ(plan.double_path_count, 1u);
+      std::size_t in_double_lists = 0;
+      for (std::size_t k = 0; k < plan.tiles.size(); ++k) {
+        const std::uint32_t* c = plan.Candidates(k);
+        for (std::size_t j = 0; j < plan.NumDoublePathCandidates(k); ++j) {
+          const bool routed = plan.double_path[c[j]] != 0;
+          EXPECT_EQ(routed, j >= plan.NumCandidates(k)) << "tile " << k << " entry " << j;
+          if (routed) {
+            EXPECT_EQ(plan.frame.bounds[c[j]].index, 3u);
+            ++in_double_lists;
+          }
+        }
+      }
+      EXPECT_GT(in_double_lists, 0u);
+    }
 }
 
 // Which roots an ellipsoid's hits can be (kernels/frame_constants.h): far_root when any part

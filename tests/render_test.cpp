@@ -224,6 +224,7 @@ TEST(Render, CoveredRunsAreTheirTilesRenderedApart) {
             std::memset(bytes + y * stride + t.x0 * channels, 0xCD,
                         std::size_t(t.x1 - t.x0) * channels);
           TraceTileSimd(plan.frame, MakeTileJob(plan, k, view, 0, po.height));
+          if (plan.HasDoublePath(k)) TraceDoublePath(plan, k, view, 0, po.height);
         }
         ASSERT_EQ(std::memcmp(whole.data(), apart.data(), whole.bytes()), 0)
             << channels << " channels, " << ActiveTargetName();

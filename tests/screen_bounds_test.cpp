@@ -130,16 +130,21 @@ TEST(TileBinning, ListsAreSortedAndHoldExactlyTheOverlappingEllipsoids) {
             r.y0 < t.y1 && r.y1 > t.y0)
           want.push_back(i);
       }
+      // The float kernel's list, sorted, then the ellipsoids routed to the double path.
       std::vector<std::uint32_t> got(plan.Candidates(k),
-                                     plan.Candidates(k) + plan.NumCandidates(k));
+                                     plan.Candidates(k) + plan.NumDoublePathCandidates(k));
       ASSERT_EQ(got, std::vector<std::uint32_t>(
                          one_thread.Candidates(k),
-                         one_thread.Candidates(k) + one_thread.NumCandidates(k)))
+                         one_thread.Candidates(k) + one_thread.NumDoublePathCandidates(k)))
           << c.count << " ellipsoids, tile " << k;
-      for (std::size_t j = 1; j < got.size(); ++j) {
+      const std::size_t kernel_end = plan.NumCandidates(k);
+      for (std::size_t j = 0; j < got.size(); ++j)
+        ASSERT_EQ(j >= kernel_end, !plan.double_path.empty() && plan.double_path[got[j]]);
+      for (std::size_t j = 1; j < kernel_end; ++j) {
         const float a = plan.frame.bounds[got[j - 1]].t_min, b = plan.frame.bounds[got[j]].t_min;
         ASSERT_TRUE(a < b || (a == b && got[j - 1] < got[j])) << c.count << ", tile " << k;
       }
+      for (std::size_t j = kernel_end + 1; j < got.size(); ++j) ASSERT_LT(got[j - 1], got[j]);
       for (std::uint32_t& id : got) id = plan.frame.bounds[id].index;  // in the scene
       std::sort(got.begin(), got.end());
       ASSERT_EQ(got, want) << c.count << " ellipsoids, tile " << k;

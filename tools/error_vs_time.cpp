@@ -109,6 +109,7 @@ int Main(int argc, char** argv) {
       PlanOptions po;
       po.width = w, po.height = h, po.threads = threads;
       po.formula = p.formula, po.rsqrt = p.rsqrt;
+      po.route = false;  // the formulas' own arithmetic
       const FramePlan plan = BuildFramePlan(scene, po);
       const accuracy::FrameResult r = accuracy::RenderWithIds(plan, k.kernel, false);
       const accuracy::ErrorStats e = accuracy::CompareWithOracle(r, oracle, 3);

@@ -122,7 +122,6 @@ int Render(const Options& o) {
   } catch (const std::invalid_argument& e) {
     throw UsageError(e.what());
   }
-  if (!setup.warning.empty()) std::fprintf(stderr, "%s\n", setup.warning.c_str());
   const KernelChoice& kernel = setup.kernel;
   const FramePlan& plan = setup.plan;
   std::string path_name = setup.path_name;

@@ -317,7 +317,8 @@ class SilhouetteMiss {
 // is hidden), each sorted by (t_min, number) on packed 64-bit keys, (float bits of t_min,
 // which is positive) << 32 | number, which the lists are binned as: the bounds are read in
 // order, once per ellipsoid. PERF: BM_Plan/random1000000 (the sort's comparator read
-// bounds[] at random; then the keys' formation, from the lists, did).
+// bounds[] at random; then the keys' formation, from the lists, did). The ellipsoids routed
+// to the double path come last in each list, past tile_range's end (double_path_end).
 //
 // `miss_test` (kPixel plans for the SIMD kernels): a tile of an ellipsoid's rectangle that
 // its silhouette misses (SilhouetteMiss: the rectangle's corners) is left out of its list.
@@ -327,6 +328,8 @@ void BinIntoTiles(FramePlan& plan, bool miss_test) {
   const std::size_t num_tiles = plan.tiles.size();
   const TileDivider tile(plan.tile_size);
   const int size = plan.tile_size;
+  const bool routed = plan.double_path_count > 0;
+  constexpr std::uint32_t kRoutedKey = 0x7fffffffu;
   auto clock = std::chrono::steady_clock::now();
   BigVector<std::uint64_t> keys;
   BinItems(
@@ -339,7 +342,7 @@ void BinIntoTiles(FramePlan& plan, bool miss_test) {
         // spans the rectangle, so it crosses every tile of a single column or row), and one
         // two tiles wide or high few: only rectangles of at least 3 x 3 tiles are tested.
         // PERF: BM_Plan/random1000000 (every 2 x 2 rectangle tested: lists 33 -> 83 ms)
-        if (!miss_test || (!plan.double_path.empty() && plan.double_path[i]) ||
+        if (!miss_test || (routed && plan.double_path[i]) ||
             tile(b.x1 - 1) - tile(b.x0) < 2 || tile(b.y1 - 1) - tile(b.y0) < 2 ||
             !BoundedSilhouette(p))
           return ForEachTile(plan, tile, b, [&](std::size_t k, int, int) { emit(k); });
@@ -351,20 +354,26 @@ void BinIntoTiles(FramePlan& plan, bool miss_test) {
         });
       },
       [&](std::size_t i) {
-        std::uint32_t bits;
-        std::memcpy(&bits, &f.bounds[i].t_min, sizeof bits);
+        // t_min (never negative) orders by its bits; a routed ellipsoid's key is above every
+        // float's (and its top bit clear, as SortDistinctKeys asks), so it sorts last.
+        std::uint32_t bits = kRoutedKey;
+        if (!routed || !plan.double_path[i]) std::memcpy(&bits, &f.bounds[i].t_min, sizeof bits);
         return std::uint64_t(bits) << 32 | i;
       },
       plan.tile_range, keys);
   plan.timings.lists_ms = Ms(clock);
   clock = std::chrono::steady_clock::now();
   plan.candidates.resize(keys.size());
+  if (routed) plan.double_path_end.resize(num_tiles);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, num_tiles), [&](const auto& range) {
     for (std::size_t t = range.begin(); t != range.end(); ++t) {
-      const FramePlan::Range r = plan.tile_range[t];
+      FramePlan::Range& r = plan.tile_range[t];
       SortDistinctKeys(keys.data() + r.begin, r.end - r.begin);
       for (std::uint32_t k = r.begin; k != r.end; ++k)
         plan.candidates[k] = std::uint32_t(keys[k]);
+      if (!routed) continue;
+      plan.double_path_end[t] = r.end;
+      while (r.end > r.begin && keys[r.end - 1] >> 32 == kRoutedKey) --r.end;
     }
   });
   plan.timings.sort_ms = Ms(clock);
@@ -381,7 +390,6 @@ void MarkCoveredTiles(FramePlan& plan) {
       plan.tile_cover[k] = -1;
       if (plan.NumCandidates(k) != 1) continue;
       const std::uint32_t id = plan.Candidates(k)[0];
-      if (!plan.double_path.empty() && plan.double_path[id]) continue;
       const Tile t = plan.tiles[k];
       const CandidateBounds& b = f.bounds[id];
       const PixelQuadricF& p = f.pixel_quadric_f[id];
@@ -447,14 +455,16 @@ bool PixelDiscHolds(const FrameConstants& f, std::size_t k, const CandidateBound
 
 // Each ellipsoid's route (ChooseRoute, and for the SIMD kernels PixelDiscHolds), in the
 // plan's order, from its screen rectangle (the bounds of |D| over its rays): those for the
-// double path into FramePlan::double_path. Returns 1 for those whose float shading must not
+// double path into FramePlan::double_path, with those whose float records left the float
+// kernels' range (`out_of_range`, per plan number; empty: none did). Returns 1 for those whose float shading must not
 // take the cheap normal (MarkOffsetNormals), or nothing when there are none.
 BigVector<std::uint8_t> RouteEllipsoids(const Scene& scene, const PlanOptions& options,
                      const glm::dvec3& diffuse_light, const glm::dvec3& specular_light,
-                     const BigVector<std::uint32_t>& order, FramePlan& plan) {
+                     const BigVector<std::uint32_t>& order,
+                     const BigVector<std::uint8_t>& out_of_range, FramePlan& plan) {
   const FrameConstants& f = plan.frame;
   const std::size_t n = scene.ellipsoids.size();
-  if (options.family == KernelFamily::kScalarDouble || n == 0) return {};
+  if (options.family == KernelFamily::kScalarDouble || !options.route || n == 0) return {};
   BigVector<std::uint8_t> route(n), offset(n);
   // The exact screen rectangles, computed here for a brute-force plan (its bounds are the
   // whole frame), so that both plans route the same ellipsoids over the same pixels.
@@ -487,7 +497,8 @@ BigVector<std::uint8_t> RouteEllipsoids(const Scene& scene, const PlanOptions& o
                                   scene.camera.window_distance, f.mode,
                                   scene.lights.data(), scene.lights.size()};
           Route r = ChooseRoute(options.family, in);
-          if (options.family == KernelFamily::kSimd && !PixelDiscHolds(f, k, b))
+          if ((!out_of_range.empty() && out_of_range[k]) ||
+              (options.family == KernelFamily::kSimd && !PixelDiscHolds(f, k, b)))
             r = Route::kDouble;
           // Only kPixel's kernels have the offset normal.
           if (r == Route::kFloatOffsetNormal && f.formula != Formula::kPixel) r = Route::kDouble;
@@ -643,21 +654,22 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   job.direction_records = direction_records;
   job.one_light = one_light;
   if (one_light) job.light = scene.lights[0].position - cam.eye;
-  std::atomic<std::int64_t> first_overflow{std::numeric_limits<std::int64_t>::max()};
+  // Per plan number, whether its float records left the float kernels' range (then it takes
+  // the double path): kept only when some did.
+  BigVector<std::uint8_t> out_of_range(n);
+  job.out_of_range = out_of_range.data();
+  std::atomic<std::size_t> num_out_of_range{0};
   ShadeExtremes extremes;  // lit frames: RsqrtTolerance's maxima
   std::mutex extremes_mutex;
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& range) {
     ShadeExtremes local;
-    const std::int64_t i = FillRecords(job, f, range.begin(), range.end(), local);
-    std::int64_t seen = first_overflow.load();  // the lowest scene index
-    while (i >= 0 && i < seen && !first_overflow.compare_exchange_weak(seen, i)) {
-    }
+    num_out_of_range += FillRecords(job, f, range.begin(), range.end(), local);
     if (!lit) return;
     const std::lock_guard<std::mutex> lock(extremes_mutex);
     extremes.Merge(local);
   });
-  if (first_overflow.load() != std::numeric_limits<std::int64_t>::max())
-    f.first_float_overflow = first_overflow.load();
+  job.out_of_range = nullptr;
+  if (num_out_of_range.load() == 0) out_of_range = {};
   if (lit) {
     f.rsqrt_tolerance = RsqrtTolerance(extremes.diffuse, extremes.specular, extremes.n);
     f.rsqrt_tolerance_all = RsqrtToleranceAll(extremes.diffuse, extremes.specular, extremes.n,
@@ -670,7 +682,7 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   // double path that takes some reads the double records, formed now if the plan had left
   // them out.
   const BigVector<std::uint8_t> offset =
-      RouteEllipsoids(scene, options, diffuse_light, specular_light, order, plan);
+      RouteEllipsoids(scene, options, diffuse_light, specular_light, order, out_of_range, plan);
   if (plan.double_path_count > 0 && !double_records) {
     for (auto* v : {&f.ox, &f.oy, &f.oz, &f.ix, &f.iy, &f.iz, &f.c}) v->resize(n);
     f.material.resize(n);
@@ -682,6 +694,14 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   }
   MarkOffsetNormals(offset, f);
   plan.timings.constants_ms = Ms(t_constants);
+  if (!options.cull && plan.double_path_count > 0) {
+    // Brute force's one list: the routed ellipsoids after the others.
+    std::stable_partition(plan.candidates.begin(), plan.candidates.end(),
+                          [&](std::uint32_t id) { return !plan.double_path[id]; });
+    const auto kernel_end = std::uint32_t(n - plan.double_path_count);
+    plan.tile_range.assign(plan.tiles.size(), {0, kernel_end});
+    plan.double_path_end.assign(plan.tiles.size(), std::uint32_t(n));
+  }
 
   if (options.cull) {
     const bool simd_pixel = f.formula == Formula::kPixel && !options.double_records;

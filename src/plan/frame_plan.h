@@ -36,6 +36,10 @@ struct PlanOptions {
   // stated precision, the others routed to the double path (FramePlan::double_path). A plan
   // that routes any has the double records whatever `double_records` says.
   KernelFamily family = KernelFamily::kSimd;
+  // false: no ellipsoid leaves the float path, so its arithmetic's own errors show (what
+  // tools/error_vs_time reports when it compares the formulas); the image may then break
+  // the stated precision.
+  bool route = true;
 };
 
 struct Tile {
@@ -103,17 +107,21 @@ struct FramePlan {
   bool culled = true;
   int tile_size = 0;
   TileGrid tiles;
-  // Tile k's candidates are candidates[tile_range[k].begin .. tile_range[k].end), the
-  // plan's numbers of the ellipsoids (CandidateBounds: a culled plan numbers them in tile
-  // order), sorted by ascending frame.bounds[id].t_min, then number: the ellipsoids whose
-  // screen rectangle overlaps the tile, less (in kPixel plans for the SIMD kernels, no double
-  // records) those whose float polynomial is negative at every pixel of it. Brute force:
-  // every tile shares one list of every ellipsoid, in the scene's order.
+  // Tile k's candidates for the float kernel are candidates[tile_range[k].begin ..
+  // tile_range[k].end), the plan's numbers of the ellipsoids (CandidateBounds: a culled plan
+  // numbers them in tile order), sorted by ascending frame.bounds[id].t_min, then number:
+  // the ellipsoids whose screen rectangle overlaps the tile, less (in kPixel plans for the
+  // SIMD kernels, no double records) those whose float polynomial is negative at every pixel
+  // of it. Brute force: every tile shares one list of every ellipsoid, in the scene's order.
+  // The ellipsoids routed to the double path (double_path) that overlap the tile follow, up
+  // to double_path_end[k]: the float kernel never sees them, the double path traces the
+  // whole list.
   struct Range {
     std::uint32_t begin, end;
   };
   BigVector<Range> tile_range;
   BigVector<std::uint32_t> candidates;
+  BigVector<std::uint32_t> double_path_end;  // per tile; empty when none is routed
   // Culled kPixel plans for the SIMD kernels (no double records): per tile, the plan's
   // number of its only candidate when that one is near-only and its float discriminant
   // polynomial is positive at every pixel of the tile (TileJob::cover: an unlit frame's
@@ -121,9 +129,10 @@ struct FramePlan {
   // tests), else -1. Empty for other plans.
   BigVector<std::int32_t> tile_cover;
   // Per ellipsoid (the plan's number), 1 where the plan's float kernel cannot meet the stated
-  // precision (ChooseRoute, src/plan/precision.h): the renderer traces every pixel of its
-  // screen rectangle with the double path after the kernel. Such an ellipsoid covers no tile
-  // and is never left out of a tile's list by its float polynomial. Empty when none is routed.
+  // precision (ChooseRoute, src/plan/precision.h) or its float records leave the kernels'
+  // range: the float kernel never sees it, and the renderer traces every pixel of its
+  // screen rectangle with the double path after the kernel. Such an ellipsoid is never left
+  // out of a tile's list by its float polynomial. Empty when none is routed.
   BigVector<std::uint8_t> double_path;
   std::size_t double_path_count = 0;
   // Ellipsoids the float path renders without the cheap normal (Route::kFloatOffsetNormal).
@@ -138,6 +147,14 @@ struct FramePlan {
 
   std::size_t NumCandidates(std::size_t tile) const {
     return tile_range[tile].end - tile_range[tile].begin;
+  }
+  // The float kernel's candidates and then the routed ones (the double path's list).
+  std::size_t NumDoublePathCandidates(std::size_t tile) const {
+    return (double_path_end.empty() ? tile_range[tile].end : double_path_end[tile]) -
+           tile_range[tile].begin;
+  }
+  bool HasDoublePath(std::size_t tile) const {
+    return !double_path_end.empty() && double_path_end[tile] != tile_range[tile].end;
   }
   const std::uint32_t* Candidates(std::size_t tile) const {
     return candidates.data() + tile_range[tile].begin;

@@ -352,8 +352,8 @@ HWY_INLINE bool StreamLane(const float (*rows)[kMaxLanes], std::size_t j, Record
   return in_range;
 }
 
-std::int64_t FillRecordsImpl(const RecordJob& job, FrameConstants& f, std::size_t begin,
-                             std::size_t end, ShadeExtremes& extremes) {
+std::size_t FillRecordsImpl(const RecordJob& job, FrameConstants& f, std::size_t begin,
+                            std::size_t end, ShadeExtremes& extremes) {
   const D d;
   const std::size_t lanes = hn::Lanes(d);
   const Ellipsoids& e = *job.scene;
@@ -361,7 +361,7 @@ std::int64_t FillRecordsImpl(const RecordJob& job, FrameConstants& f, std::size_
   const auto scene_index = [&](std::size_t k) {
     return job.order ? job.order[k] : std::uint32_t(k);
   };
-  std::int64_t first_overflow = -1;
+  std::size_t out_of_range = 0;
   Staged s{};  // zeroed once: GCC cannot see that the fields a plan reads are the ones formed
   alignas(64) std::int32_t index[kMaxLanes];
   std::vector<double> to_lights(lit ? job.num_balls * lanes : 0, HUGE_VAL);
@@ -419,14 +419,14 @@ std::int64_t FillRecordsImpl(const RecordJob& job, FrameConstants& f, std::size_
         f.unlit_rgb8[k] = unlit8[0] | (unlit8[1] << 8) | (unlit8[2] << 16);
         f.unlit_f[k] = {{diffuse[0], diffuse[1], diffuse[2]}, 0.0f};
       }
-      if (!in_range && (first_overflow < 0 || std::int64_t(i) < first_overflow))
-        first_overflow = std::int64_t(i);
+      out_of_range += !in_range;
+      if (job.out_of_range) job.out_of_range[k] = !in_range;
     }
   }
   for (std::size_t k = 0; k < to_lights.size(); ++k)
     extremes.AddNearest(to_lights[k], job.balls[k / lanes]);
   hwy::FlushStream();  // the streamed records visible to every thread
-  return first_overflow;
+  return out_of_range;
 }
 
 }  // namespace ell::HWY_NAMESPACE
@@ -445,8 +445,8 @@ void FillBounds(const Ellipsoids& scene, const glm::dvec3& eye, const ViewBasis&
                                        begin, end, bounds);
 }
 
-std::int64_t FillRecords(const RecordJob& job, FrameConstants& f, std::size_t begin,
-                         std::size_t end, ShadeExtremes& extremes) {
+std::size_t FillRecords(const RecordJob& job, FrameConstants& f, std::size_t begin,
+                        std::size_t end, ShadeExtremes& extremes) {
   return HWY_DYNAMIC_DISPATCH(FillRecordsImpl)(job, f, begin, end, extremes);
 }
 

@@ -110,16 +110,19 @@ struct RecordJob {
   // the eye).
   bool one_light = false;
   glm::dvec3 light{0.0};
+  // Per plan number: 1 where its float records leave the float kernels' range; null: not
+  // kept.
+  std::uint8_t* out_of_range = nullptr;
 };
 
 // Fills f's records of plan numbers [begin, end) (the arrays are sized by the caller, for
 // f.mode: shade_f and shade_geom_f for lit plans, unlit_rgb8 and unlit_f for unlit ones;
 // one_light_f when job.one_light).
-// Returns the lowest scene index among them whose float records leave kFloatRecordLimit
-// (or are NaN), -1 if none. Lit plans: adds the materials to `extremes`, read where
+// Sets job.out_of_range[k] (when given) to 1 where plan number k's float records leave
+// kFloatRecordLimit (or are NaN), else 0, and returns how many did. Lit plans: adds the materials to `extremes`, read where
 // their records are formed (a second pass over them in tile order missed the caches: 9% of
 // BM_Plan/random1000000/lit/threads:1).
-std::int64_t FillRecords(const RecordJob& job, FrameConstants& f, std::size_t begin,
-                         std::size_t end, ShadeExtremes& extremes);
+std::size_t FillRecords(const RecordJob& job, FrameConstants& f, std::size_t begin,
+                        std::size_t end, ShadeExtremes& extremes);
 
 }  // namespace ell

@@ -18,18 +18,13 @@ struct FrameSetup {
   FramePlan plan;
   // The path as --stats and `verify` name it: the kernel, and for SIMD kernels the formula.
   std::string path_name;
-  // A note for the user when `auto` fell back to the double path for the whole frame, or a
-  // path asked for by name may render wrong (an ellipsoid beyond the float records' range);
-  // empty otherwise.
-  std::string warning;
 };
 
 // Selects `simd` (SelectKernel: throws std::invalid_argument for an unknown or unsupported
 // path) and plans the frame for it: `options` less what the path decides (the double
 // records, the kernel family). Ellipsoids the path's float arithmetic cannot render within
-// the stated precision are routed to the double path (FramePlan::double_path); an ellipsoid
-// beyond the float records' range (FrameConstants::first_float_overflow) makes `auto` render
-// the whole frame with the double path.
+// the stated precision, and those beyond its range, are routed to the double path
+// (FramePlan::double_path).
 FrameSetup SetUpFrame(const Scene& scene, PlanOptions options, const std::string& simd);
 
 }  // namespace ell

@@ -34,6 +34,26 @@ TileJob MakeRunJob(const FramePlan& plan, std::size_t k, std::size_t end, const 
   return job;
 }
 
+std::uint64_t TraceDoublePath(const FramePlan& plan, std::size_t k, const PixelBuffer& out,
+                              int y_begin, int y_end, const AuxBuffer& aux) {
+  std::uint64_t tests = 0;
+  TileJob tile = MakeTileJob(plan, k, out, y_begin, y_end);
+  tile.aux = aux;
+  const std::size_t first_routed = tile.num_candidates;
+  tile.num_candidates = plan.NumDoublePathCandidates(k);
+  for (std::size_t c = first_routed; c < tile.num_candidates; ++c) {
+    const std::uint32_t id = tile.candidates[c];
+    const CandidateBounds& b = plan.DoublePathBounds(id);
+    TileJob job = tile;
+    job.x0 = std::max(tile.x0, b.x0), job.x1 = std::min(tile.x1, b.x1);
+    job.y0 = std::max(tile.y0, b.y0), job.y1 = std::min(tile.y1, b.y1);
+    if (job.x0 >= job.x1 || job.y0 >= job.y1) continue;
+    job.cover = -1;
+    tests += scalar::TraceTile<double>(plan.frame, job).tests;
+  }
+  return tests;
+}
+
 namespace {
 
 // What a tile's pixels are without a ray test: kBackground (no candidates), the plan's
@@ -133,30 +153,6 @@ std::uint64_t FillPlainTiles(const FramePlan& plan, const PixelBuffer& out,
   return hits;
 }
 
-// The pixels of tile k, rows [y_begin, y_end), within the screen rectangle of a candidate the
-// plan routed to the double path (FramePlan::double_path), traced again by that path with
-// the tile's candidates: what the kernel wrote there is replaced. A pixel in two such
-// rectangles is traced twice, to the same bytes. Every pixel of a routed ellipsoid's
-// rectangle is traced so whatever the tiles, so the image does not depend on them. Returns
-// the tests made; its hits are already the kernel's count.
-std::uint64_t TraceDoublePath(const FramePlan& plan, std::size_t k, const PixelBuffer& out,
-                              int y_begin, int y_end) {
-  std::uint64_t tests = 0;
-  const TileJob tile = MakeTileJob(plan, k, out, y_begin, y_end);
-  for (std::size_t c = 0; c < tile.num_candidates; ++c) {
-    const std::uint32_t id = tile.candidates[c];
-    if (!plan.double_path[id]) continue;
-    const CandidateBounds& b = plan.DoublePathBounds(id);
-    TileJob job = tile;
-    job.x0 = std::max(tile.x0, b.x0), job.x1 = std::min(tile.x1, b.x1);
-    job.y0 = std::max(tile.y0, b.y0), job.y1 = std::min(tile.y1, b.y1);
-    if (job.x0 >= job.x1 || job.y0 >= job.y1) continue;
-    job.cover = -1;
-    tests += scalar::TraceTile<double>(plan.frame, job).tests;
-  }
-  return tests;
-}
-
 // One job of the kernel, tiles [k, end) (KernelJobEnd), with its measurements: thread,
 // interval, tests, hits (the rest of each record was laid out from the plan). A run of
 // covered tiles is one call: its interval is split over its tiles by their pixels, and
@@ -231,10 +227,12 @@ TileCounts RenderRows(const FramePlan& plan, TileKernel kernel, const PixelBuffe
           counts.local() += profile ? RunProfiled(plan, kernel, job, k, job_end, thread, clock,
                                                   *profile)
                                     : kernel(plan.frame, job);
-          if (plan.double_path_count > 0)
-            for (std::size_t i = k; i < job_end; ++i)
-              counts.local().tests += TraceDoublePath(plan, i, out, y_begin, y_end);
         });
+        // After the fills and the kernel: the pixels of the routed ellipsoids.
+        if (plan.double_path_count > 0)
+          for (std::size_t i = first; i < end; ++i)
+            if (plan.HasDoublePath(i))
+              counts.local().tests += TraceDoublePath(plan, i, out, y_begin, y_end);
       });
       if (progress) progress->Add(std::uint64_t(y1 - y0));  // rows
     }

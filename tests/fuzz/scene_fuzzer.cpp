@@ -33,6 +33,7 @@ std::vector<std::int32_t> Ids(const FramePlan& plan, TileKernel kernel) {
     job.aux.id = ids.data();
     job.aux.row_stride = kSize;
     kernel(plan.frame, job);
+    if (plan.HasDoublePath(k)) TraceDoublePath(plan, k, frame.View(), 0, kSize, job.aux);
   }
   return ids;
 }
