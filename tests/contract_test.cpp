@@ -24,16 +24,6 @@
 namespace ell {
 namespace {
 
-// Every path of this CPU but Highway's EMU128 target, which `auto` never picks on a CPU
-// with SSE4 and which still decides a few hits of the stress scenes outside the stated
-// precision (its unfused multiply-adds: docs/accuracy.md, "What the stress runs found").
-std::vector<std::string> ContractPaths() {
-  std::vector<std::string> paths;
-  for (const std::string& p : DefaultVerifyPaths(true))
-    if (p != "emu128") paths.push_back(p);
-  return paths;
-}
-
 void ExpectHolds(const Scene& scene, int width, int height, const std::string& what,
                  const std::vector<std::string>& paths) {
   const OracleImage oracle = TraceOracle(scene, width, height);
@@ -52,22 +42,23 @@ void ExpectHolds(const Scene& scene, int width, int height, const std::string& w
 
 // A fixed list of seeds of the stress generator (tools/stress runs more, for longer).
 TEST(Contract, StressScenesHoldOnEveryPath) {
-  const std::vector<std::string> paths = ContractPaths();
+  const std::vector<std::string> paths = DefaultVerifyPaths(true);
   for (std::uint32_t seed = 1; seed <= 300; ++seed) {
     const Scene scene = ParseScene(StressSceneJson(seed), "stress-" + std::to_string(seed));
     ExpectHolds(scene, 64, 48, "seed " + std::to_string(seed), paths);
   }
 }
 
-// The cases the stress runs and users found, each kept as a scene (tests/regression/),
-// on every path this CPU has, EMU128 included.
+// The cases the stress runs and users found, each kept as a scene (tests/regression/, at
+// its own image size where it has one, else 96 x 64), on every path this CPU has.
 TEST(Contract, RegressionScenesHoldOnEveryPath) {
   int scenes = 0;
   for (const auto& entry :
        std::filesystem::directory_iterator(test::SourceDir() + "/tests/regression")) {
     if (entry.path().extension() != ".json") continue;
     const Scene scene = LoadScene(entry.path().string());
-    ExpectHolds(scene, 96, 64, entry.path().filename().string(), DefaultVerifyPaths(true));
+    ExpectHolds(scene, scene.width.value_or(96), scene.height.value_or(64),
+                entry.path().filename().string(), DefaultVerifyPaths(true));
     ++scenes;
   }
   EXPECT_GE(scenes, 3);

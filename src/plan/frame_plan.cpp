@@ -13,6 +13,7 @@
 #include <stdexcept>
 #include <string>
 
+#include <glm/exponential.hpp>
 #include <glm/geometric.hpp>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -411,31 +412,51 @@ DepthRange DepthAlongLook(const glm::dvec3& eye, const glm::dvec3& look, const g
   return {mid - support, mid + support};
 }
 
-// The smallest a = |D / A|^2 over the pixel centres of rectangle b (a convex quadratic in the
-// pixel coordinates: its minimum over the rectangle is its stationary point when that lies
-// inside, else on an edge, at that edge's own minimum).
+// The smallest a = |D / A|^2 over the pixel centres of rectangle b, as a lower bound. With
+// w = 1 / A, a(x, y) = |p0 + x px + y py|^2 for p0 = w D00, px = w Dx, py = w Dy: a convex
+// quadratic, smallest at its stationary point when that lies inside the rectangle, else on
+// an edge at that edge's own minimum. Every minimum is formed without cancellation, from
+// cross products (Lagrange's identity), as a flat ellipsoid's metric makes the quadratic
+// nearly degenerate: its determinant as xx yy - xy^2 cancels to noise and its stationary
+// point lands anywhere. In the plane's normal n = px x py the residual is p0.n / |n|; along
+// an edge q + x e, |q x e|^2 / |e|^2.
 double SmallestA(const FrameConstants& f, std::size_t k, const CandidateBounds& b) {
   const float* inv2 = f.pixel_quadric_f[k].inv2;  // 1 / A^2
-  const glm::dvec3 i2(inv2[0], inv2[1], inv2[2]);
+  const glm::dvec3 w = glm::sqrt(glm::dvec3(inv2[0], inv2[1], inv2[2]));
+  const glm::dvec3 p0 = w * f.dir00, px = w * f.dir_dx, py = w * f.dir_dy;
   const auto a_at = [&](double x, double y) {
-    const glm::dvec3 d = f.dir00 + x * f.dir_dx + y * f.dir_dy;
-    return glm::dot(d * d, i2);
+    const glm::dvec3 d = w * (f.dir00 + x * f.dir_dx + y * f.dir_dy);
+    return glm::dot(d, d);
   };
-  // a(x, y) = |P0 + x Px + y Py|^2 in the metric i2.
-  const glm::dvec3 p0 = f.dir00, px = f.dir_dx, py = f.dir_dy;
-  const double xx = glm::dot(px * px, i2), yy = glm::dot(py * py, i2), xy = glm::dot(px * py, i2);
-  const double x0 = glm::dot(p0 * px, i2), y0 = glm::dot(p0 * py, i2);
   const double lo_x = b.x0, hi_x = b.x1 - 1, lo_y = b.y0, hi_y = b.y1 - 1;
-  double best = std::numeric_limits<double>::infinity();
-  const double det = xx * yy - xy * xy;
-  if (det > 0) {
-    const double sx = (xy * y0 - yy * x0) / det, sy = (xy * x0 - xx * y0) / det;
-    if (lo_x <= sx && sx <= hi_x && lo_y <= sy && sy <= hi_y) return a_at(sx, sy);
+  const glm::dvec3 n = glm::cross(px, py);
+  const double nn = glm::dot(n, n);
+  if (nn > 0) {
+    const double sx = -glm::dot(glm::cross(p0, py), n) / nn;
+    const double sy = -glm::dot(glm::cross(px, p0), n) / nn;
+    if (lo_x <= sx && sx <= hi_x && lo_y <= sy && sy <= hi_y) {
+      const double r = glm::dot(p0, n);
+      return r * r / nn;
+    }
   }
+  // The smallest of |q + x e|^2 over x in [lo, hi] (q the edge's point at x = 0).
+  const auto edge = [&](const glm::dvec3& q, const glm::dvec3& e, double lo, double hi,
+                        double at_lo, double at_hi) {
+    const double ee = glm::dot(e, e);
+    const double x = ee > 0 ? -glm::dot(q, e) / ee : lo;
+    if (lo < x && x < hi) {
+      const glm::dvec3 c = glm::cross(q, e);
+      return glm::dot(c, c) / ee;
+    }
+    return std::min(at_lo, at_hi);
+  };
+  double best = std::numeric_limits<double>::infinity();
   for (const double y : {lo_y, hi_y})
-    best = std::min(best, a_at(xx > 0 ? std::clamp(-(x0 + xy * y) / xx, lo_x, hi_x) : lo_x, y));
+    best = std::min(best, edge(w * (f.dir00 + y * f.dir_dy), px, lo_x, hi_x, a_at(lo_x, y),
+                               a_at(hi_x, y)));
   for (const double x : {lo_x, hi_x})
-    best = std::min(best, a_at(x, yy > 0 ? std::clamp(-(y0 + xy * x) / yy, lo_y, hi_y) : lo_y));
+    best = std::min(best, edge(w * (f.dir00 + x * f.dir_dx), py, lo_y, hi_y, a_at(x, lo_y),
+                               a_at(x, hi_y)));
   return best;
 }
 
