@@ -411,6 +411,39 @@ TEST(FramePlan, CrowdedTileListsGetSmallerTiles) {
   EXPECT_EQ(BuildFramePlan(crowded, po).tile_size, 32);
 }
 
+// A light seen straight through a surface (L + V = 0 at the pixel whose ray passes it) puts
+// the pixels about its direction on the double path: a rectangle holding its projection,
+// smaller than the frame for a low exponent, the whole frame for a high one; none when the
+// light is behind the eye (h_bounded) or in an unlit frame. The image holds the contract
+// there on every path (tests/regression/light-behind-hit-*.json).
+TEST(FramePlan, PixelsAboutALightBehindAHitTakeTheDoublePath) {
+  const auto scene = [](double light_z, double n) {
+    Scene s;
+    s.ellipsoids.Add({0.5, 0.5, 5.0}, {3.0, 3.0, 0.5},
+                     Material{{0.1, 0.1, 0.1}, {0.5, 0.4, 0.3}, {0.5, 0.5, 0.5}, n});
+    s.lights.push_back(PointLight{{0.6, 0.55, light_z}, glm::dvec3(0.2), glm::dvec3(1.0),
+                                  glm::dvec3(1.0)});
+    return s;
+  };
+  PlanOptions po;
+  po.width = po.height = 256;
+  // The light's pixel: the ray from the eye (0.5, 0.5, -0.5) through it meets the window
+  // (z = 0) at x = 0.5 + 0.1 / 20.5, y = 0.5 + 0.05 / 20.5 of the 1 x 1 window.
+  const int lx = int(256 * (0.5 + 0.1 / 20.5)), ly = int(256 * (0.5 + 0.05 / 20.5));
+  const FramePlan low = BuildFramePlan(scene(20.0, 20.0), po);
+  ASSERT_FALSE(low.frame.h_bounded);
+  ASSERT_EQ(low.double_path_rects.size(), 1u);
+  const PixelRect r = low.double_path_rects[0];
+  EXPECT_TRUE(r.x0 <= lx && lx < r.x1 && r.y0 <= ly && ly < r.y1);
+  EXPECT_LT(std::int64_t(r.x1 - r.x0) * (r.y1 - r.y0), 256 * 256 / 4);
+  const FramePlan high = BuildFramePlan(scene(20.0, 1000.0), po);
+  ASSERT_EQ(high.double_path_rects.size(), 1u);
+  EXPECT_EQ(high.double_path_rects[0].x1 - high.double_path_rects[0].x0, 256);
+  EXPECT_TRUE(BuildFramePlan(scene(-20.0, 20.0), po).double_path_rects.empty());
+  po.mode = ShadeMode::kUnlit;
+  EXPECT_TRUE(BuildFramePlan(scene(20.0, 20.0), po).double_path_rects.empty());
+}
+
 // Radii the loader accepts but float cannot square (1e-25: 1 / a^2 = 1e50) take the double
 // path, lit and unlit, culled or not: the float kernel never sees them (no tile's list up to
 // tile_range's end holds them) and the double path's lists do.

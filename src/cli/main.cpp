@@ -208,10 +208,12 @@ int Render(const Options& o) {
     if (FamilyOf(kernel) != KernelFamily::kScalarDouble)
       std::fprintf(stderr,
                    "stats: precision: %zu of %zu ellipsoids on the float path (%zu of them "
-                   "with the offset normal only), %zu on the double path (docs/accuracy.md, "
+                   "with the offset normal only), %zu on the double path, and the pixels "
+                   "about %zu lights that may sit straight behind a hit (docs/accuracy.md, "
                    "which path an ellipsoid takes)\n",
                    plan.frame.count() - plan.double_path_count, plan.frame.count(),
-                   plan.offset_normal_count, plan.double_path_count);
+                   plan.offset_normal_count, plan.double_path_count,
+                   plan.double_path_rects.size());
     std::fprintf(stderr,
                  "stats: %s, %.4g ray-ellipsoid tests (%.3g per pixel; brute force %.4g, "
                  "%zu per pixel), %.1f%% of pixels hit\n",

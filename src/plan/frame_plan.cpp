@@ -544,6 +544,53 @@ BigVector<std::uint8_t> RouteEllipsoids(const Scene& scene, const PlanOptions& o
   return offset;
 }
 
+// The half vector H = L / |L| - D / |D| the float kernels form errs by up to
+// kHalfVectorError (absolute) with 1 / |L| and 1 / |D| refined, as frames that may have
+// L + V = 0 have them, and one light's dot products form |H|^2 = 2 + 2 L.V / (|L| |D|) with
+// an error of about as much, which 1 / |H| turns into a relative one of that over |H|^2.
+// Below kGuardedHalfVector the guard's test |H|^2 > kOppositeHLen2 (kernels/shade-inl.h,
+// sqrt(3e-5) = 0.0055, with its rounding) may decide otherwise than exact arithmetic.
+constexpr double kHalfVectorError = 1e-6, kGuardedHalfVector = 0.008;
+
+// FramePlan::double_path_rects: where |H| may be too short for the float kernels' H to decide
+// the specular term within kNormalBudget. N.H errs by up to e(h) = c / h + c / h^2 (c =
+// kHalfVectorError, h = |H|), which moves a colour by ks Ls n e(h) (n >= 1) or at most
+// ks Ls e(h)^n (0 < n < 1): the smallest h that keeps either within the budget, and at least
+// kGuardedHalfVector. With |H| = 2 sin(phi / 2), phi the angle at the hit between L and -V:
+// a ray that passes the light at an angle psi from the eye sees it at phi >= psi from any
+// hit before it (and a hit beyond it has L along V). The rays within angle psi of a light's
+// direction are those that meet the ball about it of radius |P - E| sin psi: its screen
+// rectangle (ComputeScreenBounds).
+std::vector<PixelRect> OppositeLightRects(const Scene& scene, const FramePlan& plan,
+                                          const ShadeExtremes& extremes) {
+  // The h with c / h + c / h^2 = e: 1 / h solves c x^2 + c x - e = 0.
+  const auto shortest = [](double e) {
+    const double c = kHalfVectorError;
+    return 2.0 * c / (std::sqrt(c * c + 4.0 * c * e) - c);
+  };
+  double h = kGuardedHalfVector;
+  if (extremes.specular > 0.0) {
+    if (extremes.n >= 1.0)
+      h = std::max(h, shortest(kNormalBudget / (extremes.specular * extremes.n)));
+    if (extremes.n_min < 1.0)
+      h = std::max(h, shortest(std::pow(kNormalBudget / extremes.specular, 1.0 / extremes.n_min)));
+  }
+  std::vector<PixelRect> rects;
+  const Camera& cam = scene.camera;
+  const FrameConstants& f = plan.frame;
+  // Past sqrt(2) (phi = 90 degrees) no ball holds the rays: the whole frame.
+  if (h >= std::sqrt(2.0)) return {PixelRect{0, 0, f.width, f.height}};
+  const double sin_psi = std::sin(2.0 * std::asin(0.5 * h));
+  for (const PointLight& l : scene.lights) {
+    const double distance = glm::length(l.position - cam.eye);
+    const ScreenBounds b = ComputeScreenBounds(cam.eye, plan.view, cam.window_distance, f.width,
+                                               f.height, l.position,
+                                               glm::dvec3(distance * sin_psi));
+    if (b.kind != ScreenBounds::Kind::kHidden && !b.rect.empty()) rects.push_back(b.rect);
+  }
+  return rects;
+}
+
 // The ellipsoids `offset` marks (RouteEllipsoids) get a kappa in their ShadeGeomF record
 // that the kernels never take the cheap normal for, and no one-light dot products (which
 // are formed from it). After the records are formed.
@@ -699,12 +746,14 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   }
   if (one_light)  // 1/|L| from |L|^2's terms errs by up to kOneLightRsqrtError more
     f.rsqrt_tolerance_all = std::max(0.0, f.rsqrt_tolerance_all - kOneLightRsqrtError);
+  if (lit && !f.h_bounded && options.route && options.family != KernelFamily::kScalarDouble)
+    plan.double_path_rects = OppositeLightRects(scene, plan, extremes);
   // The ellipsoids the float path cannot render within the stated precision as it is; the
   // double path that takes some reads the double records, formed now if the plan had left
   // them out.
   const BigVector<std::uint8_t> offset =
       RouteEllipsoids(scene, options, diffuse_light, specular_light, order, out_of_range, plan);
-  if (plan.double_path_count > 0 && !double_records) {
+  if (plan.HasAnyDoublePath() && !double_records) {
     for (auto* v : {&f.ox, &f.oy, &f.oz, &f.ix, &f.iy, &f.iz, &f.c}) v->resize(n);
     f.material.resize(n);
     job.double_records = true;

@@ -141,6 +141,12 @@ struct FramePlan {
   // force plan, whose bounds are the whole frame: the same pixels as a culled plan's); else
   // empty.
   BigVector<CandidateBounds> double_path_bounds;
+  // Lit frames in which a light may sit straight behind a hit (frame.h_bounded false): per
+  // light that can, the pixels whose rays pass so near the direction to it that the float
+  // kernels' half vector H = L + V is too short to decide the specular term
+  // (docs/accuracy.md, "A light straight behind a hit"). The double path traces them with
+  // each tile's whole list, as it does a routed ellipsoid's rectangle. Else empty.
+  std::vector<PixelRect> double_path_rects;
   const CandidateBounds& DoublePathBounds(std::size_t id) const {
     return double_path_bounds.empty() ? frame.bounds[id] : double_path_bounds[id];
   }
@@ -153,9 +159,17 @@ struct FramePlan {
     return (double_path_end.empty() ? tile_range[tile].end : double_path_end[tile]) -
            tile_range[tile].begin;
   }
+  // Whether the double path traces pixels of the tile: a routed ellipsoid in its list, or
+  // one of double_path_rects over it (and a candidate to hit there).
   bool HasDoublePath(std::size_t tile) const {
-    return !double_path_end.empty() && double_path_end[tile] != tile_range[tile].end;
+    if (!double_path_end.empty() && double_path_end[tile] != tile_range[tile].end) return true;
+    if (double_path_rects.empty() || NumCandidates(tile) == 0) return false;
+    const Tile t = tiles[tile];
+    for (const PixelRect& r : double_path_rects)
+      if (r.x0 < t.x1 && t.x0 < r.x1 && r.y0 < t.y1 && t.y0 < r.y1) return true;
+    return false;
   }
+  bool HasAnyDoublePath() const { return double_path_count > 0 || !double_path_rects.empty(); }
   const std::uint32_t* Candidates(std::size_t tile) const {
     return candidates.data() + tile_range[tile].begin;
   }

@@ -41,16 +41,20 @@ std::uint64_t TraceDoublePath(const FramePlan& plan, std::size_t k, const PixelB
   tile.aux = aux;
   const std::size_t first_routed = tile.num_candidates;
   tile.num_candidates = plan.NumDoublePathCandidates(k);
-  for (std::size_t c = first_routed; c < tile.num_candidates; ++c) {
-    const std::uint32_t id = tile.candidates[c];
-    const CandidateBounds& b = plan.DoublePathBounds(id);
+  tile.cover = -1;
+  if (tile.num_candidates == 0) return 0;
+  const auto trace = [&](int x0, int x1, int y0, int y1) {
     TileJob job = tile;
-    job.x0 = std::max(tile.x0, b.x0), job.x1 = std::min(tile.x1, b.x1);
-    job.y0 = std::max(tile.y0, b.y0), job.y1 = std::min(tile.y1, b.y1);
-    if (job.x0 >= job.x1 || job.y0 >= job.y1) continue;
-    job.cover = -1;
-    tests += scalar::TraceTile<double>(plan.frame, job).tests;
+    job.x0 = std::max(tile.x0, x0), job.x1 = std::min(tile.x1, x1);
+    job.y0 = std::max(tile.y0, y0), job.y1 = std::min(tile.y1, y1);
+    if (job.x0 < job.x1 && job.y0 < job.y1)
+      tests += scalar::TraceTile<double>(plan.frame, job).tests;
+  };
+  for (std::size_t c = first_routed; c < tile.num_candidates; ++c) {
+    const CandidateBounds& b = plan.DoublePathBounds(tile.candidates[c]);
+    trace(b.x0, b.x1, b.y0, b.y1);
   }
+  for (const PixelRect& r : plan.double_path_rects) trace(r.x0, r.x1, r.y0, r.y1);
   return tests;
 }
 
@@ -229,7 +233,7 @@ TileCounts RenderRows(const FramePlan& plan, TileKernel kernel, const PixelBuffe
                                     : kernel(plan.frame, job);
         });
         // After the fills and the kernel: the pixels of the routed ellipsoids.
-        if (plan.double_path_count > 0)
+        if (plan.HasAnyDoublePath())
           for (std::size_t i = first; i < end; ++i)
             if (plan.HasDoublePath(i))
               counts.local().tests += TraceDoublePath(plan, i, out, y_begin, y_end);
