@@ -28,7 +28,7 @@ inline std::vector<std::string> Paths() {
 
 inline Scene Canonical() { return LoadScene(std::string(ELL_SOURCE_DIR) + "/scenes/ellipsoids.json"); }
 
-// DESIGN.md's random scene: N ellipsoids uniform in the unit box, mean radius ~0.6/sqrt(N).
+// The benchmarks' random scene: N ellipsoids uniform in the unit box, mean radius ~0.6/sqrt(N).
 inline Scene RandomUnitBox(std::size_t n, std::uint32_t seed = 1) {
   RandomSceneOptions o;
   const double mean = 0.6 / std::sqrt(double(n));
@@ -47,7 +47,7 @@ inline FramePlan Plan(const Scene& s, int w, int h, ShadeMode mode = ShadeMode::
 }
 
 // An RGB8 frame buffer of w x h, allocated and touched once, then shared by every benchmark
-// of that size: timed loops never page-fault a fresh frame (DESIGN.md's measured notes).
+// of that size: timed loops never page-fault a fresh frame.
 inline Framebuffer& TouchedFrame(int w, int h) {
   static std::map<std::pair<int, int>, std::unique_ptr<Framebuffer>> frames;
   auto& f = frames[{w, h}];

@@ -1,5 +1,5 @@
 // The same scenes, camera, tiles and visibility rule rendered with Embree 3 (user geometry:
-// AABB bounds, an intersection callback applying SPEC.md's rule, 16-ray packets through
+// AABB bounds, an intersection callback applying the contract's rule, 16-ray packets through
 // rtcIntersect16, the same oneTBB tiles), against this renderer. Render-only in the timed
 // loop; our plan and Embree's BVH build are timed once and reported as counters.
 // Shading of Embree's hits is the scalar float path (scalar::StorePixel<float>): the lit
@@ -45,7 +45,7 @@ void Bounds(const RTCBoundsFunctionArguments* args) {
   b->lower_z = float(c.z - a.z), b->upper_z = float(c.z + a.z);
 }
 
-// SPEC.md's visibility with the scalar float path's root: smallest t >= 1 (tnear = 1 keeps
+// the contract's visibility with the scalar float path's root: smallest t >= 1 (tnear = 1 keeps
 // Embree from visiting boxes before the window), equal t to the lower index.
 void Intersect(const RTCIntersectFunctionNArguments* args) {
   const auto* g = static_cast<const Geometry*>(args->geometryUserPtr);

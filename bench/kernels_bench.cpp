@@ -57,11 +57,11 @@ void BM_Intersect(benchmark::State& state, const std::string& path) {
 
 // The kernel alone on the canonical 16384^2 frame's traced tiles (every tile with candidates
 // but an unlit covered one: what the renderer hands the kernel, in its jobs: KernelJobs,
-// a lit frame's runs of covered tiles one call each), one thread, each job's
-// pixels written into one band-sized buffer that stays in the caches, RGB8 as that frame
-// (RGBA8 before 2026-12-13): the compute part of BM_Frame/*/canonical*/16384 without the
-// memory's noise (this VM's DRAM speed swings 2x within minutes), for A/B comparisons of
-// kernel changes. Items: traced pixels.
+// a lit frame's runs of covered tiles one call each), one thread, each job's pixels
+// written into one band-sized buffer that stays in the caches, RGB8 as that frame does: the
+// compute part of BM_Frame/*/canonical*/16384 without the memory's noise (a VM's memory
+// speed can swing within minutes), for A/B comparisons of kernel changes. Items: traced
+// pixels.
 void BM_CanonicalTiles(benchmark::State& state, const std::string& target, ShadeMode mode,
                        RsqrtMode rsqrt) {
   const KernelChoice kernel = SelectKernel(target);

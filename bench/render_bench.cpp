@@ -77,12 +77,12 @@ double Seconds(const Work& work) {
 }
 
 // The memory-write floor: the same bytes into the same already-touched buffer, in row bands
-// over the arena's threads (DESIGN.md "Performance model"), each way of writing them that
+// over the arena's threads, each way of writing them that
 // can be the fastest: memset (`MemsetZeros`; glibc's, rep stosb at this size), the renderer's
 // streamed stores (`StreamZeros`: ClearRect, as a run of empty tiles is written) and ordinary
-// vector stores (`PlainZeros`, which read each line before writing it; on this VM the faster
-// of the three in some of its phases, docs/benchmarks/latest.md). Zero bytes are the
-// background's, most of a sparse frame; this VM writes zero bytes faster than others, so
+// vector stores (`PlainZeros`, which read each line before writing it; on some machines
+// the faster of the three in some of their phases). Zero bytes are the background's, most
+// of a sparse frame; some machines write zero bytes faster than others, so
 // BM_WriteFloorPattern memsets 0x5A for comparison. TouchedFrame's 8-bit frames: a row's
 // stride is its bytes.
 //
@@ -135,18 +135,17 @@ void BM_WriteFloor(benchmark::State& state, int size, int threads, FloorWriter w
 
 // The 16384^2 canonical frame against its floor, measured together: each iteration renders
 // the frame, then writes its bytes as zeros with memset, streamed stores and ordinary stores
-// (the floors above), all on the same threads, so the memory's swings (this VM's write speed
-// changes ~3x within minutes) move both sides of each ratio alike. Reported: the frame's
-// time (the iteration time), each floor's, the fastest one's, and the mean per-iteration
-// ratio of the frame to that fastest floor (#9's targets: lit <= 2.5, unlit <= 1.5).
+// (the floors above), all on the same threads, so the memory's swings (a VM's write speed
+// can change severalfold within minutes) move both sides of each ratio alike. Reported: the
+// frame's time (the iteration time), each floor's, the fastest one's, and the mean
+// per-iteration ratio of the frame to that fastest floor.
 // The frame's anatomy, timed in the same iterations: `kernel_ms`, the kernel alone over the
 // jobs it renders (KernelJobs), the fills left out; `fills_ms`, the frame with a kernel that
 // writes nothing, the band fills alone; `streamed_share`, the share of the fills' whole
 // rows the process's FillPolicy streamed over the benchmark; `fill_share`, the pixels the
 // band fills write; `kernel_over_floor`, the mean ratio of the kernel alone to the floor.
-// On this VM a core's streamed fills and its kernel do not overlap (docs/benchmarks/
-// latest.md), so the ratio is about fills_ms / floor + kernel_over_floor: the kernel's part
-// is what a faster kernel can win.
+// A core's streamed fills and its kernel do not overlap, so the ratio is about
+// fills_ms / floor + kernel_over_floor: the kernel's part is what a faster kernel can win.
 void BM_FrameOverFloor(benchmark::State& state, ShadeMode mode, int threads) {
   constexpr int kSize = 16384;
   const KernelChoice kernel = SelectKernel("auto");
@@ -161,12 +160,9 @@ void BM_FrameOverFloor(benchmark::State& state, ShadeMode mode, int threads) {
   tbb::task_arena arena(threads);
   // Each timed step starts after an untimed streamed write of the whole frame, so that none
   // pays for the state the one before left: PlainZeros's ordinary stores leave the caches
-  // full of the frame's dirty lines, and on this VM the streamed writes after them ran
-  // 2.5-4.5 ms slower. Without it, the steps in this order, the frame (after
-  // the kernel alone, after PlainZeros) took 2.5-4.4 ms more than fills_ms + kernel_ms, its
-  // band fills that much more than the fills alone; with the fills timed first the excess
-  // moved to them, and with the frame after StreamZeros it was within 1 ms (2026-12-24,
-  // docs/benchmarks/latest.md). It is also a frame's state in the CLI, after the plan.
+  // full of the frame's dirty lines, which slow the streamed writes after them, and the
+  // frame timed after them took more than fills_ms + kernel_ms. It is also a frame's state
+  // in the CLI, after the plan.
   const auto timed = [&](const auto& work) {
     arena.execute([&] { StreamZeros(frame); });
     benchmark::ClobberMemory();
@@ -267,7 +263,7 @@ void BM_StoreOverlap(benchmark::State& state, StoreKind kind) {
   state.SetLabel(std::string(FmaTargetName()) + ", " + std::to_string(rounds) + " FMA rounds a chunk");
 }
 
-// The plan alone (per-ellipsoid records, screen bounds, tile lists) for DESIGN.md's random
+// The plan alone (per-ellipsoid records, screen bounds, tile lists) for the random
 // scenes at 4096^2, as the CLI builds it for a SIMD kernel. Each iteration allocates its
 // arrays afresh, so first-touch page faults are part of the time, as in a run of the CLI.
 void BM_Plan(benchmark::State& state, std::size_t count, ShadeMode mode, int threads) {

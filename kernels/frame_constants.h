@@ -52,14 +52,14 @@ inline const char* RsqrtModeName(RsqrtMode m) {
   return m == RsqrtMode::kAuto ? "auto" : m == RsqrtMode::kNewton ? "newton" : "approx";
 }
 // Half a level of 8-bit output: with the float path's own error (about 1e-3 levels,
-// docs/accuracy.md) a colour stays within SPEC's 1 level of the exact one.
+// docs/accuracy.md) a colour stays within the contract's 1 level of the exact one.
 inline constexpr double kApproxRsqrtBudgetLevels = 0.5;
 
 // Per-ellipsoid material as shading reads it.
 struct ShadeRecord {
   glm::dvec3 ambient, diffuse, specular;
   double n;
-  std::array<std::uint8_t, 3> unlit8;  // SPEC: unlit 8-bit = quantized diffuse, in double
+  std::array<std::uint8_t, 3> unlit8;  // contract: unlit 8-bit = quantized diffuse, in double
 };
 
 struct LightRecord {
@@ -120,12 +120,12 @@ struct alignas(64) ShadeGeomF {
   float le[3], l1[3], l2[3];
   float kappa;  // max_k |o'_k|: how much o' + t d' cancels (shading's choice of normal)
   float far_root;  // 1: part of it lies before the window, so a hit may be the far root
-                   // (SPEC "Visibility"); 0: every hit is the near root
+                   // (contract: Visibility); 0: every hit is the near root
 };
 static_assert(sizeof(ShadeGeomF) == 16 * sizeof(float));
 enum ShadeGeomField : int { kGeomIx = 0, kGeomXe = 3, kGeomYe = 4, kGeomLe = 5, kGeomL1 = 8,
                             kGeomL2 = 11, kGeomKappa = 14, kGeomFarRoot = 15 };
-// An unlit plan's float colour: the diffuse reflectance (SPEC.md "Colour").
+// An unlit plan's float colour: the diffuse reflectance (docs/contract.md "Colour").
 struct alignas(16) UnlitF {
   float rgb[3];
   float pad;
@@ -190,7 +190,7 @@ inline constexpr float kFloatRecordLimit = 1e24f;
 // The plan's per-ellipsoid arrays are in the plan's order, not the scene's: a culled plan
 // numbers ellipsoids in tile order (by the tile holding the top-left corner of their
 // rectangle), so a tile's candidates sit together in memory. Kernels index records by the
-// plan's number; `index` is the scene's, which decides equal-t ties (SPEC: the lower scene
+// plan's number; `index` is the scene's, which decides equal-t ties (contract: the lower scene
 // index wins) and is what winner ids (AuxBuffer) report.
 struct CandidateBounds {
   int x0, y0, x1, y1;  // [x0, x1) x [y0, y1)
@@ -213,12 +213,12 @@ struct FrameConstants {
   int width = 0, height = 0;
   ShadeMode mode = ShadeMode::kLit;
 
-  // Rays (SPEC.md "Visibility"): R(t) = eye + t D with D(i, j) = dir00 + i dir_dx + j dir_dy,
+  // Rays (docs/contract.md "Visibility"): R(t) = eye + t D with D(i, j) = dir00 + i dir_dx + j dir_dy,
   // the direction through the centre of pixel column i, row j. The window is at t = 1.
   glm::dvec3 eye{0.0};
   glm::dvec3 dir00{0.0}, dir_dx{0.0}, dir_dy{0.0};
 
-  // Per ellipsoid, SoA (DESIGN.md "The maths"): o' = (E - C) / A, inv_axes = 1 / A,
+  // Per ellipsoid, SoA (docs/rendering.md, "The intersection"): o' = (E - C) / A, inv_axes = 1 / A,
   // c = |o'|^2 - 1. Per ray only d' = D / A and the quadratic remain. For the scalar paths
   // only: empty in a plan without PlanOptions::double_records.
   BigVector<double> ox, oy, oz;

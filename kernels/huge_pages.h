@@ -1,13 +1,12 @@
 // Storage for the big per-frame arrays (the plan's per-ellipsoid records and tile lists, the
-// scene's SoA, frame and band buffers). A fresh 4 KiB page costs a fault of about 10 us on
-// these machines (DESIGN.md's measured notes), so a 400 MB plan for a million ellipsoids
-// spent over a second faulting; blocks of 2 MiB or more are therefore 2 MiB-aligned and
-// advised for transparent huge pages (the kernel's "madvise" mode), one fault per 2 MiB.
-// Measured here: touching 400 MB, 1.3 s with std::vector, 33 ms so. (Advice does not turn
-// pages the heap already faulted in into huge ones: arrays grown by push_back, as a random
-// scene's are, end up in 4 KiB pages; mapping big blocks fresh fixed that and measured no
-// faster, BM_Plan and BM_Ours at a million ellipsoids.) Smaller blocks are
-// ordinary aligned new. The kernels only read what lives in these; they never allocate.
+// scene's SoA, frame and band buffers). Every fresh 4 KiB page costs a fault, which for the
+// plan of a million ellipsoids adds up to more than its work; blocks of 2 MiB or more are
+// therefore 2 MiB-aligned and advised for transparent huge pages (the kernel's "madvise"
+// mode), one fault per 2 MiB. (Advice does not turn pages the heap already faulted in into
+// huge ones: arrays grown by push_back, as a random scene's are, end up in 4 KiB pages;
+// mapping big blocks fresh fixed that and was no faster on BM_Plan and BM_Ours at a million
+// ellipsoids.) Smaller blocks are ordinary aligned new. The kernels only read what lives in
+// these; they never allocate. PERF: BM_Plan/random1000000
 // resize(n) leaves elements of trivial types uninitialised (default-initialised, as `new T`
 // does), so the first write to a page is the parallel loop that fills it, not a zero fill
 // on one thread before it: callers write every element they resize.

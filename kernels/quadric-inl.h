@@ -1,4 +1,4 @@
-// Per-target helpers: the visible root of one ellipsoid for a packet of rays (SPEC.md
+// Per-target helpers: the visible root of one ellipsoid for a packet of rays (docs/contract.md
 // "Visibility"), the SIMD twins of scalar::VisibleRoot, in the three forms of
 // ell::Formula. Included by trace_tile.cpp after hwy/highway.h, once per target; the
 // include guard flips with HWY_TARGET_TOGGLE.

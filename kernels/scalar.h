@@ -30,7 +30,7 @@ struct RayHit {
 };
 
 // [doc:scalar-root]
-// Visible root of one ray and one ellipsoid (SPEC.md "Visibility"), in the ellipsoid's unit
+// Visible root of one ray and one ellipsoid (docs/contract.md "Visibility"), in the ellipsoid's unit
 // space: |o' + t d'|^2 = 1, i.e. a t^2 + 2 b t + c = 0 with a = d'.d', b = d'.o',
 // c = |o'|^2 - 1. Returns the smallest root t >= 1, or +inf when there is none.
 template <class T>
@@ -65,7 +65,7 @@ inline Vec3<T> InvAxes(const FrameConstants& f, std::uint32_t id) {
 }
 
 // [doc:scalar-closest]
-// Closest visible hit over the candidates; equal t goes to the lower scene index (SPEC.md;
+// Closest visible hit over the candidates; equal t goes to the lower scene index (docs/contract.md;
 // the plan's numbers are in tile order, CandidateBounds::index is the scene's).
 // Tests every candidate (the reference does not cull); `tests`, if given, counts them.
 template <class T>
@@ -92,7 +92,7 @@ inline Vec3<T> PixelDirection(const FrameConstants& f, int x, int y) {
 }
 
 // [doc:scalar-shade]
-// Blinn-Phong at the hit (SPEC.md "Colour"), clamped to [0,1].
+// Blinn-Phong at the hit (docs/contract.md "Colour"), clamped to [0,1].
 template <class T>
 inline Vec3<T> ShadeLit(const FrameConstants& f, const Vec3<T>& dir, const RayHit<T>& hit) {
   const auto id = static_cast<std::uint32_t>(hit.id);
@@ -111,10 +111,10 @@ inline Vec3<T> ShadeLit(const FrameConstants& f, const Vec3<T>& dir, const RayHi
     const Vec3<T> to_light = glm::normalize(Vec3<T>(light.position) - s);
     const T n_dot_l = std::fmax(T(0), glm::dot(normal, to_light));
     const Vec3<T> half_sum = to_light + view;
-    T specular = T(0);  // SPEC: L + V = 0 gives no specular term
+    T specular = T(0);  // contract: L + V = 0 gives no specular term
     if (half_sum != Vec3<T>(T(0))) {
       const T n_dot_h = std::fmax(T(0), glm::dot(normal, glm::normalize(half_sum)));
-      specular = std::pow(n_dot_h, n);  // pow(0, 0) = 1, as SPEC asks
+      specular = std::pow(n_dot_h, n);  // pow(0, 0) = 1, as the contract asks
     }
     colour += Vec3<T>(m.ambient) * Vec3<T>(light.ambient) +
               Vec3<T>(m.diffuse) * Vec3<T>(light.diffuse) * n_dot_l +

@@ -1,4 +1,4 @@
-// Per-target helpers: Blinn-Phong across a packet (SPEC.md "Colour") and the pixel stores,
+// Per-target helpers: Blinn-Phong across a packet (docs/contract.md "Colour") and the pixel stores,
 // the SIMD twins of scalar::ShadeLit and scalar::StorePixel. Included by trace_tile.cpp
 // after hwy/highway.h, once per target; the include guard flips with HWY_TARGET_TOGGLE.
 #if defined(ELL_KERNELS_SHADE_INL_H_) == defined(HWY_TARGET_TOGGLE)
@@ -20,8 +20,8 @@ HWY_BEFORE_NAMESPACE();
 namespace ell::HWY_NAMESPACE {
 namespace hn = hwy::HWY_NAMESPACE;
 
-// A colour clamped to [0, 1] (SPEC.md "Colour"). It is never negative: every term is a
-// product of SPEC's non-negative inputs (materials in [0, 1], lights >= 0) and of
+// A colour clamped to [0, 1] (docs/contract.md "Colour"). It is never negative: every term is a
+// product of the scene's non-negative inputs (materials in [0, 1], lights >= 0) and of
 // max(0, .) or a power of one, so only the upper bound is applied. (A NaN, never produced
 // by valid scenes, comes out as 1 on x86: Min returns its second operand.)
 template <class D, class V = hn::Vec<D>>
@@ -29,7 +29,7 @@ HWY_INLINE V Clamp01(D d, V c) {
   return hn::Min(c, hn::Set(d, 1.0f));
 }
 
-// x^n per lane for x in [0, 1], n >= 0, with x^0 = 1 (0^0 included, as SPEC asks).
+// x^n per lane for x in [0, 1], n >= 0, with x^0 = 1 (0^0 included, as the contract asks).
 template <class D, class V = hn::Vec<D>>
 HWY_INLINE V PowUnit(D d, V x, V n) {
   const V one = hn::Set(d, 1.0f);
@@ -39,7 +39,7 @@ HWY_INLINE V PowUnit(D d, V x, V n) {
 }
 
 // x^n per lane of K packets for a scalar integer n >= 0, by repeated squaring: a few
-// multiplies instead of exp and log (DESIGN.md's measured notes). Each squaring step for
+// multiplies instead of exp and log. Each squaring step for
 // every packet before the next, as in ShadeFromNormals: one packet's powers are a chain of
 // dependent multiplies. PERF: BM_CanonicalTiles/avx3/lit
 template <std::size_t K, class D, class V = hn::Vec<D>>
@@ -121,12 +121,12 @@ HWY_INLINE void RsqrtEach(D d, bool refine, const X& x, V (&out)[K]) {
   }
 }
 
-// max(0, x) per lane (SPEC's max(0, N.L) and max(0, N.H)) in one operation: Highway's
+// max(0, x) per lane (the contract's max(0, N.L) and max(0, N.H)) in one operation: Highway's
 // ZeroIfNegative is a compare into a mask and a masked move on x86, two operations of which
 // the compare issues on this project's machine (AMD Zen 5) about once a cycle, where a max
 // issues twice (a loop of six of each: 7.9 against 2.9 cycles). -0 stays -0 (ZeroIfNegative
 // made it +0), which no sum, product or power below tells apart. PERF:
-// BM_CanonicalTiles/avx3/lit (four alternating rounds: 13.6-13.9 -> 12.9-13.0 ms)
+// BM_CanonicalTiles/avx3/lit
 template <class D, class V = hn::Vec<D>>
 HWY_INLINE V PositivePart(D d, V x) {
   return hn::Max(hn::Zero(d), x);
@@ -162,7 +162,7 @@ struct LaneDirs {
 };
 
 // The same for K packets of one column range in K rows under a camera whose pixel grid
-// follows the axes (SPEC's default: dir_dx = (dx, 0, 0), dir_dy = (0, dy, 0)): D's x depends
+// follows the axes (the default camera's: dir_dx = (dx, 0, 0), dir_dy = (0, dy, 0)): D's x depends
 // on the column alone and its y and z on the row alone, so the packets share one x vector
 // and each has one y and one z. What is made of y and z alone is scalar (|D|^2 = Dx^2 +
 // (Dy^2 + Dz^2), the normal's Dy / Ay^2 and Dz / Az^2), and no vector is held for them:
@@ -285,7 +285,7 @@ HWY_INLINE void CheapNormalFactors(const Field& field, V (&i2)[3], V (&oi)[3]) {
 }
 
 // Where a frame may have L + V = 0 (a light straight behind a hit, seen from the eye), the
-// |H|^2 below which shading takes it as 0 (SPEC: no specular term). Exactly there the
+// |H|^2 below which shading takes it as 0 (contract: no specular term). Exactly there the
 // computed |H|^2 is rounding, not 0: H = L / |L| - D / |D| leaves the two unit vectors'
 // length errors, and the one-light dots' 2 + 2 L.V / (|L| |D|) their sum, a few times 1e-6
 // at most with 1 / |L| and 1 / |D| refined (as such frames have them: RsqrtToleranceAll is
@@ -372,7 +372,7 @@ HWY_INLINE void AddLight(D d, const LightF& light, const Material& m, bool integ
     lz[p] = hn::Mul(lz[p], inv[p]);
     n_dot_l[p] =
         PositivePart(d, hn::Mul(Dot<D>(nx[p], ny[p], nz[p], lx[p], ly[p], lz[p]), inv_n[p]));
-    // H = normalize(L + V), L + V = L - D / |D|; SPEC: L + V = 0 gives no specular term.
+    // H = normalize(L + V), L + V = L - D / |D|; contract: L + V = 0 gives no specular term.
     hx[p] = hn::NegMulAdd(dirs.X(p), inv_d[p], lx[p]);
     hy[p] = hn::NegMulAdd(dirs.Y(d, p), inv_d[p], ly[p]);
     hz[p] = hn::NegMulAdd(dirs.Z(d, p), inv_d[p], lz[p]);
@@ -408,8 +408,7 @@ struct OneLightTerms {
 // N.L / |L| - N.D / |D|, each 1/sqrt as it is (refined or approximate: AddLight's N.H), and
 // |H|^2 = 2 - 2 L.D / (|L| |D|), which takes |L|^2 / |L|^2 and |D|^2 / |D|^2 as 1 where
 // the approximate 1/sqrt makes them (1 + e)^2: RsqrtToleranceAll's one_light_dots term
-// (4 operations a packet fewer: BM_CanonicalTiles/avx3/lit, five alternating rounds,
-// 20.2-20.6 -> 19.3-19.7 ms). `facing`: -N.D (PixelNormalFacing), `len2`: |D|^2.
+// (4 operations a packet fewer). `facing`: -N.D (PixelNormalFacing), `len2`: |D|^2.
 // PERF: BM_CanonicalTiles/avx3/lit
 template <bool kRefine, bool kGuardH, std::size_t K, class D, class Dirs, class Material,
           class V = hn::Vec<D>>
@@ -463,20 +462,16 @@ HWY_INLINE void AddOneLight(D d, const LightF& light, const OneLightTerms<K>& on
 // operations (normalise, dot, rsqrt and its Newton step, power), and a second packet in
 // step gives the core independent work while the first waits. Each loop over the packets
 // is unrolled whole (HWY_UNROLL(8): K <= 8), so the arrays live in registers, what of
-// them the compiler does not spill. PERF:
-// BM_Frame/avx3/canonical/16384 (lit, 2 threads, medians of three alternating rounds:
-// 51.7 / 53.3 / 55.6 -> 47.0 / 49.5 / 45.6 ms); BM_CanonicalTiles/avx3/lit (N and V
-// unformed). The lights are read through Reread, as RecordMaterial's fields. kRefine =
+// them the compiler does not spill. PERF: BM_Frame/avx3/canonical/16384,
+// BM_CanonicalTiles/avx3/lit (N and V unformed). The lights are read through Reread, as RecordMaterial's fields. kRefine =
 // false: 1 / |N| and 1 / |H| without their Newton steps (RsqrtMode), and 1 / |D| and
 // 1 / |L| too where the frame admits it (UseApproxRsqrtAll, a run-time choice: a third
 // template variant would cost the kernels' compile another half). PERF:
 // BM_CanonicalTiles/avx3/lit. kGuardH = false: the plan has bounded |H| below
 // (FrameConstants::h_bounded), so the tests for L + V = 0 are left out (HLen2ForRsqrt,
-// AddTerms): two compares into masks a packet, which issue about once a cycle on this
-// project's machine. A template variant, chosen once per tile by its caller (a run-time
-// choice here, between two copies of the light loops, took the 8-packet loop from 12.9 to
-// 19.9 ms, its vectors in memory). PERF: BM_CanonicalTiles/avx3/lit (four alternating
-// rounds: 13.0-13.4 -> 12.8-12.9 ms)
+// AddTerms): two compares into masks a packet. A template variant, chosen once per tile by
+// its caller (a run-time choice here, between two copies of the light loops, left the
+// 8-packet loop's vectors in memory). PERF: BM_CanonicalTiles/avx3/lit
 template <bool kRefine, bool kFacing, std::size_t K, bool kOneLight = false, bool kGuardH = true,
           class D, class Dirs, class Material, class V = hn::Vec<D>>
 HWY_INLINE void ShadeFromNormals(D d, const FrameConstants& f, const Material& m,
@@ -642,7 +637,7 @@ HWY_INLINE void ShadeLitSole(D d, const FrameConstants& f, const SoleShade& sole
                                                             nz, red, green, blue);
 }
 
-// floor(255 c + 0.5) per lane (SPEC.md "Colour") for c already in [0, 1], in the lane's low
+// floor(255 c + 0.5) per lane (docs/contract.md "Colour") for c already in [0, 1], in the lane's low
 // byte; its other bytes are those of the float 2^23 (0x4B000000: bytes 1 and 2 zero, byte 3
 // 0x4B), which the packing shifts out, leaves unstored or overwrites (StoreLit,
 // StorePacked8). One FMA and no conversion: c * 255 + 2^23 is in [2^23, 2^23 + 255], where
@@ -653,8 +648,7 @@ HWY_INLINE void ShadeLitSole(D d, const FrameConstants& f, const SoleShade& sole
 // with a fused MulAdd (HWY_NATIVE_FMA) the level is QuantizeUnorm8's of the same float,
 // exactly (TestQuantizeIsTheScalarLevel); unfused, the product's rounding can move a value
 // within 2^-16 of a half by one level, as the truncation of 255 c + 0.5 this replaces did
-// on every target. PERF: BM_CanonicalTiles/avx3/lit (3 conversions a packet fewer, six
-// alternating rounds: 13.5-13.8 -> 13.3-13.5 ms)
+// on every target. PERF: BM_CanonicalTiles/avx3/lit (3 conversions a packet fewer)
 template <class D, class V = hn::Vec<D>>
 HWY_INLINE hn::Vec<hn::RebindToSigned<D>> Quantize(D d, V c) {
   const hn::RebindToSigned<D> di;

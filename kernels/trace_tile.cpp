@@ -96,10 +96,8 @@ HWY_INLINE void WritePattern(std::uint8_t* HWY_RESTRICT dst, std::size_t bytes,
       hn::Stream(hn::LoadU(d16, p + phase), d16, dst + i);
     // Whole periods: their vectors loaded once, then only stores (on AVX3 a period is three
     // lines, seven instructions a loop, where the loop below takes about seven a line: a
-    // load, the store and the phase's update). In a slow phase of this VM's CPU the
-    // streamed fills had run 20% behind memset. PERF:
-    // BM_FrameOverFloor/canonical-unlit/16384/threads:1 (stream_ms / memset_ms in the same
-    // iterations, medians of 16 alternating runs: 0.900 -> 0.836)
+    // load, the store and the phase's update). PERF:
+    // BM_FrameOverFloor/canonical-unlit/16384/threads:1 (stream_ms against memset_ms)
     constexpr std::size_t kVectors = kPatternPeriod / hn::MaxLanes(d);  // 3, 6 or 12
     if constexpr (kVectors <= 12) {  // (not HWY_SCALAR's one-byte vectors)
       hn::Vec<decltype(d)> period[kVectors];
@@ -119,15 +117,14 @@ HWY_INLINE void WritePattern(std::uint8_t* HWY_RESTRICT dst, std::size_t bytes,
 
 // Columns [x0, x1) of rows [y0, y1) all one pixel (out.channels elements of out.type). In a
 // non-temporal frame a row run of at least kStreamRunBytes is streamed (WritePattern), or
-// with `stream_runs` false written with ordinary vector stores, which this project's VM
-// runs faster in some of its phases (FillPolicy); shorter runs share cache lines with the
+// with `stream_runs` false written with ordinary vector stores, which some machines run
+// faster in some of their phases (FillPolicy); shorter runs share cache lines with the
 // tiles beside them, and streaming part of a line costs more than reading it. Zero bytes
 // of the other runs go through memset, but not a long run's: at its size glibc's memset is
 // rep stosb, no faster here than streaming and slower than ordinary vector stores
-// (BM_FrameOverFloor's memset_ms). PERF: BM_Formula/*/canonical*/16384, where 90% of
-// the frame is the background of tiles without candidates (11 ms with memset, 6 ms
-// streamed), and BM_Ours/random1000 at 4096^2, whose empty tiles are single ones between
-// candidate tiles.
+// (BM_FrameOverFloor's memset_ms). PERF: BM_Formula/*/canonical*/16384, most of whose
+// frame is the background of tiles without candidates, and BM_Ours/random1000 at 4096^2,
+// whose empty tiles are single ones between candidate tiles.
 void FillRectImpl(const PixelBuffer& out, int x0, int x1, int y0, int y1,
                   const std::uint8_t* pixel, bool stream_runs) {
   const std::size_t elem = out.ElementBytes();
@@ -311,7 +308,7 @@ HWY_INLINE std::size_t FinishPacket(D d, const FrameConstants& f, const TileJob&
     StoreLit(d, out, offset, count, hit_i, red, green, blue);
     return hn::CountTrue(d, hn::And(hit, hn::FirstN(d, count)));
   } else if (out.type == PixelType::kU8) {
-    // Unlit 8-bit: the plan's double-precision quantized diffuse (SPEC.md "Colour").
+    // Unlit 8-bit: the plan's double-precision quantized diffuse (docs/contract.md "Colour").
     StorePacked8(di, out, static_cast<std::uint8_t*>(out.data) + offset, out.channels, count,
                  hit_i,
                  uniform ? hn::Set(di, f.unlit_rgb8[std::size_t(first)])
@@ -395,18 +392,15 @@ inline bool Overlaps(const CandidateBounds& b, int x, int x_end, int y, int y_en
 }
 
 // Whether the camera's pixel grid follows the axes: D's x depends on the column alone, its
-// y and z on the row alone (AxisDirs), as for SPEC's default camera.
+// y and z on the row alone (AxisDirs), as for the default camera.
 inline bool AxisCamera(const FrameConstants& f) {
   return f.dir_dx.y == 0.0 && f.dir_dx.z == 0.0 && f.dir_dy.x == 0.0;
 }
 
 // Covered tiles take AxisDirs under such a camera, on every target: it holds 23 vectors
-// fewer than LaneDirs, which on targets with 16 vector registers spilled. PERF:
-// BM_CanonicalTiles/*/lit (kernel alone, 1 thread, min of 7 or 9, alternating rounds: avx2
-// 54.8 / 53.9 / 56.1 -> 53.3 / 51.5 / 51.9 ms and 53.0 / 53.1 -> 50.3 / 50.2, sse4 134 /
-// 132 -> 120 / 117). On AVX3 it was no faster (27.3 / 27.3 -> 28.5 / 28.6) until the
-// shading read its per-ellipsoid values where it uses them (Reread), which left the
-// registers it frees to the packets.
+// fewer than LaneDirs, which on targets with 16 vector registers spill; on AVX3 it pays
+// because the shading reads its per-ellipsoid values where it uses them (Reread), which
+// leaves the registers it frees to the packets. PERF: BM_CanonicalTiles/*/lit
 //
 // A lit covered tile whose cover is well conditioned (the cheap normal), eight rows at a
 // time: every packet's only candidate is the cover, near-only, and every pixel a hit at
@@ -414,23 +408,18 @@ inline bool AxisCamera(const FrameConstants& f) {
 // shading with the normal facing the viewer (no flip) and its store (no masks), and eight
 // packets are shaded in step (ShadeLitSole) where the pair loop below has two. The rows
 // left over (a tile cut by the frame's edge or a band) go to that loop, which tests and
-// flips as for any tile. PERF: BM_CanonicalTiles/*/lit (four rows in step: 53.9 / 54.1 /
-// 54.1 -> 40.5 / 40.8 / 40.9 ms, medians of three alternating rounds; the near root alone
-// and no flip 41.4 / 41.1 -> 37.0 / 36.8; eight rows, once N and V were left unformed:
-// avx3 34.6 / 33.1 -> 30.4 / 29.5 (min), avx2 67.4 / 66.7 -> 56.8 / 54.6, sse4 148 / 142
-// -> 141 / 134; sixteen spill: 35.9 / 35.7, 67.3 / 65.8, 202 / 201)
+// flips as for any tile. Eight rows is what the registers hold without spilling.
+// PERF: BM_CanonicalTiles/*/lit
 // kU8Channels: the 8-bit frame's channels (3 or 4), a template argument so that the loop
 // holds only its own store (StoreLit). kAxis: the camera's pixel grid follows the axes
 // (AxisCamera), so the eight packets' directions are AxisDirs. kOneLight: the frame has
-// exactly one light (ShadeFromNormals; only with kAxis, SPEC's default view, so that the
+// exactly one light (ShadeFromNormals; only with kAxis, the default view, so that the
 // other cameras do not double the variants). kMasked: ellipsoid `id` is the tile's only
 // candidate but need not cover it (an edge tile of a lone ellipsoid): a lane hits where its
 // discriminant is >= 0, as in the pair loop, whose rule for which packets test it is kept
 // too (a pair of rows, a packet wide, overlapping its rectangle; the others are background
 // untested), and the misses are stored as background (PERF: BM_CanonicalTiles/avx3/lit,
-// four alternating rounds: 15.8-16.1 -> 15.0-15.2 ms; BM_FrameOverFloor/canonical/16384
-// kernel_ms 18.0-18.7 -> 17.1-18.0 on 1 thread, 8.7-9.8 -> 8.5-8.6 on 2). Returns the first
-// row left over.
+// BM_FrameOverFloor/canonical/16384 kernel_ms). Returns the first row left over.
 template <bool kRefine, int kU8Channels, bool kAxis, bool kOneLight, bool kMasked, bool kGuardH>
 HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, std::uint32_t id,
                                 TileCounts& counts) {
@@ -459,9 +448,7 @@ HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, std
   // non-temporal stores of their whole lines (StreamCopy), which are not read from memory
   // first as the packets' ordinary 48-byte stores had them read (their prefetches, a group
   // ahead, doubled the memory traffic of these pixels). RGBA8 packets stream their own
-  // lines (StorePackedRgba8). PERF: BM_FrameOverFloor/canonical/16384 (kernel_ms, 1
-  // thread, four alternating rounds: 21.1-25.9 -> 18.5-22.7 ms; 2 threads 10.5-11.1 ->
-  // 9.4-10.4)
+  // lines (StorePackedRgba8). PERF: BM_FrameOverFloor/canonical/16384 (kernel_ms)
   constexpr int kStagePixels = kStagedRowPixels;
   constexpr std::size_t kStageStride =
       (kStagePixels * 3 + 2 * kCacheLine - 1) / kCacheLine * kCacheLine;
@@ -554,8 +541,7 @@ HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, std
         }
         // The directions' row terms are read where they are used (Reread), as broadcasts
         // into the FMAs: left to the compiler, it hoists them out of this loop as whole
-        // vectors kept on the stack (with SetScales, PERF: BM_CanonicalTiles/avx3/lit, 4
-        // alternating rounds, medians 14.8 -> 14.4 ms; SetScales alone 14.6 -> 15.25).
+        // vectors kept on the stack. PERF: BM_CanonicalTiles/avx3/lit
         ShadeLitSole<kRefine, true, kRows, kOneLight, kGuardH>(d, f, sole, *Reread(&dirs), one,
                                                                facing, t, red, green, blue);
         HWY_UNROLL(8)
@@ -584,10 +570,8 @@ HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, std
 // discriminant, a compare and a store, with no scan of the list, no PixelDirection in
 // double and no winner to merge. The pair loop's deferred candidate gives the same bytes,
 // tests and hits (TestLoneEdgeTilesAreThePairLoops): the same rows in pairs, the same
-// packets tested (Overlaps), the same discriminant. PERF: BM_CanonicalTiles/avx3/unlit
-// (four alternating rounds: 1.58-1.63 -> 1.08-1.10 ms; 932 of the 16384^2 frame's 1526
-// edge tiles are lone), BM_FrameOverFloor/canonical-unlit/16384 (kernel_ms 2.58-2.61 ->
-// 2.14-2.20 on 1 thread, 1.28-1.30 -> 1.05-1.10 on 2)
+// packets tested (Overlaps), the same discriminant. Most edge tiles of the canonical frame
+// are lone. PERF: BM_CanonicalTiles/avx3/unlit, BM_FrameOverFloor/canonical-unlit/16384
 template <int kChannels>
 HWY_INLINE void UnlitLoneRows(const FrameConstants& f, const TileJob& job, std::uint32_t id,
                               TileCounts& counts) {
@@ -744,7 +728,7 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
                                         : lone ? job.candidates[0] : 0;
   if ((covered || lone) && lit && job.out.type == PixelType::kU8 &&
       f.shade_geom_f[sole_id].kappa < kCheapNormalKappa) {
-    // kGuardH = false (no tests for L + V = 0, FrameConstants::h_bounded) only for SPEC's
+    // kGuardH = false (no tests for L + V = 0, FrameConstants::h_bounded) only for the default
     // view with one light, the canonical frame's variant: the others keep the tests rather
     // than double their variants' compile.
     const auto rows = [&](auto axis, auto one_light, auto guard_h) HWY_ATTR {
@@ -848,8 +832,8 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
                                        V& tb) HWY_ATTR {
         const PixelQuadricF& p = pixel_quadrics[id];
         // A lane may hit it: its shading records, cold in a big scene, on their way while
-        // the packet's other candidates are tested. PERF: BM_Ours/random1000000/lit (131 ->
-        // 100 ms; unlit's 4-byte colours gain nothing)
+        // the packet's other candidates are tested (unlit's 4-byte colours gain nothing).
+        // PERF: BM_Ours/random1000000/lit
         if (lit) {
           hwy::Prefetch(&f.shade_f[id]);
           hwy::Prefetch(&f.shade_geom_f[id]);

@@ -57,6 +57,9 @@ find_program(ELL_PYTHON3 python3 REQUIRED)
 # The excerpts in docs/ and README.md match the code they quote (tools/doc_excerpts.py).
 add_test(NAME docs_excerpts COMMAND ${ELL_PYTHON3} ${PROJECT_SOURCE_DIR}/tools/doc_excerpts.py --check)
 
+# Every relative link and image of README.md and docs/ resolves inside the repository.
+add_test(NAME docs_links COMMAND ${ELL_PYTHON3} ${PROJECT_SOURCE_DIR}/tools/check_links.py)
+
 # tools/floor_ratio.py reads the committed BM_FrameOverFloor points, fits its model and
 # plots them (into the build tree): the CSV and the script stay in step.
 add_test(NAME floor_ratio_from_csv

@@ -1,4 +1,4 @@
-// Issue 6: the oracle's measures, kPixel's per-ellipsoid coefficients, and the failures of
+// The oracle's measures, kPixel's per-ellipsoid coefficients, and the failures of
 // the cheaper formulas that tools/error_vs_time reports (so the report stays honest).
 #include <gtest/gtest.h>
 

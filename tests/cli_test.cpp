@@ -58,6 +58,25 @@ std::string Bytes(const std::string& path) {
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
 
+// Every scene of scenes/examples/ loads and renders at its own size, lit and unlit, with no
+// warning.
+TEST_F(Cli, RendersTheExampleScenes) {
+  int scenes = 0;
+  for (const auto& entry : fs::directory_iterator(test::SourceDir() + "/scenes/examples")) {
+    if (entry.path().extension() != ".json") continue;
+    for (const char* mode : {"lit", "unlit"}) {
+      const std::string out = Path(entry.path().stem().string() + "-" + mode + ".png");
+      const RunResult r = Ellipsoids("render " + entry.path().string() + " --mode " + mode +
+                                     " -q -o " + out);
+      EXPECT_EQ(r.code, 0) << entry.path() << " " << mode << ": " << r.out;
+      EXPECT_EQ(r.out, "") << entry.path() << " " << mode;
+      EXPECT_TRUE(fs::exists(out)) << out;
+    }
+    ++scenes;
+  }
+  EXPECT_GE(scenes, 4);
+}
+
 TEST_F(Cli, RendersTheCanonicalScene) {
   const std::string out = Path("c.png");
   const RunResult r = Ellipsoids("render " + Canonical() + " -o " + out + " --stats");

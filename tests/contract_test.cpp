@@ -1,4 +1,4 @@
-// The shipped path holds the pixel contract (SPEC.md "Exactness"): every path `render` can
+// The shipped path holds the pixel contract (docs/contract.md "Exactness"): every path `render` can
 // run, with the plan it builds (SetUpFrame: cover marks, fast paths and the routing to the
 // double path), against the long-double oracle on seeded scenes over the whole accepted
 // range and on the regression scenes the stress runs found; and the bytes do not depend on

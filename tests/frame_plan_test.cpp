@@ -37,7 +37,7 @@ FramePlan Plan(const Scene& s, int w, int h) {
   return BuildFramePlan(s, o);
 }
 
-// SPEC.md: with the default camera and W = H the pixel -> world mapping is the identity.
+// docs/contract.md: with the default camera and W = H the pixel -> world mapping is the identity.
 TEST(FramePlan, DefaultSquareMappingIsIdentity) {
   const FramePlan p = Plan(Scene{}, 512, 512);
   EXPECT_EQ(p.view.right, glm::dvec3(1, 0, 0));

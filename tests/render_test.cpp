@@ -16,7 +16,7 @@ namespace ell {
 namespace {
 
 // A ray this close (relative) to a decision may go either way in float/double arithmetic
-// (SPEC.md "Exactness"); the renderer's stated precision.
+// (docs/contract.md "Exactness"); the renderer's stated precision.
 constexpr long double kDecisionEps = 1e-6L;
 
 struct Agreement {
@@ -49,7 +49,7 @@ Agreement CompareWithOracle(const Scene& scene, const test::RenderSettings& rs) 
       for (int k = 0; k < 3; ++k) lsb = std::max(lsb, std::abs(int(p[k]) - expect[k]));
       a.max_lsb = std::max(a.max_lsb, lsb);
       a.colour_mismatch += lsb > 1;
-      // Unlit 8-bit pixels must be exact (SPEC: computed in double from the diffuse colour).
+      // Unlit 8-bit pixels must be exact (contract: computed in double from the diffuse colour).
       if (rs.mode == ShadeMode::kUnlit) a.colour_mismatch += lsb > 0;
       if (ch == 4) a.hit_mismatch += (p[3] == 255) != (o.id >= 0);
     }
@@ -68,7 +68,7 @@ void PrintTo(const OracleCase& c, std::ostream* os) { *os << c.name; }
 class RenderVsOracle : public testing::TestWithParam<OracleCase> {};
 
 // Done-when of the renderer issue: within 1 LSB of an independent double-precision (here
-// long double) rendering of SPEC on every pixel not within kDecisionEps of a decision.
+// long double) rendering of the contract on every pixel not within kDecisionEps of a decision.
 TEST_P(RenderVsOracle, CanonicalWithinOneLsb) {
   const OracleCase& c = GetParam();
   test::RenderSettings rs;
@@ -128,7 +128,7 @@ TEST(Render, ManyEllipsoidsCustomCameraAndLightsMatchOracle) {
 }
 
 // A light straight behind the middle ellipsoid, on the middle pixel's ray at odd sizes: there
-// L = -V, so SPEC gives no specular term; where a path's L + V is rounding instead of 0, its
+// L = -V, so the contract gives no specular term; where a path's L + V is rounding instead of 0, its
 // direction makes N.H anything (the SIMD paths' 77 LSB before kOppositeHLen2). Both scalar
 // paths against the oracle (the SIMD ones: TestLightStraightBehindAHit).
 TEST(Render, LightStraightBehindAHitMatchesOracle) {
@@ -143,7 +143,7 @@ TEST(Render, LightStraightBehindAHitMatchesOracle) {
     }
 }
 
-// Determinism (DESIGN.md): the same bytes for any thread count and tile size.
+// Determinism: the same bytes for any thread count and tile size.
 TEST(Render, IdenticalForAnyThreadCountAndTileSize) {
   const Scene s = test::Canonical();
   test::RenderSettings rs;

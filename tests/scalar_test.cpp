@@ -1,4 +1,4 @@
-// The reference path against closed-form answers (SPEC.md "Visibility", "Colour"),
+// The reference path against closed-form answers (docs/contract.md "Visibility", "Colour"),
 // in float and in double.
 #include "kernels/scalar.h"
 

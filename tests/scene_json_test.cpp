@@ -14,7 +14,7 @@ TEST(SceneJson, CanonicalSceneLoadsAsWritten) {
   EXPECT_EQ(s.ellipsoids.Axes(2), glm::dvec3(0.15, 0.25, 0.1));
   EXPECT_EQ(s.ellipsoids.material[0].diffuse, glm::dvec3(0.0, 0.0, 0.6));
   EXPECT_EQ(s.ellipsoids.material[2].n, 9.0);
-  // Defaults of SPEC.md "Default view".
+  // Defaults of docs/contract.md "The view".
   ASSERT_EQ(s.lights.size(), 1u);
   EXPECT_EQ(s.lights[0].position, glm::dvec3(0.5, 0.5, -2.0));
   EXPECT_EQ(s.lights[0].specular, glm::dvec3(1.0));
@@ -152,7 +152,7 @@ const BadCase kBadCases[] = {
      "scene.json: image.width: must be a positive integer, got 0"},
     {"ImageHeightFraction", R"({"ellipsoids":[],"image":{"height":1.5}})",
      "scene.json: image.height: must be a positive integer, got 1.5"},
-    // Hostile inputs (issue 8): values whose squares overflow, repeated keys, raw bytes.
+    // Hostile inputs: values whose squares overflow, repeated keys, raw bytes.
     {"RadiusWhoseSquareOverflows", WithEllipsoid("\"a\":0.100000", "\"a\":1e308"),
      "scene.json: ellipsoids[1].a: must be between 1e-30 and 1e+30, got 1e+308"},
     {"RadiusJustAboveTheLargest", WithEllipsoid("\"c\":0.100000", "\"c\":1.0000000000000002e30"),

@@ -65,7 +65,7 @@ inline Scene CanonicalBeforeAWideOne() {
 }
 
 // The canonical scene with its one light straight behind the middle ellipsoid, on the middle
-// pixel's ray at odd frame sizes: L + V = 0 there (SPEC: no specular term), and the plan
+// pixel's ray at odd frame sizes: L + V = 0 there (contract: no specular term), and the plan
 // cannot bound |H| (FrameConstants::h_bounded false).
 inline Scene CanonicalLitFromBehind() {
   Scene s = Canonical();

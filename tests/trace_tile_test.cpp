@@ -213,7 +213,7 @@ Scene MatteWithLightAmong() {
 // A light straight behind the middle ellipsoid on the middle pixel's ray (an odd frame, whose
 // centre pixel looks along the view axis), so L + V = 0 there and nearly so around it: the
 // plan cannot bound |H| (FrameConstants::h_bounded false), shading tests for it and agrees
-// with the scalar path, which leaves the specular term out there (SPEC.md): at 33² through
+// with the scalar path, which leaves the specular term out there (docs/contract.md): at 33² through
 // the pair loop, at 511² (32 px tiles) also through the lone-tile rows, ShadeCoveredRows's
 // guarded variant (these plans carry double records, so no tile is marked covered). The
 // canonical light, behind the eye, is bounded, and its frames leave the tests out
@@ -913,7 +913,7 @@ void TestFillsWriteExactlyTheirRectangle() {
       }
 }
 
-// Issue 6: the default formula on every stiff scene (scenes/stiff) against the long-double
+// The default formula on every stiff scene (scenes/stiff) against the long-double
 // oracle: no hit flip outside the stated precision (near-tangent, near-tie or near-window,
 // src/verify/tolerances.h) and at most 1 LSB wherever the winner agrees.
 void TestStiffScenes() {

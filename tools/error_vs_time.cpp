@@ -1,4 +1,4 @@
-// Error against run time (issue 6): renders every scene given with every path (the scalar
+// Error against run time: renders every scene given with every path (the scalar
 // double and float paths, and each SIMD target with each ell::Formula), compares each
 // frame with the long-double oracle (tests/accuracy.h) and times it (render only, median of
 // --reps, the frame buffer touched beforehand). Writes a CSV and prints a markdown table;

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Error against run time (issue 6): runs build/tools/error_vs_time over the stiff scenes
+"""Error against run time: runs build/tools/error_vs_time over the stiff scenes
 and the canonical one, then writes the CSV, a markdown report and a plot.
 
     tools/error_vs_time.py [--build build] [--out docs/accuracy] [--reps 5]

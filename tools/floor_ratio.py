@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
-"""Issue 9's 16384² targets against the memory the machine has: BM_FrameOverFloor, run again
-and again, each repetition one point (floor, ratio), plotted with the model the points follow.
+"""The 16384² frame's targets (frame time over the memory-write floor) against the memory the
+machine has: BM_FrameOverFloor, run again and again, each repetition one point (floor, ratio),
+plotted with the model the points follow.
 
     tools/floor_ratio.py [--build build] [--runs 3] [--repetitions 3] [--gap 0] [--cases RE]
                          [--csv docs/benchmarks/frame_over_floor.csv] [--append]
@@ -42,7 +43,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from error_vs_time import machine  # "CPU model, N CPUs" (tools/ is on sys.path)  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-TARGETS = {"lit": 2.5, "unlit": 1.5}  # issue 9: frame / floor, render only
+TARGETS = {"lit": 2.5, "unlit": 1.5}  # frame / floor, render only
 FIELDS = ["date", "commit", "machine", "mode", "threads", "frame_ms", "floor_ms", "stream_ms",
           "kernel_ms", "ratio", "kernel_over_floor", "fill_share", "memset_ms", "plain_ms",
           "fills_ms", "streamed_share"]

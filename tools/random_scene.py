@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Writes a random class-format scene: N ellipsoids uniform in the unit box, semi-axes
-log-uniform around a mean radius of 0.6/sqrt(N) (DESIGN.md's benchmark scenes).
+log-uniform around a mean radius of 0.6/sqrt(N) (the benchmarks' random scenes).
 
     tools/random_scene.py N [--seed S] [-o scenes/randomN.json]
 """

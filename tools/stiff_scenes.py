@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Writes the stiff and extreme scenes of scenes/stiff/ (issue 6), deterministically.
+"""Writes the stiff and extreme scenes of scenes/stiff/, deterministically.
 
 Each scene is in the extended format with its own image size, so tiny ellipsoids can be
 placed on the rays of exact pixel centres. Run from the repository root:
@@ -28,7 +28,7 @@ def ell(centre, axes, rng):
 
 
 def pixel_dir(i, j, w=SIZE, h=SIZE):
-    """D through the centre of pixel (i, j) of the default camera (SPEC.md)."""
+    """D through the centre of pixel (i, j) of the default camera (docs/contract.md)."""
     return ((i + 0.5) / w - 0.5, (j + 0.5) / h - 0.5, 0.5)
 
 

@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """The view configuration sketch of docs/rendering.md: the eye, the look and up vectors, the
 window, the light, the unit box and the scene's ellipsoids, in a side view (y-z) and a top
-view (x-z), drawn to scale from the scene file and SPEC.md's default camera.
+view (x-z), drawn to scale from the scene file and the default camera (docs/contract.md).
 
     tools/view_sketch.py [SCENE] [-o docs/images/view_sketch]
 
@@ -76,7 +76,7 @@ def main():
     axes[0].set_title("side view (y-z), looking along -x")
     draw(axes[1], ellipsoids, "x", "x", 0)
     axes[1].set_title("top view (x-z), looking along +y (down the image)")
-    fig.suptitle("View configuration (SPEC.md defaults): pixel (i, j) of W x W samples "
+    fig.suptitle("View configuration (the default camera): pixel (i, j) of W x W samples "
                  "P = ((i + 0.5)/W, (j + 0.5)/W, 0)", fontsize=10)
     fig.tight_layout()
     os.makedirs(os.path.dirname(args.out), exist_ok=True)

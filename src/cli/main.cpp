@@ -394,7 +394,7 @@ constexpr const char* kCompiler = "an unknown compiler";
 int Main(int argc, char** argv) {
   Options o;
   CLI::App app{"ellipsoids: a SIMD, multithreaded ray caster for axis-aligned ellipsoids.\n"
-               "Reads a JSON scene (SPEC.md formats) and writes an image through OpenImageIO.\n"
+               "Reads a JSON scene (docs/scene-format.md) and writes an image through OpenImageIO.\n"
                "Limits: image sides up to 1048576 px and frames up to 2^34 pixels (streamed in "
                "bands: memory stays O(width x band)); scenes up to 2^24 ellipsoids.\n"
                "Exit codes: 0 ok, 1 failure (scene, output, resources), 2 usage, 130 "

@@ -31,14 +31,15 @@ OIIO::ImageSpec MakeSpec(const OutputSpec& s, const std::string& ext,
   if (!compression.empty()) {
     spec.attribute("compression", compression);
   } else if (ext == "png") {
-    // zlib level 1 and a fixed filter: 16384^2 in 1.7 s instead of 8 s (DESIGN.md).
+    // zlib level 1 and a fixed filter: big frames encode several times faster than with
+    // zlib's default level and adaptive filters. PERF: BM_Encode (bench/image_bench.cpp)
     spec.attribute("compression", "zip:1");
     spec.attribute("png:filter", 16);  // PNG_FILTER_SUB only: no per-row filter search
   }
   if (s.channels == 4) spec.alpha_channel = 3;
-  // Linear values (SPEC: no gamma); 8-bit files still carry them as they are.
+  // Linear values (contract: no gamma); 8-bit files still carry them as they are.
   spec.attribute("oiio:ColorSpace", "Linear");
-  // Coverage alpha is straight (SPEC.md): colour is not premultiplied, so OIIO must not
+  // Coverage alpha is straight (docs/contract.md): colour is not premultiplied, so OIIO must not
   // un-premultiply it on the way out.
   spec.attribute("oiio:UnassociatedAlpha", 1);
   return spec;

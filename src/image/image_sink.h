@@ -1,4 +1,4 @@
-// Image output through OpenImageIO (DESIGN.md "ImageSink"): the format follows the file's
+// Image output through OpenImageIO: the format follows the file's
 // extension; pixels go to a temporary of the render's own beside the target (OUT.XXXXXX.tmp,
 // created exclusively), renamed onto OUT only when everything was written, so a failure never
 // leaves a partial or half-written file, and renders writing one target at once each leave a

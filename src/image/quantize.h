@@ -1,4 +1,4 @@
-// The one place colour becomes an 8-bit level (SPEC.md "Colour": floor(255 c + 0.5),
+// The one place colour becomes an 8-bit level (docs/contract.md "Colour": floor(255 c + 0.5),
 // halves up, after clamping to [0,1]). Header-only so kernels inline it.
 #pragma once
 

@@ -32,7 +32,7 @@ ViewBasis MakeViewBasis(const Camera& camera, int width, int height) {
   v.right = glm::normalize(glm::cross(v.look, camera.up));
   v.down = glm::cross(v.look, v.right);
   // Window extent: as given; one side given -> the other from W/H (square pixels);
-  // none -> 1 unit along the shorter image side (SPEC.md "Default view").
+  // none -> 1 unit along the shorter image side (docs/contract.md "The view").
   const double aspect = double(width) / double(height);
   if (camera.window_width && camera.window_height) {
     v.window_width = *camera.window_width;
@@ -342,7 +342,7 @@ void BinIntoTiles(FramePlan& plan, bool miss_test) {
         // A rectangle one tile wide or high has no tile its silhouette misses (the silhouette
         // spans the rectangle, so it crosses every tile of a single column or row), and one
         // two tiles wide or high few: only rectangles of at least 3 x 3 tiles are tested.
-        // PERF: BM_Plan/random1000000 (every 2 x 2 rectangle tested: lists 33 -> 83 ms)
+        // PERF: BM_Plan/random1000000
         if (!miss_test || (routed && plan.double_path[i]) ||
             tile(b.x1 - 1) - tile(b.x0) < 2 || tile(b.y1 - 1) - tile(b.y0) < 2 ||
             !BoundedSilhouette(p))
@@ -658,8 +658,7 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
     const auto clock = std::chrono::steady_clock::now();
     const std::uint64_t entries = ComputeBounds(scene, plan, plan.tile_size);
     // Crowded lists (many small ellipsoids: a packet pair scans its tile's whole list for
-    // rectangles that overlap it) want smaller tiles. PERF: at 1,000,000 ellipsoids,
-    // 4096x4096, 32 px tiles hold 120 candidates each and render in 375 ms; 16 px, 250 ms.
+    // rectangles that overlap it) want smaller tiles. PERF: BM_Ours/random1000000
     const TileDivider probe(plan.tile_size);
     const std::size_t tiles_at_size = probe.Tiles(f.width) * probe.Tiles(f.height);
     if (options.tile_size == 0 && plan.tile_size > 16 &&

@@ -1,4 +1,4 @@
-// Everything derived once per frame (DESIGN.md "FramePlan"): camera basis and pixel -> ray
+// Everything derived once per frame: camera basis and pixel -> ray
 // mapping, per-ellipsoid eye-space constants, the tile grid and each tile's candidates.
 #pragma once
 
@@ -30,7 +30,7 @@ struct PlanOptions {
   RsqrtMode rsqrt = RsqrtMode::kAuto;  // lit shading's 1 / |N| and 1 / |H| (the same)
   // The scalar paths' double-precision constants and materials (FrameConstants::ox .. c,
   // material; kernels/scalar.h). The SIMD kernels read only the float records, so a plan
-  // for them leaves these out: at a million ellipsoids, 144 MB less to write.
+  // for them leaves these out: 144 bytes an ellipsoid less to write.
   bool double_records = true;
   // The kernel the plan is for: which ellipsoids its float arithmetic renders within the
   // stated precision, the others routed to the double path (FramePlan::double_path). A plan
@@ -47,9 +47,9 @@ struct Tile {
 };
 
 // The frame's tiles: a grid of `tile_size` px squares, row-major, the last column and row
-// cut by the frame's edges. Computed, not stored: a 16384^2 frame has 262144 tiles, and an
-// array of them cost every plan its page faults (4 MB fresh memory: 10-20 ms on this VM's
-// ~10 us a page, DESIGN.md). PERF: `--stats` plan at 16384^2 canonical
+// cut by the frame's edges. Computed, not stored: a big frame has hundreds of thousands of
+// tiles, and an array of them cost every plan the page faults of fresh memory.
+// PERF: `--stats` plan at 16384^2 canonical
 class TileGrid {
  public:
   TileGrid() = default;
@@ -85,7 +85,7 @@ class TileGrid {
   std::size_t tiles_x_ = 0, tiles_y_ = 0;
 };
 
-// Camera basis (SPEC.md "Default view", as glm::lookAt builds it).
+// Camera basis (docs/contract.md "The view", as glm::lookAt builds it).
 struct ViewBasis {
   glm::dvec3 look;   // normalize(lookat)
   glm::dvec3 right;  // normalize(look x up)
@@ -184,7 +184,7 @@ struct FramePlan {
 
 ViewBasis MakeViewBasis(const Camera& camera, int width, int height);
 
-// Window point P of pixel (i, j)'s centre (SPEC.md "Default view"); D = P - eye.
+// Window point P of pixel (i, j)'s centre (docs/contract.md "The view"); D = P - eye.
 glm::dvec3 WindowPoint(const Camera& camera, const ViewBasis& view, int width, int height,
                        double i, double j);
 

@@ -205,8 +205,8 @@ HWY_INLINE void Put(float (*rows)[kMaxLanes], int field, VD v) {
 // h = dx / A, k = dy / A) and L = d' x o' = le + u (h x o') + v (k x o'),
 // disc = |d'|^2 - |L|^2 expands into six coefficients and -b = -d'.o' into three.
 // `to_lights` (lit plans, job.num_balls runs of Lanes(d) doubles): per light, each lane's
-// smallest |C - M| - max(axes) so far (ShadeExtremes::AddNearest's q), in SIMD where a
-// scalar pass cost the plan about 10 ms at a million ellipsoids.
+// smallest |C - M| - max(axes) so far (ShadeExtremes::AddNearest's q), in SIMD: a scalar
+// pass was a visible part of the plan. PERF: BM_Plan/random1000000
 HWY_INLINE void FormBatch(const RecordJob& job, const FrameConstants& f,
                           const std::int32_t* index, Staged& s, double* to_lights) {
   const D d;

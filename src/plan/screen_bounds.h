@@ -1,5 +1,5 @@
-// Where an ellipsoid can appear on screen, and how near it can be (DESIGN.md "Exact screen
-// bounds"). The bounding rectangle is the closed form of the projected silhouette: for each
+// Where an ellipsoid can appear on screen, and how near it can be (docs/rendering.md, "The
+// intersection"). The bounding rectangle is the closed form of the projected silhouette: for each
 // screen axis the two planes through the eye that touch the ellipsoid, found from the
 // support function of an axis-aligned ellipsoid (the same conic as Sigg et al. 2006's
 // projected dual quadric, solved per axis).

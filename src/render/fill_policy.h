@@ -1,9 +1,8 @@
 // How the renderer writes the long runs of its plain tiles (background, unlit covers) into
 // a frame beyond the caches: streamed (non-temporal stores, which never read a line) or
 // with ordinary vector stores (which read each line first). Either is the same bytes; which
-// is faster is the machine's to say, and on this project's VMs it changes from one machine
-// and phase to the next (BM_FrameOverFloor's stream_ms and plain_ms: ordinary stores from
-// 0.72 to 1.8 times the streamed time, docs/benchmarks/latest.md). So the renderer times
+// is faster is the machine's to say, and on virtual machines it can change from one phase
+// to the next (BM_FrameOverFloor's stream_ms and plain_ms). So the renderer times
 // its runs and writes the way that has been faster, trying the other now and then.
 //
 // It decides per window of kWindowBytes, never per run: every run of a window is written
@@ -12,10 +11,8 @@
 // dirty in the caches, written back during the runs after them, so a run of them among
 // streamed ones is timed without its own write-back and the streamed runs after it with it;
 // and their reads (a line is read before it is written) among streamed writes slow all of
-// them: BM_WriteFloorMixed, the 16384² frame's bands streamed but one in 16 with ordinary
-// stores, 19.8-20.2 ms on one thread against 11.3-11.5 streamed and 21.8-22.0 all ordinary
-// (this project's VM, 2026-12-23; the per-run policy this replaces wrote 31-43% of those
-// runs with ordinary stores there). A window hundreds of megabytes long holds that carry-
+// them (BM_WriteFloorMixed: a frame's bands streamed but one in 16 with ordinary stores is
+// about as slow as all of them ordinary). A window hundreds of megabytes long holds that carry-
 // over to a small part of its time. Windows 0 and 1 stream; window 2 tries ordinary stores
 // (so a single frame of up to ~512 MB of such runs is all streamed), and from then on each
 // window takes the faster way but every kTryEvery-th (kTryEveryFar-th where the two are far
@@ -23,16 +20,13 @@
 //
 // A way's speed is the best of its last kSamples windows, not their mean: what slows a
 // window is mostly not its way (the write-backs a phase of ordinary stores left in the
-// caches, the VM), and on this project's VM streamed windows of one process took from 0.014
-// to 0.032 ns a byte where ordinary ones took 0.026-0.030, so a mean that a slow streamed
-// window or two had raised handed 93% of the fills to ordinary stores at twice the time
-// (tools/floor_ratio.py, 2026-12-24 01:55: 1-thread fills 21-25 ms against an 11.6 ms
-// streamed floor). And ordinary stores win only by more than kOrdinaryMargin: their window
+// caches, the VM), and a mean that a slow streamed window or two had raised would hand most
+// fills to ordinary stores at up to twice the time (tools/floor_ratio.py). And ordinary stores win only by more than kOrdinaryMargin: their window
 // after streamed ones (every try of them) leaves its last lines' write-backs, up to the
 // caches' size, to the window after it, so it times faster than they are.
 //
 // One policy serves every frame of the process (Shared), so the windows span frames; a lock
-// a run (a run is rows of a band, 1.5 MB at 16384²).
+// a run (a run is rows of a band, megabytes in a big frame).
 #pragma once
 
 #include <cstdint>
@@ -45,8 +39,7 @@ class FillPolicy {
   static constexpr std::uint64_t kWindowBytes = std::uint64_t(256) << 20;
   static constexpr std::uint64_t kFirstTry = 2;  // the first window of ordinary stores
   static constexpr std::uint64_t kTryEvery = 16;
-  // Where the slower way's best is more than kFarRatio times the faster's (ordinary stores
-  // at twice the streamed time in this VM's fast phases), a try costs most and says least:
+  // Where the slower way's best is more than kFarRatio times the faster's, a try costs most and says least:
   // one window in kTryEveryFar. PERF: tools/floor_ratio.py (fills_ms, streamed_share)
   static constexpr double kFarRatio = 1.5;
   static constexpr std::uint64_t kTryEveryFar = 64;

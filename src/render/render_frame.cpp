@@ -119,8 +119,8 @@ namespace {
 // tiles with the same content, so a long run's rows are whole cache lines, streamed into a
 // non-temporal frame (ClearRect). A run the frame's width (its rows one stretch of memory)
 // is written the way `fills` finds faster, streamed or with ordinary stores; the others
-// are streamed, which on this VM wrote them at 24 GB/s where ordinary stores managed 17
-// (and 30 on the whole rows, in the same runs). The other tiles write every pixel of their
+// are streamed, which writes them faster than ordinary stores do. PERF:
+// BM_FrameOverFloor/canonical*/16384. The other tiles write every pixel of their
 // own, so each byte of the frame is written once. Returns the covered pixels (hits).
 std::uint64_t FillPlainTiles(const FramePlan& plan, const PixelBuffer& out,
                              std::size_t row_first, std::size_t tiles_x, int y0, int y1,

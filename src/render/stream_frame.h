@@ -1,4 +1,4 @@
-// Streaming a frame to an image file in bands of rows (DESIGN.md "ImageSink"): band k+1
+// Streaming a frame to an image file in bands of rows: band k+1
 // renders on the oneTBB threads while a writer thread hands band k to OpenImageIO's
 // scanline writes. Two band buffers, reused band after band: memory is O(width x band)
 // whatever the height, and encoding, the slow part for big PNGs, hides the rendering.

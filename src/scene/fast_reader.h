@@ -1,5 +1,5 @@
 // A hand-written reader for the class format (a top-level array of ellipsoid objects), for
-// million-ellipsoid files (DESIGN.md: nlohmann's DOM takes 7 s and 1.8 GB there). It accepts
+// million-ellipsoid files, where nlohmann's DOM costs seconds and gigabytes. It accepts
 // only plain, valid input -- ASCII keys without escapes, each of the ten keys once, numbers,
 // arrays of three numbers, every value in range -- and says no to anything else, so the
 // caller can fall back to the reader that explains what is wrong. Numbers convert exactly as

@@ -1,4 +1,4 @@
-// The validated contents of a scene file (SPEC.md "Scene file"), nothing derived.
+// The validated contents of a scene file (docs/scene-format.md), nothing derived.
 // Ellipsoids are two arrays of records, geometry (48 bytes) and materials (80 bytes): the
 // plan streams the geometry for the screen bounds, then reads both in tile order, at random,
 // where each record is one or two cache lines (six arrays of coordinates were six).
@@ -50,7 +50,7 @@ struct PointLight {
   glm::dvec3 specular{1.0};
 };
 
-// SPEC.md "Default view". `lookat` is a direction, not a target point.
+// docs/contract.md "The view". `lookat` is a direction, not a target point.
 struct Camera {
   glm::dvec3 eye{0.5, 0.5, -0.5};
   glm::dvec3 lookat{0.0, 0.0, 1.0};
@@ -69,10 +69,11 @@ struct Scene {
   std::vector<std::string> warnings;             // unknown keys, one line each
 };
 
-// SPEC.md default image size, used when neither the command line nor the scene gives one.
+// The default image size (docs/scene-format.md), used when neither the command line nor
+// the scene gives one.
 inline constexpr int kDefaultImageSize = 512;
 
-// Magnitudes the renderer accepts (SPEC.md asks only for finite values): coordinates
+// Magnitudes the renderer accepts (the contract asks only for finite values): coordinates
 // (centres, eye, lights, lookat, up) at most 1e30 in magnitude, lengths (radii, window
 // sizes and distance) within [1e-30, 1e30]. Within them every product the plan forms in
 // double (|o'|^2 with o' = (E - C) / A, |d' x o'|^2, ...) stays finite; beyond them a

@@ -1,5 +1,5 @@
-// Scene loader: nlohmann::json DOM, every check of SPEC.md "Validation", defaults from
-// SPEC.md "Default view". The loader only reads and checks; nothing is derived here.
+// Scene loader: nlohmann::json DOM, every check of docs/scene-format.md "Validation", defaults from
+// docs/contract.md "The view". The loader only reads and checks; nothing is derived here.
 #include "src/scene/scene_json.h"
 
 #include "src/scene/fast_reader.h"
@@ -370,8 +370,8 @@ SceneError::SceneError(std::string file, std::string path, std::string message)
 
 Scene ParseSceneDom(std::string_view text, const std::string& source) {
   // Trailing whitespace is dropped: nlohmann's lexer keeps every byte of the token it is
-  // reading, and a run of whitespace at the end is one such "token" (a 2 GB file of spaces
-  // took 8 GB). Leading whitespace stays, so line and column numbers stay right.
+  // reading, and a run of whitespace at the end is one such "token" (a file of spaces took
+  // four times its size). Leading whitespace stays, so line and column numbers stay right.
   const std::size_t last = text.find_last_not_of(" \t\r\n");
   if (last == std::string_view::npos)
     throw SceneError(source, "", "the file is empty (no JSON value in it)");

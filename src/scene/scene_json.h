@@ -1,4 +1,4 @@
-// Loading and validating scene files (SPEC.md "Scene file", "Validation").
+// Loading and validating scene files (docs/scene-format.md).
 #pragma once
 
 #include <stdexcept>

@@ -1,5 +1,5 @@
-// An independent rendering of SPEC.md for tests and tools/error_vs_time: long double, the
-// formulas as SPEC writes them (window point from the camera basis, roots (-b +- sqrt)/2a,
+// An independent rendering of docs/contract.md for tests and tools/error_vs_time: long double, the
+// formulas as docs/contract.md writes them (window point from the camera basis, roots (-b +- sqrt)/2a,
 // S - C for the normal), sharing no code with kernels/. The discriminant is taken in
 // Lagrange form, b^2 - 4ac = 4 (|d'|^2 - |d' x o'|^2), so that even
 // at |o'| = 1e7 (a 1e-6 ellipsoid 10 units away) long double keeps 12 digits of it. It also
@@ -44,7 +44,7 @@ struct Sample {
   Real tie = std::numeric_limits<Real>::infinity();       // |t_best - t_second| / t_best
 };
 
-// Window point P of pixel (i, j) per SPEC.md "Default view", computed from scratch.
+// Window point P of pixel (i, j) per docs/contract.md "The view", computed from scratch.
 inline V3 WindowPoint(const Scene& s, int width, int height, int i, int j) {
   const Camera& c = s.camera;
   const V3 look = Normalize(FromGlm(c.lookat));
@@ -97,7 +97,7 @@ inline Sample Trace(const Scene& s, int width, int height, int i, int j) {
   if (out.id < 0) return out;
   out.tie = std::fabs(second - out.t) / out.t;
 
-  // Blinn-Phong per SPEC.md "Colour".
+  // Blinn-Phong per docs/contract.md "Colour".
   const std::size_t k = std::size_t(out.id);
   const Material& m = el.material[k];
   const V3 hit = e + out.t * d;

@@ -48,7 +48,7 @@ std::string Vec(const glm::dvec3& v) {
 
 std::string StressSceneJson(std::uint32_t seed) {
   Draw draw(seed);
-  // The view: SPEC's default (scale 1, no camera key) or a camera of its own at a scale of
+  // The view: the default view (scale 1, no camera key) or a camera of its own at a scale of
   // 1e-7 .. 1e7, rolled, anywhere within 1e6 of the origin.
   const bool default_view = draw.Chance(0.3);
   double scale = 1.0;
