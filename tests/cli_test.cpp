@@ -77,6 +77,18 @@ TEST_F(Cli, RendersTheExampleScenes) {
   EXPECT_GE(scenes, 4);
 }
 
+// Band buffers this machine cannot hold are refused before any work, with nothing written.
+TEST_F(Cli, RefusesBandsBeyondMemory) {
+  const std::string out = Path("huge.tif");
+  const RunResult r = Ellipsoids("render " + Canonical() + " --width 1048576 --height 16384 " +
+                                 "--band-rows 16384 --float --alpha -o " + out);
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("two bands of 16384 rows of 1048576 pixels need"), std::string::npos)
+      << r.out;
+  EXPECT_EQ(r.out.find("Rendering"), std::string::npos) << r.out;
+  ExpectNoOutput(out);
+}
+
 TEST_F(Cli, RendersTheCanonicalScene) {
   const std::string out = Path("c.png");
   const RunResult r = Ellipsoids("render " + Canonical() + " -o " + out + " --stats");

@@ -179,15 +179,15 @@ TEST_F(ImageSinkTest, ConcurrentWritersToOneTargetLeaveOneWholeImage) {
   EXPECT_EQ(std::count(got.begin(), got.end(), got[0]), std::ptrdiff_t(got.size()));
 }
 
-TEST(FrameLimits, HugeFramesAreRefusedBeforeAllocation) {
-  OutputSpec spec{10'000'000, 10'000'000, 3, PixelType::kU8};
+TEST(FrameLimits, BuffersBeyondMemoryAreRefusedBeforeAllocation) {
   try {
-    CheckFrameFits(spec);
+    CheckMemoryFits(std::uint64_t(1) << 50, "a petabyte of bands");
     FAIL();
   } catch (const ImageError& e) {
-    EXPECT_NE(std::string(e.what()).find("needs"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("a petabyte of bands need"), std::string::npos)
+        << e.what();
   }
-  EXPECT_NO_THROW(CheckFrameFits(OutputSpec{4096, 4096, 4, PixelType::kU8}));
+  EXPECT_NO_THROW(CheckMemoryFits(FrameBytes(OutputSpec{4096, 4096, 4, PixelType::kU8}), "x"));
 }
 
 }  // namespace

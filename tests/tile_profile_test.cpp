@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <tbb/task_arena.h>
 
+#include <array>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -195,6 +196,39 @@ TEST_F(ProfileFiles, HeatmapHasTheStatedSize) {
     EXPECT_LE(std::max(want.width, want.map_height), 2048);
     EXPECT_EQ(want.width, std::min(w, 2048));
   }
+}
+
+// The colour scale spans the 1st to the 99th percentile of the tiles' times: one tile a
+// hundred times slower than the rest is outlined in red and leaves the others' colours
+// spread over the scale (the fastest and the slowest of them far apart), where a scale to
+// the maximum made them one colour.
+TEST_F(ProfileFiles, HeatmapScaleLeavesOutOutliersAndMarksThem) {
+  Profiled r = RenderProfiled(test::Canonical(), 256, 256, 16, 2);
+  TileProfiler& p = *r.profile;
+  const std::size_t n = p.records().size(), slow = n / 2;
+  for (std::size_t k = 0; k < n; ++k) {
+    p[k].start_ns = 0;
+    p[k].end_ns = std::int64_t(k == slow ? 100 * n : k + 1) * 1000;
+  }
+  const std::string path = (dir_ / "o.heatmap.png").string();
+  WriteHeatmap(p, path);
+  auto in = OIIO::ImageInput::open(path);
+  ASSERT_TRUE(in);
+  const int w = in->spec().width, h = in->spec().height;
+  std::vector<std::uint8_t> px(std::size_t(w) * h * 3);
+  ASSERT_TRUE(in->read_image(0, 0, 0, 3, OIIO::TypeDesc::UINT8, px.data()));
+  const auto at = [&](int x, int y) {
+    const std::uint8_t* q = &px[(std::size_t(y) * w + x) * 3];
+    return std::array<int, 3>{q[0], q[1], q[2]};
+  };
+  const TileRecord& s = p.records()[slow];
+  EXPECT_EQ(at(s.x0, s.y0), (std::array<int, 3>{255, 0, 0}));  // its outline
+  // The fastest tile and the slowest but one, each at its centre: far apart on the scale.
+  const TileRecord& first = p.records()[0];
+  const TileRecord& last = p.records()[n - 1];
+  const auto a = at((first.x0 + first.x1) / 2, (first.y0 + first.y1) / 2);
+  const auto b = at((last.x0 + last.x1) / 2, (last.y0 + last.y1) / 2);
+  EXPECT_GT(std::abs(a[0] - b[0]) + std::abs(a[1] - b[1]) + std::abs(a[2] - b[2]), 200);
 }
 
 }  // namespace

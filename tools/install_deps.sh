@@ -7,6 +7,9 @@ packages=(
   libglm-dev libtbb-dev nlohmann-json3-dev libopenimageio-dev openimageio-tools
   libgtest-dev libgmock-dev libbenchmark-dev libhwy-dev libcli11-dev
   fonts-dejavu-core python3-matplotlib
+  # Imath's CMake config (found through OpenImageIO's) lists its Python module among its
+  # targets and warns on every configure when the module is not installed.
+  python3-imath
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -99,6 +99,13 @@ int Render(const Options& o) {
                                : ChooseOutputSpec(o.output, width, height, o.alpha, o.want_float);
   if (o.rsqrt == RsqrtMode::kApprox && o.formula != Formula::kPixel)
     throw UsageError("--rsqrt approx goes with --formula pixel only");
+  // The two band buffers the render holds (the default bands are tens of megabytes).
+  if (o.band_rows > 0) {
+    const int rows = std::min(o.band_rows, height);
+    CheckMemoryFits(2 * FrameBytes(OutputSpec{width, rows, spec.channels, spec.type}),
+                    "two bands of " + std::to_string(rows) + " rows of " +
+                        std::to_string(width) + " pixels");
+  }
 
   std::unique_ptr<tbb::global_control> limit;
   if (o.threads > 0)
@@ -394,11 +401,9 @@ constexpr const char* kCompiler = "an unknown compiler";
 int Main(int argc, char** argv) {
   Options o;
   CLI::App app{"ellipsoids: a SIMD, multithreaded ray caster for axis-aligned ellipsoids.\n"
-               "Reads a JSON scene (docs/scene-format.md) and writes an image through OpenImageIO.\n"
-               "Limits: image sides up to 1048576 px and frames up to 2^34 pixels (streamed in "
-               "bands: memory stays O(width x band)); scenes up to 2^24 ellipsoids.\n"
-               "Exit codes: 0 ok, 1 failure (scene, output, resources), 2 usage, 130 "
-               "interrupted (no file is left behind)."};
+               "Reads a JSON scene (docs/scene-format.md) and writes an image.\n"
+               "Every option in detail: docs/usage.md. Exit codes: 0 ok, 1 failure, 2 usage, "
+               "130 interrupted (no file is left behind)."};
   app.set_version_flag("--version", std::string("ellipsoids ") + ELL_VERSION + " (built by " +
                                         kCompiler + ")");
   app.require_subcommand(1);
@@ -406,71 +411,45 @@ int Main(int argc, char** argv) {
   CLI::App* render = app.add_subcommand("render", "Render a scene to an image file");
   AddSceneOption(*render, o);
   render->add_option("-o,--output", o.output,
-                     "Output image; the format follows the extension (png, jpg, tif, exr, "
-                     "ppm, ...). Streamed in bands of rows through OpenImageIO's scanline "
-                     "writes (formats whose writer cannot stream are buffered whole by "
-                     "OpenImageIO) to a temporary of its own beside OUT, renamed onto OUT "
-                     "only on success");
+                     "Output image; the extension picks the format (png, jpg, tif, exr, ppm)");
   AddEnumOption<ShadeMode>(*render, "--mode", o.mode,
                            {{"lit", ShadeMode::kLit}, {"unlit", ShadeMode::kUnlit}},
-                           "lit (Blinn-Phong, default) or unlit (diffuse colour)");
+                           "lit (Blinn-Phong, the default) or unlit (diffuse colour)");
   render->add_option("--threads", o.threads, "Worker threads (default: every core)")
       ->check(CLI::Range(1, 1024));
-  render->add_option("--tile", o.tile, "Tile edge in pixels (default: 8..32 from the frame)")
+  render->add_option("--tile", o.tile, "Tile edge in pixels (default: from the frame)")
       ->check(CLI::Range(1, 4096));
   render->add_flag("--alpha", o.alpha, "Add a coverage channel (1 on hits, 0 elsewhere)");
   render->add_flag("--float", o.want_float,
-                   "Write float pixels (tif; exr is always float, other formats 8-bit)");
-  std::string simd_help =
-      "Kernel path: auto (the best SIMD target this CPU supports), scalar (the "
-      "double-precision reference path), scalar-float, or a target to force:";
+                   "Float pixels (tif; exr is always float, other formats 8-bit)");
+  std::string simd_help = "Kernel path: auto (default), scalar, scalar-float or";
   for (const std::string& n : CompiledTargetNames()) simd_help += " " + n;
-  simd_help += " (avx512 = avx3). `ellipsoids info` lists what this CPU supports";
   render->add_option("--simd", o.simd, simd_help);
   AddEnumOption<Formula>(*render, "--formula", o.formula,
                          {{"pixel", Formula::kPixel},
                           {"lagrange", Formula::kLagrange},
                           {"textbook", Formula::kTextbook}},
-                         "How the SIMD kernels solve the quadratic: pixel (default: the "
-                         "discriminant as a polynomial in pixel offsets, exact to a few ulps for "
-                         "any size, distance or flatness), lagrange (|d'|^2 - |d' x o'|^2 from "
-                         "the float ray) or textbook (b^2 - ac); docs/accuracy.md compares them");
+                         "The SIMD kernels' quadratic: pixel (default), lagrange or textbook");
   AddEnumOption<RsqrtMode>(*render, "--rsqrt", o.rsqrt,
                            {{"auto", RsqrtMode::kAuto},
                             {"newton", RsqrtMode::kNewton},
                             {"approx", RsqrtMode::kApprox}},
-                           "Lit SIMD shading's 1/|N| and 1/|H|, and 1/|L| and 1/|D|: auto "
-                           "(default: the hardware's approximate 1/sqrt without a Newton step "
-                           "where its error keeps every colour within half a level of 8-bit "
-                           "output for this scene's materials, lights and, for 1/|L| and "
-                           "1/|D|, the angles between lights and eye its hit points can see; "
-                           "refined elsewhere), newton (always refined) or approx (never "
-                           "refined; may be levels off; pixel formula only). --stats says "
-                           "which ran");
+                           "Shading's 1/sqrt: auto (default), newton or approx");
   render->add_flag("!--no-cull", o.cull,
-                   "Test every ellipsoid against every pixel (no screen bounds, tile lists or "
-                   "early exit), for comparison");
+                   "Test every ellipsoid at every pixel (brute force, for comparison)");
   render->add_option("--profile", o.profile,
-                     "Per-tile profile: writes PREFIX.tiles.csv (one row a tile), "
-                     "PREFIX.trace.json (Chrome trace events: open in Perfetto or "
-                     "chrome://tracing) and PREFIX.heatmap.png (tile time), and prints a "
-                     "summary (slowest tiles, busy time per thread, load imbalance)")
+                     "Per-tile profile: PREFIX.tiles.csv, .trace.json and .heatmap.png")
       ->type_name("PREFIX");
   render->add_option("--compression", o.compression,
-                     "OpenImageIO compression for the output: png zip:0..zip:9 (default "
-                     "zip:1 with the fixed 'sub' filter: fast for big frames), tif none|lzw|"
-                     "zip|packbits, exr none|zip|zips|piz|rle|pxr24|b44|dwaa|dwab");
+                     "The format's compression (png zip:0..9, default zip:1; tif; exr)");
   render->add_option("--band-rows", o.band_rows,
-                     "Rows rendered and written per band (default: a whole number of tiles, "
-                     "about 32 MiB of pixels); memory stays O(width x band) for any height")
+                     "Rows rendered and written per band (default: about 32 MiB)")
       ->check(CLI::Range(1, kMaxImageSide));
   render->add_flag("--no-write", o.no_write, "Render without writing a file (for timing)");
   render->add_flag("--progress", o.progress,
-                   "Draw the progress bar even when stderr is not a terminal (it appears "
-                   "after a second)");
+                   "Draw the progress bar even when stderr is not a terminal");
   render->add_flag("--stats", o.stats,
-                   "Print load, plan, render and write times and the ray-ellipsoid tests "
-                   "made on stderr");
+                   "Print times, the paths taken and the ray tests on stderr");
   render->add_flag("-q,--quiet", o.quiet, "No start line, progress bar or summary");
 
   CLI::App* info = app.add_subcommand("info", "Validate a scene and summarise it");
@@ -478,19 +457,17 @@ int Main(int argc, char** argv) {
 
   CLI::App* verify = app.add_subcommand(
       "verify",
-      "Render a scene with each kernel path as `render` does and compare every pixel with a "
-      "long-double reference; prints a row per path and exits 1 if any pixel is outside the "
-      "stated precision (README, \"What it guarantees\")");
+      "Compare each kernel path's image with a long-double reference (exit 1: a pixel is "
+      "outside the stated precision)");
   AddSceneOption(*verify, o);
   AddEnumOption<ShadeMode>(*verify, "--mode", o.mode,
                            {{"lit", ShadeMode::kLit}, {"unlit", ShadeMode::kUnlit}},
                            "lit (default) or unlit");
   verify->add_option("--simd", o.verify_paths,
-                     "Paths to check (default: every SIMD target this CPU supports and "
-                     "scalar-float; all: those and scalar)");
+                     "Paths to check (default: this CPU's targets and scalar-float; all)");
   verify->add_option("--threads", o.threads, "Worker threads (default: every core)")
       ->check(CLI::Range(1, 1024));
-  verify->add_option("--tile", o.tile, "Tile edge in pixels (default: chosen from the frame)")
+  verify->add_option("--tile", o.tile, "Tile edge in pixels (default: from the frame)")
       ->check(CLI::Range(1, 4096));
 
   try {

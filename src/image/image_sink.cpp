@@ -92,19 +92,16 @@ std::uint64_t FrameBytes(const OutputSpec& s) {
          per_channel;
 }
 
-void CheckFrameFits(const OutputSpec& spec) {
-  const std::uint64_t bytes = FrameBytes(spec);
+void CheckMemoryFits(std::uint64_t bytes, const std::string& what) {
   const long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGE_SIZE);
   const std::uint64_t physical = pages > 0 && page > 0 ? std::uint64_t(pages) * page : 0;
-  // Leave a quarter of memory for everything else; a frame that would swap or be
+  // Leave a quarter of memory for everything else; a render that would swap or be
   // OOM-killed halfway is refused before any work.
   if (physical && bytes > physical / 4 * 3) {
-    char msg[256];
+    char msg[512];
     std::snprintf(msg, sizeof msg,
-                  "a %dx%d %s frame needs %.1f GiB, more than this machine can hold "
-                  "(%.1f GiB of memory)",
-                  spec.width, spec.height, spec.type == PixelType::kF32 ? "float" : "8-bit",
-                  bytes / 1073741824.0, physical / 1073741824.0);
+                  "%s need %.1f GiB, more than this machine can hold (%.1f GiB of memory)",
+                  what.c_str(), bytes / 1073741824.0, physical / 1073741824.0);
     throw ImageError(msg);
   }
 }

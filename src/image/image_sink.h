@@ -60,8 +60,9 @@ class Framebuffer {
 // Bytes a whole frame takes in memory.
 std::uint64_t FrameBytes(const OutputSpec& spec);
 
-// Refuses frames whose buffer this machine cannot hold (physical memory), before any work.
-void CheckFrameFits(const OutputSpec& spec);
+// Refuses `bytes` of buffers that this machine cannot hold (more than three quarters of its
+// physical memory), before any work: throws ImageError naming `what`.
+void CheckMemoryFits(std::uint64_t bytes, const std::string& what);
 
 // Writes one image file. The constructor opens the temporary (so a bad path fails before any
 // rendering); WriteRows() streams rows in order, Commit() closes and renames onto the

@@ -125,35 +125,54 @@ void WriteHeatmap(const TileProfiler& p, const std::string& path) {
   const HeatmapSize size = HeatmapSizeFor(p.width(), p.height());
   const int w = size.width, h = size.map_height, legend = size.height - size.map_height;
   const auto& r = p.records();
-  double lo = INFINITY, hi = 0;
-  for (const TileRecord& t : r) lo = std::min(lo, t.ms()), hi = std::max(hi, t.ms());
-  if (r.empty()) lo = hi = 0;
+  // The colour scale spans the 1st to the 99th percentile of the tiles' times, so that a
+  // few slow tiles (first-touch page faults, a thread descheduled) do not crush every other
+  // tile into one colour; the tiles beyond it are outlined in red.
+  std::vector<double> times;
+  times.reserve(r.size());
+  for (const TileRecord& t : r) times.push_back(t.ms());
+  std::sort(times.begin(), times.end());
+  const auto percentile = [&](double q) {
+    return times.empty() ? 0.0 : times[std::size_t(q * double(times.size() - 1) + 0.5)];
+  };
+  const double lo = percentile(0.01), hi = percentile(0.99);
   const double span = hi > lo ? hi - lo : 1.0;
 
   // One channel of normalised time, then OIIO's perceptual colour map.
   OIIO::ImageBuf value(OIIO::ImageSpec(w, h + legend, 1, OIIO::TypeDesc::FLOAT));
   OIIO::ImageBufAlgo::zero(value);
+  const auto rect = [&](const TileRecord& t) {
+    return OIIO::ROI(int(t.x0 * scale), std::max(int(t.x1 * scale), int(t.x0 * scale) + 1),
+                     int(t.y0 * scale), std::max(int(t.y1 * scale), int(t.y0 * scale) + 1));
+  };
   for (const TileRecord& t : r) {
-    const float v = float((t.ms() - lo) / span);
-    OIIO::ROI roi(int(t.x0 * scale), std::max(int(t.x1 * scale), int(t.x0 * scale) + 1),
-                  int(t.y0 * scale), std::max(int(t.y1 * scale), int(t.y0 * scale) + 1));
-    OIIO::ImageBufAlgo::fill(value, {v}, roi);
+    const float v = float(std::clamp((t.ms() - lo) / span, 0.0, 1.0));
+    OIIO::ImageBufAlgo::fill(value, {v}, rect(t));
   }
-  // Legend strip: a left-to-right ramp from the fastest to the slowest tile.
+  // Legend strip: a left-to-right ramp from the 1st to the 99th percentile.
   for (int x = 0; x < w; ++x)
     OIIO::ImageBufAlgo::fill(value, {float(x) / std::max(1, w - 1)},
                              OIIO::ROI(x, x + 1, h + legend / 3, h + legend));
   OIIO::ImageBuf rgb = OIIO::ImageBufAlgo::color_map(value, 0, "viridis");
   OIIO::ImageBufAlgo::fill(rgb, {0.f, 0.f, 0.f}, OIIO::ROI(0, w, h, h + legend / 3));
-  char text[96];
-  std::snprintf(text, sizeof text, "%.3f ms", lo);
+  const float red[3] = {1, 0, 0};
+  std::size_t outliers = 0;
+  for (const TileRecord& t : r) {
+    if (!(t.ms() > hi)) continue;
+    const OIIO::ROI b = rect(t);
+    OIIO::ImageBufAlgo::render_box(rgb, b.xbegin, b.ybegin, b.xend - 1, b.yend - 1, red);
+    ++outliers;
+  }
+  char text[160];
+  std::snprintf(text, sizeof text, "%.3f ms (1st percentile)", lo);
   const int font_size = std::max(10, legend / 2);
   const float white[3] = {1, 1, 1};
   // Text needs a font; a machine without one still gets the ramp (the summary has the values).
   OIIO::ImageBufAlgo::render_text(rgb, 4, h + legend - 4, text, font_size, "DejaVuSans", white,
                                   OIIO::ImageBufAlgo::TextAlignX::Left,
                                   OIIO::ImageBufAlgo::TextAlignY::Baseline, 2);
-  std::snprintf(text, sizeof text, "%.3f ms per tile", hi);
+  std::snprintf(text, sizeof text, "%.3f ms per tile (99th; %zu slower, outlined red)", hi,
+                outliers);
   OIIO::ImageBufAlgo::render_text(rgb, w - 4, h + legend - 4, text, font_size, "DejaVuSans", white,
                                   OIIO::ImageBufAlgo::TextAlignX::Right,
                                   OIIO::ImageBufAlgo::TextAlignY::Baseline, 2);

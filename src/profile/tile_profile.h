@@ -72,8 +72,9 @@ void WriteTilesCsv(const TileProfiler& p, const std::string& path);
 // PREFIX.trace.json: Chrome trace-event format, one complete ("X") event a tile, one track
 // a thread; opens in Perfetto or chrome://tracing.
 void WriteTrace(const TileProfiler& p, const std::string& path);
-// PREFIX.heatmap.png: the frame's tiles coloured by time (viridis), scaled to at most
-// 2048 px on the long side, with a legend strip giving the min and max in ms.
+// PREFIX.heatmap.png: the frame's tiles coloured by time (viridis) from the 1st to the 99th
+// percentile, the slower ones outlined in red, scaled to at most 2048 px on the long side,
+// with a legend strip giving the scale's ends in ms.
 void WriteHeatmap(const TileProfiler& p, const std::string& path);
 // The heatmap's size for a frame: the frame scaled to at most 2048 px on its long side,
 // plus the legend strip below it.
