@@ -69,4 +69,14 @@ struct HugePageAllocator {
 template <class T>
 using BigVector = std::vector<T, HugePageAllocator<T>>;
 
+// Advises a BigVector's storage, not yet written, back to ordinary pages: for an array of
+// which only scattered elements will be written, where each huge page they touch would be
+// cleared whole.
+template <class T>
+void AdviseOrdinaryPages(BigVector<T>& v) {
+  const std::size_t bytes = v.capacity() * sizeof(T);
+  if (bytes >= kHugePage)
+    madvise(v.data(), (bytes + kHugePage - 1) / kHugePage * kHugePage, MADV_NOHUGEPAGE);
+}
+
 }  // namespace ell

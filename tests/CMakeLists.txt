@@ -59,6 +59,9 @@ add_test(NAME docs_excerpts COMMAND ${ELL_PYTHON3} ${PROJECT_SOURCE_DIR}/tools/d
 
 # Every relative link and image of README.md and docs/ resolves inside the repository.
 add_test(NAME docs_links COMMAND ${ELL_PYTHON3} ${PROJECT_SOURCE_DIR}/tools/check_links.py)
+# The README's set-up commands: the second is exactly what .ci/run runs.
+add_test(NAME readme_commands
+         COMMAND ${ELL_PYTHON3} ${PROJECT_SOURCE_DIR}/tools/check_readme_commands.py)
 
 # tools/floor_ratio.py reads the committed BM_FrameOverFloor points, fits its model and
 # plots them (into the build tree): the CSV and the script stay in step.

@@ -466,12 +466,18 @@ double SmallestA(const FrameConstants& f, std::size_t k, const CandidateBounds& 
 // (PixelPolynomial::Size), and the discriminant is a (1 - r^2): the error in 1 - r^2 must
 // stay within half the precision, 1e-4 (src/verify/tolerances.h), at the smallest a.
 constexpr double kPixelDiscMaxGrowth = 0.5 * 1e-4 / (8.0 * 0x1p-24);
-bool PixelDiscHolds(const FrameConstants& f, std::size_t k, const CandidateBounds& b) {
+bool PixelDiscHolds(const FrameConstants& f, std::size_t k, const CandidateBounds& b,
+                    double window_distance) {
   const PixelQuadricF& p = f.pixel_quadric_f[k];
   const double u_max = std::max(std::abs(b.x0 - double(p.xe)), std::abs(b.x1 - 1 - double(p.xe)));
   const double v_max = std::max(std::abs(b.y0 - double(p.ye)), std::abs(b.y1 - 1 - double(p.ye)));
   const double size = PixelPolynomial(p).Size(u_max, v_max);
-  return size <= kPixelDiscMaxGrowth * SmallestA(f, k, b);
+  // a = sum D_k^2 / A_k^2 >= |D|^2 min_k 1 / A_k^2, and |D| >= the window distance (D's
+  // component along the look direction): when that bound already holds, no SmallestA.
+  const double inv2_min = std::min({double(p.inv2[0]), double(p.inv2[1]), double(p.inv2[2])});
+  const double wd2 = window_distance * window_distance;
+  return size <= kPixelDiscMaxGrowth * wd2 * inv2_min ||
+         size <= kPixelDiscMaxGrowth * SmallestA(f, k, b);
 }
 
 // Each ellipsoid's route (ChooseRoute, and for the SIMD kernels PixelDiscHolds), in the
@@ -498,29 +504,46 @@ BigVector<std::uint8_t> RouteEllipsoids(const Scene& scene, const PlanOptions& o
   struct Counts {
     std::size_t double_path = 0, offset_normal = 0;
   };
+  // ChooseRoute decides nothing for the SIMD kernels' unlit frames (no normal): their route
+  // is the hit's alone, from the plan's own records, and the scene is not read.
+  const bool choose = options.family != KernelFamily::kSimd || f.mode == ShadeMode::kLit;
   const Counts counts = tbb::parallel_reduce(
       tbb::blocked_range<std::size_t>(0, n, 4096), Counts{},
       [&](const auto& range, Counts c) {
         for (std::size_t k = range.begin(); k != range.end(); ++k) {
+          // In tile order the scene's arrays are read at random: fetched ahead, as
+          // FillRecords does. PERF: BM_Plan/random1000000
+          constexpr std::size_t kAhead = 16;
+          if (choose && !order.empty() && k + kAhead < range.end()) {
+            const std::size_t ahead = order[k + kAhead];
+            __builtin_prefetch(&scene.ellipsoids.geometry[ahead]);
+            __builtin_prefetch(&scene.ellipsoids.material[ahead]);
+            __builtin_prefetch(reinterpret_cast<const char*>(&scene.ellipsoids.material[ahead]) +
+                               sizeof(Material) - 1);
+          }
           route[k] = offset[k] = 0;
           const CandidateBounds& b = exact.empty() ? f.bounds[k] : exact[k];
           if (Hidden(b)) continue;
-          const std::size_t i = order.empty() ? k : order[k];
-          double len2_max = 0.0;
-          for (const int x : {b.x0, std::max(b.x0, b.x1 - 1)})
-            for (const int y : {b.y0, std::max(b.y0, b.y1 - 1)}) {
-              const glm::dvec3 d = f.dir00 + double(x) * f.dir_dx + double(y) * f.dir_dy;
-              len2_max = std::max(len2_max, glm::dot(d, d));
-            }
-          const PrecisionInput in{scene.ellipsoids.Centre(i), scene.ellipsoids.Axes(i),
-                                  &scene.ellipsoids.material[i], scene.camera.eye,
-                                  diffuse_light, specular_light, len2_max,
-                                  scene.camera.window_distance, f.mode,
-                                  scene.lights.data(), scene.lights.size()};
-          Route r = ChooseRoute(options.family, in);
+          Route r = Route::kFloat;
           if ((!out_of_range.empty() && out_of_range[k]) ||
-              (options.family == KernelFamily::kSimd && !PixelDiscHolds(f, k, b)))
+              (options.family == KernelFamily::kSimd &&
+               !PixelDiscHolds(f, k, b, scene.camera.window_distance))) {
             r = Route::kDouble;
+          } else if (choose) {
+            const std::size_t i = order.empty() ? k : order[k];
+            double len2_max = 0.0;
+            for (const int x : {b.x0, std::max(b.x0, b.x1 - 1)})
+              for (const int y : {b.y0, std::max(b.y0, b.y1 - 1)}) {
+                const glm::dvec3 d = f.dir00 + double(x) * f.dir_dx + double(y) * f.dir_dy;
+                len2_max = std::max(len2_max, glm::dot(d, d));
+              }
+            const PrecisionInput in{scene.ellipsoids.Centre(i), scene.ellipsoids.Axes(i),
+                                    &scene.ellipsoids.material[i], scene.camera.eye,
+                                    diffuse_light, specular_light, len2_max,
+                                    scene.camera.window_distance, f.mode,
+                                    scene.lights.data(), scene.lights.size()};
+            r = ChooseRoute(options.family, in);
+          }
           // Only kPixel's kernels have the offset normal.
           if (r == Route::kFloatOffsetNormal && f.formula != Formula::kPixel) r = Route::kDouble;
           offset[k] = r == Route::kFloatOffsetNormal;
@@ -752,15 +775,6 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   // them out.
   const BigVector<std::uint8_t> offset =
       RouteEllipsoids(scene, options, diffuse_light, specular_light, order, out_of_range, plan);
-  if (plan.HasAnyDoublePath() && !double_records) {
-    for (auto* v : {&f.ox, &f.oy, &f.oz, &f.ix, &f.iy, &f.iz, &f.c}) v->resize(n);
-    f.material.resize(n);
-    job.double_records = true;
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& range) {
-      ShadeExtremes unused;
-      FillRecords(job, f, range.begin(), range.end(), unused);
-    });
-  }
   MarkOffsetNormals(offset, f);
   plan.timings.constants_ms = Ms(t_constants);
   if (!options.cull && plan.double_path_count > 0) {
@@ -778,6 +792,41 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
     // Only kPixel plans for the SIMD kernels (no double records): the marks come from its
     // float polynomial, and the scalar paths stay the reference that traces every pixel.
     if (simd_pixel) MarkCoveredTiles(plan);
+  }
+  // The double path reads the double records of the candidates it traces: a plan that left
+  // them out forms them now, for those ellipsoids alone (every one in brute force), and
+  // nothing else (the float records, marked since, stay as they are).
+  if (plan.HasAnyDoublePath() && !double_records) {
+    const auto clock = std::chrono::steady_clock::now();
+    for (auto* v : {&f.ox, &f.oy, &f.oz, &f.ix, &f.iy, &f.iz, &f.c}) v->resize(n);
+    f.material.resize(n);
+    BigVector<std::uint8_t> needed;
+    if (!options.cull) {
+      needed.assign(n, 1);
+    } else {
+      // Scattered elements of the arrays: ordinary pages, each cleared as it is touched.
+      for (auto* v : {&f.ox, &f.oy, &f.oz, &f.ix, &f.iy, &f.iz, &f.c}) AdviseOrdinaryPages(*v);
+      AdviseOrdinaryPages(f.material);
+      needed.assign(n, 0);
+      // The candidates the double path traces (TraceDoublePath): those that meet one of its
+      // rectangles.
+      for (std::size_t k = 0; k < plan.tiles.size(); ++k) {
+        if (!plan.HasDoublePath(k)) continue;
+        const std::uint32_t* c = plan.Candidates(k);
+        plan.ForEachDoublePathRect(k, [&](int x0, int x1, int y0, int y1) {
+          if (x0 >= x1 || y0 >= y1) return;
+          for (std::size_t j = 0; j < plan.NumDoublePathCandidates(k); ++j)
+            if (plan.Overlaps(c[j], x0, x1, y0, y1)) needed[c[j]] = 1;
+        });
+      }
+    }
+    job.only = needed.data();
+    job.double_records = true;
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& range) {
+      ShadeExtremes unused;
+      FillRecords(job, f, range.begin(), range.end(), unused);
+    });
+    plan.timings.constants_ms += Ms(clock);
   }
   return plan;
 }

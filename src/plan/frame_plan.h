@@ -170,6 +170,28 @@ struct FramePlan {
     return false;
   }
   bool HasAnyDoublePath() const { return double_path_count > 0 || !double_path_rects.empty(); }
+  // fn(x0, x1, y0, y1) for each rectangle the double path traces in tile k, clipped to it
+  // (a routed candidate's, then double_path_rects'); some may be empty.
+  template <class Fn>
+  void ForEachDoublePathRect(std::size_t k, Fn&& fn) const {
+    const Tile t = tiles[k];
+    const auto clipped = [&](int x0, int x1, int y0, int y1) {
+      fn(std::max(t.x0, x0), std::min(t.x1, x1), std::max(t.y0, y0), std::min(t.y1, y1));
+    };
+    const std::uint32_t* c = Candidates(k);
+    for (std::size_t j = NumCandidates(k); j < NumDoublePathCandidates(k); ++j) {
+      const CandidateBounds& b = DoublePathBounds(c[j]);
+      clipped(b.x0, b.x1, b.y0, b.y1);
+    }
+    if (NumDoublePathCandidates(k) == 0) return;
+    for (const PixelRect& r : double_path_rects) clipped(r.x0, r.x1, r.y0, r.y1);
+  }
+  // Whether candidate id's screen rectangle meets [x0, x1) x [y0, y1): the double path
+  // traces a rectangle with the tile's candidates that do.
+  bool Overlaps(std::uint32_t id, int x0, int x1, int y0, int y1) const {
+    const CandidateBounds& b = frame.bounds[id];
+    return b.x0 < x1 && x0 < b.x1 && b.y0 < y1 && y0 < b.y1;
+  }
   const std::uint32_t* Candidates(std::size_t tile) const {
     return candidates.data() + tile_range[tile].begin;
   }

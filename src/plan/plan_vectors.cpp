@@ -367,6 +367,11 @@ std::size_t FillRecordsImpl(const RecordJob& job, FrameConstants& f, std::size_t
   std::vector<double> to_lights(lit ? job.num_balls * lanes : 0, HUGE_VAL);
   for (std::size_t k0 = begin; k0 < end; k0 += lanes) {
     const std::size_t count = std::min(lanes, end - k0);
+    if (job.only) {  // the double records of the marked ellipsoids alone
+      bool any = false;
+      for (std::size_t j = 0; j < count; ++j) any |= job.only[k0 + j] != 0;
+      if (!any) continue;
+    }
     // In tile order the scene's arrays are read at random, and the gathers of one batch
     // wait on memory: fetch the values kPrefetchAhead ellipsoids on.
     // PERF: BM_Plan/random1000000
@@ -388,18 +393,19 @@ std::size_t FillRecordsImpl(const RecordJob& job, FrameConstants& f, std::size_t
 
     for (std::size_t j = 0; j < count; ++j) {
       const std::size_t k = k0 + j, i = std::size_t(index[j]);
-      bool in_range = StreamLane(s.pixel, j, f.pixel_quadric_f[k]);
-      if (job.direction_records) in_range &= StreamLane(s.direction, j, f.quadric_f[k]);
       const Material& m = e.material[i];
       const std::array<std::uint8_t, 3> unlit8{QuantizeUnorm8(m.diffuse.x),
                                                QuantizeUnorm8(m.diffuse.y),
                                                QuantizeUnorm8(m.diffuse.z)};
-      if (job.double_records) {
+      if (job.double_records && (!job.only || job.only[k])) {
         f.ox[k] = s.doubles[0][j], f.oy[k] = s.doubles[1][j], f.oz[k] = s.doubles[2][j];
         f.ix[k] = s.doubles[3][j], f.iy[k] = s.doubles[4][j], f.iz[k] = s.doubles[5][j];
         f.c[k] = s.doubles[6][j];
         f.material[k] = {m.ambient, m.diffuse, m.specular, m.n, unlit8};
       }
+      if (job.only) continue;
+      bool in_range = StreamLane(s.pixel, j, f.pixel_quadric_f[k]);
+      if (job.direction_records) in_range &= StreamLane(s.direction, j, f.quadric_f[k]);
       const float diffuse[3] = {float(m.diffuse.x), float(m.diffuse.y), float(m.diffuse.z)};
       if (lit) {
         const glm::dvec3 ambient = m.ambient * job.ambient_light;

@@ -113,6 +113,10 @@ struct RecordJob {
   // Per plan number: 1 where its float records leave the float kernels' range; null: not
   // kept.
   std::uint8_t* out_of_range = nullptr;
+  // Per plan number, non-null: only the double records (with double_records) of the
+  // ellipsoids marked 1 are written, every other record left as it is (the same values as
+  // a whole pass would write).
+  const std::uint8_t* only = nullptr;
 };
 
 // Fills f's records of plan numbers [begin, end) (the arrays are sized by the caller, for

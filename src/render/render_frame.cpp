@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdint>
+#include <vector>
 
 #include <tbb/blocked_range.h>
 #include <tbb/combinable.h>
@@ -39,22 +40,21 @@ std::uint64_t TraceDoublePath(const FramePlan& plan, std::size_t k, const PixelB
   std::uint64_t tests = 0;
   TileJob tile = MakeTileJob(plan, k, out, y_begin, y_end);
   tile.aux = aux;
-  const std::size_t first_routed = tile.num_candidates;
-  tile.num_candidates = plan.NumDoublePathCandidates(k);
   tile.cover = -1;
-  if (tile.num_candidates == 0) return 0;
-  const auto trace = [&](int x0, int x1, int y0, int y1) {
+  const std::uint32_t* all = tile.candidates;
+  const std::size_t count = plan.NumDoublePathCandidates(k);
+  std::vector<std::uint32_t> near;
+  plan.ForEachDoublePathRect(k, [&](int x0, int x1, int y0, int y1) {
     TileJob job = tile;
-    job.x0 = std::max(tile.x0, x0), job.x1 = std::min(tile.x1, x1);
+    job.x0 = x0, job.x1 = x1;
     job.y0 = std::max(tile.y0, y0), job.y1 = std::min(tile.y1, y1);
-    if (job.x0 < job.x1 && job.y0 < job.y1)
-      tests += scalar::TraceTile<double>(plan.frame, job).tests;
-  };
-  for (std::size_t c = first_routed; c < tile.num_candidates; ++c) {
-    const CandidateBounds& b = plan.DoublePathBounds(tile.candidates[c]);
-    trace(b.x0, b.x1, b.y0, b.y1);
-  }
-  for (const PixelRect& r : plan.double_path_rects) trace(r.x0, r.x1, r.y0, r.y1);
+    if (job.x0 >= job.x1 || job.y0 >= job.y1) return;
+    near.clear();
+    for (std::size_t c = 0; c < count; ++c)
+      if (plan.Overlaps(all[c], x0, x1, y0, y1)) near.push_back(all[c]);
+    job.candidates = near.data(), job.num_candidates = near.size();
+    tests += scalar::TraceTile<double>(plan.frame, job).tests;
+  });
   return tests;
 }
 
