@@ -9,7 +9,7 @@ plotted with the model the points follow.
                          [--since "YYYY-MM-DD HH:MM"] [--until "YYYY-MM-DD HH:MM"]
 
 The frame is the band fills plus the kernel, which do not overlap on a core
-(docs/benchmarks/latest.md), so ratio = frame / floor ~ a + kernel_ms / floor_ms, where a
+(`BM_StoreOverlap`), so ratio = frame / floor ~ a + kernel_ms / floor_ms, where a
 (the fills and the frame's own overhead, in floors) is fill_share times the streamed fills'
 time over the floor's (above 1 where ordinary stores are the faster writer), kernel_ms
 is the kernel alone over the tiles it renders, timed in the same iterations. The kernel's time
