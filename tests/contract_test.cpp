@@ -145,5 +145,41 @@ TEST(Contract, EachEllipsoidTakesTheRouteItsErrorsAllow) {
   EXPECT_EQ(BuildFramePlan(disc, po).double_path_count, 0u);
 }
 
+// QuickFloat, the plan's shortcut for most lit ellipsoids, accepts the float path only where
+// ChooseRoute does: over the stress generator's scenes and random1000, for every ellipsoid,
+// with its o', 1/A and material rounded to float as the records hold them; and it accepts
+// what ChooseRoute does on random1000 (every ellipsoid but those it routes otherwise).
+TEST(Contract, QuickFloatAcceptsOnlyWhatChooseRouteAccepts) {
+  std::vector<Scene> scenes{LoadScene(test::SourceDir() + "/scenes/random1000.json")};
+  for (std::uint32_t seed = 1; seed <= 200; ++seed)
+    scenes.push_back(ParseScene(StressSceneJson(seed), "stress-" + std::to_string(seed)));
+  for (const Scene& s : scenes) {
+    glm::dvec3 diffuse_light(0.0), specular_light(0.0);
+    for (const PointLight& l : s.lights) diffuse_light += l.diffuse, specular_light += l.specular;
+    const double window = s.camera.window_distance;
+    std::size_t accepted = 0, float_path = 0;
+    for (std::size_t i = 0; i < s.ellipsoids.size(); ++i) {
+      const glm::dvec3 axes = s.ellipsoids.Axes(i), centre = s.ellipsoids.Centre(i);
+      const Material& mat = s.ellipsoids.material[i];
+      const glm::dvec3 inv = 1.0 / axes, o = (s.camera.eye - centre) * inv;
+      Material rounded;  // as ShadeF holds it
+      for (int c = 0; c < 3; ++c)
+        rounded.diffuse[c] = float(mat.diffuse[c]), rounded.specular[c] = float(mat.specular[c]);
+      rounded.n = float(mat.n);
+      const double len2_max = 4.0 * window * window;  // a window about as wide as it is far
+      const PrecisionInput in{centre, axes, &mat, s.camera.eye, diffuse_light, specular_light,
+                              len2_max, window, ShadeMode::kLit, s.lights.data(),
+                              s.lights.size()};
+      const Route exact = ChooseRoute(KernelFamily::kSimd, in);
+      const bool quick = QuickFloat(glm::dvec3(glm::vec3(o)), glm::dvec3(glm::vec3(inv)),
+                                    rounded, in);
+      if (quick) EXPECT_EQ(exact, Route::kFloat) << s.source << " " << i;
+      accepted += quick;
+      float_path += exact == Route::kFloat;
+    }
+    if (s.source.find("random1000") != std::string::npos) EXPECT_EQ(accepted, float_path);
+  }
+}
+
 }  // namespace
 }  // namespace ell

@@ -507,6 +507,40 @@ BigVector<std::uint8_t> RouteEllipsoids(const Scene& scene, const PlanOptions& o
   // ChooseRoute decides nothing for the SIMD kernels' unlit frames (no normal): their route
   // is the hit's alone, from the plan's own records, and the scene is not read.
   const bool choose = options.family != KernelFamily::kSimd || f.mode == ShadeMode::kLit;
+  // Most of the SIMD kernels' lit ellipsoids take the float path by QuickFloat, from their
+  // records in the plan's order; the scene is read only for the others.
+  const bool quick = options.family == KernelFamily::kSimd && f.mode == ShadeMode::kLit;
+  // Ellipsoid k's route, from its rectangle b.
+  const auto route_of = [&](std::size_t k, const CandidateBounds& b) {
+    if ((!out_of_range.empty() && out_of_range[k]) ||
+        (options.family == KernelFamily::kSimd &&
+         !PixelDiscHolds(f, k, b, scene.camera.window_distance)))
+      return Route::kDouble;
+    if (!choose) return Route::kFloat;
+    double len2_max = 0.0;
+    for (const int x : {b.x0, std::max(b.x0, b.x1 - 1)})
+      for (const int y : {b.y0, std::max(b.y0, b.y1 - 1)}) {
+        const glm::dvec3 d = f.dir00 + double(x) * f.dir_dx + double(y) * f.dir_dy;
+        len2_max = std::max(len2_max, glm::dot(d, d));
+      }
+    PrecisionInput in{glm::dvec3(0.0), glm::dvec3(1.0), nullptr, scene.camera.eye,
+                      diffuse_light, specular_light, len2_max, scene.camera.window_distance,
+                      f.mode, scene.lights.data(), scene.lights.size()};
+    if (quick) {
+      const ShadeF& rec = f.shade_f[k];
+      Material m;
+      for (int c = 0; c < 3; ++c)
+        m.diffuse[c] = rec.diffuse[c], m.specular[c] = rec.specular[c];
+      m.n = rec.n;
+      if (QuickFloat(glm::dvec3(rec.ox, rec.oy, rec.oz), glm::dvec3(rec.ix, rec.iy, rec.iz), m,
+                     in))
+        return Route::kFloat;
+    }
+    const std::size_t i = order.empty() ? k : order[k];
+    in.centre = scene.ellipsoids.Centre(i), in.axes = scene.ellipsoids.Axes(i);
+    in.material = &scene.ellipsoids.material[i];
+    return ChooseRoute(options.family, in);
+  };
   const Counts counts = tbb::parallel_reduce(
       tbb::blocked_range<std::size_t>(0, n, 4096), Counts{},
       [&](const auto& range, Counts c) {
@@ -514,7 +548,7 @@ BigVector<std::uint8_t> RouteEllipsoids(const Scene& scene, const PlanOptions& o
           // In tile order the scene's arrays are read at random: fetched ahead, as
           // FillRecords does. PERF: BM_Plan/random1000000
           constexpr std::size_t kAhead = 16;
-          if (choose && !order.empty() && k + kAhead < range.end()) {
+          if (choose && !quick && !order.empty() && k + kAhead < range.end()) {
             const std::size_t ahead = order[k + kAhead];
             __builtin_prefetch(&scene.ellipsoids.geometry[ahead]);
             __builtin_prefetch(&scene.ellipsoids.material[ahead]);
@@ -524,26 +558,7 @@ BigVector<std::uint8_t> RouteEllipsoids(const Scene& scene, const PlanOptions& o
           route[k] = offset[k] = 0;
           const CandidateBounds& b = exact.empty() ? f.bounds[k] : exact[k];
           if (Hidden(b)) continue;
-          Route r = Route::kFloat;
-          if ((!out_of_range.empty() && out_of_range[k]) ||
-              (options.family == KernelFamily::kSimd &&
-               !PixelDiscHolds(f, k, b, scene.camera.window_distance))) {
-            r = Route::kDouble;
-          } else if (choose) {
-            const std::size_t i = order.empty() ? k : order[k];
-            double len2_max = 0.0;
-            for (const int x : {b.x0, std::max(b.x0, b.x1 - 1)})
-              for (const int y : {b.y0, std::max(b.y0, b.y1 - 1)}) {
-                const glm::dvec3 d = f.dir00 + double(x) * f.dir_dx + double(y) * f.dir_dy;
-                len2_max = std::max(len2_max, glm::dot(d, d));
-              }
-            const PrecisionInput in{scene.ellipsoids.Centre(i), scene.ellipsoids.Axes(i),
-                                    &scene.ellipsoids.material[i], scene.camera.eye,
-                                    diffuse_light, specular_light, len2_max,
-                                    scene.camera.window_distance, f.mode,
-                                    scene.lights.data(), scene.lights.size()};
-            r = ChooseRoute(options.family, in);
-          }
+          Route r = route_of(k, b);
           // Only kPixel's kernels have the offset normal.
           if (r == Route::kFloatOffsetNormal && f.formula != Formula::kPixel) r = Route::kDouble;
           offset[k] = r == Route::kFloatOffsetNormal;

@@ -37,21 +37,25 @@ double Kappa(const glm::dvec3& o_prime) {
 // Whether the float path's magnitudes stay inside float's range for this ellipsoid: the
 // offset normal is about a i with a = |d'|^2 between |D|^2 min i^2 and |D|^2 max i^2, the
 // cheap one about |p'| i; |N|^2 must neither overflow nor underflow.
-bool NormalInRange(const PrecisionInput& in, const glm::dvec3& inv, const glm::dvec3& o_prime) {
+bool NormalInRange(double dir_len2_max, double dir_len_min, const glm::dvec3& inv,
+                   const glm::dvec3& o_prime, double margin = 1.0) {
   const double inv_min = std::min({inv.x, inv.y, inv.z});
   const double inv_max = std::max({inv.x, inv.y, inv.z});
-  const double a_max = in.dir_len2_max * inv_max * inv_max;
-  const double a_min = in.dir_len_min * in.dir_len_min * inv_min * inv_min;
+  const double a_max = dir_len2_max * inv_max * inv_max;
+  const double a_min = dir_len_min * dir_len_min * inv_min * inv_min;
   const double cheap_max = 2.0 * glm::length(inv * (glm::abs(o_prime) + 1.0));
-  return 2.0 * a_max * inv_max <= kFloatNormalMax && a_min * inv_min >= kFloatNormalMin &&
-         cheap_max <= kFloatNormalMax && inv_min >= kFloatNormalMin;
+  return margin * 2.0 * a_max * inv_max <= kFloatNormalMax &&
+         a_min * inv_min >= margin * kFloatNormalMin && margin * cheap_max <= kFloatNormalMax &&
+         inv_min >= margin * kFloatNormalMin;
 }
 
 }  // namespace
 
 // [doc:normal-growth]
-double OffsetNormalGrowth(const PrecisionInput& in) {
-  const glm::dvec3 inv = 1.0 / in.axes;
+namespace {
+
+// The two growths from 1/A and o' = (E - C) / A (OffsetNormalGrowth, CheapNormalGrowth).
+double OffsetGrowth(const glm::dvec3& inv) {
   // The offset normal (L x d' + s d') i: each component of L x d' + s d' errs by a few ulps
   // of a = |d'|^2 (its terms are each at most a on a hit), and s = sqrt(disc) by up to 200
   // ulps of sqrt(a) at rays the stated grazing precision does not excuse (disc >= 1e-4 a):
@@ -59,18 +63,27 @@ double OffsetNormalGrowth(const PrecisionInput& in) {
   return 216.0 * glm::length(inv) / std::min({inv.x, inv.y, inv.z});
 }
 
-double CheapNormalGrowth(const PrecisionInput& in) {
-  const glm::dvec3 inv = 1.0 / in.axes;
-  const glm::dvec3 o_prime = (in.eye - in.centre) * inv;
+double CheapGrowth(const glm::dvec3& inv, const glm::dvec3& o_prime, double rounding) {
   // The cheap normal t D / A^2 + o' / A: component k is i_k (t d'_k + o'_k), whose terms are
   // each about |o'_k| + 1 (on the surface |p'| = 1), each rounded a few times and t itself
   // a few ulps off (8 ulps of them together), and t errs by up to 200 ulps of |b| / a near
   // grazing, which is 200 ulps of i_k more; |N| >= min_k i_k. With one light and kappa up to
   // kOneLightKappa, N.L is formed from the cheap normal's dot products, whose sum errs up to
-  // 4 times more (kernels/frame_constants.h, kOneLightKappa).
-  const double rounding = in.num_lights == 1 && Kappa(o_prime) <= kOneLightKappa ? 32.0 : 8.0;
+  // 4 times more (kernels/frame_constants.h, kOneLightKappa): `rounding` is 32 ulps there, 8
+  // elsewhere.
   const glm::dvec3 term = inv * (rounding * (glm::abs(o_prime) + 1.0) + 200.0);
   return glm::length(term) / std::min({inv.x, inv.y, inv.z});
+}
+
+}  // namespace
+
+double OffsetNormalGrowth(const PrecisionInput& in) { return OffsetGrowth(1.0 / in.axes); }
+
+double CheapNormalGrowth(const PrecisionInput& in) {
+  const glm::dvec3 inv = 1.0 / in.axes;
+  const glm::dvec3 o_prime = (in.eye - in.centre) * inv;
+  return CheapGrowth(inv, o_prime,
+                     in.num_lights == 1 && Kappa(o_prime) <= kOneLightKappa ? 32.0 : 8.0);
 }
 // [/doc:normal-growth]
 
@@ -83,7 +96,7 @@ Route ChooseRoute(KernelFamily family, const PrecisionInput& in) {
   if (family == KernelFamily::kScalarFloat && !(kappa <= kScalarFloatMaxKappa))
     return Route::kDouble;
   if (in.mode == ShadeMode::kUnlit) return Route::kFloat;  // no normal: the hit decides
-  if (!NormalInRange(in, inv, o_prime)) return Route::kDouble;
+  if (!NormalInRange(in.dir_len2_max, in.dir_len_min, inv, o_prime)) return Route::kDouble;
   const auto within = [&](double growth) {
     return ColourError(*in.material, in.diffuse_light, in.specular_light,
                        growth * kFloatEpsilon) <= kNormalBudget;
@@ -113,5 +126,23 @@ Route ChooseRoute(KernelFamily family, const PrecisionInput& in) {
   return Route::kFloatOffsetNormal;
 }
 // [/doc:choose-route]
+
+bool QuickFloat(const glm::dvec3& o_prime, const glm::dvec3& inv, const Material& material,
+                const PrecisionInput& lights) {
+  // o', 1/A and the material rounded to float err by 2^-24 relative, which moves every bound
+  // below by less than kMargin.
+  constexpr double kMargin = 1.0 + 1e-4;
+  if (!NormalInRange(lights.dir_len2_max, lights.dir_len_min, inv, o_prime, 2.0)) return false;
+  const auto within = [&](double growth) {
+    return kMargin * ColourError(material, lights.diffuse_light, lights.specular_light,
+                                 kMargin * growth * kFloatEpsilon) <= kNormalBudget;
+  };
+  if (!within(OffsetGrowth(inv))) return false;
+  return Kappa(o_prime) >= kMargin * double(kCheapNormalKappa) ||
+         within(CheapGrowth(inv, o_prime,
+                            lights.num_lights == 1 && Kappa(o_prime) <= kMargin * kOneLightKappa
+                                ? 32.0
+                                : 8.0));
+}
 
 }  // namespace ell

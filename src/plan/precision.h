@@ -67,4 +67,11 @@ double CheapNormalGrowth(const PrecisionInput& in);
 enum class Route : std::uint8_t { kFloat, kFloatOffsetNormal, kDouble };
 Route ChooseRoute(KernelFamily family, const PrecisionInput& in);
 
+// A quick, conservative ChooseRoute for the SIMD kernels' lit frames, from an ellipsoid's o',
+// 1/A and material as its float records hold them (in the plan's order: the scene is not
+// read), and `lights`' light sums, |D| bounds and light count (its centre, axes and material
+// unused): true only where ChooseRoute says Route::kFloat; false says nothing.
+bool QuickFloat(const glm::dvec3& o_prime, const glm::dvec3& inv, const Material& material,
+                const PrecisionInput& lights);
+
 }  // namespace ell
