@@ -114,8 +114,8 @@ struct FramePlan {
   // SIMD kernels, no double records) those whose float polynomial is negative at every pixel
   // of it. Brute force: every tile shares one list of every ellipsoid, in the scene's order.
   // The ellipsoids routed to the double path (double_path) that overlap the tile follow, up
-  // to double_path_end[k]: the float kernel never sees them, the double path traces the
-  // whole list.
+  // to double_path_end[k]: the float kernel never sees them, the double path reads the
+  // whole list (the candidates of it that meet each rectangle it traces).
   struct Range {
     std::uint32_t begin, end;
   };
@@ -144,8 +144,8 @@ struct FramePlan {
   // Lit frames in which a light may sit straight behind a hit (frame.h_bounded false): per
   // light that can, the pixels whose rays pass so near the direction to it that the float
   // kernels' half vector H = L + V is too short to decide the specular term
-  // (docs/accuracy.md, "A light straight behind a hit"). The double path traces them with
-  // each tile's whole list, as it does a routed ellipsoid's rectangle. Else empty.
+  // (docs/accuracy.md, "A light straight behind a hit"). The double path traces them as it
+  // does a routed ellipsoid's rectangle. Else empty.
   std::vector<PixelRect> double_path_rects;
   const CandidateBounds& DoublePathBounds(std::size_t id) const {
     return double_path_bounds.empty() ? frame.bounds[id] : double_path_bounds[id];
