@@ -463,8 +463,7 @@ HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, std
       PrefetchRows(out, job.x0, job.x1, y0 + int(kRows), std::min(y0 + 2 * int(kRows), job.y1));
     // Each row's terms, once for the row group: the packets read them where they use them
     // (Reread), as broadcasts from memory into the FMAs, where each packet had formed them
-    // again (four scalar FMAs and three broadcasts a packet; BM_CanonicalTiles/avx3/lit,
-    // ten alternating rounds: about 2%, within the VM's noise in its other mode).
+    // again (four scalar FMAs and three broadcasts a packet). PERF: BM_CanonicalTiles/avx3/lit
     PixelRow rows[kRows];
     for (std::size_t r = 0; r < kRows; ++r) rows[r] = PixelRowTerms(p, float(y0 + int(r)) - p.ye);
     Dirs dirs;

@@ -12,18 +12,19 @@
 // streamed ones is timed without its own write-back and the streamed runs after it with it;
 // and their reads (a line is read before it is written) among streamed writes slow all of
 // them (BM_WriteFloorMixed: a frame's bands streamed but one in 16 with ordinary stores is
-// about as slow as all of them ordinary). A window hundreds of megabytes long holds that carry-
-// over to a small part of its time. Windows 0 and 1 stream; window 2 tries ordinary stores
-// (so a single frame of up to ~512 MB of such runs is all streamed), and from then on each
-// window takes the faster way but every kTryEvery-th (kTryEveryFar-th where the two are far
-// apart), which takes the other.
+// about as slow as all of them ordinary). A window hundreds of megabytes long holds that
+// carry-over to a small part of its time. Windows 0 and 1 stream; window 2 tries ordinary
+// stores (so a single frame of up to ~512 MB of such runs is all streamed), and from then on
+// each window takes the faster way but every kTryEvery-th (kTryEveryFar-th where the two are
+// far apart), which takes the other.
 //
 // A way's speed is the best of its last kSamples windows, not their mean: what slows a
 // window is mostly not its way (the write-backs a phase of ordinary stores left in the
 // caches, the VM), and a mean that a slow streamed window or two had raised would hand most
-// fills to ordinary stores at up to twice the time (tools/floor_ratio.py). And ordinary stores win only by more than kOrdinaryMargin: their window
-// after streamed ones (every try of them) leaves its last lines' write-backs, up to the
-// caches' size, to the window after it, so it times faster than they are.
+// fills to ordinary stores at up to twice the time (tools/floor_ratio.py). And ordinary
+// stores win only by more than kOrdinaryMargin: their window after streamed ones (every try
+// of them) leaves its last lines' write-backs, up to the caches' size, to the window after
+// it, so it times faster than they are.
 //
 // One policy serves every frame of the process (Shared), so the windows span frames; a lock
 // a run (a run is rows of a band, megabytes in a big frame).
@@ -39,8 +40,9 @@ class FillPolicy {
   static constexpr std::uint64_t kWindowBytes = std::uint64_t(256) << 20;
   static constexpr std::uint64_t kFirstTry = 2;  // the first window of ordinary stores
   static constexpr std::uint64_t kTryEvery = 16;
-  // Where the slower way's best is more than kFarRatio times the faster's, a try costs most and says least:
-  // one window in kTryEveryFar. PERF: tools/floor_ratio.py (fills_ms, streamed_share)
+  // Where the slower way's best is more than kFarRatio times the faster's, a try costs most
+  // and says least: one window in kTryEveryFar.
+  // PERF: tools/floor_ratio.py (fills_ms, streamed_share)
   static constexpr double kFarRatio = 1.5;
   static constexpr std::uint64_t kTryEveryFar = 64;
   static constexpr int kSamples = 4;                // windows a way's speed is the best of
