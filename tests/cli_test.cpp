@@ -53,6 +53,7 @@ class Cli : public test::TempDirTest {
 
 int Lines(const std::string& s) { return int(std::count(s.begin(), s.end(), '\n')); }
 
+// The file's whole contents.
 std::string Bytes(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
@@ -123,11 +124,7 @@ TEST_F(Cli, NoCullGivesTheSameImage) {
   ASSERT_EQ(a.code, 0);
   ASSERT_EQ(b.code, 0);
   EXPECT_NE(b.out.find("brute force (--no-cull)"), std::string::npos) << b.out;
-  auto read = [](const std::string& p) {
-    std::ifstream in(p, std::ios::binary);
-    return std::string((std::istreambuf_iterator<char>(in)), {});
-  };
-  EXPECT_EQ(read(Path("a.ppm")), read(Path("b.ppm")));
+  EXPECT_EQ(Bytes(Path("a.ppm")), Bytes(Path("b.ppm")));
 }
 
 TEST_F(Cli, QuietPrintsNothing) {
@@ -158,11 +155,7 @@ TEST_F(Cli, MalformedJsonGivesLineAndColumn) {
 // Only whitespace may follow the scene's JSON value: a NUL byte, or anything else, is an
 // error with its line and column.
 TEST_F(Cli, TrailingBytesAfterTheSceneAreRefused) {
-  std::string canonical;
-  {
-    std::ifstream in(Canonical(), std::ios::binary);
-    canonical.assign(std::istreambuf_iterator<char>(in), {});
-  }
+  const std::string canonical = Bytes(Canonical());
   const std::size_t end = canonical.find_last_of(']');
   const int line = int(std::count(canonical.begin(), canonical.begin() + end, '\n')) + 1;
   for (const std::string& tail : {std::string("\n\0", 2), std::string(" x")}) {
@@ -185,11 +178,7 @@ TEST_F(Cli, SceneFromStandardInput) {
   ASSERT_EQ(Ellipsoids("render " + Canonical() + " -o " + a + " -q").code, 0);
   const RunResult r = Ellipsoids("render - -o " + b + " -q < " + Canonical());
   ASSERT_EQ(r.code, 0) << r.out;
-  auto read = [](const std::string& p) {
-    std::ifstream in(p, std::ios::binary);
-    return std::string((std::istreambuf_iterator<char>(in)), {});
-  };
-  EXPECT_EQ(read(a), read(b));
+  EXPECT_EQ(Bytes(a), Bytes(b));
   const std::string bad = Write("bad.json", R"([{"x":0,"y":0,"z":0,"a":1,"b":-0.1,"c":1,
     "ambient":[0,0,0],"diffuse":[0,0,0],"specular":[0,0,0],"n":1}])");
   const RunResult e = Ellipsoids("render - -o " + Path("e.png") + " < " + bad);
@@ -339,8 +328,7 @@ TEST_F(Cli, ProgressBarOnStderr) {
   while (std::size_t n = std::fread(buf, 1, sizeof buf, p)) out.append(buf, n);
   ASSERT_EQ(WEXITSTATUS(pclose(p)), 0);
   EXPECT_EQ(out, "");
-  std::ifstream in(Path("err.txt"));
-  const std::string err((std::istreambuf_iterator<char>(in)), {});
+  const std::string err = Bytes(Path("err.txt"));
   EXPECT_NE(err.find("Mpixel/s"), std::string::npos) << err;
   EXPECT_NE(err.find("ETA"), std::string::npos) << err;
   EXPECT_NE(err.find("100.0%"), std::string::npos) << err;

@@ -86,6 +86,24 @@ void ImageSize(const Options& o, const Scene& scene, int& width, int& height) {
                      " pixels (see --help)");
 }
 
+// --threads for the rest of a command: oneTBB's parallelism limited to `threads` (0: every
+// core), and the count in force.
+class ThreadLimit {
+ public:
+  explicit ThreadLimit(int threads) {
+    if (threads > 0)
+      limit_ = std::make_unique<tbb::global_control>(
+          tbb::global_control::max_allowed_parallelism, threads);
+  }
+  int threads() const {
+    return static_cast<int>(
+        tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
+  }
+
+ private:
+  std::unique_ptr<tbb::global_control> limit_;
+};
+
 int Render(const Options& o) {
   const auto t_load = Clock::now();
   const Scene scene = LoadAndWarn(o);
@@ -107,12 +125,8 @@ int Render(const Options& o) {
                         std::to_string(width) + " pixels");
   }
 
-  std::unique_ptr<tbb::global_control> limit;
-  if (o.threads > 0)
-    limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
-                                                  o.threads);
-  const int threads = static_cast<int>(
-      tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
+  const ThreadLimit limit(o.threads);
+  const int threads = limit.threads();
 
   const auto t_plan = Clock::now();
   PlanOptions plan_options;
@@ -318,10 +332,7 @@ int Verify(const Options& o) {
     }
   }
   if (paths.empty()) paths = DefaultVerifyPaths(false);
-  std::unique_ptr<tbb::global_control> limit;
-  if (o.threads > 0)
-    limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
-                                                  o.threads);
+  const ThreadLimit limit(o.threads);
   const auto t_oracle = Clock::now();
   const OracleImage oracle = TraceOracle(scene, width, height);
   std::printf("verify %s: %dx%d %s, %zu ellipsoids; the long-double oracle took %.0f ms\n",
@@ -330,8 +341,7 @@ int Verify(const Options& o) {
   PlanOptions po;
   po.mode = o.mode;
   po.tile_size = o.tile;
-  po.threads = static_cast<int>(
-      tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
+  po.threads = limit.threads();
   std::vector<PathReport> reports;
   bool holds = true;
   for (const std::string& path : paths) {

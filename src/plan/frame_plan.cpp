@@ -480,11 +480,12 @@ bool PixelDiscHolds(const FrameConstants& f, std::size_t k, const CandidateBound
          size <= kPixelDiscMaxGrowth * SmallestA(f, k, b);
 }
 
-// Each ellipsoid's route (ChooseRoute, and for the SIMD kernels PixelDiscHolds), in the
-// plan's order, from its screen rectangle (the bounds of |D| over its rays): those for the
-// double path into FramePlan::double_path, with those whose float records left the float
-// kernels' range (`out_of_range`, per plan number; empty: none did). Returns 1 for those whose float shading must not
-// take the cheap normal (MarkOffsetNormals), or nothing when there are none.
+// Each ellipsoid's route (QuickFloat or ChooseRoute, and for the SIMD kernels
+// PixelDiscHolds), in the plan's order, from its screen rectangle (the bounds of |D| over
+// its rays): those for the double path into FramePlan::double_path, with those whose float
+// records left the float kernels' range (`out_of_range`, per plan number; empty: none did).
+// Returns 1 for those whose float shading must not take the cheap normal
+// (MarkOffsetNormals), or nothing when there are none.
 BigVector<std::uint8_t> RouteEllipsoids(const Scene& scene, const PlanOptions& options,
                      const glm::dvec3& diffuse_light, const glm::dvec3& specular_light,
                      const BigVector<std::uint32_t>& order,
@@ -785,9 +786,7 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
     f.rsqrt_tolerance_all = std::max(0.0, f.rsqrt_tolerance_all - kOneLightRsqrtError);
   if (lit && !f.h_bounded && options.route && options.family != KernelFamily::kScalarDouble)
     plan.double_path_rects = OppositeLightRects(scene, plan, extremes);
-  // The ellipsoids the float path cannot render within the stated precision as it is; the
-  // double path that takes some reads the double records, formed now if the plan had left
-  // them out.
+  // The ellipsoids the float path cannot render within the stated precision as it is.
   const BigVector<std::uint8_t> offset =
       RouteEllipsoids(scene, options, diffuse_light, specular_light, order, out_of_range, plan);
   MarkOffsetNormals(offset, f);
@@ -825,13 +824,13 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
       needed.assign(n, 0);
       // The candidates the double path traces (TraceDoublePath): those that meet one of its
       // rectangles.
+      std::vector<std::uint32_t> traced;
       for (std::size_t k = 0; k < plan.tiles.size(); ++k) {
         if (!plan.HasDoublePath(k)) continue;
-        const std::uint32_t* c = plan.Candidates(k);
         plan.ForEachDoublePathRect(k, [&](int x0, int x1, int y0, int y1) {
           if (x0 >= x1 || y0 >= y1) return;
-          for (std::size_t j = 0; j < plan.NumDoublePathCandidates(k); ++j)
-            if (plan.Overlaps(c[j], x0, x1, y0, y1)) needed[c[j]] = 1;
+          plan.DoublePathCandidates(k, x0, x1, y0, y1, traced);
+          for (const std::uint32_t id : traced) needed[id] = 1;
         });
       }
     }

@@ -186,11 +186,16 @@ struct FramePlan {
     if (NumDoublePathCandidates(k) == 0) return;
     for (const PixelRect& r : double_path_rects) clipped(r.x0, r.x1, r.y0, r.y1);
   }
-  // Whether candidate id's screen rectangle meets [x0, x1) x [y0, y1): the double path
-  // traces a rectangle with the tile's candidates that do.
-  bool Overlaps(std::uint32_t id, int x0, int x1, int y0, int y1) const {
-    const CandidateBounds& b = frame.bounds[id];
-    return b.x0 < x1 && x0 < b.x1 && b.y0 < y1 && y0 < b.y1;
+  // The candidates the double path traces rectangle [x0, x1) x [y0, y1) of tile k with: those
+  // of its whole list whose screen rectangles meet it, into `out` (cleared first).
+  void DoublePathCandidates(std::size_t k, int x0, int x1, int y0, int y1,
+                            std::vector<std::uint32_t>& out) const {
+    out.clear();
+    const std::uint32_t* c = Candidates(k);
+    for (std::size_t j = 0; j < NumDoublePathCandidates(k); ++j) {
+      const CandidateBounds& b = frame.bounds[c[j]];
+      if (b.x0 < x1 && x0 < b.x1 && b.y0 < y1 && y0 < b.y1) out.push_back(c[j]);
+    }
   }
   const std::uint32_t* Candidates(std::size_t tile) const {
     return candidates.data() + tile_range[tile].begin;

@@ -54,12 +54,6 @@ struct PrecisionInput {
   std::size_t num_lights = 0;
 };
 
-// Bounds of the float kernels' relative error in the normal's direction at any hit of the
-// ellipsoid, divided by float's epsilon, for the two forms kernels/shade-inl.h takes: the
-// offset normal (L x d' + s d') / A and the cheap one t D / A^2 + o' / A.
-double OffsetNormalGrowth(const PrecisionInput& in);
-double CheapNormalGrowth(const PrecisionInput& in);
-
 // How a plan for `family` renders an ellipsoid's pixels: with the float path as it is; with
 // the float path but never the cheap normal (the SIMD kernels, where only the offset normal
 // is precise enough: FrameConstants::shade_geom_f's kappa marks it); or with the double

@@ -41,17 +41,13 @@ std::uint64_t TraceDoublePath(const FramePlan& plan, std::size_t k, const PixelB
   TileJob tile = MakeTileJob(plan, k, out, y_begin, y_end);
   tile.aux = aux;
   tile.cover = -1;
-  const std::uint32_t* all = tile.candidates;
-  const std::size_t count = plan.NumDoublePathCandidates(k);
   std::vector<std::uint32_t> near;
   plan.ForEachDoublePathRect(k, [&](int x0, int x1, int y0, int y1) {
     TileJob job = tile;
     job.x0 = x0, job.x1 = x1;
     job.y0 = std::max(tile.y0, y0), job.y1 = std::min(tile.y1, y1);
     if (job.x0 >= job.x1 || job.y0 >= job.y1) return;
-    near.clear();
-    for (std::size_t c = 0; c < count; ++c)
-      if (plan.Overlaps(all[c], x0, x1, y0, y1)) near.push_back(all[c]);
+    plan.DoublePathCandidates(k, x0, x1, y0, y1, near);
     job.candidates = near.data(), job.num_candidates = near.size();
     tests += scalar::TraceTile<double>(plan.frame, job).tests;
   });

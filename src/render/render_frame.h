@@ -29,12 +29,12 @@ TileJob MakeRunJob(const FramePlan& plan, std::size_t k, std::size_t end, const 
 
 // The pixels of tile k, rows [y_begin, y_end), within the screen rectangle of a candidate the
 // plan routed to the double path (FramePlan::double_path) or one of its double_path_rects,
-// traced again by that path with the tile's candidates, the routed ones included: what the fills and the kernel wrote
-// there is replaced (and in `aux`, if given, the ids and depths). A pixel in two such
-// rectangles is traced twice, to the same bytes. Every pixel of such a rectangle is traced
-// so whatever the tiles, so the image does not depend on them. Returns
-// the tests made (the hits stay the kernel's count, which leaves out the routed
-// ellipsoids). RenderRows calls it after each tile's fill or kernel.
+// traced again by that path with the tile's candidates, the routed ones included, that meet
+// the rectangle: what the fills and the kernel wrote there is replaced (and in `aux`, if
+// given, the ids and depths). A pixel in two such rectangles is traced twice, to the same
+// bytes. Every pixel of such a rectangle is traced so whatever the tiles, so the image does
+// not depend on them. Returns the tests made (the hits stay the kernel's count, which leaves
+// out the routed ellipsoids). RenderRows calls it after each tile's fill or kernel.
 std::uint64_t TraceDoublePath(const FramePlan& plan, std::size_t k, const PixelBuffer& out,
                               int y_begin, int y_end, const AuxBuffer& aux = {});
 
