@@ -10,7 +10,7 @@
 #endif
 
 #include "hwy/highway.h"
-#include "kernels/frame_constants.h"
+#include "kernels/trace_tile.h"
 
 HWY_BEFORE_NAMESPACE();
 namespace ell::HWY_NAMESPACE {

@@ -11,8 +11,8 @@
 #include <glm/geometric.hpp>
 #include <glm/vec3.hpp>
 
-#include "kernels/frame_constants.h"
-#include "src/image/quantize.h"
+#include "kernels/trace_tile.h"
+#include "src/base/quantize.h"
 
 namespace ell::scalar {
 

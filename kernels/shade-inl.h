@@ -14,7 +14,7 @@
 
 #include "hwy/contrib/math/math-inl.h"
 #include "hwy/highway.h"
-#include "kernels/frame_constants.h"
+#include "kernels/trace_tile.h"
 
 HWY_BEFORE_NAMESPACE();
 namespace ell::HWY_NAMESPACE {

@@ -5,9 +5,44 @@
 #include <string>
 #include <vector>
 
-#include "kernels/frame_constants.h"
+#include "src/base/pixel_buffer.h"
+#include "src/plan/frame_constants.h"
 
 namespace ell {
+
+
+// What a tile kernel reports: ray-ellipsoid tests made (lanes x packet tests for SIMD) and
+// pixels that hit something.
+struct TileCounts {
+  std::uint64_t tests = 0;
+  std::uint64_t hits = 0;
+  TileCounts& operator+=(const TileCounts& o) {
+    tests += o.tests, hits += o.hits;
+    return *this;
+  }
+};
+
+// A lit covered tile's rows in a non-temporal RGB8 frame are staged in the caches up to this
+// many pixels of a row at a time, then streamed into the frame (ShadeCoveredRows).
+inline constexpr int kStagedRowPixels = 512;
+
+// One tile: pixels [x0, x1) x [y0, y1), the ellipsoids that may cover it sorted by
+// ascending bounds.t_min (kernels stop a packet once every lane's hit is nearer than the
+// next candidate's t_min and skip candidates whose rectangle misses the packet; equal t
+// goes to the lower scene index whatever the order), and where the pixels go.
+//
+// `cover` >= 0: the tile's only candidate, near-only, whose silhouette covers every pixel of
+// the tile (FramePlan::tile_cover): an unlit kernel fills the tile with its colour, a lit
+// one solves and shades every pixel without a scan, an early-exit test or a miss test.
+struct TileJob {
+  int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+  const std::uint32_t* candidates = nullptr;
+  std::size_t num_candidates = 0;
+  std::int32_t cover = -1;
+  PixelBuffer out;
+  AuxBuffer aux;
+};
+
 
 using TileKernel = TileCounts (*)(const FrameConstants&, const TileJob&);
 

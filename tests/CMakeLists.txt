@@ -59,6 +59,8 @@ add_test(NAME docs_excerpts COMMAND ${ELL_PYTHON3} ${PROJECT_SOURCE_DIR}/tools/d
 
 # Every relative link and image of README.md and docs/ resolves inside the repository.
 add_test(NAME docs_links COMMAND ${ELL_PYTHON3} ${PROJECT_SOURCE_DIR}/tools/check_links.py)
+# Every #include of src/ and kernels/ goes down the layers (tools/check_layers.py's ALLOWED).
+add_test(NAME include_layers COMMAND ${ELL_PYTHON3} ${PROJECT_SOURCE_DIR}/tools/check_layers.py)
 # The README's set-up commands: the second is exactly what .ci/run runs.
 add_test(NAME readme_commands
          COMMAND ${ELL_PYTHON3} ${PROJECT_SOURCE_DIR}/tools/check_readme_commands.py)

@@ -474,7 +474,7 @@ TEST(FramePlan, FloatOverflowIsRoutedToTheDoublePath) {
     }
 }
 
-// Which roots an ellipsoid's hits can be (kernels/frame_constants.h): far_root when any part
+// Which roots an ellipsoid's hits can be (src/plan/float_records.h): far_root when any part
 // lies on or before the window (depth 0.5 from the default eye, plane z = 0); near_only only
 // beyond it by kNearOnlyMargin of that depth.
 TEST(FramePlan, RootKindsFromTheWindowDepth) {

@@ -85,7 +85,7 @@ inline std::string Element(double x, double y, double z, double a, double b, dou
 }
 
 // The plan's number of scene ellipsoid `scene_index` (a culled plan numbers them in tile
-// order: kernels/frame_constants.h CandidateBounds).
+// order: src/plan/float_records.h CandidateBounds).
 inline std::size_t RecordOf(const FramePlan& plan, std::size_t scene_index) {
   for (std::size_t k = 0; k < plan.frame.bounds.size(); ++k)
     if (plan.frame.bounds[k].index == scene_index) return k;

@@ -9,7 +9,7 @@
 #include <filesystem>
 #include <vector>
 
-#include "src/image/quantize.h"
+#include "src/base/quantize.h"
 #include "src/scene/random_scene.h"
 #include "tests/simd_compare.h"
 
@@ -435,7 +435,7 @@ Scene SpecialScene(std::uint32_t seed) {
   s.ellipsoids.Add({0.5, 0.5, -3}, {0.4, 0.4, 0.4}, m);       // behind the eye
   s.ellipsoids.Add({0.2, 0.2, -0.5}, {0.3, 0.3, 1.0}, m);     // straddles the eye plane
   // Nearest points just beyond the default window (z = 0): inside and outside the margin
-  // that makes an ellipsoid near-only (kernels/frame_constants.h kNearOnlyMargin).
+  // that makes an ellipsoid near-only (src/plan/float_records.h kNearOnlyMargin).
   s.ellipsoids.Add({0.7, 0.3, 0.1 + 1e-6}, {0.1, 0.08, 0.1}, m);
   s.ellipsoids.Add({0.6, 0.8, 0.1 + 1e-3}, {0.12, 0.1, 0.1}, m);
   if (seed % 2 == 0) {  // a turned camera

@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "kernels/frame_constants.h"
+#include "src/plan/frame_constants.h"
 
 namespace ell {
 

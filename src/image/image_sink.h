@@ -11,8 +11,8 @@
 #include <stdexcept>
 #include <string>
 
-#include "kernels/frame_constants.h"
-#include "kernels/huge_pages.h"
+#include "src/base/big_vector.h"
+#include "src/base/pixel_buffer.h"
 
 #include <OpenImageIO/oiioversion.h>
 

@@ -7,7 +7,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "kernels/frame_constants.h"
+#include "src/plan/frame_constants.h"
 #include "src/plan/precision.h"
 #include "src/plan/screen_bounds.h"
 #include "src/scene/scene.h"
@@ -26,7 +26,7 @@ struct PlanOptions {
   int tile_size = 0;
   int threads = 1;    // only used to choose the tile size
   bool cull = true;   // false: every ellipsoid is a candidate of every tile (brute force)
-  Formula formula = Formula::kPixel;  // the SIMD kernels' quadratic (kernels/frame_constants.h)
+  Formula formula = Formula::kPixel;  // the SIMD kernels' quadratic (src/plan/frame_constants.h)
   RsqrtMode rsqrt = RsqrtMode::kAuto;  // lit shading's 1 / |N| and 1 / |H| (the same)
   // The scalar paths' double-precision constants and materials (FrameConstants::ox .. c,
   // material; kernels/scalar.h). The SIMD kernels read only the float records, so a plan

@@ -19,7 +19,7 @@
 // Must come after foreach_target.h, which re-includes this file once per target.
 #include "hwy/cache_control.h"
 #include "hwy/highway.h"
-#include "src/image/quantize.h"
+#include "src/base/quantize.h"
 
 #ifndef ELL_PLAN_VECTORS_ONCE
 #define ELL_PLAN_VECTORS_ONCE
@@ -201,7 +201,7 @@ HWY_INLINE void Put(float (*rows)[kMaxLanes], int field, VD v) {
 
 // Lanes' records: scene values gathered by index, the quadric's coefficients formed in
 // double. The arithmetic is PixelQuadricF's and ShadeGeomF's documentation
-// (kernels/frame_constants.h): with d'(u, v) = de + u h + v k (de the expansion point's d',
+// (src/plan/float_records.h): with d'(u, v) = de + u h + v k (de the expansion point's d',
 // h = dx / A, k = dy / A) and L = d' x o' = le + u (h x o') + v (k x o'),
 // disc = |d'|^2 - |L|^2 expands into six coefficients and -b = -d'.o' into three.
 // `to_lights` (lit plans, job.num_balls runs of Lanes(d) doubles): per light, each lane's

@@ -1,6 +1,6 @@
 // The plan's per-ellipsoid loops, a SIMD vector of ellipsoids at a time: the screen bounds
 // (src/plan/screen_bounds.h's arithmetic, which stays the one-ellipsoid reference) and the
-// records (kernels/frame_constants.h: PixelQuadricF, ShadeGeomF, ShadeF, the unlit colours,
+// records (src/plan/float_records.h: PixelQuadricF, ShadeGeomF, ShadeF, the unlit colours,
 // and on request QuadricF and the scalar paths' doubles), formed in double from the scene's
 // values and rounded once. Every Highway target forms the same bits as the scalar
 // expressions: the same IEEE operations in the same order, no FMA contraction (the source
@@ -16,7 +16,7 @@
 #include <glm/geometric.hpp>
 #include <glm/vec3.hpp>
 
-#include "kernels/frame_constants.h"
+#include "src/plan/frame_constants.h"
 #include "src/scene/scene.h"
 
 namespace ell {

@@ -72,7 +72,7 @@ double CheapNormalGrowth(const glm::dvec3& inv, const glm::dvec3& o_prime, doubl
   // a few ulps off (8 ulps of them together), and t errs by up to 200 ulps of |b| / a near
   // grazing, which is 200 ulps of i_k more; |N| >= min_k i_k. With one light and kappa up to
   // kOneLightKappa, N.L is formed from the cheap normal's dot products, whose sum errs up to
-  // 4 times more (kernels/frame_constants.h, kOneLightKappa): `rounding` is 32 ulps there, 8
+  // 4 times more (src/plan/float_records.h, kOneLightKappa): `rounding` is 32 ulps there, 8
   // elsewhere.
   const glm::dvec3 term = inv * (rounding * (glm::abs(o_prime) + 1.0) + 200.0);
   return glm::length(term) / std::min({inv.x, inv.y, inv.z});

@@ -10,7 +10,7 @@
 
 #include <glm/vec3.hpp>
 
-#include "kernels/frame_constants.h"
+#include "src/plan/frame_constants.h"
 #include "src/scene/scene.h"
 
 namespace ell {

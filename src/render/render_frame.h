@@ -7,7 +7,7 @@
 #include <cstddef>
 #include <vector>
 
-#include "kernels/frame_constants.h"
+#include "src/plan/frame_constants.h"
 #include "kernels/trace_tile.h"
 #include "src/plan/frame_plan.h"
 

@@ -178,7 +178,7 @@ bool ReadClassFormatFast(const char* begin, const char* end, Ellipsoids& out, in
   const std::size_t estimate = std::size_t(end - begin) / 150 / parts + 1;
   auto run = [&](std::size_t k) {
     Ellipsoids& e = local[k];
-    // Ellipsoids' arrays are BigVectors (kernels/huge_pages.h): reserving huge-page backed.
+    // Ellipsoids' arrays are BigVectors (src/base/big_vector.h): reserving huge-page backed.
     e.geometry.reserve(estimate);
     e.material.reserve(estimate);
     const char* stop = k + 1 < parts ? starts[k + 1] : end;

@@ -12,7 +12,7 @@
 
 #include <glm/vec3.hpp>
 
-#include "kernels/huge_pages.h"
+#include "src/base/big_vector.h"
 
 namespace ell {
 
