@@ -152,7 +152,7 @@ constexpr int kSize = 4096;
 
 void BM_Ours(benchmark::State& state, const Case& c, ShadeMode mode, int threads) {
   const Scene& s = SceneFor(c);
-  const KernelChoice kernel = SelectKernel("auto");
+  const Kernel kernel = SelectKernel("auto");
   tbb::task_arena arena(threads);
   const auto t = Clock::now();
   FramePlan plan;
@@ -161,7 +161,7 @@ void BM_Ours(benchmark::State& state, const Case& c, ShadeMode mode, int threads
   Framebuffer& frame = TouchedFrame(kSize, kSize);
   TileCounts counts;
   for (auto _ : state) {
-    arena.execute([&] { counts = RenderFrame(plan, kernel.kernel, frame.View(), nullptr); });
+    arena.execute([&] { counts = RenderFrame(plan, kernel, frame.View(), nullptr); });
     benchmark::ClobberMemory();
   }
   state.counters["plan_ms"] = plan_ms;
@@ -190,7 +190,7 @@ void BM_Embree(benchmark::State& state, const Case& c, ShadeMode mode, int threa
   // silhouettes and depth ties where float decisions may differ).
   Framebuffer ours(OutputSpec{kSize, kSize, 3, PixelType::kU8});
   arena.execute([&] {
-    RenderFrame(Plan(s, kSize, kSize, mode, threads), SelectKernel("auto").kernel, ours.View(),
+    RenderFrame(Plan(s, kSize, kSize, mode, threads), SelectKernel("auto"), ours.View(),
                 nullptr);
   });
   const auto* a = static_cast<const std::uint8_t*>(frame.data());

@@ -47,12 +47,16 @@ const char* NameImpl() { return hwy::TargetName(HWY_TARGET); }
 HWY_AFTER_NAMESPACE();
 
 #if HWY_ONCE
+#include "src/base/simd_targets.h"
+
 namespace ell::bench {
-HWY_EXPORT(FmaPeakImpl);
-HWY_EXPORT(LanesImpl);
-HWY_EXPORT(NameImpl);
-double FmaPeak(std::size_t iterations) { return HWY_DYNAMIC_DISPATCH(FmaPeakImpl)(iterations); }
-int FmaLanes() { return HWY_DYNAMIC_DISPATCH(LanesImpl)(); }
-const char* FmaTargetName() { return HWY_DYNAMIC_DISPATCH(NameImpl)(); }
+const TargetFn<double (*)(std::size_t)> kFmaPeak[] = ELL_TARGET_TABLE(FmaPeakImpl);
+const TargetFn<int (*)()> kLanes[] = ELL_TARGET_TABLE(LanesImpl);
+const TargetFn<const char* (*)()> kName[] = ELL_TARGET_TABLE(NameImpl);
+double FmaPeak(std::size_t iterations, std::int64_t target) {
+  return ForTarget(kFmaPeak, target)(iterations);
+}
+int FmaLanes(std::int64_t target) { return ForTarget(kLanes, target)(); }
+const char* FmaTargetName(std::int64_t target) { return ForTarget(kName, target)(); }
 }  // namespace ell::bench
 #endif

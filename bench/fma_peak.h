@@ -1,16 +1,17 @@
-// The machine's fused multiply-add rate for the current Highway target: independent
-// accumulator chains, enough to cover FMA latency on two pipes.
+// The machine's fused multiply-add rate for a Highway target: independent accumulator
+// chains, enough to cover FMA latency on two pipes.
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 
 namespace ell::bench {
 
-// Runs `iterations` rounds of kChains independent vector FMAs; returns the flops done
-// (2 per lane per FMA).
-double FmaPeak(std::size_t iterations);
-// Lanes of a float vector and name of the target FmaPeak runs now.
-int FmaLanes();
-const char* FmaTargetName();
+// On the Highway target `target` (its bit; 0: the best this CPU supports): runs
+// `iterations` rounds of kChains independent vector FMAs and returns the flops done (2 per
+// lane per FMA); the lanes of its float vector; its name.
+double FmaPeak(std::size_t iterations, std::int64_t target = 0);
+int FmaLanes(std::int64_t target = 0);
+const char* FmaTargetName(std::int64_t target = 0);
 
 }  // namespace ell::bench

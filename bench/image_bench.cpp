@@ -20,7 +20,7 @@ const Framebuffer& Frame(int size) {
   if (!f) {
     f = std::make_unique<Framebuffer>(OutputSpec{size, size, 3, PixelType::kU8});
     const FramePlan plan = Plan(Canonical(), size, size, ShadeMode::kLit, 2);
-    RenderFrame(plan, SelectKernel("auto").kernel, f->View(), nullptr);
+    RenderFrame(plan, SelectKernel("auto"), f->View(), nullptr);
   }
   return *f;
 }

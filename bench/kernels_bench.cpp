@@ -31,7 +31,7 @@ constexpr int kCandidates = 64;
 constexpr int kTileW = 64, kTileH = 16;
 
 void BM_Intersect(benchmark::State& state, const std::string& path) {
-  const KernelChoice kernel = SelectKernel(path);
+  const Kernel kernel = SelectKernel(path);
   // Brute force: every candidate tested by every ray (no rectangles, no early exit).
   PlanOptions po;
   po.width = kTileW, po.height = kTileH, po.mode = ShadeMode::kUnlit, po.cull = false;
@@ -44,7 +44,7 @@ void BM_Intersect(benchmark::State& state, const std::string& path) {
   job.out = frame.View();
   TileCounts counts;
   for (auto _ : state) {
-    counts = kernel.kernel(plan.frame, job);
+    counts = kernel.trace(plan.frame, job);
     benchmark::DoNotOptimize(frame.data());
     benchmark::ClobberMemory();
   }
@@ -64,7 +64,7 @@ void BM_Intersect(benchmark::State& state, const std::string& path) {
 // pixels.
 void BM_CanonicalTiles(benchmark::State& state, const std::string& target, ShadeMode mode,
                        RsqrtMode rsqrt) {
-  const KernelChoice kernel = SelectKernel(target);
+  const Kernel kernel = SelectKernel(target);
   constexpr int kSize = 16384;
   PlanOptions po;
   po.width = po.height = kSize, po.mode = mode, po.threads = 2, po.rsqrt = rsqrt;
@@ -83,7 +83,7 @@ void BM_CanonicalTiles(benchmark::State& state, const std::string& target, Shade
     for (const TileRun& run : traced) {
       PixelBuffer out = band.View();
       out.y_origin = plan.tiles[run.first].y0;
-      hits += kernel.kernel(plan.frame, MakeRunJob(plan, run.first, run.end, out, 0, kSize)).hits;
+      hits += kernel.trace(plan.frame, MakeRunJob(plan, run.first, run.end, out, 0, kSize)).hits;
     }
     benchmark::DoNotOptimize(band.data());
     benchmark::ClobberMemory();
@@ -91,19 +91,19 @@ void BM_CanonicalTiles(benchmark::State& state, const std::string& target, Shade
   state.SetItemsProcessed(std::int64_t(state.iterations() * pixels));  // traced pixels
   state.counters["jobs"] = double(traced.size());
   state.counters["hit_px"] = double(hits);
-  state.SetLabel(kernel.name + (mode == ShadeMode::kLit && UseApproxRsqrt(plan.frame, ApproxRsqrtError())
+  state.SetLabel(kernel.name + (mode == ShadeMode::kLit && UseApproxRsqrt(plan.frame, kernel.approx_rsqrt_error)
                                     ? ", approximate 1/sqrt"
                                     : ""));
 }
 
 void BM_FmaPeak(benchmark::State& state, const std::string& target) {
-  SelectKernel(target);  // forces the target for FmaPeak's dispatch too
+  const std::int64_t t = SelectKernel(target).target;
   const std::size_t iterations = 1 << 16;
   double flops = 0;
-  for (auto _ : state) flops = FmaPeak(iterations);
+  for (auto _ : state) flops = FmaPeak(iterations, t);
   state.counters["flop/s"] = benchmark::Counter(flops, benchmark::Counter::kIsIterationInvariantRate);
-  state.counters["lanes"] = FmaLanes();
-  state.SetLabel(FmaTargetName());
+  state.counters["lanes"] = FmaLanes(t);
+  state.SetLabel(FmaTargetName(t));
 }
 
 }  // namespace

@@ -39,14 +39,15 @@ const Scene& SceneFor(bool random1000) {
 
 void BM_Frame(benchmark::State& state, const std::string& path, const FrameCase& c,
               int threads) {
-  const KernelChoice kernel = SelectKernel(path);
+  const Kernel kernel = SelectKernel(path);
   const bool scalar_path = path.rfind("scalar", 0) == 0;
   const FramePlan plan = Plan(SceneFor(c.random1000), c.size, c.size, c.mode, threads,
                               Formula::kPixel, RsqrtMode::kAuto, scalar_path);
   Framebuffer& frame = TouchedFrame(c.size, c.size);
   tbb::task_arena arena(threads);
+  FillPolicy fills;  // the benchmark's, across its iterations, as a batch's renders keep one
   for (auto _ : state) {
-    arena.execute([&] { RenderFrame(plan, kernel.kernel, frame.View(), nullptr); });
+    arena.execute([&] { RenderFrame(plan, kernel, frame.View(), nullptr, nullptr, &fills); });
     benchmark::ClobberMemory();
   }
   state.SetItemsProcessed(state.iterations() * std::int64_t(c.size) * c.size);
@@ -55,12 +56,13 @@ void BM_Frame(benchmark::State& state, const std::string& path, const FrameCase&
 
 // The SIMD formulas (ell::Formula) on the best target, 2 threads: what accuracy costs.
 void BM_Formula(benchmark::State& state, Formula formula, RsqrtMode rsqrt, const FrameCase& c) {
-  const KernelChoice kernel = SelectKernel("auto");
+  const Kernel kernel = SelectKernel("auto");
   const FramePlan plan = Plan(SceneFor(c.random1000), c.size, c.size, c.mode, 2, formula, rsqrt);
   Framebuffer& frame = TouchedFrame(c.size, c.size);
   tbb::task_arena arena(2);
+  FillPolicy fills;  // the benchmark's, across its iterations
   for (auto _ : state) {
-    arena.execute([&] { RenderFrame(plan, kernel.kernel, frame.View(), nullptr); });
+    arena.execute([&] { RenderFrame(plan, kernel, frame.View(), nullptr, nullptr, &fills); });
     benchmark::ClobberMemory();
   }
   state.SetItemsProcessed(state.iterations() * std::int64_t(c.size) * c.size);
@@ -79,7 +81,7 @@ double Seconds(const Work& work) {
 // The memory-write floor: the same bytes into the same already-touched buffer, in row bands
 // over the arena's threads, each way of writing them that
 // can be the fastest: memset (`MemsetZeros`; glibc's, rep stosb at this size), the renderer's
-// streamed stores (`StreamZeros`: ClearRect, as a run of empty tiles is written) and ordinary
+// streamed stores (`StreamZeros`: Kernel::clear, as a run of empty tiles is written) and ordinary
 // vector stores (`PlainZeros`, which read each line before writing it; on some machines
 // the faster of the three in some of their phases). Zero bytes are the background's, most
 // of a sparse frame; some machines write zero bytes faster than others, so
@@ -103,7 +105,10 @@ void MemsetPattern(Framebuffer& frame) { MemsetFrame(frame, 0x5A); }
 void StreamZeros(Framebuffer& frame) {
   const PixelBuffer view = frame.View();
   const int width = int(view.row_stride / view.channels);
-  InRowBands(frame, [&](std::uint8_t*, std::size_t, int y0, int y1) { ClearRect(view, 0, width, y0, y1); });
+  const ClearRectFn clear = SimdKernel().clear;
+  InRowBands(frame, [&](std::uint8_t*, std::size_t, int y0, int y1) {
+    clear(view, 0, width, y0, y1, true);
+  });
 }
 void PlainZeros(Framebuffer& frame) {
   InRowBands(frame, [](std::uint8_t* first, std::size_t n, int, int) {
@@ -111,13 +116,14 @@ void PlainZeros(Framebuffer& frame) {
   });
 }
 // BM_WriteFloorMixed: the bands streamed as StreamZeros, but one in 16 written with ordinary
-// stores (ClearRect's other way), as a policy that tries the other way run by run writes a
+// stores (Kernel::clear's other way), as a policy that tries the other way run by run writes a
 // frame: what mixing the two costs against either alone (src/render/fill_policy.h).
 void MixedZeros(Framebuffer& frame) {
   const PixelBuffer view = frame.View();
   const int width = int(view.row_stride / view.channels);
+  const ClearRectFn clear = SimdKernel().clear;
   InRowBands(frame, [&](std::uint8_t*, std::size_t, int y0, int y1) {
-    ClearRect(view, 0, width, y0, y1, (y0 / 32) % 16 != 0);
+    clear(view, 0, width, y0, y1, (y0 / 32) % 16 != 0);
   });
 }
 using FloorWriter = void (*)(Framebuffer&);
@@ -142,13 +148,13 @@ void BM_WriteFloor(benchmark::State& state, int size, int threads, FloorWriter w
 // The frame's anatomy, timed in the same iterations: `kernel_ms`, the kernel alone over the
 // jobs it renders (KernelJobs), the fills left out; `fills_ms`, the frame with a kernel that
 // writes nothing, the band fills alone; `streamed_share`, the share of the fills' whole
-// rows the process's FillPolicy streamed over the benchmark; `fill_share`, the pixels the
+// rows the benchmark's FillPolicy streamed over the benchmark; `fill_share`, the pixels the
 // band fills write; `kernel_over_floor`, the mean ratio of the kernel alone to the floor.
 // A core's streamed fills and its kernel do not overlap, so the ratio is about
 // fills_ms / floor + kernel_over_floor: the kernel's part is what a faster kernel can win.
 void BM_FrameOverFloor(benchmark::State& state, ShadeMode mode, int threads) {
   constexpr int kSize = 16384;
-  const KernelChoice kernel = SelectKernel("auto");
+  const Kernel kernel = SelectKernel("auto");
   const FramePlan plan = Plan(SceneFor(false), kSize, kSize, mode, threads);
   Framebuffer& frame = TouchedFrame(kSize, kSize);
   const std::vector<TileRun> traced = KernelJobs(plan);  // as RenderRows's calls
@@ -171,19 +177,22 @@ void BM_FrameOverFloor(benchmark::State& state, ShadeMode mode, int threads) {
   const auto kernel_alone = [&] {
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, traced.size(), 1), [&](const auto& r) {
       for (std::size_t i = r.begin(); i != r.end(); ++i)
-        kernel.kernel(plan.frame,
+        kernel.trace(plan.frame,
                       MakeRunJob(plan, traced[i].first, traced[i].end, frame.View(), 0, kSize));
     });
   };
   double memset_sum = 0, stream_sum = 0, plain_sum = 0, floor_sum = 0, ratio_sum = 0;
   double kernel_sum = 0, kernel_ratio_sum = 0, fills_sum = 0;
-  const TileKernel no_kernel = [](const FrameConstants&, const TileJob&) { return TileCounts{}; };
-  const FillPolicy& policy = FillPolicy::Shared();
+  Kernel no_kernel = kernel;
+  no_kernel.trace = [](const FrameConstants&, const TileJob&) { return TileCounts{}; };
+  FillPolicy policy;  // the benchmark's, across its iterations
   const std::uint64_t streamed_before = policy.streamed_bytes();
   const std::uint64_t plain_before = policy.plain_bytes();
   for (auto _ : state) {
-    const double render = timed([&] { RenderFrame(plan, kernel.kernel, frame.View(), nullptr); });
-    const double fills = timed([&] { RenderFrame(plan, no_kernel, frame.View(), nullptr); });
+    const double render =
+        timed([&] { RenderFrame(plan, kernel, frame.View(), nullptr, nullptr, &policy); });
+    const double fills =
+        timed([&] { RenderFrame(plan, no_kernel, frame.View(), nullptr, nullptr, &policy); });
     const double memset = timed([&] { MemsetZeros(frame); });
     const double stream = timed([&] { StreamZeros(frame); });
     const double plain = timed([&] { PlainZeros(frame); });
@@ -289,14 +298,14 @@ void BM_Plan(benchmark::State& state, std::size_t count, ShadeMode mode, int thr
 
 // Profiling overhead: the same frame with and without a TileProfiler recording every tile.
 void BM_Profile(benchmark::State& state, bool random1000, int w, int h, bool on) {
-  const KernelChoice kernel = SelectKernel("auto");
+  const Kernel kernel = SelectKernel("auto");
   const FramePlan plan = Plan(SceneFor(random1000), w, h, ShadeMode::kLit, 2);
   Framebuffer& buffer = TouchedFrame(w, h);
   TileProfiler profile(plan, kernel.name);
   tbb::task_arena arena(2);
   for (auto _ : state) {
     arena.execute(
-        [&] { RenderFrame(plan, kernel.kernel, buffer.View(), nullptr, on ? &profile : nullptr); });
+        [&] { RenderFrame(plan, kernel, buffer.View(), nullptr, on ? &profile : nullptr); });
     benchmark::ClobberMemory();
   }
   state.SetItemsProcessed(state.iterations() * std::int64_t(w) * h);

@@ -26,7 +26,6 @@ namespace hn = hwy::HWY_NAMESPACE;
 static_assert(HWY_MAX_BYTES / sizeof(float) <= kMaxPacketLanes, "packets within kMaxPacketLanes");
 #endif
 
-const char* TargetNameImpl() { return hwy::TargetName(HWY_TARGET); }
 double ApproxRsqrtErrorImpl() { return ApproxRsqrtError(); }
 
 // Background (zero bytes, in 8-bit and float alike) for `count` pixels from element
@@ -992,34 +991,16 @@ HWY_AFTER_NAMESPACE();
 
 #if HWY_ONCE
 #include "kernels/scalar.h"
+#include "src/base/simd_targets.h"
 
 namespace ell {
-
-HWY_EXPORT(TraceTileImpl);
-HWY_EXPORT(TargetNameImpl);
-HWY_EXPORT(ApproxRsqrtErrorImpl);
-HWY_EXPORT(ClearRectImpl);
-HWY_EXPORT(FillUnlitRectImpl);
-
-// Dispatch once per tile (or run of tiles), never per ray or packet.
-TileCounts TraceTileSimd(const FrameConstants& f, const TileJob& job) {
-  return HWY_DYNAMIC_DISPATCH(TraceTileImpl)(f, job);
-}
-
-void ClearRect(const PixelBuffer& out, int x0, int x1, int y0, int y1, bool stream_runs) {
-  HWY_DYNAMIC_DISPATCH(ClearRectImpl)(out, x0, x1, y0, y1, stream_runs);
-}
-
-void FillUnlitRect(const FrameConstants& f, const PixelBuffer& out, int x0, int x1, int y0,
-                   int y1, std::uint32_t id, bool stream_runs) {
-  HWY_DYNAMIC_DISPATCH(FillUnlitRectImpl)(f, out, x0, x1, y0, y1, id, stream_runs);
-}
-
-const char* ActiveTargetName() { return HWY_DYNAMIC_DISPATCH(TargetNameImpl)(); }
-
-double ApproxRsqrtError() { return HWY_DYNAMIC_DISPATCH(ApproxRsqrtErrorImpl)(); }
-
 namespace {
+
+// Every compiled target's entry points, best first.
+const TargetFn<TileKernel> kTraceTile[] = ELL_TARGET_TABLE(TraceTileImpl);
+const TargetFn<ClearRectFn> kClearRect[] = ELL_TARGET_TABLE(ClearRectImpl);
+const TargetFn<FillUnlitRectFn> kFillUnlitRect[] = ELL_TARGET_TABLE(FillUnlitRectImpl);
+const TargetFn<double (*)()> kApproxRsqrtError[] = ELL_TARGET_TABLE(ApproxRsqrtErrorImpl);
 
 // Lower-case target name; Highway's SCALAR target becomes "hwy-scalar", apart from our
 // "scalar" reference path.
@@ -1028,8 +1009,8 @@ std::string Lower(std::string s) {
   return s;
 }
 
-std::string Label(const char* target_name) {
-  const std::string s = Lower(target_name);
+std::string Label(std::int64_t target) {
+  const std::string s = Lower(hwy::TargetName(target));
   return s == "scalar" ? "hwy-scalar" : s;
 }
 
@@ -1041,40 +1022,63 @@ std::vector<std::int64_t> CompiledTargets() {
   return targets;
 }
 
+// The fills of `target` (0: the best supported) into k.
+void SetFills(Kernel& k, std::int64_t target) {
+  k.clear = ForTarget(kClearRect, target);
+  k.fill_unlit = ForTarget(kFillUnlitRect, target);
+}
+
 }  // namespace
+
+Kernel SimdKernel(std::int64_t target) {
+  if (target == 0) target = BestTarget();
+  Kernel k;
+  k.trace = ForTarget(kTraceTile, target);
+  if (!k.trace)
+    throw std::invalid_argument(std::string("the SIMD target ") + hwy::TargetName(target) +
+                                " is not compiled into this program");
+  SetFills(k, target);
+  k.family = KernelFamily::kSimd;
+  k.target = target;
+  k.approx_rsqrt_error = ForTarget(kApproxRsqrtError, target)();
+  k.name = Label(target);
+  return k;
+}
 
 std::vector<std::string> CompiledTargetNames() {
   std::vector<std::string> names;
-  for (std::int64_t t : CompiledTargets()) names.push_back(Label(hwy::TargetName(t)));
+  for (std::int64_t t : CompiledTargets()) names.push_back(Label(t));
   return names;
 }
 
 std::vector<std::string> SupportedTargetNames() {
   std::vector<std::string> names;
-  const std::int64_t supported = hwy::SupportedTargets();
+  const std::int64_t supported = SupportedCompiledTargets();
   for (std::int64_t t : CompiledTargets())
-    if (supported & t) names.push_back(Label(hwy::TargetName(t)));
+    if (supported & t) names.push_back(Label(t));
   return names;
 }
 
-KernelChoice SelectKernel(const std::string& simd) {
+Kernel SelectKernel(const std::string& simd) {
   const std::string name = Lower(simd);
-  if (name == "scalar" || name == "scalar-double")
-    return {&scalar::TraceTile<double>, "scalar-double"};
-  if (name == "scalar-float") return {&scalar::TraceTile<float>, "scalar-float"};
-  if (name == "auto") {
-    hwy::DisableTargets(0);
-    return {&TraceTileSimd, Label(ActiveTargetName())};
+  if (name == "scalar" || name == "scalar-double" || name == "scalar-float") {
+    Kernel k;
+    const bool dbl = name != "scalar-float";
+    k.trace = dbl ? &scalar::TraceTile<double> : &scalar::TraceTile<float>;
+    k.family = dbl ? KernelFamily::kScalarDouble : KernelFamily::kScalarFloat;
+    k.target = BestTarget();
+    SetFills(k, k.target);
+    k.name = dbl ? "scalar-double" : "scalar-float";
+    return k;
   }
+  if (name == "auto") return SimdKernel(0);
   const std::string wanted = name == "avx512" ? "avx3" : name;
   for (std::int64_t t : CompiledTargets()) {
-    if (Label(hwy::TargetName(t)) != wanted) continue;
-    hwy::DisableTargets(0);
-    if (!(hwy::SupportedTargets() & t))
+    if (Label(t) != wanted) continue;
+    if (!(SupportedCompiledTargets() & t))
       throw std::invalid_argument("--simd " + simd + ": this CPU does not support " +
                                   hwy::TargetName(t));
-    hwy::DisableTargets(~t);  // every other target off: dynamic dispatch now picks t
-    return {&TraceTileSimd, Label(ActiveTargetName())};
+    return SimdKernel(t);
   }
   throw std::invalid_argument("unknown --simd path '" + simd + "' (known: " + [] {
     std::string s;

@@ -30,7 +30,7 @@ struct FrameResult {
   std::vector<float> ts;
 };
 
-inline FrameResult RenderWithIds(const FramePlan& plan, TileKernel kernel, bool alpha) {
+inline FrameResult RenderWithIds(const FramePlan& plan, const Kernel& kernel, bool alpha) {
   const int w = plan.frame.width, h = plan.frame.height;
   FrameResult r;
   Framebuffer frame(OutputSpec{w, h, alpha ? 4 : 3, PixelType::kU8});
@@ -43,7 +43,7 @@ inline FrameResult RenderWithIds(const FramePlan& plan, TileKernel kernel, bool 
   for (std::size_t k = 0; k < plan.tiles.size(); ++k) {
     TileJob job = MakeTileJob(plan, k, frame.View(), 0, h);
     job.aux = aux;
-    kernel(plan.frame, job);
+    kernel.trace(plan.frame, job);
     if (plan.HasDoublePath(k)) TraceDoublePath(plan, k, frame.View(), 0, h, aux);
   }
   const auto* p = static_cast<const std::uint8_t*>(frame.data());

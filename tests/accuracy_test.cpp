@@ -24,7 +24,7 @@ accuracy::ErrorStats Measure(const std::string& name, const std::string& kernel,
   po.width = oracle.width, po.height = oracle.height, po.formula = formula, po.route = route;
   const FramePlan plan = BuildFramePlan(scene, po);
   return accuracy::CompareWithOracle(
-      accuracy::RenderWithIds(plan, SelectKernel(kernel).kernel, false), oracle, 3);
+      accuracy::RenderWithIds(plan, SelectKernel(kernel), false), oracle, 3);
 }
 
 // A unit sphere 10 units down the axis; the ray of pixel (i, j) passes the centre at a

@@ -362,8 +362,7 @@ TEST_F(Cli, RsqrtAutoFollowsTheSceneAndTheTarget) {
                                   R"("c":0.3,"ambient":[0,0,0],"diffuse":[0.5,0.5,0.5],)"
                                   R"("specular":[0.5,0.5,0.5],"n":1000}])");
   for (const std::string& simd : SupportedTargetNames()) {
-    SelectKernel(simd);
-    const double error = ApproxRsqrtError();
+    const double error = SelectKernel(simd).approx_rsqrt_error;
     const RunResult canonical =
         Ellipsoids("render " + Canonical() + " --no-write --stats --simd " + simd);
     ASSERT_EQ(canonical.code, 0) << canonical.out;

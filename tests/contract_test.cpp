@@ -85,7 +85,7 @@ std::vector<std::uint8_t> Render(const Scene& scene, int width, int height, Shad
     const FrameSetup setup = SetUpFrame(scene, po, path);
     Framebuffer frame(OutputSpec{width, height, 4, PixelType::kU8});
     for (int y = 0; y < height; y += band)
-      RenderRows(setup.plan, setup.kernel.kernel, frame.View(), y, std::min(height, y + band),
+      RenderRows(setup.plan, setup.kernel, frame.View(), y, std::min(height, y + band),
                  nullptr);
     const auto* p = static_cast<const std::uint8_t*>(frame.data());
     bytes.assign(p, p + frame.bytes());

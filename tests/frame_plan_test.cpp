@@ -604,7 +604,7 @@ TEST(FramePlan, RecordsAreTheSameOnEveryTarget) {
     po.width = 96, po.height = 64, po.mode = mode, po.formula = formula;
     std::vector<std::vector<unsigned char>> first;
     for (const std::string& target : SupportedTargetNames()) {
-      SelectKernel(target);  // the plan dispatches to the forced target too
+      po.simd_target = SelectKernel(target).target;
       const FrameConstants f = BuildFramePlan(s, po).frame;
       ASSERT_EQ(f.quadric_f.size(), formula == Formula::kLagrange ? s.ellipsoids.size() : 0);
       ASSERT_EQ(f.one_light_f.size(),
@@ -625,7 +625,6 @@ TEST(FramePlan, RecordsAreTheSameOnEveryTarget) {
         EXPECT_TRUE(arrays[a] == first[a]) << target << ", array " << a;
     }
   }
-  SelectKernel("auto");
 }
 
 // The tile lists' sort: distinct keys with the top bit clear, every length from empty past
@@ -634,7 +633,7 @@ TEST(FramePlan, RecordsAreTheSameOnEveryTarget) {
 TEST(TileSort, SortsLikeStdSortOnEveryTarget) {
   std::mt19937_64 rng(5);
   for (const std::string& target : SupportedTargetNames()) {
-    SelectKernel(target);
+    const std::int64_t t = SelectKernel(target).target;
     for (std::size_t n = 0; n <= kRankSortMax + 9; n += (n < 40 ? 1 : 13)) {
       std::vector<std::uint64_t> keys;
       for (std::size_t i = 0; i < n; ++i)  // few distinct t values: many ties on them
@@ -642,11 +641,10 @@ TEST(TileSort, SortsLikeStdSortOnEveryTarget) {
       if (n > 2) keys[1] = 0x7f7fffffull << 32 | 7;  // the largest positive float's bits
       std::vector<std::uint64_t> expected = keys;
       std::sort(expected.begin(), expected.end());
-      SortDistinctKeys(keys.data(), keys.size());
+      SortDistinctKeys(keys.data(), keys.size(), t);
       EXPECT_EQ(keys, expected) << target << ", " << n << " keys";
     }
   }
-  SelectKernel("auto");
 }
 
 }  // namespace

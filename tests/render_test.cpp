@@ -7,6 +7,9 @@
 #include <tbb/task_arena.h>
 
 #include <cstdlib>
+#include <string>
+#include <thread>
+#include <vector>
 
 #include "src/render/fill_policy.h"
 #include "src/verify/oracle.h"
@@ -212,7 +215,7 @@ TEST(Render, CoveredRunsAreTheirTilesRenderedApart) {
       for (const int channels : {3, 4}) {
         const OutputSpec spec{po.width, po.height, channels, PixelType::kU8};
         Framebuffer whole(spec), apart(spec);
-        RenderFrame(plan, &TraceTileSimd, whole.View(), nullptr);
+        RenderFrame(plan, SimdKernel(), whole.View(), nullptr);
         const PixelBuffer view = apart.View();
         auto* bytes = static_cast<std::uint8_t*>(view.data);
         std::memcpy(bytes, whole.data(), whole.bytes());
@@ -223,11 +226,11 @@ TEST(Render, CoveredRunsAreTheirTilesRenderedApart) {
           for (int y = t.y0; y < t.y1; ++y)
             std::memset(bytes + y * stride + t.x0 * channels, 0xCD,
                         std::size_t(t.x1 - t.x0) * channels);
-          TraceTileSimd(plan.frame, MakeTileJob(plan, k, view, 0, po.height));
+          SimdKernel().trace(plan.frame, MakeTileJob(plan, k, view, 0, po.height));
           if (plan.HasDoublePath(k)) TraceDoublePath(plan, k, view, 0, po.height);
         }
         ASSERT_EQ(std::memcmp(whole.data(), apart.data(), whole.bytes()), 0)
-            << channels << " channels, " << ActiveTargetName();
+            << channels << " channels, " << SimdKernel().name;
       }
     }
 }
@@ -262,16 +265,33 @@ TEST(Render, NonTemporalClearsWriteTheSameBytes) {
         }
 }
 
-// A frame rendered without a FillPolicy of its own writes its whole-row fills as the
-// process's (FillPolicy::Shared) says, and counts them there: the 1100 px frame's bands of
-// background rows (three of 16 rows and the last, of 13).
-TEST(Render, FramesWithoutAPolicyUseTheProcesses) {
+// Renders on different paths run side by side in one process: a kernel and a plan's SIMD
+// target are values, and choosing one changes nothing another render reads. Every path's
+// frames rendered at once on threads of their own are its frames rendered alone, and the
+// best target stays what "auto" picks.
+TEST(Render, PathsRunSideBySide) {
+  std::vector<std::string> paths = SupportedTargetNames();
+  paths.push_back("scalar");
+  const std::string best = SelectKernel("auto").name;
+  for (const std::string& path : paths) EXPECT_EQ(SelectKernel(path).name, path == "scalar" ? "scalar-double" : path);
   test::RenderSettings rs;
-  rs.width = 1100, rs.height = 157, rs.tile = 16, rs.simd = "auto", rs.non_temporal = true;
-  const FillPolicy& shared = FillPolicy::Shared();
-  const std::uint64_t before = shared.streamed_bytes() + shared.plain_bytes();
-  test::Render8(test::Canonical(), rs);
-  EXPECT_EQ(shared.streamed_bytes() + shared.plain_bytes() - before, (3u * 16 + 13) * 1100 * 3);
+  rs.width = 203, rs.height = 157;
+  std::vector<std::vector<std::uint8_t>> alone;
+  for (const std::string& path : paths) {
+    rs.simd = path;
+    alone.push_back(test::Render8(test::Canonical(), rs));
+  }
+  std::vector<std::vector<std::uint8_t>> together(paths.size());
+  std::vector<std::thread> threads;
+  for (std::size_t i = 0; i < paths.size(); ++i)
+    threads.emplace_back([&, i] {
+      test::RenderSettings mine = rs;
+      mine.simd = paths[i];
+      for (int round = 0; round < 3; ++round) together[i] = test::Render8(test::Canonical(), mine);
+    });
+  for (std::thread& t : threads) t.join();
+  for (std::size_t i = 0; i < paths.size(); ++i) EXPECT_EQ(together[i], alone[i]) << paths[i];
+  EXPECT_EQ(SelectKernel("auto").name, best);
 }
 
 TEST(Render, EmptySceneIsBlackAndTransparent) {

@@ -162,7 +162,7 @@ TEST(TileBinning, CullingMakesFewerTests) {
   po.width = po.height = 128;
   const FramePlan plan = BuildFramePlan(s, po);
   Framebuffer frame(OutputSpec{128, 128, 3, PixelType::kU8});
-  const TileCounts c = RenderFrame(plan, SelectKernel("auto").kernel, frame.View(), nullptr);
+  const TileCounts c = RenderFrame(plan, SelectKernel("auto"), frame.View(), nullptr);
   EXPECT_LT(double(c.tests), 0.05 * plan.BruteForceTests());
   EXPECT_GT(c.hits, 0u);
 }
@@ -189,7 +189,7 @@ TEST(ScreenBounds, PlanBoundsAreComputeScreenBoundsOnEveryTarget) {
     po.width = w, po.height = h;
     const ViewBasis view = MakeViewBasis(scene.camera, w, h);
     for (const std::string& target : SupportedTargetNames()) {
-      SelectKernel(target);
+      po.simd_target = SelectKernel(target).target;
       const FramePlan plan = BuildFramePlan(scene, po);
       ASSERT_EQ(plan.frame.bounds.size(), scene.ellipsoids.size());
       for (const CandidateBounds& got : plan.frame.bounds) {
@@ -205,7 +205,6 @@ TEST(ScreenBounds, PlanBoundsAreComputeScreenBoundsOnEveryTarget) {
       }
     }
   }
-  SelectKernel("auto");
 }
 
 }  // namespace

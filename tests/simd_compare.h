@@ -1,4 +1,5 @@
-// Renders a scene with the SIMD kernel (whatever target is current) and with the scalar
+// Renders a scene with the SIMD kernel of the best supported target (in a per-target test,
+// that test's: SimdKernel()) and with the scalar
 // double reference, and classifies every pixel where they differ with the oracle.
 #pragma once
 
@@ -43,8 +44,8 @@ inline PixelClasses CompareSimdWithScalar(const Scene& scene, const RenderSettin
   po.width = rs.width, po.height = rs.height, po.mode = rs.mode, po.tile_size = rs.tile;
   po.rsqrt = rs.rsqrt;
   const FramePlan plan = BuildFramePlan(scene, po);
-  const FrameResult simd = RenderWithIds(plan, &TraceTileSimd, rs.alpha);
-  const FrameResult ref = RenderWithIds(plan, SelectKernel("scalar").kernel, rs.alpha);
+  const FrameResult simd = RenderWithIds(plan, SimdKernel(), rs.alpha);
+  const FrameResult ref = RenderWithIds(plan, SelectKernel("scalar"), rs.alpha);
   const std::vector<std::int32_t>& ref_ids = ref.ids;
   const int ch = rs.alpha ? 4 : 3;
   PixelClasses c;

@@ -52,7 +52,7 @@ TEST_F(StreamFrameTest, StreamedEqualsWholeFrameForEveryBandHeight) {
       PlanOptions po;
       po.width = 150, po.height = 101;
       const FramePlan plan = BuildFramePlan(scene, po);
-      const TileKernel kernel = SelectKernel("auto").kernel;
+      const Kernel kernel = SelectKernel("auto");
       {
         Framebuffer frame(spec);
         RenderFrame(plan, kernel, frame.View(), nullptr);
@@ -82,7 +82,7 @@ TEST_F(StreamFrameTest, CancelThrowsAndTheSinkLeavesNothing) {
   std::atomic<bool> cancel{true};
   {
     ImageSink sink(path, spec);
-    EXPECT_THROW(StreamFrame(plan, SelectKernel("auto").kernel, &sink, spec, 8, nullptr,
+    EXPECT_THROW(StreamFrame(plan, SelectKernel("auto"), &sink, spec, 8, nullptr,
                              nullptr, &cancel),
                  Interrupted);
   }

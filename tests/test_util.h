@@ -119,7 +119,7 @@ inline std::vector<std::uint8_t> Render8(const Scene& scene, const RenderSetting
   PixelBuffer view = frame.View();
   view.non_temporal = s.non_temporal;
   std::memset(view.data, s.prefill, frame.bytes());
-  RenderRows(plan, setup.kernel.kernel, view, 0, s.height, nullptr, nullptr, s.fills);
+  RenderRows(plan, setup.kernel, view, 0, s.height, nullptr, nullptr, s.fills);
   const auto* p = static_cast<const std::uint8_t*>(frame.data());
   return std::vector<std::uint8_t>(p, p + frame.bytes());
 }

@@ -35,7 +35,7 @@ Profiled RenderProfiled(const Scene& scene, int w, int h, int tile, int threads,
   Framebuffer frame(OutputSpec{w, h, 4, PixelType::kU8});
   tbb::task_arena arena(threads);
   arena.execute([&] {
-    RenderFrame(r.plan, SelectKernel("auto").kernel, frame.View(), nullptr, r.profile.get());
+    RenderFrame(r.plan, SelectKernel("auto"), frame.View(), nullptr, r.profile.get());
   });
   r.profile->Finish();
   const auto* p = static_cast<const std::uint8_t*>(frame.data());

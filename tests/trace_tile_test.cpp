@@ -28,7 +28,7 @@ namespace hn = hwy::HWY_NAMESPACE;
 // Without this guard a build whose kernels and tests compile different target sets would
 // run, say, SSSE3 code under a test named SCALAR and still pass.
 #define ELL_EXPECT_THIS_TARGET() \
-  ASSERT_STREQ(ActiveTargetName(), hwy::TargetName(HWY_TARGET)) << "dispatch mismatch"
+  ASSERT_EQ(SimdKernel().target, HWY_TARGET) << "dispatch mismatch"
 
 void ExpectAgreement(const Scene& scene, const test::RenderSettings& rs, const char* what) {
   const test::PixelClasses c = test::CompareSimdWithScalar(scene, rs);
@@ -270,7 +270,7 @@ void TestRsqrtModes() {
     };
     const auto render = [&](const FramePlan& plan) {
       Framebuffer frame(OutputSpec{plan.frame.width, plan.frame.height, 3, PixelType::kU8});
-      RenderFrame(plan, &TraceTileSimd, frame.View(), nullptr);
+      RenderFrame(plan, SimdKernel(HWY_TARGET), frame.View(), nullptr);
       const auto* bytes = static_cast<const std::uint8_t*>(frame.data());
       return std::vector<std::uint8_t>(bytes, bytes + frame.bytes());
     };
@@ -329,7 +329,7 @@ void TestWritesOnlyItsTile() {
         job.candidates = plan.candidates.data();
         job.num_candidates = plan.candidates.size();
         job.out = {bytes.data(), type, channels, stride, 0};
-        TraceTileSimd(plan.frame, job);
+        SimdKernel(HWY_TARGET).trace(plan.frame, job);
         for (int y = 0; y < po.height; ++y)
           for (std::ptrdiff_t e = 0; e < stride; ++e) {
             const bool inside = y >= job.y0 && y < job.y1 && e >= job.x0 * channels &&
@@ -385,8 +385,8 @@ void TestFloatOutputMatchesScalar() {
       const FramePlan plan = BuildFramePlan(scene, po);
       const OutputSpec spec{po.width, po.height, 4, PixelType::kF32};
       Framebuffer a(spec), b(spec);
-      RenderFrame(plan, &TraceTileSimd, a.View(), nullptr);
-      RenderFrame(plan, SelectKernel("scalar").kernel, b.View(), nullptr);
+      RenderFrame(plan, SimdKernel(HWY_TARGET), a.View(), nullptr);
+      RenderFrame(plan, SelectKernel("scalar"), b.View(), nullptr);
       const float* pa = static_cast<const float*>(a.data());
       const float* pb = static_cast<const float*>(b.data());
       int differ = 0;
@@ -464,8 +464,8 @@ void TestCulledEqualsBruteForce() {
         const FramePlan culled = BuildFramePlan(s, po);
         po.cull = false;
         const FramePlan brute = BuildFramePlan(s, po);
-        const test::FrameResult a = test::RenderWithIds(culled, &TraceTileSimd, true);
-        const test::FrameResult b = test::RenderWithIds(brute, &TraceTileSimd, true);
+        const test::FrameResult a = test::RenderWithIds(culled, SimdKernel(HWY_TARGET), true);
+        const test::FrameResult b = test::RenderWithIds(brute, SimdKernel(HWY_TARGET), true);
         ASSERT_EQ(a.ids, b.ids) << "seed " << seed << (lean ? " lean" : "");
         ASSERT_EQ(a.pixels, b.pixels) << "seed " << seed << (lean ? " lean" : "");
       }
@@ -486,8 +486,8 @@ void TestCulledEqualsBruteForce() {
     const FramePlan brute = BuildFramePlan(s, po);
     const OutputSpec spec{po.width, po.height, 4, PixelType::kU8};
     Framebuffer a(spec), b(spec);
-    RenderFrame(culled, &TraceTileSimd, a.View(), nullptr);
-    RenderFrame(brute, &TraceTileSimd, b.View(), nullptr);
+    RenderFrame(culled, SimdKernel(HWY_TARGET), a.View(), nullptr);
+    RenderFrame(brute, SimdKernel(HWY_TARGET), b.View(), nullptr);
     ASSERT_EQ(std::memcmp(a.data(), b.data(), a.bytes()), 0) << "crowd, seed " << seed;
   }
 }
@@ -512,8 +512,8 @@ void TestListsLongerThanAScanBlock() {
     EXPECT_GT(longest, 512u) << "a culled list spans two scan blocks";
     po.cull = false;
     const FramePlan brute = BuildFramePlan(s, po);
-    const test::FrameResult a = test::RenderWithIds(culled, &TraceTileSimd, true);
-    const test::FrameResult b = test::RenderWithIds(brute, &TraceTileSimd, true);
+    const test::FrameResult a = test::RenderWithIds(culled, SimdKernel(HWY_TARGET), true);
+    const test::FrameResult b = test::RenderWithIds(brute, SimdKernel(HWY_TARGET), true);
     ASSERT_EQ(a.ids, b.ids);
     ASSERT_EQ(a.pixels, b.pixels);
     test::RenderSettings rs;
@@ -537,7 +537,7 @@ void TestTiesGoToTheLowerSceneIndex() {
     FramePlan plan = BuildFramePlan(s, po);
     ASSERT_EQ(plan.frame.bounds[0].index, 0u);
     std::swap(plan.frame.bounds[0].index, plan.frame.bounds[1].index);
-    for (TileKernel kernel : {&TraceTileSimd, SelectKernel("scalar").kernel}) {
+    for (const Kernel& kernel : {SimdKernel(HWY_TARGET), SelectKernel("scalar")}) {
       const test::FrameResult r = test::RenderWithIds(plan, kernel, false);
       std::size_t hits = 0;
       for (std::size_t p = 0; p < r.ids.size(); ++p) {
@@ -568,11 +568,11 @@ void TestMissedLanesReadOnlyWinners() {
   const std::int32_t poisoned = std::int32_t(plan.frame.bounds[0].index);  // record 0's
   const OutputSpec spec{po.width, po.height, 3, PixelType::kF32};
   Framebuffer before(spec), after(spec);
-  RenderFrame(plan, &TraceTileSimd, before.View(), nullptr);
-  const std::vector<std::int32_t> ids = test::RenderWithIds(plan, &TraceTileSimd, false).ids;
+  RenderFrame(plan, SimdKernel(HWY_TARGET), before.View(), nullptr);
+  const std::vector<std::int32_t> ids = test::RenderWithIds(plan, SimdKernel(HWY_TARGET), false).ids;
   ASSERT_LT(plan.frame.shade_geom_f[0].kappa, kCheapNormalKappa);
   plan.frame.shade_geom_f[0].kappa = 1e6f;
-  RenderFrame(plan, &TraceTileSimd, after.View(), nullptr);
+  RenderFrame(plan, SimdKernel(HWY_TARGET), after.View(), nullptr);
   const float* a = static_cast<const float*>(before.data());
   const float* b = static_cast<const float*>(after.data());
   // A packet that record 0 wins some lanes of may rightly decide otherwise: skip its
@@ -611,12 +611,12 @@ void TestUnlitCoverageWithoutRoots() {
       const FramePlan lit = BuildFramePlan(s, po);
       const OutputSpec spec{po.width, po.height, 4, PixelType::kU8};
       Framebuffer frame(spec), lit_frame(spec);
-      RenderFrame(unlit, &TraceTileSimd, frame.View(), nullptr);
-      RenderFrame(lit, &TraceTileSimd, lit_frame.View(), nullptr);
+      RenderFrame(unlit, SimdKernel(HWY_TARGET), frame.View(), nullptr);
+      RenderFrame(lit, SimdKernel(HWY_TARGET), lit_frame.View(), nullptr);
       const auto* p = static_cast<const std::uint8_t*>(frame.data());
       const auto* q = static_cast<const std::uint8_t*>(lit_frame.data());
       const std::vector<std::uint8_t> rootless(p, p + frame.bytes());
-      ASSERT_EQ(rootless, test::RenderWithIds(unlit, &TraceTileSimd, true).pixels)
+      ASSERT_EQ(rootless, test::RenderWithIds(unlit, SimdKernel(HWY_TARGET), true).pixels)
           << s.source << (cull ? " culled" : " brute force");
       for (std::size_t i = 3; i < frame.bytes(); i += 4)
         ASSERT_EQ(p[i], q[i]) << s.source << " pixel " << i / 4 << ": unlit and lit coverage";
@@ -670,8 +670,8 @@ void TestCoveredTilesFillTheirColour() {
           for (const int channels : {3, 4}) {
             const OutputSpec spec{po.width, po.height, channels, type};
             Framebuffer a(spec), b(spec);
-            RenderFrame(plan, &TraceTileSimd, a.View(), nullptr);
-            RenderFrame(unmarked, &TraceTileSimd, b.View(), nullptr);
+            RenderFrame(plan, SimdKernel(HWY_TARGET), a.View(), nullptr);
+            RenderFrame(unmarked, SimdKernel(HWY_TARGET), b.View(), nullptr);
             ASSERT_EQ(std::memcmp(a.data(), b.data(), a.bytes()), 0)
                 << s.source << (mode == ShadeMode::kLit ? " lit, " : " unlit, ") << tile
                 << " px tiles, " << channels << " channels, "
@@ -725,9 +725,9 @@ void TestLoneEdgeTilesAreThePairLoops() {
               va.non_temporal = vb.non_temporal = non_temporal;
               TileJob with_aux = MakeTileJob(plan, k, va, 0, po.height);
               with_aux.aux = aux;
-              const TileCounts pair = TraceTileSimd(plan.frame, with_aux);
+              const TileCounts pair = SimdKernel(HWY_TARGET).trace(plan.frame, with_aux);
               const TileCounts row =
-                  TraceTileSimd(plan.frame, MakeTileJob(plan, k, vb, 0, po.height));
+                  SimdKernel(HWY_TARGET).trace(plan.frame, MakeTileJob(plan, k, vb, 0, po.height));
               // Unlit, the counts of lone tiles: a covered one is filled, untested, and the
               // pair loop solves for t where winners are asked for, so its early exit then
               // leaves out tests that tiles with more candidates make without.
@@ -779,8 +779,8 @@ void TestOneLightDotsMatchVectors() {
       {
         const OutputSpec spec{po.width, po.height, 4, PixelType::kF32};
         Framebuffer a(spec), b(spec);
-        RenderFrame(plan, &TraceTileSimd, a.View(), nullptr);
-        RenderFrame(vectors, &TraceTileSimd, b.View(), nullptr);
+        RenderFrame(plan, SimdKernel(HWY_TARGET), a.View(), nullptr);
+        RenderFrame(vectors, SimdKernel(HWY_TARGET), b.View(), nullptr);
         const float* pa = static_cast<const float*>(a.data());
         const float* pb = static_cast<const float*>(b.data());
         float worst = 0.0f;
@@ -798,8 +798,8 @@ void TestOneLightDotsMatchVectors() {
       }
       const OutputSpec spec{po.width, po.height, 3, PixelType::kU8};
       Framebuffer a(spec), b(spec);
-      RenderFrame(plan, &TraceTileSimd, a.View(), nullptr);
-      RenderFrame(vectors, &TraceTileSimd, b.View(), nullptr);
+      RenderFrame(plan, SimdKernel(HWY_TARGET), a.View(), nullptr);
+      RenderFrame(vectors, SimdKernel(HWY_TARGET), b.View(), nullptr);
       const auto* pa = static_cast<const std::uint8_t*>(a.data());
       const auto* pb = static_cast<const std::uint8_t*>(b.data());
       std::size_t off = 0;
@@ -843,15 +843,15 @@ void TestStagedRowsStreamTheSameBytes() {
     PixelBuffer view = streamed.View();
     view.non_temporal = true;
     std::memset(view.data, 0xCD, streamed.bytes());
-    RenderFrame(plan, &TraceTileSimd, plain.View(), nullptr);
-    RenderFrame(plan, &TraceTileSimd, view, nullptr);
+    RenderFrame(plan, SimdKernel(HWY_TARGET), plain.View(), nullptr);
+    RenderFrame(plan, SimdKernel(HWY_TARGET), view, nullptr);
     ASSERT_EQ(std::memcmp(plain.data(), streamed.data(), plain.bytes()), 0)
         << s.lights.size() << " lights";
   }
 }
 
-// The renderer's fills of tiles without ray tests (kernels/trace_tile.h): ClearRect and
-// FillUnlitRect write exactly their rectangle, every pixel the background or the colour,
+// The renderer's fills of tiles without ray tests (kernels/trace_tile.h): Kernel::clear and
+// Kernel::fill_unlit write exactly their rectangle, every pixel the background or the colour,
 // with ordinary stores and with non-temporal ones (runs long enough to stream, starting at
 // every alignment to 64 bytes), in 8-bit and float, 3 and 4 channels; and in a non-
 // temporal frame with its long runs written by ordinary vector stores (stream_runs false,
@@ -883,9 +883,9 @@ void TestFillsWriteExactlyTheirRectangle() {
             for (const bool clear : {false, true}) {
               std::fill(storage.begin(), storage.end(), std::uint8_t(0xCD));
               if (clear)
-                ClearRect(out, x0, x1, y0, y1, stream_runs);
+                SimdKernel(HWY_TARGET).clear(out, x0, x1, y0, y1, stream_runs);
               else
-                FillUnlitRect(f, out, x0, x1, y0, y1, id, stream_runs);
+                SimdKernel(HWY_TARGET).fill_unlit(f, out, x0, x1, y0, y1, id, stream_runs);
               std::uint8_t pixel[16] = {};
               if (!clear && type == PixelType::kU8) {
                 const std::int32_t rgb = f.unlit_rgb8[id];
@@ -928,7 +928,7 @@ void TestStiffScenes() {
     po.width = oracle.width, po.height = oracle.height;
     const FramePlan plan = BuildFramePlan(scene, po);
     const accuracy::ErrorStats e =
-        accuracy::CompareWithOracle(accuracy::RenderWithIds(plan, &TraceTileSimd, false), oracle, 3);
+        accuracy::CompareWithOracle(accuracy::RenderWithIds(plan, SimdKernel(HWY_TARGET), false), oracle, 3);
     std::printf("  [%s] %s: %lld hit px, flips %lld near-tangent / %lld tie or window / %lld "
                 "other, max %d LSB, max rel t error %.2g\n",
                 hwy::TargetName(HWY_TARGET), entry.path().filename().c_str(), (long long)e.hits,

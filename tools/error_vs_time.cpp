@@ -53,7 +53,7 @@ std::vector<Path> AllPaths(bool all_targets) {
   return paths;
 }
 
-double MedianMs(const FramePlan& plan, TileKernel kernel, int reps, int threads) {
+double MedianMs(const FramePlan& plan, const Kernel& kernel, int reps, int threads) {
   Framebuffer frame(OutputSpec{plan.frame.width, plan.frame.height, 3, PixelType::kU8});
   std::memset(frame.View().data, 0, frame.bytes());
   tbb::task_arena arena(threads);
@@ -105,15 +105,15 @@ int Main(int argc, char** argv) {
     const int w = scene.width.value_or(kDefaultImageSize), h = scene.height.value_or(kDefaultImageSize);
     const accuracy::OracleFrame oracle = accuracy::TraceOracle(scene, w, h);
     for (const Path& p : paths) {
-      const KernelChoice k = SelectKernel(p.kernel);
+      const Kernel k = SelectKernel(p.kernel);
       PlanOptions po;
       po.width = w, po.height = h, po.threads = threads;
       po.formula = p.formula, po.rsqrt = p.rsqrt;
       po.route = false;  // the formulas' own arithmetic
       const FramePlan plan = BuildFramePlan(scene, po);
-      const accuracy::FrameResult r = accuracy::RenderWithIds(plan, k.kernel, false);
+      const accuracy::FrameResult r = accuracy::RenderWithIds(plan, k, false);
       const accuracy::ErrorStats e = accuracy::CompareWithOracle(r, oracle, 3);
-      const double ms = MedianMs(plan, k.kernel, reps, threads);
+      const double ms = MedianMs(plan, k, reps, threads);
       const std::string target = p.kernel.rfind("scalar", 0) == 0 ? "-" : k.name;
       const std::string path = p.kernel.rfind("scalar", 0) == 0 ? k.name : "simd";
       char line[512];

@@ -19,7 +19,7 @@ struct PixelBuffer {
   int y_origin = 0;
   // Clear runs of background with non-temporal stores: the buffer is far bigger than the
   // caches, so ordinary stores would read every line from memory before writing it
-  // (kNonTemporalBytes; ClearRect in kernels/trace_tile.h).
+  // (kNonTemporalBytes; Kernel::clear, kernels/trace_tile.h).
   bool non_temporal = false;
   // Bytes of one element (a channel of a pixel).
   std::size_t ElementBytes() const { return type == PixelType::kU8 ? 1 : sizeof(float); }

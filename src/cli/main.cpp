@@ -143,14 +143,14 @@ int Render(const Options& o) {
   } catch (const std::invalid_argument& e) {
     throw UsageError(e.what());
   }
-  const KernelChoice& kernel = setup.kernel;
+  const Kernel& kernel = setup.kernel;
   const FramePlan& plan = setup.plan;
   std::string path_name = setup.path_name;
   // Lit SIMD shading's 1/sqrt (RsqrtMode): which variant runs, and why.
   std::string rsqrt_note;
-  if (kernel.name.rfind("scalar", 0) != 0 && o.mode == ShadeMode::kLit &&
+  if (kernel.family == KernelFamily::kSimd && o.mode == ShadeMode::kLit &&
       o.formula == Formula::kPixel) {
-    const double error = ApproxRsqrtError();
+    const double error = kernel.approx_rsqrt_error;
     const bool approx = UseApproxRsqrt(plan.frame, error);
     const bool approx_all = UseApproxRsqrtAll(plan.frame, error);
     path_name += approx ? ", approximate 1/sqrt" : ", refined 1/sqrt";
@@ -203,7 +203,7 @@ int Render(const Options& o) {
   {
     Progress progress(std::uint64_t(height), std::uint64_t(width) * height,
                       o.progress || (!o.quiet && StderrIsTerminal()));
-    streamed = StreamFrame(plan, kernel.kernel, sink.get(), spec, band_rows, &progress,
+    streamed = StreamFrame(plan, kernel, sink.get(), spec, band_rows, &progress,
                            profile.get(), &g_cancel);
   }
   if (sink) sink->Commit();
@@ -226,7 +226,7 @@ int Render(const Options& o) {
                  plan.timings.constants_ms, plan.timings.bounds_ms, plan.timings.lists_ms,
                  plan.timings.sort_ms);
     std::fputs(rsqrt_note.c_str(), stderr);
-    if (FamilyOf(kernel) != KernelFamily::kScalarDouble)
+    if (kernel.family != KernelFamily::kScalarDouble)
       std::fprintf(stderr,
                    "stats: precision: %zu of %zu ellipsoids on the float path (%zu of them "
                    "with the offset normal only), %zu on the double path, and the pixels "

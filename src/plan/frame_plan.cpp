@@ -138,7 +138,7 @@ std::uint64_t ComputeBounds(const Scene& scene, FramePlan& plan, int probe_tile)
       tbb::blocked_range<std::size_t>(0, n), std::uint64_t(0),
       [&](const auto& range, std::uint64_t entries) {
         FillBounds(e, scene.camera.eye, plan.view, scene.camera.window_distance, f.width,
-                   f.height, range.begin(), range.end(), f.bounds.data());
+                   f.height, range.begin(), range.end(), f.bounds.data(), plan.simd_target);
         for (std::size_t i = range.begin(); i != range.end(); ++i) {
           const CandidateBounds& b = f.bounds[i];
           if (Hidden(b)) continue;
@@ -369,7 +369,7 @@ void BinIntoTiles(FramePlan& plan, bool miss_test) {
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, num_tiles), [&](const auto& range) {
     for (std::size_t t = range.begin(); t != range.end(); ++t) {
       FramePlan::Range& r = plan.tile_range[t];
-      SortDistinctKeys(keys.data() + r.begin, r.end - r.begin);
+      SortDistinctKeys(keys.data() + r.begin, r.end - r.begin, plan.simd_target);
       for (std::uint32_t k = r.begin; k != r.end; ++k)
         plan.candidates[k] = std::uint32_t(keys[k]);
       if (!routed) continue;
@@ -500,7 +500,7 @@ BigVector<std::uint8_t> RouteEllipsoids(const Scene& scene, const PlanOptions& o
   if (!options.cull) {
     exact.resize(n);
     FillBounds(scene.ellipsoids, scene.camera.eye, plan.view, scene.camera.window_distance,
-               f.width, f.height, 0, n, exact.data());
+               f.width, f.height, 0, n, exact.data(), options.simd_target);
   }
   struct Counts {
     std::size_t double_path = 0, offset_normal = 0;
@@ -692,6 +692,7 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
                                           : ChooseTileSize(f.width, f.height, options.threads);
   plan.tile_size = (asked + kMaxPacketLanes - 1) / kMaxPacketLanes * kMaxPacketLanes;
   plan.culled = options.cull;
+  plan.simd_target = options.simd_target;
   BigVector<std::uint32_t> order;  // the plan's number -> the scene's index; empty: same
   if (options.cull) {
     const auto clock = std::chrono::steady_clock::now();
@@ -746,6 +747,7 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   f.unlit_rgb8.resize(lit ? 0 : n);
   f.unlit_f.resize(lit ? 0 : n);
   RecordJob job;
+  job.target = options.simd_target;
   job.scene = &e;
   job.order = order.empty() ? nullptr : order.data();
   job.look = plan.view.look;

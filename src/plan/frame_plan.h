@@ -40,6 +40,9 @@ struct PlanOptions {
   // tools/error_vs_time reports when it compares the formulas); the image may then break
   // the stated precision.
   bool route = true;
+  // The Highway target of the plan's own SIMD code (bounds, records, sorts), as its bit
+  // (HWY_AVX2, ...); 0: the best this CPU supports. Every target plans the same bytes.
+  std::int64_t simd_target = 0;
 };
 
 struct Tile {
@@ -106,6 +109,7 @@ struct FramePlan {
   ViewBasis view;
   bool culled = true;
   int tile_size = 0;
+  std::int64_t simd_target = 0;  // PlanOptions::simd_target
   TileGrid tiles;
   // Tile k's candidates for the float kernel are candidates[tile_range[k].begin ..
   // tile_range[k].end), the plan's numbers of the ellipsoids (CandidateBounds: a culled plan

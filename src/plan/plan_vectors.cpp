@@ -439,21 +439,24 @@ std::size_t FillRecordsImpl(const RecordJob& job, FrameConstants& f, std::size_t
 HWY_AFTER_NAMESPACE();
 
 #if HWY_ONCE
-namespace ell {
+#include "src/base/simd_targets.h"
 
-HWY_EXPORT(FillBoundsImpl);
-HWY_EXPORT(FillRecordsImpl);
+namespace ell {
 
 void FillBounds(const Ellipsoids& scene, const glm::dvec3& eye, const ViewBasis& view,
                 double window_distance, int width, int height, std::size_t begin,
-                std::size_t end, CandidateBounds* bounds) {
-  HWY_DYNAMIC_DISPATCH(FillBoundsImpl)(scene, eye, view, window_distance, width, height,
-                                       begin, end, bounds);
+                std::size_t end, CandidateBounds* bounds, std::int64_t target) {
+  static const TargetFn<decltype(&HWY_STATIC_DISPATCH(FillBoundsImpl))> kTable[] =
+      ELL_TARGET_TABLE(FillBoundsImpl);
+  ForTarget(kTable, target)(scene, eye, view, window_distance, width, height, begin, end,
+                            bounds);
 }
 
 std::size_t FillRecords(const RecordJob& job, FrameConstants& f, std::size_t begin,
                         std::size_t end, ShadeExtremes& extremes) {
-  return HWY_DYNAMIC_DISPATCH(FillRecordsImpl)(job, f, begin, end, extremes);
+  static const TargetFn<decltype(&HWY_STATIC_DISPATCH(FillRecordsImpl))> kTable[] =
+      ELL_TARGET_TABLE(FillRecordsImpl);
+  return ForTarget(kTable, job.target)(job, f, begin, end, extremes);
 }
 
 }  // namespace ell

@@ -26,10 +26,10 @@ struct ViewBasis;
 // Screen bounds of ellipsoids [begin, end) of the scene, in its order, into
 // bounds[begin, end): each ComputeScreenBounds(eye, view, window_distance, width, height,
 // centre, axes) with t_min rounded down to float (LowerBoundF), the rectangle empty when
-// hidden.
+// hidden. `target`: the Highway target to run on (its bit; 0: the best this CPU supports).
 void FillBounds(const Ellipsoids& scene, const glm::dvec3& eye, const ViewBasis& view,
                 double window_distance, int width, int height, std::size_t begin,
-                std::size_t end, CandidateBounds* bounds);
+                std::size_t end, CandidateBounds* bounds, std::int64_t target = 0);
 
 // Rounds a double bound down to a float that is still a lower bound, with a relative
 // margin of 1e-6 for float t values that land slightly below their exact value.
@@ -117,15 +117,16 @@ struct RecordJob {
   // ellipsoids marked 1 are written, every other record left as it is (the same values as
   // a whole pass would write).
   const std::uint8_t* only = nullptr;
+  std::int64_t target = 0;  // the Highway target to run on (its bit; 0: the best supported)
 };
 
 // Fills f's records of plan numbers [begin, end) (the arrays are sized by the caller, for
 // f.mode: shade_f and shade_geom_f for lit plans, unlit_rgb8 and unlit_f for unlit ones;
 // one_light_f when job.one_light).
 // Sets job.out_of_range[k] (when given) to 1 where plan number k's float records leave
-// kFloatRecordLimit (or are NaN), else 0, and returns how many did. Lit plans: adds the materials to `extremes`, read where
-// their records are formed (a second pass over them in tile order missed the caches: 9% of
-// BM_Plan/random1000000/lit/threads:1).
+// kFloatRecordLimit (or are NaN), else 0, and returns how many did. Lit plans: adds the
+// materials to `extremes`, read where their records are formed (a second pass over them in
+// tile order misses the caches). PERF: BM_Plan/random1000000/lit
 std::size_t FillRecords(const RecordJob& job, FrameConstants& f, std::size_t begin,
                         std::size_t end, ShadeExtremes& extremes);
 

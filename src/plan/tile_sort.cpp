@@ -40,12 +40,14 @@ void SortDistinctKeysImpl(std::uint64_t* keys, std::size_t n) {
 HWY_AFTER_NAMESPACE();
 
 #if HWY_ONCE
+#include "src/base/simd_targets.h"
+
 namespace ell {
 
-HWY_EXPORT(SortDistinctKeysImpl);
-
-void SortDistinctKeys(std::uint64_t* keys, std::size_t n) {
-  HWY_DYNAMIC_DISPATCH(SortDistinctKeysImpl)(keys, n);
+void SortDistinctKeys(std::uint64_t* keys, std::size_t n, std::int64_t target) {
+  static const TargetFn<decltype(&HWY_STATIC_DISPATCH(SortDistinctKeysImpl))> kTable[] =
+      ELL_TARGET_TABLE(SortDistinctKeysImpl);
+  ForTarget(kTable, target)(keys, n);
 }
 
 }  // namespace ell

@@ -13,7 +13,8 @@ namespace ell {
 inline constexpr std::size_t kRankSortMax = 256;
 
 // Sorts keys[0, n) ascending. The keys must be distinct, with the top bit clear (the plan's
-// are (float bits of a positive t) << 32 | number).
-void SortDistinctKeys(std::uint64_t* keys, std::size_t n);
+// are (float bits of a positive t) << 32 | number). `target`: the Highway target to run on
+// (its bit; 0: the best this CPU supports).
+void SortDistinctKeys(std::uint64_t* keys, std::size_t n, std::int64_t target = 0);
 
 }  // namespace ell

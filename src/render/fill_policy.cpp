@@ -4,11 +4,6 @@
 
 namespace ell {
 
-FillPolicy& FillPolicy::Shared() {
-  static FillPolicy policy;
-  return policy;
-}
-
 bool FillPolicy::Stream() const {
   const std::lock_guard<std::mutex> lock(mutex_);
   return stream_;

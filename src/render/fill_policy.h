@@ -26,8 +26,9 @@
 // of them) leaves its last lines' write-backs, up to the caches' size, to the window after
 // it, so it times faster than they are.
 //
-// One policy serves every frame of the process (Shared), so the windows span frames; a lock
-// a run (a run is rows of a band, megabytes in a big frame).
+// A policy is a value its owner passes to the renders it serves (RenderRows), so its
+// windows span the frames it is kept across (a batch, a benchmark); a lock a run (a run is
+// rows of a band, megabytes in a big frame).
 #pragma once
 
 #include <cstdint>
@@ -50,9 +51,6 @@ class FillPolicy {
                                                    // this times the streamed time
 
   explicit FillPolicy(std::uint64_t window_bytes = kWindowBytes) : window_bytes_(window_bytes) {}
-
-  // The process's policy: RenderRows's when it is given none.
-  static FillPolicy& Shared();
 
   // Whether to stream the next run: the current window's way.
   bool Stream() const;

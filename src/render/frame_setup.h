@@ -10,11 +10,8 @@
 
 namespace ell {
 
-// The arithmetic of a kernel SelectKernel returned (its name).
-KernelFamily FamilyOf(const KernelChoice& kernel);
-
 struct FrameSetup {
-  KernelChoice kernel;
+  Kernel kernel;
   FramePlan plan;
   // The path as --stats and `verify` name it: the kernel, and for SIMD kernels the formula.
   std::string path_name;

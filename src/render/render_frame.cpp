@@ -113,14 +113,14 @@ namespace {
 
 // The band's tiles that need no ray test, rows [y0, y1): one fill for each run of such
 // tiles with the same content, so a long run's rows are whole cache lines, streamed into a
-// non-temporal frame (ClearRect). A run the frame's width (its rows one stretch of memory)
+// non-temporal frame (Kernel::clear). A run the frame's width (its rows one stretch of memory)
 // is written the way `fills` finds faster, streamed or with ordinary stores; the others
 // are streamed, which writes them faster than ordinary stores do. PERF:
 // BM_FrameOverFloor/canonical*/16384. The other tiles write every pixel of their
 // own, so each byte of the frame is written once. Returns the covered pixels (hits).
-std::uint64_t FillPlainTiles(const FramePlan& plan, const PixelBuffer& out,
+std::uint64_t FillPlainTiles(const FramePlan& plan, const Kernel& kernel, const PixelBuffer& out,
                              std::size_t row_first, std::size_t tiles_x, int y0, int y1,
-                             FillPolicy& fills) {
+                             FillPolicy* fills) {
   std::uint64_t hits = 0;
   for (std::size_t a = row_first, end = row_first + tiles_x; a < end;) {
     const std::int64_t content = PlainContent(plan, a);
@@ -130,19 +130,19 @@ std::uint64_t FillPlainTiles(const FramePlan& plan, const PixelBuffer& out,
       const int x0 = plan.tiles[a].x0, x1 = plan.tiles[b - 1].x1;
       const auto fill = [&](bool stream) {
         if (content == kBackground)
-          ClearRect(out, x0, x1, y0, y1, stream);
+          kernel.clear(out, x0, x1, y0, y1, stream);
         else
-          FillUnlitRect(plan.frame, out, x0, x1, y0, y1, std::uint32_t(content), stream);
+          kernel.fill_unlit(plan.frame, out, x0, x1, y0, y1, std::uint32_t(content), stream);
       };
-      if (LongRun(out, x0, x1) && x1 - x0 == plan.frame.width) {
-        const bool stream = fills.Stream();  // a long run the frame's width: timed
+      if (fills && LongRun(out, x0, x1) && x1 - x0 == plan.frame.width) {
+        const bool stream = fills->Stream();  // a long run the frame's width: timed
         const auto start = std::chrono::steady_clock::now();
         fill(stream);
         const auto ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
             std::chrono::steady_clock::now() - start);
         const std::size_t row_bytes = std::size_t(x1 - x0) * std::size_t(out.channels) *
                                       out.ElementBytes();
-        fills.Record(stream, row_bytes * std::uint64_t(y1 - y0), ns.count());
+        fills->Record(stream, row_bytes * std::uint64_t(y1 - y0), ns.count());
       } else {
         fill(true);
       }
@@ -159,11 +159,11 @@ std::uint64_t FillPlainTiles(const FramePlan& plan, const PixelBuffer& out,
 // each tile's tests and hits are its pixels (every one a hit of its cover). `clock` holds
 // the time the previous job of this chunk of tiles ended, or -1 before the first (then one
 // read more): one clock read a job, its end being the next one's start.
-TileCounts RunProfiled(const FramePlan& plan, TileKernel kernel, const TileJob& job,
+TileCounts RunProfiled(const FramePlan& plan, const Kernel& kernel, const TileJob& job,
                        std::size_t k, std::size_t end, int thread, std::int64_t& clock,
                        TileProfiler& profile) {
   const std::int64_t start = clock >= 0 ? clock : profile.Now();
-  const TileCounts c = kernel(plan.frame, job);
+  const TileCounts c = kernel.trace(plan.frame, job);
   clock = profile.Now();
   const auto pixels = [&](std::size_t i) {
     const Tile t = plan.tiles[i];
@@ -187,9 +187,9 @@ TileCounts RunProfiled(const FramePlan& plan, TileKernel kernel, const TileJob& 
 
 }  // namespace
 
-TileCounts RenderRows(const FramePlan& plan, TileKernel kernel, const PixelBuffer& out,
+TileCounts RenderRows(const FramePlan& plan, const Kernel& kernel, const PixelBuffer& out,
                       int y_begin, int y_end, Progress* progress, TileProfiler* profile,
-                      FillPolicy* fill_policy) {
+                      FillPolicy* fills) {
   // Tiles are row-major; a band is one row of tiles. A band's tiles that need no ray test
   // are filled first, then the others run.
   const int ts = plan.tile_size;
@@ -198,14 +198,14 @@ TileCounts RenderRows(const FramePlan& plan, TileKernel kernel, const PixelBuffe
   // Counts per thread, summed at the end: integer sums, the same totals every run, and no
   // per-frame allocation (a fresh buffer would page-fault every frame).
   tbb::combinable<TileCounts> counts;
-  FillPolicy& fills = fill_policy ? *fill_policy : FillPolicy::Shared();
   tbb::parallel_for(tbb::blocked_range<int>(band_begin, band_end, 1), [&](const auto& bands) {
     for (int band = bands.begin(); band != bands.end(); ++band) {
       const int y0 = std::max(band * ts, y_begin);
       const int y1 = std::min(std::min((band + 1) * ts, plan.frame.height), y_end);
       const std::int64_t clear_start = profile ? profile->Now() : 0;
       counts.local().hits +=
-          FillPlainTiles(plan, out, std::size_t(band) * tiles_x, tiles_x, y0, y1, fills);
+          FillPlainTiles(plan, kernel, out, std::size_t(band) * tiles_x, tiles_x, y0, y1,
+                         fills);
       if (profile) {
         const std::int64_t cleared = profile->Now();
         profile->SetBand(std::size_t(band), cleared - clear_start, cleared,
@@ -226,7 +226,7 @@ TileCounts RenderRows(const FramePlan& plan, TileKernel kernel, const PixelBuffe
           const TileJob job = MakeRunJob(plan, k, job_end, out, y_begin, y_end);
           counts.local() += profile ? RunProfiled(plan, kernel, job, k, job_end, thread, clock,
                                                   *profile)
-                                    : kernel(plan.frame, job);
+                                    : kernel.trace(plan.frame, job);
         });
         // After the fills and the kernel: the pixels of the routed ellipsoids.
         if (plan.HasAnyDoublePath())
@@ -242,10 +242,10 @@ TileCounts RenderRows(const FramePlan& plan, TileKernel kernel, const PixelBuffe
   return total;
 }
 
-TileCounts RenderFrame(const FramePlan& plan, TileKernel kernel, const PixelBuffer& out,
-                       Progress* progress, TileProfiler* profile) {
+TileCounts RenderFrame(const FramePlan& plan, const Kernel& kernel, const PixelBuffer& out,
+                       Progress* progress, TileProfiler* profile, FillPolicy* fills) {
   if (profile) profile->StartFrame();
-  return RenderRows(plan, kernel, out, 0, plan.frame.height, progress, profile);
+  return RenderRows(plan, kernel, out, 0, plan.frame.height, progress, profile, fills);
 }
 
 }  // namespace ell

@@ -7,8 +7,8 @@
 #include <cstddef>
 #include <vector>
 
-#include "src/plan/frame_constants.h"
 #include "kernels/trace_tile.h"
+#include "src/plan/frame_constants.h"
 #include "src/plan/frame_plan.h"
 
 namespace ell {
@@ -71,14 +71,15 @@ std::vector<TileRun> KernelJobs(const FramePlan& plan);
 // Renders rows [y_begin, y_end) of the frame into `out` (whose y_origin is usually
 // y_begin, or 0 for a whole frame). `progress` and `profile` may be null; without a
 // profiler no clock is read (with one, its clock must have been started: StartFrame).
-// `fills`: how long fills are written (FillPolicy); null, the process's (FillPolicy::
-// Shared). Returns the kernels' counts.
-TileCounts RenderRows(const FramePlan& plan, TileKernel kernel, const PixelBuffer& out,
+// `fills`: how long fills are written, timed and decided by the caller's FillPolicy
+// (which may serve many frames); null: always streamed. Returns the kernels' counts.
+TileCounts RenderRows(const FramePlan& plan, const Kernel& kernel, const PixelBuffer& out,
                       int y_begin, int y_end, Progress* progress,
                       TileProfiler* profile = nullptr, FillPolicy* fills = nullptr);
 
 // The whole frame into `out`; starts the profiler's clock.
-TileCounts RenderFrame(const FramePlan& plan, TileKernel kernel, const PixelBuffer& out,
-                       Progress* progress, TileProfiler* profile = nullptr);
+TileCounts RenderFrame(const FramePlan& plan, const Kernel& kernel, const PixelBuffer& out,
+                       Progress* progress, TileProfiler* profile = nullptr,
+                       FillPolicy* fills = nullptr);
 
 }  // namespace ell

@@ -36,9 +36,9 @@ int ChooseBandRows(const OutputSpec& spec, int tile_size) {
   return int(std::min<std::uint64_t>(tiles * tile_size, std::uint64_t(spec.height)));
 }
 
-StreamStats StreamFrame(const FramePlan& plan, TileKernel kernel, ImageSink* sink,
+StreamStats StreamFrame(const FramePlan& plan, const Kernel& kernel, ImageSink* sink,
                         const OutputSpec& spec, int band_rows, Progress* progress,
-                        TileProfiler* profile, const std::atomic<bool>* cancel) {
+                        TileProfiler* profile, const std::atomic<bool>* cancel, FillPolicy* given_fills) {
   StreamStats stats;
   const int height = plan.frame.height;
   band_rows = std::max(1, std::min(band_rows, height));
@@ -84,7 +84,8 @@ StreamStats StreamFrame(const FramePlan& plan, TileKernel kernel, ImageSink* sin
   };
 
   try {
-    FillPolicy& fills = FillPolicy::Shared();  // its bytes before the frame, for the stats
+    FillPolicy own;  // the frame's own, when the caller keeps none across frames
+    FillPolicy& fills = given_fills ? *given_fills : own;  // its bytes before, for the stats
     const std::uint64_t streamed_before = fills.streamed_bytes(),
                         plain_before = fills.plain_bytes();
     if (profile) profile->StartFrame();

@@ -13,6 +13,7 @@ namespace ell {
 
 class ImageSink;
 class Progress;
+class FillPolicy;
 class TileProfiler;
 struct OutputSpec;
 
@@ -37,8 +38,10 @@ int ChooseBandRows(const OutputSpec& spec, int tile_size);
 // Renders `plan` band by band into `sink` (not yet committed: the caller commits), or
 // into nothing when `sink` is null (--no-write). `band_rows` >= 1 (any value works; a
 // multiple of the tile size avoids re-running tiles, and is required with a profiler).
-StreamStats StreamFrame(const FramePlan& plan, TileKernel kernel, ImageSink* sink,
+// `fills`: the caller's FillPolicy, kept across frames; null: one of the frame's own.
+StreamStats StreamFrame(const FramePlan& plan, const Kernel& kernel, ImageSink* sink,
                         const OutputSpec& spec, int band_rows, Progress* progress,
-                        TileProfiler* profile, const std::atomic<bool>* cancel);
+                        TileProfiler* profile, const std::atomic<bool>* cancel,
+                        FillPolicy* fills = nullptr);
 
 }  // namespace ell

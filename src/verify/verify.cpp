@@ -37,7 +37,7 @@ PathReport VerifyPath(const Scene& scene, const OracleImage& oracle, const PlanO
   // RGBA: the coverage channel tells a wrong hit or miss from a wrong colour.
   Framebuffer frame(OutputSpec{oracle.width, oracle.height, 4, PixelType::kU8});
   const auto start = std::chrono::steady_clock::now();
-  RenderFrame(setup.plan, setup.kernel.kernel, frame.View(), nullptr);
+  RenderFrame(setup.plan, setup.kernel, frame.View(), nullptr);
   r.render_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() -
                                                           start).count();
   const auto* px = static_cast<const std::uint8_t*>(frame.data());

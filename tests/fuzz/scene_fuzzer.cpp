@@ -25,14 +25,14 @@ using namespace ell;
 
 constexpr int kSize = 16;
 
-std::vector<std::int32_t> Ids(const FramePlan& plan, TileKernel kernel) {
+std::vector<std::int32_t> Ids(const FramePlan& plan, const Kernel& kernel) {
   Framebuffer frame(OutputSpec{kSize, kSize, 4, PixelType::kU8});
   std::vector<std::int32_t> ids(kSize * kSize, -2);
   for (std::size_t k = 0; k < plan.tiles.size(); ++k) {
     TileJob job = MakeTileJob(plan, k, frame.View(), 0, kSize);
     job.aux.id = ids.data();
     job.aux.row_stride = kSize;
-    kernel(plan.frame, job);
+    kernel.trace(plan.frame, job);
     if (plan.HasDoublePath(k)) TraceDoublePath(plan, k, frame.View(), 0, kSize, job.aux);
   }
   return ids;
@@ -68,8 +68,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     } catch (const std::length_error&) {
       return 0;
     }
-    static const TileKernel simd = SelectKernel("auto").kernel;
-    static const TileKernel reference = SelectKernel("scalar").kernel;
+    static const Kernel simd = SelectKernel("auto");
+    static const Kernel reference = SelectKernel("scalar");
     const std::vector<std::int32_t> a = Ids(plan, simd), b = Ids(plan, reference);
     if (!WellConditioned(scene)) continue;
     for (int k = 0; k < kSize * kSize; ++k) {
