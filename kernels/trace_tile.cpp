@@ -7,7 +7,6 @@
 #include <cstring>
 #include <limits>
 #include <stdexcept>
-#include <type_traits>
 
 #undef HWY_TARGET_INCLUDE
 #define HWY_TARGET_INCLUDE "kernels/trace_tile.cpp"  // relative to the include path
@@ -396,30 +395,37 @@ inline bool AxisCamera(const FrameConstants& f) {
   return f.dir_dx.y == 0.0 && f.dir_dx.z == 0.0 && f.dir_dy.x == 0.0;
 }
 
-// Covered tiles take AxisDirs under such a camera, on every target: it holds 23 vectors
-// fewer than LaneDirs, which on targets with 16 vector registers spill; on AVX3 it pays
-// because the shading reads its per-ellipsoid values where it uses them (Reread), which
-// leaves the registers it frees to the packets. PERF: BM_CanonicalTiles/*/lit
-//
-// A lit covered tile whose cover is well conditioned (the cheap normal), eight rows at a
-// time: every packet's only candidate is the cover, near-only, and every pixel a hit at
+// The lighting of the covered rows, a policy: kOneLight, the frame has exactly one light, its
+// terms added straight onto the ambient (ShadeFromNormals); kGuardH false, the plan has
+// bounded |H| below (FrameConstants::h_bounded), so the tests for L + V = 0 are left out.
+// OneBoundedLight is the default scene's (PERF: BM_CanonicalTiles/avx3/lit); every other
+// lit frame takes AnyLights.
+struct AnyLights {
+  static constexpr bool kOneLight = false, kGuardH = true;
+};
+struct OneBoundedLight {
+  static constexpr bool kOneLight = true, kGuardH = false;
+};
+
+// A lit covered tile of an RGB8 frame under a camera whose pixel grid follows the axes
+// (AxisCamera), its cover well conditioned (the cheap normal), eight rows at a time: every packet's only candidate is the cover, near-only, and every pixel a hit at
 // its near root, so a packet is that root (NearRoot: no far root, no t >= 1 test), its
 // shading with the normal facing the viewer (no flip) and its store (no masks), and eight
 // packets are shaded in step (ShadeLitSole) where the pair loop below has two. The rows
 // left over (a tile cut by the frame's edge or a band) go to that loop, which tests and
 // flips as for any tile. Eight rows is what the registers hold without spilling.
-// PERF: BM_CanonicalTiles/*/lit
-// kU8Channels: the 8-bit frame's channels (3 or 4), a template argument so that the loop
-// holds only its own store (StoreLit). kAxis: the camera's pixel grid follows the axes
-// (AxisCamera), so the eight packets' directions are AxisDirs. kOneLight: the frame has
-// exactly one light (ShadeFromNormals; only with kAxis, the default view, so that the
-// other cameras do not double the variants). kMasked: ellipsoid `id` is the tile's only
+// PERF: BM_CanonicalTiles/*/lit. The packets' directions are AxisDirs, 23 vectors fewer
+// than LaneDirs, which on targets with 16 vector registers spill; on AVX3 it pays because
+// the shading reads its per-ellipsoid values where it uses them (Reread), which leaves the
+// registers it frees to the packets. Only the RGB8 store is compiled in (StoreLit), so the
+// loop holds no other store's constants. RGBA and float frames, other cameras and ill-
+// conditioned covers take the pair loop. kMasked: ellipsoid `id` is the tile's only
 // candidate but need not cover it (an edge tile of a lone ellipsoid): a lane hits where its
 // discriminant is >= 0, as in the pair loop, whose rule for which packets test it is kept
 // too (a pair of rows, a packet wide, overlapping its rectangle; the others are background
 // untested), and the misses are stored as background (PERF: BM_CanonicalTiles/avx3/lit,
 // BM_FrameOverFloor/canonical/16384 kernel_ms). Returns the first row left over.
-template <bool kRefine, int kU8Channels, bool kAxis, bool kOneLight, bool kMasked, bool kGuardH>
+template <bool kRefine, class Lights, bool kMasked>
 HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, std::uint32_t id,
                                 TileCounts& counts) {
   constexpr std::size_t kRows = 8;
@@ -438,8 +444,8 @@ HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, std
   const auto first_direction = [&](int x, int y, std::size_t r, const glm::dvec3& above) {
     return r % 2 == 0 ? PixelDirection(f, x, y) : above + f.dir_dy;
   };
-  using Dirs =
-      std::conditional_t<kAxis, AxisDirs<decltype(d), kRows>, LaneDirs<decltype(d), kRows>>;
+  constexpr int kU8Channels = 3;
+  using Dirs = AxisDirs<decltype(d), kRows>;
   OneLightTerms<kRows> one;  // a frame with one light: its dot products
   one.record = OneLightFor(f, id);
   // An RGB8 frame beyond the caches (non-temporal): a row group's pixels are staged in the
@@ -451,8 +457,8 @@ HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, std
   constexpr int kStagePixels = kStagedRowPixels;
   constexpr std::size_t kStageStride =
       (kStagePixels * 3 + 2 * kCacheLine - 1) / kCacheLine * kCacheLine;
-  const bool stage = kU8Channels == 3 && out.non_temporal;
-  alignas(64) std::uint8_t staged[kU8Channels == 3 ? kRows * kStageStride : 1];
+  const bool stage = out.non_temporal;
+  alignas(64) std::uint8_t staged[kRows * kStageStride];
   PixelBuffer stage_out = out;
   stage_out.data = staged;
   int y0 = job.y0;
@@ -466,7 +472,7 @@ HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, std
     PixelRow rows[kRows];
     for (std::size_t r = 0; r < kRows; ++r) rows[r] = PixelRowTerms(p, float(y0 + int(r)) - p.ye);
     Dirs dirs;
-    if constexpr (kAxis) {  // each row's y and z, the same at every column
+    {  // each row's y and z, the same at every column
       glm::dvec3 first;
       for (std::size_t r = 0; r < kRows; ++r) {
         first = first_direction(job.x0, y0 + int(r), r, first);
@@ -498,7 +504,7 @@ HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, std
         const std::size_t count = std::min<std::size_t>(lanes, std::size_t(cx1 - x));
         const V u = hn::Sub(hn::Add(lane_index, hn::Set(d, float(x))), hn::Set(d, p.xe));
         V t[kRows], facing[kRows], red[kRows], green[kRows], blue[kRows];
-        if constexpr (kAxis) {  // x the same in every row (y and z ignored: found above)
+        {  // x the same in every row (y and z ignored: found above)
           V unused_y, unused_z;
           PacketDirections(d, f, PixelDirection(f, x, y0), dirs.x, unused_y, unused_z);
         }
@@ -519,15 +525,10 @@ HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, std
                                          hn::Zero(d));
           continue;
         }
-        glm::dvec3 first;
         const PixelRow* row = Reread(rows);
         hn::Mask<decltype(di)> hit[kRows];
         HWY_UNROLL(8)
         for (std::size_t r = 0; r < kRows; ++r) {
-          if constexpr (!kAxis) {
-            first = first_direction(x, y0 + int(r), r, first);
-            PacketDirections(d, f, first, dirs.x[r], dirs.y[r], dirs.z[r]);
-          }
           const V disc = PixelRowDisc(d, p, u, row[r]);
           if constexpr (kMasked)
             hit[r] = hn::And(hn::RebindMask(di, hn::Ge(disc, hn::Zero(d))),
@@ -540,8 +541,8 @@ HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, std
         // The directions' row terms are read where they are used (Reread), as broadcasts
         // into the FMAs: left to the compiler, it hoists them out of this loop as whole
         // vectors kept on the stack. PERF: BM_CanonicalTiles/avx3/lit
-        ShadeLitSole<kRefine, true, kRows, kOneLight, kGuardH>(d, f, sole, *Reread(&dirs), one,
-                                                               facing, t, red, green, blue);
+        ShadeLitSole<kRefine, true, kRows, Lights::kOneLight, Lights::kGuardH>(
+            d, f, sole, *Reread(&dirs), one, facing, t, red, green, blue);
         HWY_UNROLL(8)
         for (std::size_t r = 0; r < kRows; ++r)
           StoreLit<!kMasked, kU8Channels>(d, dst, row_offset[r] + (x - cx0) * kU8Channels,
@@ -629,29 +630,31 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
   const V one = hn::Set(d, 1.0f);
   const bool lit = f.mode == ShadeMode::kLit;
   TileCounts counts;
-  if (job.num_candidates == 0 && !job.aux.id) {  // nothing can cover the tile: no ray test
+  if (job.num_candidates == 0 && !job.reference) {  // nothing can cover the tile: no ray test
     ClearRectImpl(job.out, job.x0, job.x1, job.y0, job.y1, true);
     return counts;
   }
-  if (job.cover >= 0 && !lit && !job.aux.id) {  // one candidate hits every pixel: its colour
+  if (job.cover >= 0 && !lit && !job.reference) {  // one candidate hits every pixel: its colour
     FillUnlitRectImpl(f, job.out, job.x0, job.x1, job.y0, job.y1, std::uint32_t(job.cover), true);
     counts.hits = std::uint64_t(job.x1 - job.x0) * std::uint64_t(job.y1 - job.y0);
     return counts;
   }
-  if (kFormula == Formula::kPixel && !lit && !job.aux.id && job.num_candidates == 1 &&
-      job.out.type == PixelType::kU8 && pixel_quadrics[job.candidates[0]].near_only != 0.0f) {
-    if (job.out.channels == 4)
-      UnlitLoneRows<4>(f, job, job.candidates[0], counts);
-    else
-      UnlitLoneRows<3>(f, job, job.candidates[0], counts);
-    if (job.out.non_temporal) hwy::FlushStream();  // lines streamed by StorePackedRgba8
-    return counts;
+  if constexpr (kFormula == Formula::kPixel) {
+    if (!lit && !job.reference && job.num_candidates == 1 && job.out.type == PixelType::kU8 &&
+        pixel_quadrics[job.candidates[0]].near_only != 0.0f) {
+      if (job.out.channels == 4)
+        UnlitLoneRows<4>(f, job, job.candidates[0], counts);
+      else
+        UnlitLoneRows<3>(f, job, job.candidates[0], counts);
+      if (job.out.non_temporal) hwy::FlushStream();  // lines streamed by StorePackedRgba8
+      return counts;
+    }
   }
   // A lit covered tile: every pair's only candidate is the cover, a hit at every pixel (the
   // t >= 1 test kept all the same), so no scan, no early-exit test and no merge: its roots,
   // then shading. The cover marks come from kPixel's polynomial (MarkCoveredTiles).
   // PERF: BM_Frame/avx3/canonical/16384
-  const bool covered = kFormula == Formula::kPixel && job.cover >= 0 && !job.aux.id;
+  const bool covered = kFormula == Formula::kPixel && job.cover >= 0 && !job.reference;
 
   // The tile's candidate rectangles in SoA, a block of kScanBlock list entries at a time:
   // every packet pair scans its tile's list for rectangles that overlap it, and one vector
@@ -714,44 +717,28 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
     return any != 0;
   };
 
-  // A lit covered tile whose cover is well conditioned: eight rows at a time in an 8-bit
-  // frame (ShadeCoveredRows); the rows left over, and float frames, go to the pair loop.
+  // A lit covered tile whose cover is well conditioned: eight rows at a time in an RGB8
+  // frame under an axis camera (ShadeCoveredRows); the rows left over, and the other
+  // frames, go to the pair loop.
   int y_pairs = job.y0;  // where the pair loop begins
   // An edge tile of a lone ellipsoid (its only candidate, near-only, well conditioned, not
   // covering the tile) goes the same way with the misses masked (kMasked).
-  const bool lone = kFormula == Formula::kPixel && !covered && lit && !job.aux.id &&
+  const bool lone = kFormula == Formula::kPixel && !covered && lit && !job.reference &&
                     job.num_candidates == 1 &&
                     pixel_quadrics[job.candidates[0]].near_only != 0.0f;
   const std::uint32_t sole_id = covered ? std::uint32_t(job.cover)
                                         : lone ? job.candidates[0] : 0;
-  if ((covered || lone) && lit && job.out.type == PixelType::kU8 &&
-      f.shade_geom_f[sole_id].kappa < kCheapNormalKappa) {
-    // kGuardH = false (no tests for L + V = 0, FrameConstants::h_bounded) only for the default
-    // view with one light, the canonical frame's variant: the others keep the tests rather
-    // than double their variants' compile.
-    const auto rows = [&](auto axis, auto one_light, auto guard_h) HWY_ATTR {
-      constexpr bool kAxis = decltype(axis)::value, kOneLight = decltype(one_light)::value;
-      constexpr bool kGuardH = decltype(guard_h)::value;
-      const auto channels = [&](auto masked) HWY_ATTR {
-        constexpr bool kMasked = decltype(masked)::value;
-        return job.out.channels == 3
-                   ? ShadeCoveredRows<kRefine, 3, kAxis, kOneLight, kMasked, kGuardH>(
-                         f, job, sole_id, counts)
-                   : ShadeCoveredRows<kRefine, 4, kAxis, kOneLight, kMasked, kGuardH>(
-                         f, job, sole_id, counts);
+  if constexpr (kFormula == Formula::kPixel) {  // (covered and lone are kPixel's)
+    if ((covered || lone) && lit && job.out.type == PixelType::kU8 && job.out.channels == 3 &&
+        AxisCamera(f) && f.shade_geom_f[sole_id].kappa < kCheapNormalKappa) {
+      const bool one_bounded = f.lights_f.size() == 1 && f.h_bounded;
+      const auto rows = [&](auto lights) HWY_ATTR {
+        using Lights = decltype(lights);
+        return lone ? ShadeCoveredRows<kRefine, Lights, true>(f, job, sole_id, counts)
+                    : ShadeCoveredRows<kRefine, Lights, false>(f, job, sole_id, counts);
       };
-      return lone ? channels(std::true_type()) : channels(std::false_type());
-    };
-    const std::true_type yes;
-    const std::false_type no;
-    if (!AxisCamera(f))
-      y_pairs = rows(no, no, yes);
-    else if (f.lights_f.size() != 1)
-      y_pairs = rows(yes, no, yes);
-    else if (f.h_bounded)
-      y_pairs = rows(yes, yes, no);
-    else
-      y_pairs = rows(yes, yes, yes);
+      y_pairs = one_bounded ? rows(OneBoundedLight()) : rows(AnyLights());
+    }
   }
 
   if (y_pairs < job.y1)
@@ -766,7 +753,7 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
       // The candidates whose rectangle overlaps this packet pair; none: background.
       std::uint64_t words[kScanWords];
       const bool any = !covered && scan(0, x, x_end, y, y_last + 1, words);
-      if (!covered && !any && job.num_candidates <= kScanBlock && !job.aux.id) {
+      if (!covered && !any && job.num_candidates <= kScanBlock && !job.reference) {
         for (int row = y; row <= y_last; ++row)
           ClearPixels(job.out, (row - job.out.y_origin) * job.out.row_stride + x * job.out.channels,
                       count);
@@ -853,7 +840,7 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
       // it saves roots) and BM_Formula/*/canonical-unlit/16384.
       constexpr std::size_t kDeferList = 4;
       const bool may_defer =
-          f.mode == ShadeMode::kUnlit && !job.aux.id && job.num_candidates <= kDeferList;
+          f.mode == ShadeMode::kUnlit && !job.reference && job.num_candidates <= kDeferList;
       constexpr std::uint32_t kNone = ~0u;
       std::uint32_t deferred = kNone;
       V deferred_a = hn::Zero(d), deferred_b = hn::Zero(d);
@@ -927,7 +914,7 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
       counts.tests += tested * count * (two_rows ? 2 : 1);
       // A lit pair whose every hit lane has the one, well-conditioned winner `sole`, both
       // rows with hits (inside an ellipsoid's disc): its two packets shaded in step.
-      if (lit && two_rows && sole >= 0 && !job.aux.id &&
+      if (lit && two_rows && sole >= 0 && !job.reference &&
           (kFormula != Formula::kPixel ||
            f.shade_geom_f[std::size_t(sole)].kappa < kCheapNormalKappa)) {
         const auto hit_a = hn::Gt(id_a, hn::Set(di, -1)), hit_b = hn::Gt(id_b, hn::Set(di, -1));

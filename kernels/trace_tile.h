@@ -42,6 +42,11 @@ struct TileJob {
   std::int32_t cover = -1;
   PixelBuffer out;
   AuxBuffer aux;
+  // The reference mode: every packet takes the general path (the candidate scan, roots,
+  // merge and FinishPacket), no shortcut, which is what writes each pixel's winner into
+  // `aux` (the shortcuts do not know it); required with aux.id. The scalar paths have no
+  // shortcuts.
+  bool reference = false;
 };
 
 

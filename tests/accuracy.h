@@ -43,6 +43,7 @@ inline FrameResult RenderWithIds(const FramePlan& plan, const Kernel& kernel, bo
   for (std::size_t k = 0; k < plan.tiles.size(); ++k) {
     TileJob job = MakeTileJob(plan, k, frame.View(), 0, h);
     job.aux = aux;
+    job.reference = true;
     kernel.trace(plan.frame, job);
     if (plan.HasDoublePath(k)) TraceDoublePath(plan, k, frame.View(), 0, h, aux);
   }

@@ -725,6 +725,7 @@ void TestLoneEdgeTilesAreThePairLoops() {
               va.non_temporal = vb.non_temporal = non_temporal;
               TileJob with_aux = MakeTileJob(plan, k, va, 0, po.height);
               with_aux.aux = aux;
+              with_aux.reference = true;
               const TileCounts pair = SimdKernel(HWY_TARGET).trace(plan.frame, with_aux);
               const TileCounts row =
                   SimdKernel(HWY_TARGET).trace(plan.frame, MakeTileJob(plan, k, vb, 0, po.height));

@@ -31,6 +31,7 @@ std::vector<std::int32_t> Ids(const FramePlan& plan, const Kernel& kernel) {
   for (std::size_t k = 0; k < plan.tiles.size(); ++k) {
     TileJob job = MakeTileJob(plan, k, frame.View(), 0, kSize);
     job.aux.id = ids.data();
+    job.reference = true;
     job.aux.row_stride = kSize;
     kernel.trace(plan.frame, job);
     if (plan.HasDoublePath(k)) TraceDoublePath(plan, k, frame.View(), 0, kSize, job.aux);
