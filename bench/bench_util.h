@@ -13,6 +13,7 @@
 #include "kernels/trace_tile.h"
 #include "src/image/image_sink.h"
 #include "src/plan/frame_plan.h"
+#include "src/render/fill_policy.h"
 #include "src/scene/random_scene.h"
 #include "src/scene/scene_json.h"
 
@@ -29,6 +30,13 @@ inline std::vector<std::string> Paths() {
 inline Scene Canonical() { return LoadScene(std::string(ELL_SOURCE_DIR) + "/scenes/ellipsoids.json"); }
 
 // The benchmarks' random scene: N ellipsoids uniform in the unit box, mean radius ~0.6/sqrt(N).
+// The frame benchmarks' fill policy (FillPolicy): one for the whole process, as a batch of
+// renders keeps one, so its windows span every frame benchmark's runs.
+inline FillPolicy* BenchFills() {
+  static FillPolicy policy;
+  return &policy;
+}
+
 inline Scene RandomUnitBox(std::size_t n, std::uint32_t seed = 1) {
   RandomSceneOptions o;
   const double mean = 0.6 / std::sqrt(double(n));

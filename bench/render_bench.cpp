@@ -45,9 +45,9 @@ void BM_Frame(benchmark::State& state, const std::string& path, const FrameCase&
                               Formula::kPixel, RsqrtMode::kAuto, scalar_path);
   Framebuffer& frame = TouchedFrame(c.size, c.size);
   tbb::task_arena arena(threads);
-  FillPolicy fills;  // the benchmark's, across its iterations, as a batch's renders keep one
+  FillPolicy* fills = BenchFills();
   for (auto _ : state) {
-    arena.execute([&] { RenderFrame(plan, kernel, frame.View(), nullptr, nullptr, &fills); });
+    arena.execute([&] { RenderFrame(plan, kernel, frame.View(), nullptr, nullptr, fills); });
     benchmark::ClobberMemory();
   }
   state.SetItemsProcessed(state.iterations() * std::int64_t(c.size) * c.size);
@@ -60,9 +60,9 @@ void BM_Formula(benchmark::State& state, Formula formula, RsqrtMode rsqrt, const
   const FramePlan plan = Plan(SceneFor(c.random1000), c.size, c.size, c.mode, 2, formula, rsqrt);
   Framebuffer& frame = TouchedFrame(c.size, c.size);
   tbb::task_arena arena(2);
-  FillPolicy fills;  // the benchmark's, across its iterations
+  FillPolicy* fills = BenchFills();
   for (auto _ : state) {
-    arena.execute([&] { RenderFrame(plan, kernel, frame.View(), nullptr, nullptr, &fills); });
+    arena.execute([&] { RenderFrame(plan, kernel, frame.View(), nullptr, nullptr, fills); });
     benchmark::ClobberMemory();
   }
   state.SetItemsProcessed(state.iterations() * std::int64_t(c.size) * c.size);
@@ -148,8 +148,9 @@ void BM_WriteFloor(benchmark::State& state, int size, int threads, FloorWriter w
 // The frame's anatomy, timed in the same iterations: `kernel_ms`, the kernel alone over the
 // jobs it renders (KernelJobs), the fills left out; `fills_ms`, the frame with a kernel that
 // writes nothing, the band fills alone; `streamed_share`, the share of the fills' whole
-// rows the benchmark's FillPolicy streamed over the benchmark; `fill_share`, the pixels the
-// band fills write; `kernel_over_floor`, the mean ratio of the kernel alone to the floor.
+// rows the benchmarks' FillPolicy (BenchFills) streamed over the benchmark; `fill_share`,
+// the pixels the band fills write; `kernel_over_floor`, the mean ratio of the kernel alone
+// to the floor.
 // A core's streamed fills and its kernel do not overlap, so the ratio is about
 // fills_ms / floor + kernel_over_floor: the kernel's part is what a faster kernel can win.
 void BM_FrameOverFloor(benchmark::State& state, ShadeMode mode, int threads) {
@@ -185,7 +186,7 @@ void BM_FrameOverFloor(benchmark::State& state, ShadeMode mode, int threads) {
   double kernel_sum = 0, kernel_ratio_sum = 0, fills_sum = 0;
   Kernel no_kernel = kernel;
   no_kernel.trace = [](const FrameConstants&, const TileJob&) { return TileCounts{}; };
-  FillPolicy policy;  // the benchmark's, across its iterations
+  FillPolicy& policy = *BenchFills();
   const std::uint64_t streamed_before = policy.streamed_bytes();
   const std::uint64_t plain_before = policy.plain_bytes();
   for (auto _ : state) {

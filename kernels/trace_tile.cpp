@@ -407,27 +407,29 @@ struct OneBoundedLight {
   static constexpr bool kOneLight = true, kGuardH = false;
 };
 
-// A lit covered tile of an RGB8 frame under a camera whose pixel grid follows the axes
-// (AxisCamera), its cover well conditioned (the cheap normal), eight rows at a time: every packet's only candidate is the cover, near-only, and every pixel a hit at
-// its near root, so a packet is that root (NearRoot: no far root, no t >= 1 test), its
-// shading with the normal facing the viewer (no flip) and its store (no masks), and eight
-// packets are shaded in step (ShadeLitSole) where the pair loop below has two. The rows
-// left over (a tile cut by the frame's edge or a band) go to that loop, which tests and
-// flips as for any tile. Eight rows is what the registers hold without spilling.
-// PERF: BM_CanonicalTiles/*/lit. The packets' directions are AxisDirs, 23 vectors fewer
-// than LaneDirs, which on targets with 16 vector registers spill; on AVX3 it pays because
-// the shading reads its per-ellipsoid values where it uses them (Reread), which leaves the
-// registers it frees to the packets. Only the RGB8 store is compiled in (StoreLit), so the
-// loop holds no other store's constants. RGBA and float frames, other cameras and ill-
-// conditioned covers take the pair loop. kMasked: ellipsoid `id` is the tile's only
-// candidate but need not cover it (an edge tile of a lone ellipsoid): a lane hits where its
-// discriminant is >= 0, as in the pair loop, whose rule for which packets test it is kept
-// too (a pair of rows, a packet wide, overlapping its rectangle; the others are background
-// untested), and the misses are stored as background (PERF: BM_CanonicalTiles/avx3/lit,
-// BM_FrameOverFloor/canonical/16384 kernel_ms). Returns the first row left over.
+// The rows in step (TilePath::kCovered and kLone, lit): a covered tile of an RGB8 frame under
+// a camera whose pixel grid follows the axes (AxisCamera), its cover well conditioned (the
+// cheap normal), eight rows at a time. Every packet's only candidate is the cover, near-
+// only, and every pixel a hit at its near root, so a packet is that root (NearRoot: no far
+// root, no t >= 1 test), its shading with the normal facing the viewer (no flip) and its
+// store (no masks), and eight packets are shaded in step (ShadeLitSole) where the pair loop
+// has two. The rows left over (a tile cut by the frame's edge or a band) go to that loop,
+// which tests and flips as for any tile. Eight rows is what the registers hold without
+// spilling. PERF: BM_CanonicalTiles/*/lit. The packets' directions are AxisDirs, 23 vectors
+// fewer than LaneDirs, which on targets with 16 vector registers spill; on AVX3 it pays
+// because the shading reads its per-ellipsoid values where it uses them (Reread), which
+// leaves the registers it frees to the packets. Only the RGB8 store is compiled in
+// (StoreLit), so the loop holds no other store's constants. RGBA and float frames, other
+// cameras and ill-conditioned covers take the pair loop. kMasked (kLone): ellipsoid `id` is
+// the tile's only candidate but need not cover it (an edge tile of a lone ellipsoid): a lane
+// hits where its discriminant is >= 0, as in the pair loop, whose rule for which packets
+// test it is kept too (a pair of rows, a packet wide, overlapping its rectangle; the others
+// are background untested), and the misses are stored as background (PERF:
+// BM_CanonicalTiles/avx3/lit, BM_FrameOverFloor/canonical/16384 kernel_ms). Returns the
+// first row left over.
 template <bool kRefine, class Lights, bool kMasked>
-HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, std::uint32_t id,
-                                TileCounts& counts) {
+HWY_NOINLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, std::uint32_t id,
+                                  TileCounts& counts) {
   constexpr std::size_t kRows = 8;
   const hn::ScalableTag<float> d;
   using V = hn::Vec<decltype(d)>;
@@ -563,8 +565,9 @@ HWY_INLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, std
   return y0;
 }
 
-// An unlit 8-bit edge tile of a lone ellipsoid (the tile's only candidate, near-only: every
-// lane its discriminant covers is a hit at its near root, beyond the window): a pixel is
+// TilePath::kLone, unlit: an 8-bit edge tile of a lone ellipsoid (the tile's only
+// candidate, near-only: every lane its discriminant covers is a hit at its near root,
+// beyond the window): a pixel is
 // the plan's colour where disc >= 0 and background elsewhere, so a packet is its
 // discriminant, a compare and a store, with no scan of the list, no PixelDirection in
 // double and no winner to merge. The pair loop's deferred candidate gives the same bytes,
@@ -609,7 +612,9 @@ HWY_INLINE void UnlitLoneRows(const FrameConstants& f, const TileJob& job, std::
   }
 }
 
-// One tile in packets of Lanes(d) consecutive pixels of a row (SoA: one vector per
+// One tile, by the path the plan names for it (TilePath): cleared, filled, the lone rows,
+// the rows in step, or (TilePath::kGeneral, and every row those leave) the pair loop: the
+// tile in packets of Lanes(d) consecutive pixels of a row (SoA: one vector per
 // direction component), two rows at a time: each candidate's constants are broadcast once
 // for both packets, and the two independent quadratics keep the FP pipes busy.
 // Per packet pair: closest visible hit over the candidates whose rectangle overlaps it,
@@ -630,31 +635,38 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
   const V one = hn::Set(d, 1.0f);
   const bool lit = f.mode == ShadeMode::kLit;
   TileCounts counts;
-  if (job.num_candidates == 0 && !job.reference) {  // nothing can cover the tile: no ray test
-    ClearRectImpl(job.out, job.x0, job.x1, job.y0, job.y1, true);
-    return counts;
-  }
-  if (job.cover >= 0 && !lit && !job.reference) {  // one candidate hits every pixel: its colour
-    FillUnlitRectImpl(f, job.out, job.x0, job.x1, job.y0, job.y1, std::uint32_t(job.cover), true);
-    counts.hits = std::uint64_t(job.x1 - job.x0) * std::uint64_t(job.y1 - job.y0);
-    return counts;
-  }
-  if constexpr (kFormula == Formula::kPixel) {
-    if (!lit && !job.reference && job.num_candidates == 1 && job.out.type == PixelType::kU8 &&
-        pixel_quadrics[job.candidates[0]].near_only != 0.0f) {
-      if (job.out.channels == 4)
-        UnlitLoneRows<4>(f, job, job.candidates[0], counts);
-      else
-        UnlitLoneRows<3>(f, job, job.candidates[0], counts);
-      if (job.out.non_temporal) hwy::FlushStream();  // lines streamed by StorePackedRgba8
+  // The plan's path for the tile (TilePath), the general one in the reference mode.
+  const TilePath path = job.reference ? TilePath::kGeneral : job.path;
+  switch (path) {
+    case TilePath::kBackground:  // nothing can cover the tile: no ray test
+      ClearRectImpl(job.out, job.x0, job.x1, job.y0, job.y1, true);
       return counts;
-    }
+    case TilePath::kCovered:
+      if (lit) break;  // below: solved and shaded with no scan
+      // Unlit: its colour (one candidate hits every pixel).
+      FillUnlitRectImpl(f, job.out, job.x0, job.x1, job.y0, job.y1, job.candidates[0], true);
+      counts.hits = std::uint64_t(job.x1 - job.x0) * std::uint64_t(job.y1 - job.y0);
+      return counts;
+    case TilePath::kLone:
+      if constexpr (kFormula == Formula::kPixel) {
+        // Lit: the rows in step below; float: the pair loop.
+        if (lit || job.out.type != PixelType::kU8) break;
+        if (job.out.channels == 4)
+          UnlitLoneRows<4>(f, job, job.candidates[0], counts);
+        else
+          UnlitLoneRows<3>(f, job, job.candidates[0], counts);
+        if (job.out.non_temporal) hwy::FlushStream();  // lines streamed by StorePackedRgba8
+        return counts;
+      }
+      break;
+    case TilePath::kGeneral:
+      break;
   }
   // A lit covered tile: every pair's only candidate is the cover, a hit at every pixel (the
   // t >= 1 test kept all the same), so no scan, no early-exit test and no merge: its roots,
   // then shading. The cover marks come from kPixel's polynomial (MarkCoveredTiles).
   // PERF: BM_Frame/avx3/canonical/16384
-  const bool covered = kFormula == Formula::kPixel && job.cover >= 0 && !job.reference;
+  const bool covered = kFormula == Formula::kPixel && path == TilePath::kCovered;
 
   // The tile's candidate rectangles in SoA, a block of kScanBlock list entries at a time:
   // every packet pair scans its tile's list for rectangles that overlap it, and one vector
@@ -723,11 +735,8 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
   int y_pairs = job.y0;  // where the pair loop begins
   // An edge tile of a lone ellipsoid (its only candidate, near-only, well conditioned, not
   // covering the tile) goes the same way with the misses masked (kMasked).
-  const bool lone = kFormula == Formula::kPixel && !covered && lit && !job.reference &&
-                    job.num_candidates == 1 &&
-                    pixel_quadrics[job.candidates[0]].near_only != 0.0f;
-  const std::uint32_t sole_id = covered ? std::uint32_t(job.cover)
-                                        : lone ? job.candidates[0] : 0;
+  const bool lone = kFormula == Formula::kPixel && lit && path == TilePath::kLone;
+  const std::uint32_t sole_id = covered || lone ? job.candidates[0] : 0;
   if constexpr (kFormula == Formula::kPixel) {  // (covered and lone are kPixel's)
     if ((covered || lone) && lit && job.out.type == PixelType::kU8 && job.out.channels == 3 &&
         AxisCamera(f) && f.shade_geom_f[sole_id].kappa < kCheapNormalKappa) {
@@ -888,7 +897,7 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
         return true;
       };
       if (covered) {
-        const std::uint32_t id = std::uint32_t(job.cover);
+        const std::uint32_t id = job.candidates[0];
         V disc_a, disc_b, ta, tb;
         pixel_discs(id, disc_a, disc_b);
         pixel_root_pair(id, disc_a, disc_b, ta, tb);

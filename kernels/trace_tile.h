@@ -32,14 +32,13 @@ inline constexpr int kStagedRowPixels = 512;
 // next candidate's t_min and skip candidates whose rectangle misses the packet; equal t
 // goes to the lower scene index whatever the order), and where the pixels go.
 //
-// `cover` >= 0: the tile's only candidate, near-only, whose silhouette covers every pixel of
-// the tile (FramePlan::tile_cover): an unlit kernel fills the tile with its colour, a lit
-// one solves and shades every pixel without a scan, an early-exit test or a miss test.
+// `path`: how the plan says the tile is rendered (TilePath; kCovered and kLone name
+// candidates[0], the only one).
 struct TileJob {
   int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
   const std::uint32_t* candidates = nullptr;
   std::size_t num_candidates = 0;
-  std::int32_t cover = -1;
+  TilePath path = TilePath::kGeneral;
   PixelBuffer out;
   AuxBuffer aux;
   // The reference mode: every packet takes the general path (the candidate scan, roots,

@@ -592,6 +592,44 @@ std::size_t ExpectListsLeaveOutOnlyMissedTiles(const FramePlan& full, const Fram
 // The records are formed a SIMD vector of ellipsoids at a time (src/plan/plan_vectors.cpp)
 // with no FMA contraction: every target, Highway's one-lane scalar one included, forms the
 // same bits, for every array, for a count that leaves a short last batch.
+// The plan names each tile's path (TilePath) from its list: background where no candidate
+// is left, covered where tile_cover marks its one candidate, lone where one near-only
+// candidate does not cover it, else general; the canonical frame has all four, lit and
+// unlit.
+TEST(FramePlan, NamesEachTilesPath) {
+  for (ShadeMode mode : {ShadeMode::kLit, ShadeMode::kUnlit}) {
+    PlanOptions po;
+    po.width = 256, po.height = 199, po.mode = mode, po.tile_size = 16;
+    po.double_records = false;  // a plan for the SIMD kernels (covered tiles marked)
+    const FramePlan plan = BuildFramePlan(test::Canonical(), po);
+    std::size_t count[4] = {};
+    for (std::size_t k = 0; k < plan.tiles.size(); ++k) {
+      const TilePath path = plan.Path(k);
+      ++count[int(path)];
+      const std::size_t n = plan.NumCandidates(k);
+      const bool near_only =
+          n == 1 && plan.frame.pixel_quadric_f[plan.Candidates(k)[0]].near_only != 0.0f;
+      switch (path) {
+        case TilePath::kBackground:
+          EXPECT_EQ(n, 0u) << k;
+          break;
+        case TilePath::kCovered:
+          ASSERT_EQ(n, 1u) << k;
+          EXPECT_EQ(plan.TileCover(k), std::int32_t(plan.Candidates(k)[0])) << k;
+          break;
+        case TilePath::kLone:
+          EXPECT_TRUE(near_only) << k;
+          EXPECT_LT(plan.TileCover(k), 0) << k;
+          break;
+        case TilePath::kGeneral:
+          EXPECT_TRUE(n > 1 || (n == 1 && !near_only)) << k;
+          break;
+      }
+    }
+    for (int p = 0; p < 4; ++p) EXPECT_GT(count[p], 0u) << "path " << p;
+  }
+}
+
 TEST(FramePlan, RecordsAreTheSameOnEveryTarget) {
   const Scene s = RandomScene(9, 301);
   const auto bytes = [](const auto& v) {

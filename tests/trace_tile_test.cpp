@@ -686,8 +686,9 @@ void TestCoveredTilesFillTheirColour() {
 // discriminant's sign alone (UnlitLoneRows); the pair loop renders every tile where the
 // winners are asked for (AuxBuffer). The two give the same bytes, tests and hits, lit and
 // unlit, on 8, 13 and 32 px tiles (rows left over to the pair loop, a last row alone),
-// RGB8 and RGBA8, into cached and non-temporal frames, with one light, none, two, a rolled
-// camera (LaneDirs), and the special scenes.
+// RGB8 and RGBA8 (whose lit tiles the pair loop takes), into cached and non-temporal
+// frames, with one light, none, two, a rolled camera (the pair loop's too), and the special
+// scenes. The plan names those tiles TilePath::kLone.
 void TestLoneEdgeTilesAreThePairLoops() {
   ELL_EXPECT_THIS_TARGET();
   const Scene rolled = RolledCanonical();
@@ -704,10 +705,12 @@ void TestLoneEdgeTilesAreThePairLoops() {
         const bool lit = mode == ShadeMode::kLit;
         std::size_t lone = 0;
         for (std::size_t k = 0; k < plan.tiles.size(); ++k) {
-          if (plan.NumCandidates(k) != 1 || plan.TileCover(k) >= 0) continue;
-          const std::uint32_t id = plan.Candidates(k)[0];
-          lone += plan.frame.pixel_quadric_f[id].near_only != 0.0f &&
-                  (!lit || plan.frame.shade_geom_f[id].kappa < kCheapNormalKappa);
+          const std::uint32_t first = plan.NumCandidates(k) > 0 ? plan.Candidates(k)[0] : 0;
+          const bool one_near_only = plan.NumCandidates(k) == 1 && plan.TileCover(k) < 0 &&
+                                     plan.frame.pixel_quadric_f[first].near_only != 0.0f;
+          ASSERT_EQ(plan.Path(k) == TilePath::kLone, one_near_only) << k;
+          lone += one_near_only &&
+                  (!lit || plan.frame.shade_geom_f[first].kappa < kCheapNormalKappa);
         }
         if (s.source.rfind(test::Canonical().source, 0) == 0) {
           EXPECT_GE(lone, 5u) << s.source << ", " << tile << " px tiles";

@@ -35,7 +35,9 @@ struct TargetFn {
   { {HWY_STATIC_TARGET, &HWY_STATIC_DISPATCH(FUNC)} }
 #endif
 
-// The compiled targets this CPU supports, as HWY_TARGETS bits; 0 is never one.
+// The compiled targets this CPU supports, as HWY_TARGETS bits; 0 is never one. Each call
+// asks the CPU (CPUID, which traps to the hypervisor in a VM): callers resolve a target
+// once (a kernel, a plan) and pass its bit on.
 inline std::int64_t SupportedCompiledTargets() { return hwy::SupportedTargets() & HWY_TARGETS; }
 
 // The best of them: what `target` 0 means everywhere.
@@ -44,8 +46,8 @@ inline std::int64_t BestTarget() {
   return t & -t;  // Highway numbers better targets with lower bits
 }
 
-// `table`'s version for `target` (0: BestTarget()), or null where that target was not
-// compiled.
+// `table`'s version for `target` (0: BestTarget(), which asks the CPU), or null where that
+// target was not compiled.
 template <class Fn, std::size_t N>
 Fn ForTarget(const TargetFn<Fn> (&table)[N], std::int64_t target) {
   if (target == 0) target = BestTarget();

@@ -16,6 +16,18 @@ namespace ell {
 
 enum class ShadeMode : std::uint8_t { kLit, kUnlit };
 
+// How the SIMD kernel renders a tile, as the plan names it (FramePlan::Path); the kernel
+// dispatches on it in one switch (kernels/trace_tile.cpp), and may take the general path
+// where the output has no shortcut of its own.
+enum class TilePath : std::uint8_t {
+  kBackground,  // no candidate: cleared, no ray test
+  kCovered,     // one near-only candidate covers every pixel (FramePlan::tile_cover):
+                // unlit, filled with its colour; lit, solved and shaded with no scan or test
+  kLone,        // one near-only candidate of a kPixel plan that need not cover the tile: its
+                // discriminant decides each pixel, no scan, no merge
+  kGeneral,     // the pair loop: the candidate scan, roots, merge and early exit
+};
+
 // How the SIMD kernels solve the ray-ellipsoid quadratic (the error-vs-run-time report,
 // tools/error_vs_time, measures each; docs/accuracy.md says what they cost and where they
 // fail). kPixel is the default: it is the fastest and the only one whose float decisions

@@ -20,6 +20,7 @@
 #include <tbb/parallel_reduce.h>
 #include <tbb/task_arena.h>
 
+#include "src/base/simd_targets.h"
 #include "src/plan/plan_vectors.h"
 #include "src/plan/tile_sort.h"
 
@@ -500,7 +501,7 @@ BigVector<std::uint8_t> RouteEllipsoids(const Scene& scene, const PlanOptions& o
   if (!options.cull) {
     exact.resize(n);
     FillBounds(scene.ellipsoids, scene.camera.eye, plan.view, scene.camera.window_distance,
-               f.width, f.height, 0, n, exact.data(), options.simd_target);
+               f.width, f.height, 0, n, exact.data(), plan.simd_target);
   }
   struct Counts {
     std::size_t double_path = 0, offset_normal = 0;
@@ -692,7 +693,9 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
                                           : ChooseTileSize(f.width, f.height, options.threads);
   plan.tile_size = (asked + kMaxPacketLanes - 1) / kMaxPacketLanes * kMaxPacketLanes;
   plan.culled = options.cull;
-  plan.simd_target = options.simd_target;
+  // Resolved once: what the CPU supports is a CPUID (a trap to the hypervisor in a VM), too
+  // dear for each tile's sort.
+  plan.simd_target = options.simd_target != 0 ? options.simd_target : BestTarget();
   BigVector<std::uint32_t> order;  // the plan's number -> the scene's index; empty: same
   if (options.cull) {
     const auto clock = std::chrono::steady_clock::now();
@@ -747,7 +750,7 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
   f.unlit_rgb8.resize(lit ? 0 : n);
   f.unlit_f.resize(lit ? 0 : n);
   RecordJob job;
-  job.target = options.simd_target;
+  job.target = plan.simd_target;
   job.scene = &e;
   job.order = order.empty() ? nullptr : order.data();
   job.look = plan.view.look;

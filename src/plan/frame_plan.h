@@ -109,7 +109,7 @@ struct FramePlan {
   ViewBasis view;
   bool culled = true;
   int tile_size = 0;
-  std::int64_t simd_target = 0;  // PlanOptions::simd_target
+  std::int64_t simd_target = 0;  // PlanOptions::simd_target, resolved (never 0)
   TileGrid tiles;
   // Tile k's candidates for the float kernel are candidates[tile_range[k].begin ..
   // tile_range[k].end), the plan's numbers of the ellipsoids (CandidateBounds: a culled plan
@@ -206,6 +206,15 @@ struct FramePlan {
   }
   std::int32_t TileCover(std::size_t tile) const {
     return tile_cover.empty() ? -1 : tile_cover[tile];
+  }
+  // How the SIMD kernel renders tile k (TilePath).
+  TilePath Path(std::size_t tile) const {
+    if (NumCandidates(tile) == 0) return TilePath::kBackground;
+    if (TileCover(tile) >= 0) return TilePath::kCovered;
+    if (frame.formula == Formula::kPixel && NumCandidates(tile) == 1 &&
+        frame.pixel_quadric_f[Candidates(tile)[0]].near_only != 0.0f)
+      return TilePath::kLone;
+    return TilePath::kGeneral;
   }
   // Ray-ellipsoid tests of brute force: every pixel against every ellipsoid.
   double BruteForceTests() const {

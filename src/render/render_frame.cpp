@@ -30,7 +30,7 @@ TileJob MakeRunJob(const FramePlan& plan, std::size_t k, std::size_t end, const 
   job.y0 = std::max(t.y0, y_begin), job.y1 = std::min(t.y1, y_end);
   job.candidates = plan.Candidates(k);
   job.num_candidates = plan.NumCandidates(k);
-  job.cover = plan.TileCover(k);
+  job.path = plan.Path(k);
   job.out = out;
   return job;
 }
@@ -40,7 +40,7 @@ std::uint64_t TraceDoublePath(const FramePlan& plan, std::size_t k, const PixelB
   std::uint64_t tests = 0;
   TileJob tile = MakeTileJob(plan, k, out, y_begin, y_end);
   tile.aux = aux;
-  tile.cover = -1;
+  tile.path = TilePath::kGeneral;
   std::vector<std::uint32_t> near;
   plan.ForEachDoublePathRect(k, [&](int x0, int x1, int y0, int y1) {
     TileJob job = tile;
@@ -61,8 +61,16 @@ namespace {
 // kTraced (the kernel's work: a lit covered tile's too).
 constexpr std::int64_t kBackground = -2, kTraced = -1;
 std::int64_t PlainContent(const FramePlan& plan, std::size_t k) {
-  if (plan.NumCandidates(k) == 0) return kBackground;
-  return plan.frame.mode == ShadeMode::kUnlit ? plan.TileCover(k) : kTraced;
+  switch (plan.Path(k)) {
+    case TilePath::kBackground:
+      return kBackground;
+    case TilePath::kCovered:
+      return plan.frame.mode == ShadeMode::kUnlit ? plan.TileCover(k) : kTraced;
+    case TilePath::kLone:
+    case TilePath::kGeneral:
+      break;
+  }
+  return kTraced;
 }
 
 }  // namespace
