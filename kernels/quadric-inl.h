@@ -1,13 +1,16 @@
 // Per-target helpers: the visible root of one ellipsoid for a packet of rays (docs/contract.md
 // "Visibility"), the SIMD twins of scalar::VisibleRoot, in the three forms of
-// ell::Formula. Included by trace_tile.cpp after hwy/highway.h, once per target; the
-// include guard flips with HWY_TARGET_TOGGLE.
+// ell::Formula; the packets' rays (PixelDirection, PacketDirections) and the rectangle test
+// that decides which candidates a packet pair tests (Overlaps). Included by trace_tile.cpp
+// after hwy/highway.h, once per target; the include guard flips with HWY_TARGET_TOGGLE.
 #if defined(ELL_KERNELS_QUADRIC_INL_H_) == defined(HWY_TARGET_TOGGLE)
 #ifdef ELL_KERNELS_QUADRIC_INL_H_
 #undef ELL_KERNELS_QUADRIC_INL_H_
 #else
 #define ELL_KERNELS_QUADRIC_INL_H_
 #endif
+
+#include <glm/vec3.hpp>
 
 #include "hwy/highway.h"
 #include "kernels/trace_tile.h"
@@ -152,6 +155,36 @@ HWY_INLINE V PixelNormalFacing(D d, const PixelQuadricF& p, bool far_root, V u, 
   if (!far_root) return root;
   const V a = QuadraticA(d, dir2_x, dir2_y, dir2_z, p.inv2);
   return hn::CopySign(root, hn::NegMulAdd(t, a, PixelRowNegB(d, p, u, v)));
+}
+
+// The direction through pixel (x, y), a packet's first lane: D = dir00 + x dx + y dy in
+// double (FrameConstants); the row below's is this + dir_dy.
+inline glm::dvec3 PixelDirection(const FrameConstants& f, int x, int y) {
+  return f.dir00 + double(x) * f.dir_dx + double(y) * f.dir_dy;
+}
+
+// A packet's directions from its first one, `first`: one FMA a lane with the step dir_dx in
+// float.
+template <class D, class V = hn::Vec<D>>
+HWY_INLINE void PacketDirections(D d, const FrameConstants& f, const glm::dvec3& first, V& x,
+                                 V& y, V& z) {
+  const V lane = hn::Iota(d, 0.0f);
+  x = hn::MulAdd(lane, hn::Set(d, float(f.dir_dx.x)), hn::Set(d, float(first.x)));
+  y = hn::MulAdd(lane, hn::Set(d, float(f.dir_dx.y)), hn::Set(d, float(first.y)));
+  z = hn::MulAdd(lane, hn::Set(d, float(f.dir_dx.z)), hn::Set(d, float(first.z)));
+}
+
+// Whether candidate rectangle `b` overlaps columns [x, x_end) of rows [y, y_end): which
+// candidates the pair loop tests for a packet pair (its scan); a packet whose pair meets no
+// rectangle is background, untested. One rule for the loops that mirror it.
+inline bool Overlaps(const CandidateBounds& b, int x, int x_end, int y, int y_end) {
+  return b.x0 < x_end && b.x1 > x && b.y0 < y_end && b.y1 > y;
+}
+
+// Whether the camera's pixel grid follows the axes: D's x depends on the column alone, its
+// y and z on the row alone (AxisDirs), as for the default camera.
+inline bool AxisCamera(const FrameConstants& f) {
+  return f.dir_dx.y == 0.0 && f.dir_dx.z == 0.0 && f.dir_dy.x == 0.0;
 }
 
 }  // namespace ell::HWY_NAMESPACE

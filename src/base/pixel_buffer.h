@@ -30,7 +30,7 @@ inline constexpr std::size_t kNonTemporalBytes = std::size_t(32) << 20;
 // In such a frame, a fill's rows of at least this many bytes are long runs: streamed, or
 // written with ordinary vector stores where the renderer finds those faster (FillPolicy,
 // src/render/fill_policy.h); shorter ones share cache lines with the tiles beside them,
-// and streaming part of a line costs more than reading it (FillRectImpl, trace_tile.cpp).
+// and streaming part of a line costs more than reading it (FillRectImpl, kernels/store-inl.h).
 inline constexpr std::size_t kStreamRunBytes = 1024;
 // Whether columns [x0, x1) of a row of `out` are such a long run.
 inline bool LongRun(const PixelBuffer& out, int x0, int x1) {
