@@ -147,6 +147,7 @@ function(ell_add_program suffix compile_flags link_flags)
     src/render/fill_policy.cpp
     src/render/frame_setup.cpp
     src/render/progress.cpp
+    src/render/render.cpp
     src/render/render_frame.cpp
     src/render/stream_frame.cpp
     src/profile/tile_profile.cpp

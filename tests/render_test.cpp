@@ -7,11 +7,14 @@
 #include <tbb/task_arena.h>
 
 #include <cstdlib>
+#include <cstring>
+#include <stdexcept>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "src/render/fill_policy.h"
+#include "src/render/render.h"
 #include "src/verify/oracle.h"
 #include "tests/test_util.h"
 
@@ -292,6 +295,46 @@ TEST(Render, PathsRunSideBySide) {
   for (std::thread& t : threads) t.join();
   for (std::size_t i = 0; i < paths.size(); ++i) EXPECT_EQ(together[i], alone[i]) << paths[i];
   EXPECT_EQ(SelectKernel("auto").name, best);
+}
+
+// The render API (src/render/render.h): a request with a plan built already renders what
+// the same request with the scene does, into a buffer or into nothing (streamed); the
+// profile comes back finished, a record a tile; a request without a frame is refused.
+TEST(Render, RequestsWithAPlanOrASceneRenderTheSame) {
+  const Scene scene = test::Canonical();
+  const OutputSpec spec{203, 157, 3, PixelType::kU8};
+  RenderRequest request;
+  request.scene = &scene;
+  request.plan_options.width = spec.width, request.plan_options.height = spec.height;
+  request.kernel = SelectKernel("auto");
+  request.profile = true;
+  Framebuffer a(spec), b(spec);
+  request.buffer = a.View();
+  const RenderResult planned = Render(request);
+  ASSERT_NE(planned.plan, nullptr);
+  EXPECT_EQ(planned.plan, planned.own_plan.get());
+  ASSERT_NE(planned.profile, nullptr);
+  EXPECT_EQ(planned.profile->records().size(), planned.plan->tiles.size());
+  EXPECT_GT(planned.stats.counts.hits, 0u);
+
+  RenderRequest again = request;
+  again.scene = nullptr;
+  again.plan = planned.plan;
+  again.profile = false;
+  again.buffer = b.View();
+  const RenderResult given = Render(again);
+  EXPECT_EQ(given.plan, planned.plan);
+  EXPECT_EQ(given.own_plan, nullptr);
+  EXPECT_EQ(given.path_name, planned.path_name);
+  EXPECT_EQ(given.stats.counts.hits, planned.stats.counts.hits);
+  EXPECT_EQ(std::memcmp(a.data(), b.data(), a.bytes()), 0);
+
+  again.buffer = PixelBuffer{};  // streamed into no sink: rendered, not written
+  again.spec = spec;
+  EXPECT_EQ(Render(again).stats.counts.hits, planned.stats.counts.hits);
+
+  RenderRequest none;
+  EXPECT_THROW(Render(none), std::invalid_argument);
 }
 
 TEST(Render, EmptySceneIsBlackAndTransparent) {

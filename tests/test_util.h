@@ -14,6 +14,7 @@
 #include "src/image/image_sink.h"
 #include "src/plan/frame_plan.h"
 #include "src/render/frame_setup.h"
+#include "src/render/render.h"
 #include "src/render/render_frame.h"
 #include "src/scene/scene_json.h"
 
@@ -103,23 +104,26 @@ struct RenderSettings {
   bool non_temporal = false;  // clear backgrounds as frames beyond kNonTemporalBytes do
   std::uint8_t prefill = 0;   // the buffer's bytes before the frame: every one is written
   RsqrtMode rsqrt = RsqrtMode::kAuto;
-  FillPolicy* fills = nullptr;  // how long fills are written; null: the process's
+  FillPolicy* fills = nullptr;  // how long fills are written; null: the frame's own
 };
 
-// Renders in memory with the kernel and plan the CLI chooses (SetUpFrame). Returns the
-// pixels as bytes.
+// Renders in memory as the CLI does (Render, with the kernel and plan it chooses). Returns
+// the pixels as bytes.
 inline std::vector<std::uint8_t> Render8(const Scene& scene, const RenderSettings& s) {
   PlanOptions po;
   po.width = s.width, po.height = s.height, po.mode = s.mode, po.tile_size = s.tile;
   po.rsqrt = s.rsqrt;
-  const FrameSetup setup = SetUpFrame(scene, po, s.simd);
-  const FramePlan& plan = setup.plan;
   OutputSpec spec{s.width, s.height, s.alpha ? 4 : 3, PixelType::kU8};
   Framebuffer frame(spec);
-  PixelBuffer view = frame.View();
-  view.non_temporal = s.non_temporal;
-  std::memset(view.data, s.prefill, frame.bytes());
-  RenderRows(plan, setup.kernel, view, 0, s.height, nullptr, nullptr, s.fills);
+  RenderRequest request;
+  request.scene = &scene;
+  request.plan_options = po;
+  request.kernel = SelectKernel(s.simd);
+  request.buffer = frame.View();
+  request.buffer.non_temporal = s.non_temporal;
+  request.fills = s.fills;
+  std::memset(request.buffer.data, s.prefill, frame.bytes());
+  Render(request);
   const auto* p = static_cast<const std::uint8_t*>(frame.data());
   return std::vector<std::uint8_t>(p, p + frame.bytes());
 }

@@ -25,6 +25,7 @@
 #include "src/profile/tile_profile.h"
 #include "src/render/frame_setup.h"
 #include "src/render/progress.h"
+#include "src/render/render.h"
 #include "src/render/render_frame.h"
 #include "src/render/stream_frame.h"
 #include "src/scene/scene_json.h"
@@ -128,7 +129,6 @@ int Render(const Options& o) {
   const ThreadLimit limit(o.threads);
   const int threads = limit.threads();
 
-  const auto t_plan = Clock::now();
   PlanOptions plan_options;
   plan_options.width = width, plan_options.height = height;
   plan_options.mode = o.mode;
@@ -137,15 +137,43 @@ int Render(const Options& o) {
   plan_options.cull = o.cull;
   plan_options.formula = o.formula;
   plan_options.rsqrt = o.rsqrt;
-  FrameSetup setup;
+  RenderRequest request;
+  request.scene = &scene;
+  request.plan_options = plan_options;
   try {
-    setup = SetUpFrame(scene, plan_options, o.simd);
+    request.kernel = SelectKernel(o.simd);
   } catch (const std::invalid_argument& e) {
     throw UsageError(e.what());
   }
-  const Kernel& kernel = setup.kernel;
-  const FramePlan& plan = setup.plan;
-  std::string path_name = setup.path_name;
+  const Kernel& kernel = request.kernel;
+
+  // Creates the temporary now: a bad path fails before rendering.
+  std::unique_ptr<ImageSink> sink;
+  if (!o.no_write) sink = std::make_unique<ImageSink>(o.output, spec, o.compression);
+  if (!o.quiet)
+    std::fprintf(stderr, "Rendering %dx%d, %zu ellipsoids, %d threads, target %s\n", width,
+                 height, scene.ellipsoids.size(), threads, kernel.name.c_str());
+  request.sink = sink.get();
+  request.spec = spec;
+  request.band_rows = o.band_rows;
+  request.profile = !o.profile.empty();
+  request.cancel = &g_cancel;
+  const auto t_frame = Clock::now();
+  RenderResult result;
+  {
+    Progress progress(std::uint64_t(height), std::uint64_t(width) * height,
+                      o.progress || (!o.quiet && StderrIsTerminal()));
+    request.progress = &progress;
+    result = Render(request);
+  }
+  if (sink) sink->Commit();
+  const RenderStats& streamed = result.stats;
+  const double plan_s = streamed.plan_s;
+  const double frame_s = Seconds(t_frame) - plan_s;  // from the plan's end to the commit
+  const FramePlan& plan = *result.plan;
+  const TileCounts& counts = streamed.counts;
+  const int band_rows = streamed.band_rows;
+  std::string path_name = result.path_name;
   // Lit SIMD shading's 1/sqrt (RsqrtMode): which variant runs, and why.
   std::string rsqrt_note;
   if (kernel.family == KernelFamily::kSimd && o.mode == ShadeMode::kLit &&
@@ -182,33 +210,6 @@ int Render(const Options& o) {
                       : "stats: shading: a light may be behind a surface seen from the eye: "
                         "L + V = 0 tested\n";
   }
-
-  const double plan_s = Seconds(t_plan);
-
-  // Bands: a whole number of tiles (required for profiling, where a tile is one record).
-  int band_rows = o.band_rows > 0 ? o.band_rows : ChooseBandRows(spec, plan.tile_size);
-  if (!o.profile.empty())
-    band_rows = (band_rows + plan.tile_size - 1) / plan.tile_size * plan.tile_size;
-
-  // Creates the temporary now: a bad path fails before rendering.
-  std::unique_ptr<ImageSink> sink;
-  if (!o.no_write) sink = std::make_unique<ImageSink>(o.output, spec, o.compression);
-  if (!o.quiet)
-    std::fprintf(stderr, "Rendering %dx%d, %zu ellipsoids, %d threads, target %s\n", width,
-                 height, scene.ellipsoids.size(), threads, kernel.name.c_str());
-  std::unique_ptr<TileProfiler> profile;
-  if (!o.profile.empty()) profile = std::make_unique<TileProfiler>(plan, kernel.name);
-  const auto t_frame = Clock::now();
-  StreamStats streamed;
-  {
-    Progress progress(std::uint64_t(height), std::uint64_t(width) * height,
-                      o.progress || (!o.quiet && StderrIsTerminal()));
-    streamed = StreamFrame(plan, kernel, sink.get(), spec, band_rows, &progress,
-                           profile.get(), &g_cancel);
-  }
-  if (sink) sink->Commit();
-  const double frame_s = Seconds(t_frame);
-  const TileCounts& counts = streamed.counts;
 
   if (o.stats) {
     const double pixels = double(width) * height;
@@ -250,8 +251,7 @@ int Render(const Options& o) {
                    100.0 * double(streamed.fill_streamed_bytes) / double(fill_bytes));
   }
   if (!o.quiet && sink) std::fprintf(stderr, "Wrote %s\n", o.output.c_str());
-  if (profile) {
-    profile->Finish();
+  if (const TileProfiler* profile = result.profile.get()) {
     WriteTilesCsv(*profile, o.profile + ".tiles.csv");
     WriteTrace(*profile, o.profile + ".trace.json");
     WriteHeatmap(*profile, o.profile + ".heatmap.png");

@@ -3,8 +3,12 @@
 namespace ell {
 
 FrameSetup SetUpFrame(const Scene& scene, PlanOptions options, const std::string& simd) {
+  return SetUpFrame(scene, options, SelectKernel(simd));
+}
+
+FrameSetup SetUpFrame(const Scene& scene, PlanOptions options, const Kernel& kernel) {
   FrameSetup s;
-  s.kernel = SelectKernel(simd);
+  s.kernel = kernel;
   options.family = s.kernel.family;
   // The scalar paths read the double records; the SIMD kernels only the float ones.
   options.double_records = options.family != KernelFamily::kSimd;

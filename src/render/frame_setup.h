@@ -23,5 +23,7 @@ struct FrameSetup {
 // the stated precision, and those beyond its range, are routed to the double path
 // (FramePlan::double_path).
 FrameSetup SetUpFrame(const Scene& scene, PlanOptions options, const std::string& simd);
+// The same for a kernel chosen already.
+FrameSetup SetUpFrame(const Scene& scene, PlanOptions options, const Kernel& kernel);
 
 }  // namespace ell

@@ -11,6 +11,7 @@
 #include "kernels/trace_tile.h"
 #include "src/image/image_sink.h"
 #include "src/render/frame_setup.h"
+#include "src/render/render.h"
 #include "src/render/render_frame.h"
 #include "src/verify/tolerances.h"
 
@@ -30,16 +31,18 @@ PathReport VerifyPath(const Scene& scene, const OracleImage& oracle, const PlanO
                       const std::string& simd) {
   PlanOptions po = options;
   po.width = oracle.width, po.height = oracle.height;
-  const FrameSetup setup = SetUpFrame(scene, po, simd);
-  PathReport r;
-  r.path = setup.path_name;
-  r.double_path = setup.plan.double_path_count;
   // RGBA: the coverage channel tells a wrong hit or miss from a wrong colour.
   Framebuffer frame(OutputSpec{oracle.width, oracle.height, 4, PixelType::kU8});
-  const auto start = std::chrono::steady_clock::now();
-  RenderFrame(setup.plan, setup.kernel, frame.View(), nullptr);
-  r.render_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() -
-                                                          start).count();
+  RenderRequest request;
+  request.scene = &scene;
+  request.plan_options = po;
+  request.kernel = SelectKernel(simd);
+  request.buffer = frame.View();
+  const RenderResult result = Render(request);
+  PathReport r;
+  r.path = result.path_name;
+  r.double_path = result.plan->double_path_count;
+  r.render_ms = 1e3 * result.stats.render_s;
   const auto* px = static_cast<const std::uint8_t*>(frame.data());
   const bool lit = options.mode == ShadeMode::kLit;
   for (int y = 0; y < oracle.height; ++y)

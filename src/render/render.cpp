@@ -1,0 +1,71 @@
+#include "src/render/render.h"
+
+#include <chrono>
+#include <stdexcept>
+#include <utility>
+
+#include "src/render/frame_setup.h"
+#include "src/render/render_frame.h"
+#include "src/render/stream_frame.h"
+
+namespace ell {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Since(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
+
+}  // namespace
+
+RenderResult Render(const RenderRequest& request) {
+  RenderResult r;
+  r.kernel = request.kernel.trace ? request.kernel : SimdKernel();
+  if (request.plan) {
+    r.plan = request.plan;
+    r.path_name = r.kernel.family == KernelFamily::kSimd
+                      ? r.kernel.name + ", formula " + FormulaName(r.plan->frame.formula)
+                      : r.kernel.name;
+  } else {
+    if (!request.scene) throw std::invalid_argument("a render needs a scene or a plan");
+    const auto t_plan = Clock::now();
+    FrameSetup setup = SetUpFrame(*request.scene, request.plan_options, r.kernel);
+    r.stats.plan_s = Since(t_plan);
+    r.path_name = std::move(setup.path_name);
+    r.own_plan = std::make_unique<FramePlan>(std::move(setup.plan));
+    r.plan = r.own_plan.get();
+  }
+  const FramePlan& plan = *r.plan;
+  if (request.profile) r.profile = std::make_unique<TileProfiler>(plan, r.kernel.name);
+
+  if (request.buffer.data) {
+    const auto t = Clock::now();
+    FillPolicy own;
+    FillPolicy& fills = request.fills ? *request.fills : own;
+    const std::uint64_t streamed = fills.streamed_bytes(), plain = fills.plain_bytes();
+    r.stats.counts = RenderFrame(plan, r.kernel, request.buffer, request.progress,
+                                 r.profile.get(), &fills);
+    r.stats.render_s = Since(t);
+    r.stats.fill_streamed_bytes = fills.streamed_bytes() - streamed;
+    r.stats.fill_plain_bytes = fills.plain_bytes() - plain;
+  } else {
+    // Bands: a whole number of tiles with a profiler (a tile is one record).
+    int band_rows = request.band_rows > 0 ? request.band_rows
+                                          : ChooseBandRows(request.spec, plan.tile_size);
+    if (request.profile)
+      band_rows = (band_rows + plan.tile_size - 1) / plan.tile_size * plan.tile_size;
+    const StreamStats s = StreamFrame(plan, r.kernel, request.sink, request.spec, band_rows,
+                                      request.progress, r.profile.get(), request.cancel,
+                                      request.fills);
+    r.stats.render_s = s.render_s, r.stats.encode_s = s.encode_s, r.stats.wait_s = s.wait_s;
+    r.stats.counts = s.counts;
+    r.stats.band_rows = band_rows;
+    r.stats.fill_streamed_bytes = s.fill_streamed_bytes;
+    r.stats.fill_plain_bytes = s.fill_plain_bytes;
+  }
+  if (r.profile) r.profile->Finish();
+  return r;
+}
+
+}  // namespace ell
