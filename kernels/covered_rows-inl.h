@@ -41,7 +41,7 @@ struct OneBoundedLight {
 // only, and every pixel a hit at its near root, so a packet is that root (NearRoot: no far
 // root, no t >= 1 test), its shading with the normal facing the viewer (no flip) and its
 // store (no masks), and eight packets are shaded in step (ShadeLitSole) where the pair loop
-// shades each alone (FinishPacket). The rows left over (a tile cut by the frame's edge or a band) go to that loop,
+// has two. The rows left over (a tile cut by the frame's edge or a band) go to that loop,
 // which tests and flips as for any tile. Eight rows is what the registers hold without
 // spilling. PERF: BM_CanonicalTiles/*/lit. The packets' directions are AxisDirs, 23 vectors
 // fewer than LaneDirs, which on targets with 16 vector registers spill; on AVX3 it pays

@@ -427,6 +427,41 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
       }
       // [/doc:simd-candidates]
       counts.tests += tested * count * (two_rows ? 2 : 1);
+      // A lit pair whose every hit lane has the one, well-conditioned winner `sole`, both
+      // rows with hits (inside an ellipsoid's disc): its two packets shaded in step.
+      if (lit && two_rows && sole >= 0 && !job.reference &&
+          (kFormula != Formula::kPixel ||
+           f.shade_geom_f[std::size_t(sole)].kappa < kCheapNormalKappa)) {
+        const auto hit_a = hn::Gt(id_a, hn::Set(di, -1)), hit_b = hn::Gt(id_b, hn::Set(di, -1));
+        if (!hn::AllFalse(di, hit_a) && !hn::AllFalse(di, hit_b)) {
+          const LaneDirs<decltype(d), 2> dirs{{ax, bx}, {ay, by}, {az, bz}};
+          const V t[2] = {t_a, t_b};
+          OneLightTerms<2> one;  // a frame with one light: its dot products
+          V facing[2];
+          if constexpr (kFormula == Formula::kPixel) {
+            const std::size_t id = std::size_t(sole);
+            one.record = OneLightFor(f, id);
+            if (one.record) {
+              const PixelQuadricF& p = pixel_quadrics[id];
+              const bool far_root = f.shade_geom_f[id].far_root > 0;
+              const V u = hn::Sub(lane_x, hn::Set(d, p.xe));
+              facing[0] = PixelNormalFacing(d, p, far_root, u, row_a - p.ye, t_a, ax2, ay2, az2);
+              facing[1] = PixelNormalFacing(d, p, far_root, u, row_b - p.ye, t_b, bx2, by2, bz2);
+            }
+          }
+          V red[2], green[2], blue[2];
+          ShadeLitSole<kRefine, false, 2>(d, f, SoleShade(f, std::uint32_t(sole)), dirs, one,
+                                          facing, t, red, green, blue);
+          const PixelBuffer& out = job.out;
+          const std::ptrdiff_t offset = (y - out.y_origin) * out.row_stride + x * out.channels;
+          StoreLit(d, out, offset, count, hit_a, red[0], green[0], blue[0]);
+          StoreLit(d, out, offset + out.row_stride, count, hit_b, red[1], green[1], blue[1]);
+          const auto first_n = hn::FirstN(di, count);
+          counts.hits += hn::CountTrue(di, hn::And(hit_a, first_n)) +
+                         hn::CountTrue(di, hn::And(hit_b, first_n));
+          continue;
+        }
+      }
       counts.hits +=
           FinishPacket<kFormula, kRefine>(d, f, job, x, y, lane_x, count, ax, ay, az, t_a, id_a,
                                           sole);
