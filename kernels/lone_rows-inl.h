@@ -24,12 +24,13 @@ namespace hn = hwy::HWY_NAMESPACE;
 
 // TilePath::kLone, unlit: an 8-bit edge tile of a lone ellipsoid (the tile's only
 // candidate, near-only: every lane its discriminant covers is a hit at its near root,
-// beyond the window): a pixel is the plan's colour where disc >= 0 and background
-// elsewhere, so a packet is its discriminant, a compare and a store, with no scan of the
-// list, no PixelDirection in double, no root and no winner to merge. The pair loop gives
-// the same bytes, tests and hits (TestLoneEdgeTilesAreThePairLoops): the same rows in pairs,
-// the same packets tested (Overlaps), the same discriminant. Most edge tiles of the
-// canonical frame are lone. PERF: BM_CanonicalTiles/avx3/unlit, BM_FrameOverFloor/canonical-unlit/16384
+// beyond the window): a pixel is
+// the plan's colour where disc >= 0 and background elsewhere, so a packet is its
+// discriminant, a compare and a store, with no scan of the list, no PixelDirection in
+// double and no winner to merge. The pair loop's deferred candidate gives the same bytes,
+// tests and hits (TestLoneEdgeTilesAreThePairLoops): the same rows in pairs, the same
+// packets tested (Overlaps), the same discriminant. Most edge tiles of the canonical frame
+// are lone. PERF: BM_CanonicalTiles/avx3/unlit, BM_FrameOverFloor/canonical-unlit/16384
 template <int kChannels>
 HWY_INLINE void UnlitLoneRows(const FrameConstants& f, const TileJob& job, std::uint32_t id,
                               TileCounts& counts) {

@@ -377,6 +377,22 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
         pixel_root_pair(id, disc_a, disc_b, ta, tb);
         merge(id, ta, tb);
       };
+      // Unlit kPixel defers the roots of the first candidate that covers a lane when it is
+      // near-only (every covered lane a hit): if no other candidate covers a lane of the
+      // pair, its coverage is its disc >= 0 mask and the colour needs no root. While one is
+      // deferred no early exit can fire, so only tiles with at most kDeferList candidates
+      // defer. PERF: BM_Ours/random100000/unlit (a crowded list loses more early exits than
+      // it saves roots) and BM_Formula/*/canonical-unlit/16384.
+      constexpr std::size_t kDeferList = 4;
+      const bool may_defer =
+          f.mode == ShadeMode::kUnlit && !job.reference && job.num_candidates <= kDeferList;
+      constexpr std::uint32_t kNone = ~0u;
+      std::uint32_t deferred = kNone;
+      V deferred_a = hn::Zero(d), deferred_b = hn::Zero(d);
+      const auto solve_deferred = [&]() HWY_ATTR {
+        pixel_roots(deferred, deferred_a, deferred_b);
+        deferred = kNone;
+      };
       // Tests list entry k, whose rectangle overlaps the pair. False: the pair is done.
       const auto visit = [&](std::size_t k) HWY_ATTR {
         const std::uint32_t id = job.candidates[k];
@@ -384,7 +400,8 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
         // be: done. Strict, so a tie at t_min is still tested. Hits have t >= 1, so a
         // candidate with t_min <= 1 can never end the loop: no vector test for it.
         const float t_min = bounds[id].t_min;
-        if (t_min > 1.0f && hn::AllTrue(d, hn::Lt(hn::Max(t_a, t_b), hn::Set(d, t_min))))
+        if (deferred == kNone && t_min > 1.0f &&
+            hn::AllTrue(d, hn::Lt(hn::Max(t_a, t_b), hn::Set(d, t_min))))
           return false;
         ++tested;
         const V zero = hn::Zero(d);
@@ -394,6 +411,12 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
           V disc_a, disc_b;
           pixel_discs(id, disc_a, disc_b);
           if (hn::AllFalse(d, hn::Or(hn::Ge(disc_a, zero), hn::Ge(disc_b, zero)))) return true;
+          if (deferred != kNone) solve_deferred();
+          if (may_defer && pixel_quadrics[id].near_only != 0.0f &&
+              hn::AllFalse(d, hn::Lt(hn::Min(t_a, t_b), inf))) {
+            deferred = id, deferred_a = disc_a, deferred_b = disc_b;
+            return true;
+          }
           pixel_roots(id, disc_a, disc_b);
         } else {
           const QuadricF& q = quadrics[id];
@@ -424,6 +447,13 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
         for (std::size_t w = 0, used = block_words(begin); more && w < used; ++w)
           for (std::uint64_t bits = words[w]; more && bits != 0; bits &= bits - 1)
             more = visit(begin + 64 * w + hwy::Num0BitsBelowLS1Bit_Nonzero64(bits));
+      }
+      if (deferred != kNone) {
+        // The only candidate covering the pair, every covered lane a hit: no root.
+        const VI vid = hn::Set(di, int(deferred));
+        id_a = hn::IfThenElse(hn::RebindMask(di, hn::Ge(deferred_a, hn::Zero(d))), vid, id_a);
+        id_b = hn::IfThenElse(hn::RebindMask(di, hn::Ge(deferred_b, hn::Zero(d))), vid, id_b);
+        sole = int(deferred);
       }
       // [/doc:simd-candidates]
       counts.tests += tested * count * (two_rows ? 2 : 1);

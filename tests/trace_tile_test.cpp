@@ -593,9 +593,9 @@ void TestMissedLanesReadOnlyWinners() {
   EXPECT_GT(others, std::size_t(po.width) * po.height / 4);
 }
 
-// An unlit tile whose only candidate is near-only takes its disc >= 0 mask as coverage
-// without solving for t (UnlitLoneRows, TilePath::kLone); the reference mode (winner ids)
-// solves every root. Both give the same bytes, and the coverage (alpha) is the lit frame's, culled
+// An unlit packet pair covered by one near-only candidate alone takes its disc >= 0 mask
+// as coverage without solving for t (kernels/trace_tile.cpp); asking for winner ids turns
+// that off. Both give the same bytes, and the coverage (alpha) is the lit frame's, culled
 // and brute force, on the canonical scene and every special kind of ellipsoid.
 void TestUnlitCoverageWithoutRoots() {
   ELL_EXPECT_THIS_TARGET();
@@ -732,8 +732,10 @@ void TestLoneEdgeTilesAreThePairLoops() {
               const TileCounts pair = SimdKernel(HWY_TARGET).trace(plan.frame, with_aux);
               const TileCounts row =
                   SimdKernel(HWY_TARGET).trace(plan.frame, MakeTileJob(plan, k, vb, 0, po.height));
-              // Unlit, the counts of every tile but a covered one, which is filled, untested.
-              if (lit || plan.Path(k) != TilePath::kCovered)
+              // Unlit, the counts of lone tiles: a covered one is filled, untested, and the
+              // pair loop solves for t where winners are asked for, so its early exit then
+              // leaves out tests that tiles with more candidates make without.
+              if (lit || (plan.NumCandidates(k) == 1 && plan.TileCover(k) < 0))
                 pairs += pair, rows += row;
             }
             const std::string what = s.source + (lit ? ", lit, " : ", unlit, ") +
