@@ -91,9 +91,9 @@ void BM_CanonicalTiles(benchmark::State& state, const std::string& target, Shade
   state.SetItemsProcessed(std::int64_t(state.iterations() * pixels));  // traced pixels
   state.counters["jobs"] = double(traced.size());
   state.counters["hit_px"] = double(hits);
-  state.SetLabel(kernel.name + (mode == ShadeMode::kLit && UseApproxRsqrt(plan.frame, kernel.approx_rsqrt_error)
-                                    ? ", approximate 1/sqrt"
-                                    : ""));
+  const bool approx = mode == ShadeMode::kLit &&
+                      UseApproxRsqrt(plan.frame, kernel.approx_rsqrt_error);
+  state.SetLabel(kernel.name + (approx ? ", approximate 1/sqrt" : ""));
 }
 
 void BM_FmaPeak(benchmark::State& state, const std::string& target) {

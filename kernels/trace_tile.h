@@ -11,7 +11,6 @@
 
 namespace ell {
 
-
 // What a tile kernel reports: ray-ellipsoid tests made (lanes x packet tests for SIMD) and
 // pixels that hit something.
 struct TileCounts {
@@ -48,8 +47,8 @@ struct TileJob {
   bool reference = false;
 };
 
-
 using TileKernel = TileCounts (*)(const FrameConstants&, const TileJob&);
+
 // Background (zero bytes) for columns [x0, x1) of rows [y0, y1) of `out`, with
 // non-temporal stores when out.non_temporal: what a tile kernel writes where nothing can
 // hit, for the renderer's tiles that have no candidates. `stream_runs` false: rows of at
@@ -58,7 +57,7 @@ using TileKernel = TileCounts (*)(const FrameConstants&, const TileJob&);
 using ClearRectFn = void (*)(const PixelBuffer& out, int x0, int x1, int y0, int y1,
                              bool stream_runs);
 // Columns [x0, x1) of rows [y0, y1) of `out` all the unlit colour of the plan's ellipsoid
-// `id` (alpha 1), the same way: the renderer's covered tiles (TileJob::cover).
+// `id` (alpha 1), the same way: the renderer's unlit covered tiles (TilePath::kCovered).
 using FillUnlitRectFn = void (*)(const FrameConstants& f, const PixelBuffer& out, int x0,
                                  int x1, int y0, int y1, std::uint32_t id, bool stream_runs);
 

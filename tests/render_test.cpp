@@ -276,7 +276,8 @@ TEST(Render, PathsRunSideBySide) {
   std::vector<std::string> paths = SupportedTargetNames();
   paths.push_back("scalar");
   const std::string best = SelectKernel("auto").name;
-  for (const std::string& path : paths) EXPECT_EQ(SelectKernel(path).name, path == "scalar" ? "scalar-double" : path);
+  for (const std::string& path : paths)
+    EXPECT_EQ(SelectKernel(path).name, path == "scalar" ? "scalar-double" : path);
   test::RenderSettings rs;
   rs.width = 203, rs.height = 157;
   std::vector<std::vector<std::uint8_t>> alone;

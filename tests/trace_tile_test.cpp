@@ -569,7 +569,8 @@ void TestMissedLanesReadOnlyWinners() {
   const OutputSpec spec{po.width, po.height, 3, PixelType::kF32};
   Framebuffer before(spec), after(spec);
   RenderFrame(plan, SimdKernel(HWY_TARGET), before.View(), nullptr);
-  const std::vector<std::int32_t> ids = test::RenderWithIds(plan, SimdKernel(HWY_TARGET), false).ids;
+  const std::vector<std::int32_t> ids =
+      test::RenderWithIds(plan, SimdKernel(HWY_TARGET), false).ids;
   ASSERT_LT(plan.frame.shade_geom_f[0].kappa, kCheapNormalKappa);
   plan.frame.shade_geom_f[0].kappa = 1e6f;
   RenderFrame(plan, SimdKernel(HWY_TARGET), after.View(), nullptr);
@@ -931,8 +932,8 @@ void TestStiffScenes() {
     PlanOptions po;
     po.width = oracle.width, po.height = oracle.height;
     const FramePlan plan = BuildFramePlan(scene, po);
-    const accuracy::ErrorStats e =
-        accuracy::CompareWithOracle(accuracy::RenderWithIds(plan, SimdKernel(HWY_TARGET), false), oracle, 3);
+    const accuracy::ErrorStats e = accuracy::CompareWithOracle(
+        accuracy::RenderWithIds(plan, SimdKernel(HWY_TARGET), false), oracle, 3);
     std::printf("  [%s] %s: %lld hit px, flips %lld near-tangent / %lld tie or window / %lld "
                 "other, max %d LSB, max rel t error %.2g\n",
                 hwy::TargetName(HWY_TARGET), entry.path().filename().c_str(), (long long)e.hits,

@@ -84,8 +84,9 @@ struct FrameConstants {
   int width = 0, height = 0;
   ShadeMode mode = ShadeMode::kLit;
 
-  // Rays (docs/contract.md "Visibility"): R(t) = eye + t D with D(i, j) = dir00 + i dir_dx + j dir_dy,
-  // the direction through the centre of pixel column i, row j. The window is at t = 1.
+  // Rays (docs/contract.md "Visibility"): R(t) = eye + t D with
+  // D(i, j) = dir00 + i dir_dx + j dir_dy, the direction through the centre of pixel column i,
+  // row j. The window is at t = 1.
   glm::dvec3 eye{0.0};
   glm::dvec3 dir00{0.0}, dir_dx{0.0}, dir_dy{0.0};
 

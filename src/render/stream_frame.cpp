@@ -38,7 +38,8 @@ int ChooseBandRows(const OutputSpec& spec, int tile_size) {
 
 StreamStats StreamFrame(const FramePlan& plan, const Kernel& kernel, ImageSink* sink,
                         const OutputSpec& spec, int band_rows, Progress* progress,
-                        TileProfiler* profile, const std::atomic<bool>* cancel, FillPolicy* given_fills) {
+                        TileProfiler* profile, const std::atomic<bool>* cancel,
+                        FillPolicy* given_fills) {
   StreamStats stats;
   const int height = plan.frame.height;
   band_rows = std::max(1, std::min(band_rows, height));
