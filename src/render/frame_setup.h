@@ -10,6 +10,9 @@
 
 namespace ell {
 
+// The path as --stats and `verify` name it: the kernel, and for SIMD kernels the formula.
+std::string PathName(const Kernel& kernel, Formula formula);
+
 struct FrameSetup {
   Kernel kernel;
   FramePlan plan;

@@ -24,9 +24,7 @@ RenderResult Render(const RenderRequest& request) {
   r.kernel = request.kernel.trace ? request.kernel : SimdKernel();
   if (request.plan) {
     r.plan = request.plan;
-    r.path_name = r.kernel.family == KernelFamily::kSimd
-                      ? r.kernel.name + ", formula " + FormulaName(r.plan->frame.formula)
-                      : r.kernel.name;
+    r.path_name = PathName(r.kernel, r.plan->frame.formula);
   } else {
     if (!request.scene) throw std::invalid_argument("a render needs a scene or a plan");
     const auto t_plan = Clock::now();
@@ -55,14 +53,10 @@ RenderResult Render(const RenderRequest& request) {
                                           : ChooseBandRows(request.spec, plan.tile_size);
     if (request.profile)
       band_rows = (band_rows + plan.tile_size - 1) / plan.tile_size * plan.tile_size;
-    const StreamStats s = StreamFrame(plan, r.kernel, request.sink, request.spec, band_rows,
-                                      request.progress, r.profile.get(), request.cancel,
-                                      request.fills);
-    r.stats.render_s = s.render_s, r.stats.encode_s = s.encode_s, r.stats.wait_s = s.wait_s;
-    r.stats.counts = s.counts;
+    static_cast<StreamStats&>(r.stats) =
+        StreamFrame(plan, r.kernel, request.sink, request.spec, band_rows, request.progress,
+                    r.profile.get(), request.cancel, request.fills);
     r.stats.band_rows = band_rows;
-    r.stats.fill_streamed_bytes = s.fill_streamed_bytes;
-    r.stats.fill_plain_bytes = s.fill_plain_bytes;
   }
   if (r.profile) r.profile->Finish();
   return r;

@@ -17,6 +17,7 @@
 #include "src/profile/tile_profile.h"
 #include "src/render/fill_policy.h"
 #include "src/render/progress.h"
+#include "src/render/stream_frame.h"
 #include "src/scene/scene.h"
 
 namespace ell {
@@ -43,15 +44,11 @@ struct RenderRequest {
   FillPolicy* fills = nullptr;  // the caller's, kept across frames; null: the frame's own
 };
 
-struct RenderStats {
-  double plan_s = 0;    // planning (0 for a request with a plan)
-  double render_s = 0;  // rendering (streamed: the render threads' wall time over bands)
-  double encode_s = 0;  // streamed: the writer's wall time in OpenImageIO
-  double wait_s = 0;    // streamed: rendering waiting for a free band buffer
-  TileCounts counts;
+// The frame's (StreamStats: render, encode and wait times, counts, fill bytes; a buffer's
+// render fills only render_s, counts and the fill bytes), and the plan's.
+struct RenderStats : StreamStats {
+  double plan_s = 0;  // planning (0 for a request with a plan)
   int band_rows = 0;  // streamed: rows per band
-  // Bytes of the fills' whole-row runs streamed and written with ordinary stores.
-  std::uint64_t fill_streamed_bytes = 0, fill_plain_bytes = 0;
 };
 
 struct RenderResult {
