@@ -59,9 +59,11 @@ template <bool kRefine, class Lights, bool kMasked>
 HWY_NOINLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, std::uint32_t id,
                                   TileCounts& counts) {
   constexpr std::size_t kRows = 8;
-  const hn::ScalableTag<float> d;
-  using V = hn::Vec<decltype(d)>;
-  const hn::RebindToSigned<decltype(d)> di;
+  using DF = hn::ScalableTag<float>;
+  using DI = hn::RebindToSigned<DF>;
+  const DF d;
+  using V = hn::Vec<DF>;
+  const DI di;
   const std::size_t lanes = hn::Lanes(d);
   const V lane_index = hn::Iota(d, 0.0f);
   const CandidateBounds& bounds = f.bounds[id];
@@ -75,7 +77,7 @@ HWY_NOINLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, s
     return r % 2 == 0 ? PixelDirection(f, x, y) : above + f.dir_dy;
   };
   constexpr int kU8Channels = 3;
-  using Dirs = AxisDirs<decltype(d), kRows>;
+  using Dirs = AxisDirs<DF, kRows>;
   OneLightTerms<kRows> one;  // a frame with one light: its dot products
   one.record = OneLightFor(f, id);
   // An RGB8 frame beyond the caches (non-temporal): a row group's pixels are staged in the
@@ -133,10 +135,11 @@ HWY_NOINLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, s
       for (int x = cx0; x < cx1; x += int(lanes)) {
         const std::size_t count = std::min<std::size_t>(lanes, std::size_t(cx1 - x));
         const V u = hn::Sub(hn::Add(lane_index, hn::Set(d, float(x))), hn::Set(d, p.xe));
-        V t[kRows], facing[kRows], red[kRows], green[kRows], blue[kRows];
+        PacketArray<DF, kRows> t, facing, red, green, blue;
         {  // x the same in every row (y and z ignored: found above)
-          V unused_y, unused_z;
-          PacketDirections(d, f, PixelDirection(f, x, y0), dirs.x, unused_y, unused_z);
+          V dir_x, unused_y, unused_z;
+          PacketDirections(d, f, PixelDirection(f, x, y0), dir_x, unused_y, unused_z);
+          dirs.x.Set(0, dir_x);
         }
         // kMasked: which of the group's row pairs test the candidate, as the pair loop's
         // rectangle test decides.
@@ -156,18 +159,22 @@ HWY_NOINLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, s
           continue;
         }
         const PixelRow* row = Reread(rows);
-        hn::Mask<decltype(di)> hit[kRows];
+        PacketArray<DI, kRows> hit;  // (kMasked) the rows' hit masks as vectors
         HWY_UNROLL(8)
         for (std::size_t r = 0; r < kRows; ++r) {
           const V disc = PixelRowDisc(d, p, u, row[r]);
           if constexpr (kMasked)
-            hit[r] = hn::And(hn::RebindMask(di, hn::Ge(disc, hn::Zero(d))),
-                             tested[r / 2] ? all_hit : hn::FirstN(di, 0));
-          else
-            hit[r] = all_hit;
+            hit.Set(r, hn::VecFromMask(di, hn::And(hn::RebindMask(di, hn::Ge(disc, hn::Zero(d))),
+                                                   tested[r / 2] ? all_hit : hn::FirstN(di, 0))));
           // (facing: PixelNormalFacing; where disc < 0, NaN, masked at the store)
-          t[r] = NearRoot(d, p, u, row[r], disc, facing[r]);
+          V facing_r;
+          t.Set(r, NearRoot(d, p, u, row[r], disc, facing_r));
+          facing.Set(r, facing_r);
         }
+        const auto hit_mask = [&](std::size_t r) HWY_ATTR {
+          if constexpr (kMasked) return hn::MaskFromVec(hit.Get(r));
+          return all_hit;
+        };
         // The directions' row terms are read where they are used (Reread), as broadcasts
         // into the FMAs: left to the compiler, it hoists them out of this loop as whole
         // vectors kept on the stack. PERF: BM_CanonicalTiles/avx3/lit
@@ -176,11 +183,12 @@ HWY_NOINLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, s
         HWY_UNROLL(8)
         for (std::size_t r = 0; r < kRows; ++r)
           StoreLit<!kMasked, kU8Channels>(d, dst, row_offset[r] + (x - cx0) * kU8Channels,
-                                          count, hit[r], red[r], green[r], blue[r]);
+                                          count, hit_mask(r), red.Get(r), green.Get(r),
+                                          blue.Get(r));
         counts.tests += tested_rows * count;
         if constexpr (kMasked) {
           for (std::size_t r = 0; r < kRows; ++r)
-            counts.hits += hn::CountTrue(di, hn::And(hit[r], hn::FirstN(di, count)));
+            counts.hits += hn::CountTrue(di, hn::And(hit_mask(r), hn::FirstN(di, count)));
         } else {
           counts.hits += kRows * count;
         }

@@ -14,6 +14,7 @@
 
 #include "hwy/contrib/math/math-inl.h"
 #include "hwy/highway.h"
+#include "kernels/packets-inl.h"
 #include "kernels/trace_tile.h"
 
 HWY_BEFORE_NAMESPACE();
@@ -42,16 +43,17 @@ HWY_INLINE V PowUnit(D d, V x, V n) {
 // multiplies instead of exp and log. Each squaring step for
 // every packet before the next, as in ShadeFromNormals: one packet's powers are a chain of
 // dependent multiplies. PERF: BM_CanonicalTiles/avx3/lit
-template <std::size_t K, class D, class V = hn::Vec<D>>
-HWY_INLINE void PowInteger(D d, const V (&x)[K], std::uint32_t n, V (&result)[K]) {
-  V base[K];
+template <std::size_t K, class D>
+HWY_INLINE void PowInteger(D d, const PacketArray<D, K>& x, std::uint32_t n,
+                           PacketArray<D, K>& result) {
+  PacketArray<D, K> base;
   HWY_UNROLL(8)
-  for (std::size_t p = 0; p < K; ++p) result[p] = hn::Set(d, 1.0f), base[p] = x[p];
+  for (std::size_t p = 0; p < K; ++p) result.Set(p, hn::Set(d, 1.0f)), base.Set(p, x.Get(p));
   for (; n != 0; n >>= 1) {
     HWY_UNROLL(8)
     for (std::size_t p = 0; p < K; ++p) {
-      if (n & 1) result[p] = hn::Mul(result[p], base[p]);
-      if (n > 1) base[p] = hn::Mul(base[p], base[p]);
+      if (n & 1) result.Set(p, hn::Mul(result.Get(p), base.Get(p)));
+      if (n > 1) base.Set(p, hn::Mul(base.Get(p), base.Get(p)));
     }
   }
 }
@@ -110,14 +112,14 @@ HWY_INLINE V Rsqrt(D d, V x) {
 // out[p] = Rsqrt(x(p)) for K packets, with the Newton step chosen at run time (`refine`,
 // the same for a whole frame): one branch around the loop, so the unrefined loop holds no
 // step to select away.
-template <std::size_t K, class D, class X, class V = hn::Vec<D>>
-HWY_INLINE void RsqrtEach(D d, bool refine, const X& x, V (&out)[K]) {
+template <std::size_t K, class D, class X>
+HWY_INLINE void RsqrtEach(D d, bool refine, const X& x, PacketArray<D, K>& out) {
   if (refine) {
     HWY_UNROLL(8)
-    for (std::size_t p = 0; p < K; ++p) out[p] = Rsqrt<true>(d, x(p));
+    for (std::size_t p = 0; p < K; ++p) out.Set(p, Rsqrt<true>(d, x(p)));
   } else {
     HWY_UNROLL(8)
-    for (std::size_t p = 0; p < K; ++p) out[p] = Rsqrt<false>(d, x(p));
+    for (std::size_t p = 0; p < K; ++p) out.Set(p, Rsqrt<false>(d, x(p)));
   }
 }
 
@@ -146,18 +148,24 @@ HWY_INLINE V InvLength(D d, V x, V y, V z) {
 // The ray directions D of K packets, each component per lane: any camera.
 template <class D, std::size_t K, class V = hn::Vec<D>>
 struct LaneDirs {
-  V x[K], y[K], z[K];
-  V X(std::size_t p) const { return x[p]; }
-  V Y(D, std::size_t p) const { return y[p]; }
-  V Z(D, std::size_t p) const { return z[p]; }
-  V Len2(D, std::size_t p) const { return Dot<D>(x[p], y[p], z[p], x[p], y[p], z[p]); }
+  PacketArray<D, K> x, y, z;
+  void Set(std::size_t p, V dx, V dy, V dz) { x.Set(p, dx), y.Set(p, dy), z.Set(p, dz); }
+  V X(std::size_t p) const { return x.Get(p); }
+  V Y(D, std::size_t p) const { return y.Get(p); }
+  V Z(D, std::size_t p) const { return z.Get(p); }
+  V Len2(D, std::size_t p) const {
+    const V dx = x.Get(p), dy = y.Get(p), dz = z.Get(p);
+    return Dot<D>(dx, dy, dz, dx, dy, dz);
+  }
   // D's y (k = 1) or z (k = 2) times the winner's 1 / A_k^2, `s` (AxisDirs: formed for
   // the row group, SetScales).
-  V Scaled(D, std::size_t p, int k, V s) const { return hn::Mul(k == 1 ? y[p] : z[p], s); }
+  V Scaled(D, std::size_t p, int k, V s) const {
+    return hn::Mul(k == 1 ? y.Get(p) : z.Get(p), s);
+  }
   // The linear form c.D (AxisDirs: `row` is its y and z part, RowLin).
   V Lin(D d, std::size_t p, const float* c, float /*row*/) const {
-    return hn::MulAdd(x[p], hn::Set(d, c[0]), hn::MulAdd(y[p], hn::Set(d, c[1]),
-                                                         hn::Mul(z[p], hn::Set(d, c[2]))));
+    return hn::MulAdd(x.Get(p), hn::Set(d, c[0]),
+                      hn::MulAdd(y.Get(p), hn::Set(d, c[1]), hn::Mul(z.Get(p), hn::Set(d, c[2]))));
   }
 };
 
@@ -170,14 +178,17 @@ struct LaneDirs {
 // bits (each scalar is the lanes' common value, formed by the target's own operations).
 template <class D, std::size_t K, class V = hn::Vec<D>>
 struct AxisDirs {
-  V x;
+  PacketArray<D, 1> x;  // the one x vector (Set by the caller at each column)
   float y[K], z[K];
   float yz2[K];  // y^2 + z^2 as Dot forms it (MulAdd: fused or not, as the target's)
   float ys[K], zs[K];  // y and z times the sole winner's 1 / A_y^2 and 1 / A_z^2 (SetScales)
-  V X(std::size_t) const { return x; }
+  V X(std::size_t) const { return x.Get(0); }
   V Y(D d, std::size_t p) const { return hn::Set(d, y[p]); }
   V Z(D d, std::size_t p) const { return hn::Set(d, z[p]); }
-  V Len2(D d, std::size_t p) const { return hn::MulAdd(x, x, hn::Set(d, yz2[p])); }
+  V Len2(D d, std::size_t p) const {
+    const V dx = x.Get(0);
+    return hn::MulAdd(dx, dx, hn::Set(d, yz2[p]));
+  }
   V Scaled(D d, std::size_t p, int k, V /*s*/) const {
     return hn::Set(d, k == 1 ? ys[p] : zs[p]);
   }
@@ -196,7 +207,7 @@ struct AxisDirs {
   }
   // c.D from the row's part c_y D_y + c_z D_z (RowLin), as LaneDirs::Lin forms it.
   V Lin(D d, std::size_t, const float* c, float row) const {
-    return hn::MulAdd(x, hn::Set(d, c[0]), hn::Set(d, row));
+    return hn::MulAdd(x.Get(0), hn::Set(d, c[0]), hn::Set(d, row));
   }
   float RowLin(std::size_t p, const float* c) const {
     const hn::CappedTag<float, 1> d1;
@@ -205,26 +216,19 @@ struct AxisDirs {
   }
 };
 
-// Where a packet's lanes are: pixel column of each lane (exact small integers in float)
-// and the row, for kPixel's offsets from an ellipsoid's expansion point.
-template <class D, class V = hn::Vec<D>>
-struct PacketPixels {
-  V x;
-  float y;
-};
-
 // A winner's material for shading: its records broadcast (one winner for every hit lane of
 // the packets) or each lane's gathered (one packet). ShadeFromNormals reads it through
 // Ambient() and the rest, as it does RecordMaterial.
 template <class D, class V = hn::Vec<D>>
 struct ShadeMaterial {
-  V ambient[3], diffuse[3], specular[3], exponent;
+  // Ka * sum of La (3), Kd (3), Ks (3) and the exponent, in ShadeF's order.
+  PacketArray<D, 10> fields;
   float n_uniform;  // the broadcast exponent, -1 when gathered
   float NUniform() const { return n_uniform; }
-  V Ambient(D, int c) const { return ambient[c]; }
-  V Diffuse(D, int c) const { return diffuse[c]; }
-  V Specular(D, int c) const { return specular[c]; }
-  V Exponent(D) const { return exponent; }
+  V Ambient(D, int c) const { return fields.Get(std::size_t(c)); }
+  V Diffuse(D, int c) const { return fields.Get(3 + std::size_t(c)); }
+  V Specular(D, int c) const { return fields.Get(6 + std::size_t(c)); }
+  V Exponent(D) const { return fields.Get(9); }
 };
 
 // One winner's material read from its ShadeF record where it is used (a broadcast from
@@ -253,11 +257,11 @@ HWY_INLINE ShadeMaterial<D> LoadMaterial(D d, const FrameConstants& f, const flo
   auto field = [&](int k) { return ShadeField(d, f, record, index16, k); };
   ShadeMaterial<D> m;
   for (int c = 0; c < 3; ++c) {
-    m.ambient[c] = field(kShadeAmbient + c);
-    m.diffuse[c] = field(kShadeDiffuse + c);
-    m.specular[c] = field(kShadeSpecular + c);
+    m.fields.Set(std::size_t(c), field(kShadeAmbient + c));
+    m.fields.Set(3 + std::size_t(c), field(kShadeDiffuse + c));
+    m.fields.Set(6 + std::size_t(c), field(kShadeSpecular + c));
   }
-  m.exponent = field(kShadeN);
+  m.fields.Set(9, field(kShadeN));
   m.n_uniform = record ? record[kShadeN] : -1.0f;
   return m;
 }
@@ -265,22 +269,25 @@ HWY_INLINE ShadeMaterial<D> LoadMaterial(D d, const FrameConstants& f, const flo
 // The gradient (o' + t d') / A = t D / A^2 + o' / A (the unit-space hit scaled by 1 / A)
 // of packet p of `dirs` for a well-conditioned winner, from its `i2` = 1 / A^2 (broadcast
 // or gathered; AxisDirs holds its products with D's y and z, SetScales) and `oi` = o' / A:
-// 1 mul + 1 FMA a component. PERF: BM_CanonicalTiles/avx3/lit
-template <class D, class Dirs, class V = hn::Vec<D>>
-HWY_INLINE void CheapNormal(D d, const Dirs& dirs, std::size_t p, V t, const V (&i2)[3],
-                            const V (&oi)[3], V& nx, V& ny, V& nz) {
-  nx = hn::MulAdd(t, hn::Mul(dirs.X(p), i2[0]), oi[0]);
-  ny = hn::MulAdd(t, dirs.Scaled(d, p, 1, i2[1]), oi[1]);
-  nz = hn::MulAdd(t, dirs.Scaled(d, p, 2, i2[2]), oi[2]);
+// 1 mul + 1 FMA a component, into packet p of nx, ny and nz. PERF: BM_CanonicalTiles/avx3/lit
+template <class D, class Dirs, std::size_t K, class V = hn::Vec<D>>
+HWY_INLINE void CheapNormal(D d, const Dirs& dirs, std::size_t p, V t,
+                            const PacketArray<D, 3>& i2, const PacketArray<D, 3>& oi,
+                            PacketArray<D, K>& nx, PacketArray<D, K>& ny,
+                            PacketArray<D, K>& nz) {
+  nx.Set(p, hn::MulAdd(t, hn::Mul(dirs.X(p), i2.Get(0)), oi.Get(0)));
+  ny.Set(p, hn::MulAdd(t, dirs.Scaled(d, p, 1, i2.Get(1)), oi.Get(1)));
+  nz.Set(p, hn::MulAdd(t, dirs.Scaled(d, p, 2, i2.Get(2)), oi.Get(2)));
 }
 
 // CheapNormal's per-ellipsoid factors from a winner's ShadeF fields (`field(k)` its field k:
 // broadcast, or gathered per lane).
 template <class D, class V = hn::Vec<D>, class Field>
-HWY_INLINE void CheapNormalFactors(const Field& field, V (&i2)[3], V (&oi)[3]) {
+HWY_INLINE void CheapNormalFactors(const Field& field, PacketArray<D, 3>& i2,
+                                   PacketArray<D, 3>& oi) {
   for (int k = 0; k < 3; ++k) {
     const V i = field(kShadeIx + k);
-    i2[k] = hn::Mul(i, i), oi[k] = hn::Mul(field(kShadeOx + k), i);
+    i2.Set(std::size_t(k), hn::Mul(i, i)), oi.Set(std::size_t(k), hn::Mul(field(kShadeOx + k), i));
   }
 }
 
@@ -318,28 +325,31 @@ HWY_INLINE V HLen2ForRsqrt(D d, V h_len2) {
 template <bool kOntoAmbient, bool kGuardH, std::size_t K, class D, class Material,
           class V = hn::Vec<D>>
 HWY_INLINE void AddTerms(D d, const LightF& light, const Material& m, bool integer_n,
-                         const V (&n_dot_l)[K], const V (&n_dot_h)[K], const V (&h_len2)[K],
-                         V (&red)[K], V (&green)[K], V (&blue)[K]) {
-  V spec[K];
+                         const PacketArray<D, K>& n_dot_l, const PacketArray<D, K>& n_dot_h,
+                         const PacketArray<D, K>& h_len2, PacketArray<D, K>& red,
+                         PacketArray<D, K>& green, PacketArray<D, K>& blue) {
+  PacketArray<D, K> spec;
   if (integer_n) {
     PowInteger(d, n_dot_h, std::uint32_t(m.NUniform()), spec);
   } else {
     HWY_UNROLL(8)
-    for (std::size_t p = 0; p < K; ++p) spec[p] = PowUnit(d, n_dot_h[p], m.Exponent(d));
+    for (std::size_t p = 0; p < K; ++p) spec.Set(p, PowUnit(d, n_dot_h.Get(p), m.Exponent(d)));
   }
-  V diffuse[3], specular[3];
+  PacketArray<D, 3> diffuse, specular;
   for (int c = 0; c < 3; ++c)
-    diffuse[c] = hn::Mul(m.Diffuse(d, c), hn::Set(d, light.diffuse[c])),
-    specular[c] = hn::Mul(m.Specular(d, c), hn::Set(d, light.specular[c]));
+    diffuse.Set(std::size_t(c), hn::Mul(m.Diffuse(d, c), hn::Set(d, light.diffuse[c]))),
+        specular.Set(std::size_t(c), hn::Mul(m.Specular(d, c), hn::Set(d, light.specular[c])));
   HWY_UNROLL(8)
   for (std::size_t p = 0; p < K; ++p) {
-    if constexpr (kOntoAmbient)
-      red[p] = m.Ambient(d, 0), green[p] = m.Ambient(d, 1), blue[p] = m.Ambient(d, 2);
-    V s = spec[p];
-    if constexpr (kGuardH) s = hn::IfThenElseZero(HasHalfVector(d, h_len2[p]), s);
-    red[p] = hn::MulAdd(diffuse[0], n_dot_l[p], hn::MulAdd(specular[0], s, red[p]));
-    green[p] = hn::MulAdd(diffuse[1], n_dot_l[p], hn::MulAdd(specular[1], s, green[p]));
-    blue[p] = hn::MulAdd(diffuse[2], n_dot_l[p], hn::MulAdd(specular[2], s, blue[p]));
+    const V r = kOntoAmbient ? m.Ambient(d, 0) : red.Get(p);
+    const V g = kOntoAmbient ? m.Ambient(d, 1) : green.Get(p);
+    const V b = kOntoAmbient ? m.Ambient(d, 2) : blue.Get(p);
+    V s = spec.Get(p);
+    if constexpr (kGuardH) s = hn::IfThenElseZero(HasHalfVector(d, h_len2.Get(p)), s);
+    const V l = n_dot_l.Get(p);
+    red.Set(p, hn::MulAdd(diffuse.Get(0), l, hn::MulAdd(specular.Get(0), s, r)));
+    green.Set(p, hn::MulAdd(diffuse.Get(1), l, hn::MulAdd(specular.Get(1), s, g)));
+    blue.Set(p, hn::MulAdd(diffuse.Get(2), l, hn::MulAdd(specular.Get(2), s, b)));
   }
 }
 
@@ -349,43 +359,48 @@ HWY_INLINE void AddTerms(D d, const LightF& light, const Material& m, bool integ
 template <bool kRefine, bool kOntoAmbient, bool kGuardH, std::size_t K, class D, class Dirs,
           class Material, class V = hn::Vec<D>>
 HWY_INLINE void AddLight(D d, const LightF& light, const Material& m, bool integer_n,
-                         bool refine_l, const Dirs& dirs, const V (&t)[K], const V (&nx)[K],
-                         const V (&ny)[K], const V (&nz)[K], const V (&inv_n)[K],
-                         const V (&inv_d)[K], V (&red)[K], V (&green)[K], V (&blue)[K]) {
+                         bool refine_l, const Dirs& dirs, const PacketArray<D, K>& t,
+                         const PacketArray<D, K>& nx, const PacketArray<D, K>& ny,
+                         const PacketArray<D, K>& nz, const PacketArray<D, K>& inv_n,
+                         const PacketArray<D, K>& inv_d, PacketArray<D, K>& red,
+                         PacketArray<D, K>& green, PacketArray<D, K>& blue) {
   // [doc:simd-light]
   // Each step over every packet before the next (see ShadeFromNormals).
-  V lx[K], ly[K], lz[K], inv[K], n_dot_l[K], hx[K], hy[K], hz[K], h_len2[K];
+  PacketArray<D, K> lx, ly, lz, inv, n_dot_l, hx, hy, hz, h_len2;
   HWY_UNROLL(8)
   for (std::size_t p = 0; p < K; ++p) {
     // Light position relative to the eye minus S - E = t D.
-    lx[p] = hn::NegMulAdd(t[p], dirs.X(p), hn::Set(d, light.position[0]));
-    ly[p] = hn::NegMulAdd(t[p], dirs.Y(d, p), hn::Set(d, light.position[1]));
-    lz[p] = hn::NegMulAdd(t[p], dirs.Z(d, p), hn::Set(d, light.position[2]));
+    lx.Set(p, hn::NegMulAdd(t.Get(p), dirs.X(p), hn::Set(d, light.position[0])));
+    ly.Set(p, hn::NegMulAdd(t.Get(p), dirs.Y(d, p), hn::Set(d, light.position[1])));
+    lz.Set(p, hn::NegMulAdd(t.Get(p), dirs.Z(d, p), hn::Set(d, light.position[2])));
   }
   const auto l_len2 = [&](std::size_t p) HWY_ATTR {
-    return Dot<D>(lx[p], ly[p], lz[p], lx[p], ly[p], lz[p]);
+    const V x = lx.Get(p), y = ly.Get(p), z = lz.Get(p);
+    return Dot<D>(x, y, z, x, y, z);
   };
   RsqrtEach(d, refine_l, l_len2, inv);
   HWY_UNROLL(8)
   for (std::size_t p = 0; p < K; ++p) {
-    lx[p] = hn::Mul(lx[p], inv[p]), ly[p] = hn::Mul(ly[p], inv[p]);
-    lz[p] = hn::Mul(lz[p], inv[p]);
-    n_dot_l[p] =
-        PositivePart(d, hn::Mul(Dot<D>(nx[p], ny[p], nz[p], lx[p], ly[p], lz[p]), inv_n[p]));
+    const V x = hn::Mul(lx.Get(p), inv.Get(p)), y = hn::Mul(ly.Get(p), inv.Get(p)),
+            z = hn::Mul(lz.Get(p), inv.Get(p));  // L
+    n_dot_l.Set(p, PositivePart(d, hn::Mul(Dot<D>(nx.Get(p), ny.Get(p), nz.Get(p), x, y, z),
+                                           inv_n.Get(p))));
     // H = normalize(L + V), L + V = L - D / |D|; contract: L + V = 0 gives no specular term.
-    hx[p] = hn::NegMulAdd(dirs.X(p), inv_d[p], lx[p]);
-    hy[p] = hn::NegMulAdd(dirs.Y(d, p), inv_d[p], ly[p]);
-    hz[p] = hn::NegMulAdd(dirs.Z(d, p), inv_d[p], lz[p]);
-    h_len2[p] = Dot<D>(hx[p], hy[p], hz[p], hx[p], hy[p], hz[p]);
+    const V h_x = hn::NegMulAdd(dirs.X(p), inv_d.Get(p), x);
+    const V h_y = hn::NegMulAdd(dirs.Y(d, p), inv_d.Get(p), y);
+    const V h_z = hn::NegMulAdd(dirs.Z(d, p), inv_d.Get(p), z);
+    hx.Set(p, h_x), hy.Set(p, h_y), hz.Set(p, h_z);
+    h_len2.Set(p, Dot<D>(h_x, h_y, h_z, h_x, h_y, h_z));
   }
   HWY_UNROLL(8)
   for (std::size_t p = 0; p < K; ++p)
-    inv[p] = Rsqrt<kRefine>(d, HLen2ForRsqrt<kGuardH>(d, h_len2[p]));
-  V n_dot_h[K];
+    inv.Set(p, Rsqrt<kRefine>(d, HLen2ForRsqrt<kGuardH>(d, h_len2.Get(p))));
+  PacketArray<D, K> n_dot_h;
   HWY_UNROLL(8)
   for (std::size_t p = 0; p < K; ++p)
-    n_dot_h[p] = PositivePart(
-        d, hn::Mul(Dot<D>(nx[p], ny[p], nz[p], hx[p], hy[p], hz[p]), hn::Mul(inv[p], inv_n[p])));
+    n_dot_h.Set(p, PositivePart(d, hn::Mul(Dot<D>(nx.Get(p), ny.Get(p), nz.Get(p), hx.Get(p),
+                                                  hy.Get(p), hz.Get(p)),
+                                           hn::Mul(inv.Get(p), inv_n.Get(p)))));
   AddTerms<kOntoAmbient, kGuardH>(d, light, m, integer_n, n_dot_l, n_dot_h, h_len2, red, green,
                                   blue);
   // [/doc:simd-light]
@@ -393,9 +408,8 @@ HWY_INLINE void AddLight(D d, const LightF& light, const Material& m, bool integ
 
 // The one light's dot products for K packets of one winner (OneLightF, FrameConstants::
 // one_light_f): its `record` (null: shading forms L and H instead) and, under AxisDirs,
-// each row's part of the linear forms D.(P / A^2) and D.(-2 P) (AxisDirs::RowLin). With
-// them each packet's -N.D (PixelNormalFacing), an array of its own: a vector member here
-// would live in memory.
+// each row's part of the linear forms D.(P / A^2) and D.(-2 P) (AxisDirs::RowLin). Each
+// packet's -N.D (PixelNormalFacing) goes beside them, a PacketArray of its own.
 template <std::size_t K>
 struct OneLightTerms {
   const OneLightF* record = nullptr;
@@ -414,37 +428,40 @@ template <bool kRefine, bool kGuardH, std::size_t K, class D, class Dirs, class 
           class V = hn::Vec<D>>
 HWY_INLINE void AddOneLight(D d, const LightF& light, const OneLightTerms<K>& one,
                             const Material& m, bool integer_n, bool refine_l, const Dirs& dirs,
-                            const V (&t)[K], const V (&facing)[K], const V (&len2)[K],
-                            const V (&inv_n)[K], const V (&inv_d)[K], V (&red)[K],
-                            V (&green)[K], V (&blue)[K]) {
+                            const PacketArray<D, K>& t, const PacketArray<D, K>& facing,
+                            const PacketArray<D, K>& len2, const PacketArray<D, K>& inv_n,
+                            const PacketArray<D, K>& inv_d, PacketArray<D, K>& red,
+                            PacketArray<D, K>& green, PacketArray<D, K>& blue) {
   const OneLightF* q = Reread(one.record);
   // [doc:simd-one-light]
-  V l_len2[K], l_dot_d2[K], n_dot_l[K], inv_l[K];
+  PacketArray<D, K> l_len2, l_dot_d2, n_dot_l, inv_l;
   HWY_UNROLL(8)
   for (std::size_t p = 0; p < K; ++p) {
     // t |D|^2 - 2 P.D, then |L|^2 = |P|^2 + t (t |D|^2 - 2 P.D) and -2 L.D = t |D|^2 + that
+    const V tp = t.Get(p);
     const V inner =
-        hn::MulAdd(t[p], len2[p], dirs.Lin(d, p, light.neg2_position, one.neg2p_row[p]));
-    l_len2[p] = hn::MulAdd(t[p], inner, hn::Set(d, light.position2));
-    l_dot_d2[p] = hn::MulAdd(t[p], len2[p], inner);
+        hn::MulAdd(tp, len2.Get(p), dirs.Lin(d, p, light.neg2_position, one.neg2p_row[p]));
+    l_len2.Set(p, hn::MulAdd(tp, inner, hn::Set(d, light.position2)));
+    l_dot_d2.Set(p, hn::MulAdd(tp, len2.Get(p), inner));
     // N.L = N.P - t N.D = t (D.(P / A^2) - N.D) + (o' / A).P
     const V p_dot = dirs.Lin(d, p, q->p_inv2, one.p_inv2_row[p]);  // D.(P / A^2)
-    n_dot_l[p] = hn::MulAdd(t[p], hn::Add(p_dot, facing[p]), hn::Set(d, q->oi_p));
+    n_dot_l.Set(p, hn::MulAdd(tp, hn::Add(p_dot, facing.Get(p)), hn::Set(d, q->oi_p)));
   }
-  RsqrtEach(d, refine_l, [&](std::size_t p) HWY_ATTR { return l_len2[p]; }, inv_l);
-  V h_len2[K], n_dot_h[K], n_dot_l_unit[K];
+  RsqrtEach(d, refine_l, [&](std::size_t p) HWY_ATTR { return l_len2.Get(p); }, inv_l);
+  PacketArray<D, K> h_len2, n_dot_h, n_dot_l_unit;
   HWY_UNROLL(8)
   for (std::size_t p = 0; p < K; ++p) {
-    const V il = inv_l[p], id = inv_d[p];
-    h_len2[p] = hn::MulAdd(l_dot_d2[p], hn::Mul(il, id), hn::Set(d, 2.0f));
-    n_dot_l_unit[p] = hn::Mul(n_dot_l[p], il);  // N.L / |L|
+    const V il = inv_l.Get(p), id = inv_d.Get(p);
+    h_len2.Set(p, hn::MulAdd(l_dot_d2.Get(p), hn::Mul(il, id), hn::Set(d, 2.0f)));
+    n_dot_l_unit.Set(p, hn::Mul(n_dot_l.Get(p), il));  // N.L / |L|
   }
   HWY_UNROLL(8)
   for (std::size_t p = 0; p < K; ++p) {
-    const V inv_h = Rsqrt<kRefine>(d, HLen2ForRsqrt<kGuardH>(d, h_len2[p]));
-    n_dot_h[p] = PositivePart(d, hn::Mul(hn::MulAdd(facing[p], inv_d[p], n_dot_l_unit[p]),
-                                         hn::Mul(inv_h, inv_n[p])));
-    n_dot_l[p] = PositivePart(d, hn::Mul(n_dot_l_unit[p], inv_n[p]));
+    const V inv_h = Rsqrt<kRefine>(d, HLen2ForRsqrt<kGuardH>(d, h_len2.Get(p)));
+    const V unit = n_dot_l_unit.Get(p), in = inv_n.Get(p);
+    n_dot_h.Set(p, PositivePart(d, hn::Mul(hn::MulAdd(facing.Get(p), inv_d.Get(p), unit),
+                                           hn::Mul(inv_h, in))));
+    n_dot_l.Set(p, PositivePart(d, hn::Mul(unit, in)));
   }
   AddTerms<true, kGuardH>(d, light, m, integer_n, n_dot_l, n_dot_h, h_len2, red, green, blue);
   // [/doc:simd-one-light]
@@ -457,13 +474,13 @@ HWY_INLINE void AddOneLight(D d, const LightF& light, const OneLightTerms<K>& on
 // only H = L + V = L - D / |D|, so it is never formed. Then each light adds its diffuse and
 // specular terms (AddLight), or with `one.record` the frame's one light from dot products
 // (AddOneLight; `facing`: each packet's -N.D, which then also decides the flip, else
-// unread). The packets go through
-// every step together (a loop over them per step): each is one long chain of dependent
-// operations (normalise, dot, rsqrt and its Newton step, power), and a second packet in
-// step gives the core independent work while the first waits. Each loop over the packets
-// is unrolled whole (HWY_UNROLL(8): K <= 8), so the arrays live in registers, what of
-// them the compiler does not spill. PERF: BM_Frame/avx3/canonical/16384,
-// BM_CanonicalTiles/avx3/lit (N and V unformed). The lights are read through Reread, as RecordMaterial's fields. kRefine =
+// unread). The packets go through every step together (a loop over them per step): each
+// is one long chain of dependent operations (normalise, dot, rsqrt and its Newton step,
+// power), and a second packet in step gives the core independent work while the first
+// waits. Each loop over the packets is unrolled whole (HWY_UNROLL(8): K <= 8), so the
+// PacketArrays live in registers, what of them the compiler does not spill.
+// PERF: BM_Frame/avx3/canonical/16384, BM_CanonicalTiles/avx3/lit (N and V unformed). The
+// lights are read through Reread, as RecordMaterial's fields. kRefine =
 // false: 1 / |N| and 1 / |H| without their Newton steps (RsqrtMode), and 1 / |D| and
 // 1 / |L| too where the frame admits it (UseApproxRsqrtAll, a run-time choice: a third
 // template variant would cost the kernels' compile another half). PERF:
@@ -476,31 +493,35 @@ template <bool kRefine, bool kFacing, std::size_t K, bool kOneLight = false, boo
           class D, class Dirs, class Material, class V = hn::Vec<D>>
 HWY_INLINE void ShadeFromNormals(D d, const FrameConstants& f, const Material& m,
                                  const Dirs& dirs, const OneLightTerms<K>& one,
-                                 const V (&facing)[K], const V (&t)[K], const V (&nx)[K],
-                                 const V (&ny)[K], const V (&nz)[K], V (&red)[K], V (&green)[K],
-                                 V (&blue)[K]) {
+                                 const PacketArray<D, K>& facing, const PacketArray<D, K>& t,
+                                 const PacketArray<D, K>& nx, const PacketArray<D, K>& ny,
+                                 const PacketArray<D, K>& nz, PacketArray<D, K>& red,
+                                 PacketArray<D, K>& green, PacketArray<D, K>& blue) {
   const float n = m.NUniform();
   const bool integer_n = n >= 0 && n <= 65535.0f && n == float(std::uint32_t(n));
   const bool refine_ld = kRefine || !UseApproxRsqrtAll(f, ApproxRsqrtError());
   const bool dots = one.record != nullptr;
-  V inv_n[K], inv_d[K], len2[K];
+  PacketArray<D, K> inv_n, inv_d, len2;
   HWY_UNROLL(8)
   for (std::size_t p = 0; p < K; ++p) {
-    inv_n[p] = InvLength<kRefine>(d, nx[p], ny[p], nz[p]);
-    len2[p] = dirs.Len2(d, p);
-    if constexpr (kRefine) inv_d[p] = Rsqrt<true>(d, len2[p]);  // in step, as it was
+    const V x = nx.Get(p), y = ny.Get(p), z = nz.Get(p);
+    V in = InvLength<kRefine>(d, x, y, z);
+    const V l2 = dirs.Len2(d, p);
+    len2.Set(p, l2);
+    if constexpr (kRefine) inv_d.Set(p, Rsqrt<true>(d, l2));  // in step, as it was
     // Turn N toward the viewer (the inside surface of a cut ellipsoid).
     if constexpr (!kFacing) {
       V n_dot_d;
       if (dots)
-        n_dot_d = hn::Neg(facing[p]);
+        n_dot_d = hn::Neg(facing.Get(p));
       else
-        n_dot_d = Dot<D>(nx[p], ny[p], nz[p], dirs.X(p), dirs.Y(d, p), dirs.Z(d, p));
-      inv_n[p] = hn::IfThenElse(hn::Gt(n_dot_d, hn::Zero(d)), hn::Neg(inv_n[p]), inv_n[p]);
+        n_dot_d = Dot<D>(x, y, z, dirs.X(p), dirs.Y(d, p), dirs.Z(d, p));
+      in = hn::IfThenElse(hn::Gt(n_dot_d, hn::Zero(d)), hn::Neg(in), in);
     }
+    inv_n.Set(p, in);
   }
   if constexpr (!kRefine)
-    RsqrtEach(d, refine_ld, [&](std::size_t p) HWY_ATTR { return len2[p]; }, inv_d);
+    RsqrtEach(d, refine_ld, [&](std::size_t p) HWY_ATTR { return len2.Get(p); }, inv_d);
   // Each light adds its terms to the colour (AddLight). kOneLight (the frame has exactly one)
   // adds them straight onto the ambient term, with no loop: the colours held across a loop
   // over the lights, three vectors a packet, cost registers even where it runs once.
@@ -515,14 +536,16 @@ HWY_INLINE void ShadeFromNormals(D d, const FrameConstants& f, const Material& m
   } else {
     HWY_UNROLL(8)
     for (std::size_t p = 0; p < K; ++p)
-      red[p] = m.Ambient(d, 0), green[p] = m.Ambient(d, 1), blue[p] = m.Ambient(d, 2);
+      red.Set(p, m.Ambient(d, 0)), green.Set(p, m.Ambient(d, 1)), blue.Set(p, m.Ambient(d, 2));
     for (std::size_t i = 0; i < f.lights_f.size(); ++i)
       AddLight<kRefine, false, kGuardH>(d, lights[i], m, integer_n, refine_ld, dirs, t, nx, ny,
                                         nz, inv_n, inv_d, red, green, blue);
   }
   HWY_UNROLL(8)
-  for (std::size_t p = 0; p < K; ++p)
-    red[p] = Clamp01(d, red[p]), green[p] = Clamp01(d, green[p]), blue[p] = Clamp01(d, blue[p]);
+  for (std::size_t p = 0; p < K; ++p) {
+    red.Set(p, Clamp01(d, red.Get(p))), green.Set(p, Clamp01(d, green.Get(p)));
+    blue.Set(p, Clamp01(d, blue.Get(p)));
+  }
 }
 
 // Lit colour of the lanes in `hit` (other lanes: garbage, masked by the caller). `index16`
@@ -540,13 +563,14 @@ HWY_INLINE void ShadeFromNormals(D d, const FrameConstants& f, const Material& m
 // a packet whose winners all have a small kappa (ShadeGeomF) keeps the cheaper o' + t d'.
 template <Formula kFormula, bool kRefine, class D, class V = hn::Vec<D>,
           class VI = hn::Vec<hn::RebindToSigned<D>>>
-HWY_INLINE void ShadeLit(D d, const FrameConstants& f, const PacketPixels<D>& pixels, V dir_x,
+HWY_INLINE void ShadeLit(D d, const FrameConstants& f, V pixel_x, float pixel_y, V dir_x,
                          V dir_y, V dir_z, V t, VI index16, int uniform, V& red, V& green,
                          V& blue) {
   const float* record = uniform >= 0 ? &f.shade_f[0].ox + 16 * std::size_t(uniform) : nullptr;
   auto field = [&](int k) { return ShadeField(d, f, record, index16, k); };
-  const LaneDirs<D, 1> dirs{{dir_x}, {dir_y}, {dir_z}};
-  V nx[1], ny[1], nz[1];
+  LaneDirs<D, 1> dirs;
+  dirs.Set(0, dir_x, dir_y, dir_z);
+  PacketArray<D, 1> nx, ny, nz;
   const float* gbase = &f.shade_geom_f[0].ix;
   const float* grecord = uniform >= 0 ? gbase + 16 * std::size_t(uniform) : nullptr;
   auto geom = [&](int k) {
@@ -560,8 +584,8 @@ HWY_INLINE void ShadeLit(D d, const FrameConstants& f, const PacketPixels<D>& pi
   if (!cheap_normal) {
     const V ix = geom(kGeomIx), iy = geom(kGeomIx + 1), iz = geom(kGeomIx + 2);
     const V px = hn::Mul(dir_x, ix), py = hn::Mul(dir_y, iy), pz = hn::Mul(dir_z, iz);  // d'
-    const V u = hn::Sub(pixels.x, geom(kGeomXe));
-    const V v = hn::Sub(hn::Set(d, pixels.y), geom(kGeomYe));
+    const V u = hn::Sub(pixel_x, geom(kGeomXe));
+    const V v = hn::Sub(hn::Set(d, pixel_y), geom(kGeomYe));
     auto offset = [&](int k) {
       return hn::MulAdd(u, geom(kGeomL1 + k), hn::MulAdd(v, geom(kGeomL2 + k), geom(kGeomLe + k)));
     };
@@ -574,30 +598,30 @@ HWY_INLINE void ShadeLit(D d, const FrameConstants& f, const PacketPixels<D>& pi
     const V root = hn::Sqrt(disc);
     const V s = hn::IfThenElse(hn::Gt(geom(kGeomFarRoot), hn::Zero(d)),
                                hn::CopySign(root, hn::MulAdd(t, a, b)), hn::Neg(root));
-    nx[0] = hn::Mul(hn::MulAdd(s, px, hn::MulSub(ly, pz, hn::Mul(lz, py))), ix);
-    ny[0] = hn::Mul(hn::MulAdd(s, py, hn::MulSub(lz, px, hn::Mul(lx, pz))), iy);
-    nz[0] = hn::Mul(hn::MulAdd(s, pz, hn::MulSub(lx, py, hn::Mul(ly, px))), iz);
+    nx.Set(0, hn::Mul(hn::MulAdd(s, px, hn::MulSub(ly, pz, hn::Mul(lz, py))), ix));
+    ny.Set(0, hn::Mul(hn::MulAdd(s, py, hn::MulSub(lz, px, hn::Mul(lx, pz))), iy));
+    nz.Set(0, hn::Mul(hn::MulAdd(s, pz, hn::MulSub(lx, py, hn::Mul(ly, px))), iz));
   }
   OneLightTerms<1> one;  // with one winner and the cheap normal, as ShadeLitSole's callers
-  V facing[1];
+  PacketArray<D, 1> facing;
   if (cheap_normal) {
-    V i2[3], oi[3];
+    PacketArray<D, 3> i2, oi;
     CheapNormalFactors<D>(field, i2, oi);
-    CheapNormal(d, dirs, 0, t, i2, oi, nx[0], ny[0], nz[0]);
+    CheapNormal(d, dirs, 0, t, i2, oi, nx, ny, nz);
     if (kFormula == Formula::kPixel && record) one.record = OneLightFor(f, std::size_t(uniform));
     if (one.record) {
       const PixelQuadricF& p = f.pixel_quadric_f[std::size_t(uniform)];
-      facing[0] = PixelNormalFacing(d, p, grecord[kGeomFarRoot] > 0,
-                                    hn::Sub(pixels.x, hn::Set(d, p.xe)), pixels.y - p.ye, t,
-                                    hn::Mul(dir_x, dir_x), hn::Mul(dir_y, dir_y),
-                                    hn::Mul(dir_z, dir_z));
+      facing.Set(0, PixelNormalFacing(d, p, grecord[kGeomFarRoot] > 0,
+                                      hn::Sub(pixel_x, hn::Set(d, p.xe)), pixel_y - p.ye, t,
+                                      hn::Mul(dir_x, dir_x), hn::Mul(dir_y, dir_y),
+                                      hn::Mul(dir_z, dir_z)));
     }
   }
-  const V tt[1] = {t};
-  V r[1], g[1], b[1];
+  PacketArray<D, 1> tt, r, g, b;
+  tt.Set(0, t);
   ShadeFromNormals<kRefine, false, 1>(d, f, LoadMaterial(d, f, record, index16), dirs, one,
                                       facing, tt, nx, ny, nz, r, g, b);
-  red = r[0], green = g[0], blue = b[0];
+  red = r.Get(0), green = g.Get(0), blue = b.Get(0);
 }
 
 // A sole winner's shading scalars: its ShadeF record and CheapNormal's factors, formed once
@@ -623,22 +647,23 @@ template <bool kRefine, bool kFacing, std::size_t K, bool kOneLight = false, boo
           class D, class Dirs, class V = hn::Vec<D>>
 HWY_INLINE void ShadeLitSole(D d, const FrameConstants& f, const SoleShade& sole,
                              const Dirs& dirs, const OneLightTerms<K>& one,
-                             const V (&facing)[K], const V (&t)[K], V (&red)[K], V (&green)[K],
-                             V (&blue)[K]) {
+                             const PacketArray<D, K>& facing, const PacketArray<D, K>& t,
+                             PacketArray<D, K>& red, PacketArray<D, K>& green,
+                             PacketArray<D, K>& blue) {
   const SoleShade* s = Reread(&sole);
-  V i2[3], oi[3];
-  for (int k = 0; k < 3; ++k) i2[k] = hn::Set(d, s->i2[k]), oi[k] = hn::Set(d, s->oi[k]);
-  V nx[K], ny[K], nz[K];
+  PacketArray<D, 3> i2, oi;
+  for (std::size_t k = 0; k < 3; ++k)
+    i2.Set(k, hn::Set(d, s->i2[k])), oi.Set(k, hn::Set(d, s->oi[k]));
+  PacketArray<D, K> nx, ny, nz;
   HWY_UNROLL(8)
-  for (std::size_t p = 0; p < K; ++p)
-    CheapNormal(d, dirs, p, t[p], i2, oi, nx[p], ny[p], nz[p]);
+  for (std::size_t p = 0; p < K; ++p) CheapNormal(d, dirs, p, t.Get(p), i2, oi, nx, ny, nz);
   const RecordMaterial<D> m{s->record};
   ShadeFromNormals<kRefine, kFacing, K, kOneLight, kGuardH>(d, f, m, dirs, one, facing, t, nx, ny,
                                                             nz, red, green, blue);
 }
 
-// floor(255 c + 0.5) per lane (docs/contract.md "Colour") for c already in [0, 1], in the lane's low
-// byte; its other bytes are those of the float 2^23 (0x4B000000: bytes 1 and 2 zero, byte 3
+// floor(255 c + 0.5) per lane (docs/contract.md "Colour") for c already in [0, 1], in the
+// lane's low byte; its other bytes are those of the float 2^23 (0x4B000000: bytes 1 and 2 zero, byte 3
 // 0x4B), which the packing shifts out, leaves unstored or overwrites (StoreLit,
 // StorePacked8). One FMA and no conversion: c * 255 + 2^23 is in [2^23, 2^23 + 255], where
 // floats are the integers, so the fused sum is 255 c rounded to the nearest integer (ties to

@@ -105,22 +105,21 @@ HWY_INLINE std::size_t FinishPacket(D d, const FrameConstants& f, const TileJob&
       sole >= 0 || hn::AllTrue(d, hn::Or(hn::Not(hit),
                                          hn::RebindMask(d, hn::Eq(id_best, hn::Set(di, first)))));
   if (f.mode == ShadeMode::kLit) {
-    const PacketPixels<D> pixels{lane_x, float(y)};
     // Two winners (a silhouette between two ellipsoids): shading each with broadcast records
     // and blending is cheaper than gathering every field for both. PERF: BM_Ours/random100000
     const int second = uniform ? -1 : SecondWinner(d, id_best, hit, first);
     if (second >= 0) {
       V r2, g2, b2;
-      ShadeLit<kFormula, kRefine>(d, f, pixels, dir_x, dir_y, dir_z, t_best, index, first, red,
-                                  green, blue);
-      ShadeLit<kFormula, kRefine>(d, f, pixels, dir_x, dir_y, dir_z, t_best, index, second, r2,
-                                  g2, b2);
+      ShadeLit<kFormula, kRefine>(d, f, lane_x, float(y), dir_x, dir_y, dir_z, t_best, index,
+                                  first, red, green, blue);
+      ShadeLit<kFormula, kRefine>(d, f, lane_x, float(y), dir_x, dir_y, dir_z, t_best, index,
+                                  second, r2, g2, b2);
       const auto is_second = hn::RebindMask(d, hn::Eq(id_best, hn::Set(di, second)));
       red = hn::IfThenElse(is_second, r2, red);
       green = hn::IfThenElse(is_second, g2, green);
       blue = hn::IfThenElse(is_second, b2, blue);
     } else {
-      ShadeLit<kFormula, kRefine>(d, f, pixels, dir_x, dir_y, dir_z, t_best,
+      ShadeLit<kFormula, kRefine>(d, f, lane_x, float(y), dir_x, dir_y, dir_z, t_best,
                                   hn::ShiftLeft<4>(index), uniform ? first : -1, red, green,
                                   blue);
     }
@@ -464,10 +463,12 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
            f.shade_geom_f[std::size_t(sole)].kappa < kCheapNormalKappa)) {
         const auto hit_a = hn::Gt(id_a, hn::Set(di, -1)), hit_b = hn::Gt(id_b, hn::Set(di, -1));
         if (!hn::AllFalse(di, hit_a) && !hn::AllFalse(di, hit_b)) {
-          const LaneDirs<decltype(d), 2> dirs{{ax, bx}, {ay, by}, {az, bz}};
-          const V t[2] = {t_a, t_b};
+          using Packets = PacketArray<hn::ScalableTag<float>, 2>;
+          LaneDirs<hn::ScalableTag<float>, 2> dirs;
+          dirs.Set(0, ax, ay, az), dirs.Set(1, bx, by, bz);
+          Packets t, facing;
+          t.Set(0, t_a), t.Set(1, t_b);
           OneLightTerms<2> one;  // a frame with one light: its dot products
-          V facing[2];
           if constexpr (kFormula == Formula::kPixel) {
             const std::size_t id = std::size_t(sole);
             one.record = OneLightFor(f, id);
@@ -475,17 +476,18 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
               const PixelQuadricF& p = pixel_quadrics[id];
               const bool far_root = f.shade_geom_f[id].far_root > 0;
               const V u = hn::Sub(lane_x, hn::Set(d, p.xe));
-              facing[0] = PixelNormalFacing(d, p, far_root, u, row_a - p.ye, t_a, ax2, ay2, az2);
-              facing[1] = PixelNormalFacing(d, p, far_root, u, row_b - p.ye, t_b, bx2, by2, bz2);
+              facing.Set(0, PixelNormalFacing(d, p, far_root, u, row_a - p.ye, t_a, ax2, ay2, az2));
+              facing.Set(1, PixelNormalFacing(d, p, far_root, u, row_b - p.ye, t_b, bx2, by2, bz2));
             }
           }
-          V red[2], green[2], blue[2];
+          Packets red, green, blue;
           ShadeLitSole<kRefine, false, 2>(d, f, SoleShade(f, std::uint32_t(sole)), dirs, one,
                                           facing, t, red, green, blue);
           const PixelBuffer& out = job.out;
           const std::ptrdiff_t offset = (y - out.y_origin) * out.row_stride + x * out.channels;
-          StoreLit(d, out, offset, count, hit_a, red[0], green[0], blue[0]);
-          StoreLit(d, out, offset + out.row_stride, count, hit_b, red[1], green[1], blue[1]);
+          StoreLit(d, out, offset, count, hit_a, red.Get(0), green.Get(0), blue.Get(0));
+          StoreLit(d, out, offset + out.row_stride, count, hit_b, red.Get(1), green.Get(1),
+                   blue.Get(1));
           const auto first_n = hn::FirstN(di, count);
           counts.hits += hn::CountTrue(di, hn::And(hit_a, first_n)) +
                          hn::CountTrue(di, hn::And(hit_b, first_n));
