@@ -14,6 +14,7 @@
 #include "src/image/image_sink.h"
 #include "src/plan/frame_plan.h"
 #include "src/render/fill_policy.h"
+#include "src/render/render.h"
 #include "src/scene/random_scene.h"
 #include "src/scene/scene_json.h"
 
@@ -29,7 +30,6 @@ inline std::vector<std::string> Paths() {
 
 inline Scene Canonical() { return LoadScene(std::string(ELL_SOURCE_DIR) + "/scenes/ellipsoids.json"); }
 
-// The benchmarks' random scene: N ellipsoids uniform in the unit box, mean radius ~0.6/sqrt(N).
 // The frame benchmarks' fill policy (FillPolicy): one for the whole process, as a batch of
 // renders keeps one, so its windows span every frame benchmark's runs.
 inline FillPolicy* BenchFills() {
@@ -37,6 +37,7 @@ inline FillPolicy* BenchFills() {
   return &policy;
 }
 
+// The benchmarks' random scene: N ellipsoids uniform in the unit box, mean radius ~0.6/sqrt(N).
 inline Scene RandomUnitBox(std::size_t n, std::uint32_t seed = 1) {
   RandomSceneOptions o;
   const double mean = 0.6 / std::sqrt(double(n));
@@ -52,6 +53,19 @@ inline FramePlan Plan(const Scene& s, int w, int h, ShadeMode mode = ShadeMode::
   o.width = w, o.height = h, o.mode = mode, o.threads = threads;
   o.formula = formula, o.rsqrt = rsqrt, o.double_records = double_records;
   return BuildFramePlan(s, o);
+}
+
+// Renders `plan` into `out` as every render goes (Render: a request with the plan, the kernel
+// and the buffer), with the benchmarks' fill policy; `profile`: recording every tile.
+inline RenderResult RenderPlan(const FramePlan& plan, const Kernel& kernel,
+                               const PixelBuffer& out, bool profile = false) {
+  RenderRequest request;
+  request.plan = &plan;
+  request.kernel = kernel;
+  request.buffer = out;
+  request.profile = profile;
+  request.fills = BenchFills();
+  return Render(request);
 }
 
 // An RGB8 frame buffer of w x h, allocated and touched once, then shared by every benchmark

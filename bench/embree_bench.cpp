@@ -21,7 +21,7 @@
 #include "bench/bench_util.h"
 #include "kernels/scalar.h"
 #include "src/image/image_sink.h"
-#include "src/render/render_frame.h"
+#include "src/render/render.h"
 
 namespace ell::bench {
 namespace {
@@ -161,7 +161,7 @@ void BM_Ours(benchmark::State& state, const Case& c, ShadeMode mode, int threads
   Framebuffer& frame = TouchedFrame(kSize, kSize);
   TileCounts counts;
   for (auto _ : state) {
-    arena.execute([&] { counts = RenderFrame(plan, kernel, frame.View(), nullptr); });
+    arena.execute([&] { counts = RenderPlan(plan, kernel, frame.View()).stats.counts; });
     benchmark::ClobberMemory();
   }
   state.counters["plan_ms"] = plan_ms;
@@ -190,8 +190,7 @@ void BM_Embree(benchmark::State& state, const Case& c, ShadeMode mode, int threa
   // silhouettes and depth ties where float decisions may differ).
   Framebuffer ours(OutputSpec{kSize, kSize, 3, PixelType::kU8});
   arena.execute([&] {
-    RenderFrame(Plan(s, kSize, kSize, mode, threads), SelectKernel("auto"), ours.View(),
-                nullptr);
+    RenderPlan(Plan(s, kSize, kSize, mode, threads), SelectKernel("auto"), ours.View());
   });
   const auto* a = static_cast<const std::uint8_t*>(frame.data());
   const auto* b = static_cast<const std::uint8_t*>(ours.data());

@@ -9,7 +9,6 @@
 
 #include "bench/bench_util.h"
 #include "src/image/image_sink.h"
-#include "src/render/render_frame.h"
 
 namespace ell::bench {
 namespace {
@@ -20,7 +19,7 @@ const Framebuffer& Frame(int size) {
   if (!f) {
     f = std::make_unique<Framebuffer>(OutputSpec{size, size, 3, PixelType::kU8});
     const FramePlan plan = Plan(Canonical(), size, size, ShadeMode::kLit, 2);
-    RenderFrame(plan, SelectKernel("auto"), f->View(), nullptr);
+    RenderPlan(plan, SelectKernel("auto"), f->View());
   }
   return *f;
 }

@@ -45,9 +45,8 @@ void BM_Frame(benchmark::State& state, const std::string& path, const FrameCase&
                               Formula::kPixel, RsqrtMode::kAuto, scalar_path);
   Framebuffer& frame = TouchedFrame(c.size, c.size);
   tbb::task_arena arena(threads);
-  FillPolicy* fills = BenchFills();
   for (auto _ : state) {
-    arena.execute([&] { RenderFrame(plan, kernel, frame.View(), nullptr, nullptr, fills); });
+    arena.execute([&] { RenderPlan(plan, kernel, frame.View()); });
     benchmark::ClobberMemory();
   }
   state.SetItemsProcessed(state.iterations() * std::int64_t(c.size) * c.size);
@@ -60,9 +59,8 @@ void BM_Formula(benchmark::State& state, Formula formula, RsqrtMode rsqrt, const
   const FramePlan plan = Plan(SceneFor(c.random1000), c.size, c.size, c.mode, 2, formula, rsqrt);
   Framebuffer& frame = TouchedFrame(c.size, c.size);
   tbb::task_arena arena(2);
-  FillPolicy* fills = BenchFills();
   for (auto _ : state) {
-    arena.execute([&] { RenderFrame(plan, kernel, frame.View(), nullptr, nullptr, fills); });
+    arena.execute([&] { RenderPlan(plan, kernel, frame.View()); });
     benchmark::ClobberMemory();
   }
   state.SetItemsProcessed(state.iterations() * std::int64_t(c.size) * c.size);
@@ -190,10 +188,8 @@ void BM_FrameOverFloor(benchmark::State& state, ShadeMode mode, int threads) {
   const std::uint64_t streamed_before = policy.streamed_bytes();
   const std::uint64_t plain_before = policy.plain_bytes();
   for (auto _ : state) {
-    const double render =
-        timed([&] { RenderFrame(plan, kernel, frame.View(), nullptr, nullptr, &policy); });
-    const double fills =
-        timed([&] { RenderFrame(plan, no_kernel, frame.View(), nullptr, nullptr, &policy); });
+    const double render = timed([&] { RenderPlan(plan, kernel, frame.View()); });
+    const double fills = timed([&] { RenderPlan(plan, no_kernel, frame.View()); });
     const double memset = timed([&] { MemsetZeros(frame); });
     const double stream = timed([&] { StreamZeros(frame); });
     const double plain = timed([&] { PlainZeros(frame); });
@@ -297,24 +293,21 @@ void BM_Plan(benchmark::State& state, std::size_t count, ShadeMode mode, int thr
   state.SetItemsProcessed(state.iterations() * std::int64_t(count));
 }
 
-// Profiling overhead: the same frame with and without a TileProfiler recording every tile.
+// Profiling overhead: the same frame with and without a TileProfiler recording every tile
+// (one a frame, as `render --profile` makes it).
 void BM_Profile(benchmark::State& state, bool random1000, int w, int h, bool on) {
   const Kernel kernel = SelectKernel("auto");
   const FramePlan plan = Plan(SceneFor(random1000), w, h, ShadeMode::kLit, 2);
   Framebuffer& buffer = TouchedFrame(w, h);
-  TileProfiler profile(plan, kernel.name);
   tbb::task_arena arena(2);
+  RenderResult last;
   for (auto _ : state) {
-    arena.execute(
-        [&] { RenderFrame(plan, kernel, buffer.View(), nullptr, on ? &profile : nullptr); });
+    arena.execute([&] { last = RenderPlan(plan, kernel, buffer.View(), on); });
     benchmark::ClobberMemory();
   }
   state.SetItemsProcessed(state.iterations() * std::int64_t(w) * h);
   state.SetLabel(kernel.name);
-  if (on) {
-    profile.Finish();
-    state.counters["imbalance"] = Summarize(profile).imbalance;
-  }
+  if (last.profile) state.counters["imbalance"] = Summarize(*last.profile).imbalance;
 }
 
 }  // namespace

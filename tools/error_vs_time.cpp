@@ -20,7 +20,7 @@
 
 #include "kernels/trace_tile.h"
 #include "src/plan/frame_plan.h"
-#include "src/render/render_frame.h"
+#include "src/render/render.h"
 #include "src/scene/scene_json.h"
 #include "tests/accuracy.h"
 
@@ -60,7 +60,9 @@ double MedianMs(const FramePlan& plan, const Kernel& kernel, int reps, int threa
   std::vector<double> ms;
   for (int r = 0; r < reps + 1; ++r) {  // one warm-up
     const auto t0 = std::chrono::steady_clock::now();
-    arena.execute([&] { RenderFrame(plan, kernel, frame.View(), nullptr); });
+    RenderRequest request;
+    request.plan = &plan, request.kernel = kernel, request.buffer = frame.View();
+    arena.execute([&] { Render(request); });
     const double dt =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     if (r > 0) ms.push_back(dt);
