@@ -2,9 +2,8 @@ cmake_minimum_required(VERSION 3.25)
 # The compiler, unless one is chosen (-DCMAKE_CXX_COMPILER=..., or CXX=... at the first
 # configure): Debian's clang-14 (tools/install_deps.sh installs it). GCC 12 spills far more
 # of the covered rows' eight packets in step (AVX-512's 32 vector registers), and the kernel
-# it builds is a third slower: BM_CanonicalTiles/avx3/lit 23.0 -> 15.9 ms, the 16384^2
-# canonical frame lit 67-68 -> 48-49 ms on 1 thread, 35-36 -> 26 on 2 (docs/benchmarks/
-# latest.md, 2026-12-20 midday). A build directory keeps the compiler it was made with.
+# it builds is slower (PERF: BM_CanonicalTiles/avx3/lit). A build directory keeps the
+# compiler it was made with.
 if(NOT DEFINED CMAKE_CXX_COMPILER AND NOT DEFINED ENV{CXX})
   find_program(ELL_CLANGXX clang++-14)
   if(ELL_CLANGXX)
@@ -83,11 +82,15 @@ if(NOT ELLIPSOIDS_SANITIZER STREQUAL "")
   set(ELLIPSOIDS_SANITIZER_TESTS OFF)  # the whole build is already instrumented
 endif()
 
-# The libFuzzer scene-loader target (clang): everything gets coverage and ASan + UBSan.
+# The libFuzzer scene-loader target (clang): everything gets coverage and ASan + UBSan. The
+# kernels are compiled for AVX3 and the portable EMU128 only: the fuzzer runs the best
+# supported target, and every other one instrumented so would cost its build many minutes.
 option(ELLIPSOIDS_FUZZ "Build tests/fuzz/scene_fuzzer (needs clang; see tools/fuzz.sh)" OFF)
 if(ELLIPSOIDS_FUZZ)
   add_compile_options(-fsanitize=fuzzer-no-link ${ELL_ASAN_COMPILE})
   add_link_options(${ELL_ASAN_LINK})
+  add_compile_definitions(
+    "HWY_DISABLED_TARGETS=(HWY_AVX3_DL|HWY_AVX2|HWY_SSE4|HWY_SSSE3)")
 endif()
 
 # The program's libraries and executable, as target names with SUFFIX, compiled and linked
@@ -97,14 +100,14 @@ function(ell_add_program suffix compile_flags link_flags)
   add_library(ell_kernels${suffix} STATIC kernels/trace_tile.cpp)
   target_include_directories(ell_kernels${suffix} PUBLIC ${PROJECT_SOURCE_DIR})
   target_link_libraries(ell_kernels${suffix} PUBLIC glm::glm hwy::hwy)
-  # Kernels and their tests must compile the same Highway targets (STYLE.md).
+  # Kernels and their tests compile the same Highway targets: every target a test runs is
+  # one the program ships.
   target_compile_definitions(ell_kernels${suffix} PUBLIC HWY_COMPILE_ALL_ATTAINABLE)
   target_compile_options(ell_kernels${suffix} PUBLIC ${compile_flags})
   # No memset calls made of the kernels' loops of vector stores (clang's loop idioms turn
-  # ClearPixels' zero stores into one, and a call spills the packets' vectors around it):
-  # BM_Ours/random1000/unlit 10.9-11.4 -> 10.5-10.8 ms, random100000/unlit 38.3-41.2 ->
-  # 37.7-38.4 (1 thread, three alternating rounds), BM_CanonicalTiles/avx3/unlit 1.75-1.82
-  # -> 1.68-1.74. The memsets the code writes stay calls.
+  # ClearPixels' zero stores into one, and a call spills the packets' vectors around it).
+  # The memsets the code writes stay calls. PERF: BM_Ours/random1000/unlit,
+  # BM_CanonicalTiles/avx3/unlit
   target_compile_options(ell_kernels${suffix} PRIVATE -fno-builtin-memset)
   target_link_options(ell_kernels${suffix} PUBLIC ${link_flags})
   if(compile_flags)
@@ -113,23 +116,19 @@ function(ell_add_program suffix compile_flags link_flags)
     # scalar path, and one target less is a fifth less of the variants' slowest compiles.
     target_compile_definitions(ell_kernels${suffix} PUBLIC HWY_DISABLED_TARGETS=HWY_SSSE3)
   endif()
-  if("-fsanitize=address,undefined" IN_LIST compile_flags)
+  if("-fsanitize=address,undefined" IN_LIST compile_flags OR ELLIPSOIDS_FUZZ OR
+     ELLIPSOIDS_SANITIZER STREQUAL "address")
     # The kernels' translation unit is every Highway target's kernel instantiations, each a
-    # few large functions of inlined vector code. GCC 12 compiled it under ASan + UBSan in
-    # 857 s (CI's critical path; 68 s plain): nearly all of it use-after-scope poisoning of
-    # the many scoped vector locals, and UBSan's null and alignment checks on every pointer.
-    # These are left out of this one file (heap and stack-buffer checks, and every other
-    # UBSan check, stay): a null pointer still faults, Highway's loads and stores are
-    # intrinsics the alignment check never sees, and no kernel takes a local's address
-    # beyond a staging buffer. ASan alone on one target: 148 s -> 20 s without use-after-
-    # scope; the whole file under both, with SSSE3 left out as above: 857 s -> 160 s.
-    # UBSan's object-size and pointer-overflow checks are left out of it too: ASan checks
-    # every access against the real bounds of heap and stack objects at run time, which
-    # object-size does only for the sizes the compiler can see, and the kernels' pointer
-    # arithmetic is offsets into frame buffers whose accesses ASan checks. As the file grew
-    # (2026-12-19, one compile alone on this project's VM): UBSan alone 209 s, 88 s without
-    # the two; ASan + UBSan 244 s -> 193 s (ASan alone 133 s). Clang 14, the compiler since
-    # 2026-12-20: 361 s in CI's parallel build (the plain file 186 s, TSan 152 s beside it).
+    # few large functions of inlined vector code. Nearly all of its compile time under ASan
+    # + UBSan goes to use-after-scope poisoning of the many scoped locals and to UBSan's
+    # null, alignment, object-size and pointer-overflow checks on every pointer: these are
+    # left out of this one file (heap and stack-buffer checks, and every other UBSan check,
+    # stay). A null pointer still faults; Highway's loads and stores are intrinsics the
+    # alignment check never sees; the locals whose address a kernel takes (PacketArray,
+    # staging buffers) are never used out of their scope; ASan checks every access against
+    # the real bounds of heap and stack objects at run time, which object-size does only for
+    # the sizes the compiler can see; and the kernels' pointer arithmetic is offsets into
+    # frame buffers whose accesses ASan checks.
     target_compile_options(ell_kernels${suffix} PRIVATE -fno-sanitize-address-use-after-scope
                            -fno-sanitize=null,alignment,object-size,pointer-overflow)
   endif()

@@ -23,18 +23,6 @@ HWY_BEFORE_NAMESPACE();
 namespace ell::HWY_NAMESPACE {
 namespace hn = hwy::HWY_NAMESPACE;
 
-// The lighting of the covered rows, a policy: kOneLight, the frame has exactly one light, its
-// terms added straight onto the ambient (ShadeFromNormals); kGuardH false, the plan has
-// bounded |H| below (FrameConstants::h_bounded), so the tests for L + V = 0 are left out.
-// OneBoundedLight is the default scene's (PERF: BM_CanonicalTiles/avx3/lit); every other
-// lit frame takes AnyLights.
-struct AnyLights {
-  static constexpr bool kOneLight = false, kGuardH = true;
-};
-struct OneBoundedLight {
-  static constexpr bool kOneLight = true, kGuardH = false;
-};
-
 // The rows in step (TilePath::kCovered and kLone, lit): a covered tile of an RGB8 frame under
 // a camera whose pixel grid follows the axes (AxisCamera), its cover well conditioned (the
 // cheap normal), eight rows at a time. Every packet's only candidate is the cover, near-
@@ -178,7 +166,7 @@ HWY_NOINLINE int ShadeCoveredRows(const FrameConstants& f, const TileJob& job, s
         // The directions' row terms are read where they are used (Reread), as broadcasts
         // into the FMAs: left to the compiler, it hoists them out of this loop as whole
         // vectors kept on the stack. PERF: BM_CanonicalTiles/avx3/lit
-        ShadeLitSole<kRefine, true, kRows, Lights::kOneLight, Lights::kGuardH>(
+        ShadeLitSole<kRefine, true, kRows, Lights>(
             d, f, sole, *Reread(&dirs), one, facing, t, red, green, blue);
         HWY_UNROLL(8)
         for (std::size_t r = 0; r < kRows; ++r)

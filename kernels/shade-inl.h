@@ -467,6 +467,18 @@ HWY_INLINE void AddOneLight(D d, const LightF& light, const OneLightTerms<K>& on
   // [/doc:simd-one-light]
 }
 
+// The lighting of a frame, a policy of ShadeFromNormals: kOneLight, the frame has exactly
+// one light, its terms added straight onto the ambient; kGuardH false, the plan has bounded
+// |H| below (FrameConstants::h_bounded), so the tests for L + V = 0 are left out. The rows
+// in step take OneBoundedLight where it holds, the default scene's (PERF:
+// BM_CanonicalTiles/avx3/lit); everything else takes AnyLights.
+struct AnyLights {
+  static constexpr bool kOneLight = false, kGuardH = true;
+};
+struct OneBoundedLight {
+  static constexpr bool kOneLight = true, kGuardH = false;
+};
+
 // Blinn-Phong of K packets from their (unnormalised) normals N, one material for all (`m`:
 // ShadeMaterial or RecordMaterial). N is left unnormalised: its dot products are scaled by
 // 1 / |N| instead, negated where N faces away from the viewer (N.D > 0: N.V < 0 with
@@ -484,19 +496,20 @@ HWY_INLINE void AddOneLight(D d, const LightF& light, const OneLightTerms<K>& on
 // false: 1 / |N| and 1 / |H| without their Newton steps (RsqrtMode), and 1 / |D| and
 // 1 / |L| too where the frame admits it (UseApproxRsqrtAll, a run-time choice: a third
 // template variant would cost the kernels' compile another half). PERF:
-// BM_CanonicalTiles/avx3/lit. kGuardH = false: the plan has bounded |H| below
-// (FrameConstants::h_bounded), so the tests for L + V = 0 are left out (HLen2ForRsqrt,
-// AddTerms): two compares into masks a packet. A template variant, chosen once per tile by
-// its caller (a run-time choice here, between two copies of the light loops, left the
-// 8-packet loop's vectors in memory). PERF: BM_CanonicalTiles/avx3/lit
-template <bool kRefine, bool kFacing, std::size_t K, bool kOneLight = false, bool kGuardH = true,
-          class D, class Dirs, class Material, class V = hn::Vec<D>>
+// BM_CanonicalTiles/avx3/lit. `Lights` (AnyLights, OneBoundedLight): with kGuardH false
+// the tests for L + V = 0 are left out (HLen2ForRsqrt, AddTerms), two compares into masks
+// a packet. A template policy, chosen once per tile by the caller (a run-time choice here,
+// between two copies of the light loops, left the 8-packet loop's vectors in memory).
+// PERF: BM_CanonicalTiles/avx3/lit
+template <bool kRefine, bool kFacing, std::size_t K, class Lights = AnyLights, class D, class Dirs,
+          class Material, class V = hn::Vec<D>>
 HWY_INLINE void ShadeFromNormals(D d, const FrameConstants& f, const Material& m,
                                  const Dirs& dirs, const OneLightTerms<K>& one,
                                  const PacketArray<D, K>& facing, const PacketArray<D, K>& t,
                                  const PacketArray<D, K>& nx, const PacketArray<D, K>& ny,
                                  const PacketArray<D, K>& nz, PacketArray<D, K>& red,
                                  PacketArray<D, K>& green, PacketArray<D, K>& blue) {
+  constexpr bool kOneLight = Lights::kOneLight, kGuardH = Lights::kGuardH;
   const float n = m.NUniform();
   const bool integer_n = n >= 0 && n <= 65535.0f && n == float(std::uint32_t(n));
   const bool refine_ld = kRefine || !UseApproxRsqrtAll(f, ApproxRsqrtError());
@@ -643,8 +656,8 @@ struct SoleShade {
 // winner `sole`, a well-conditioned one (the cheap normal): shaded in step
 // (ShadeFromNormals, with `one` and `facing` as it takes them), every per-ellipsoid value
 // read where it is used (Reread).
-template <bool kRefine, bool kFacing, std::size_t K, bool kOneLight = false, bool kGuardH = true,
-          class D, class Dirs, class V = hn::Vec<D>>
+template <bool kRefine, bool kFacing, std::size_t K, class Lights = AnyLights, class D, class Dirs,
+          class V = hn::Vec<D>>
 HWY_INLINE void ShadeLitSole(D d, const FrameConstants& f, const SoleShade& sole,
                              const Dirs& dirs, const OneLightTerms<K>& one,
                              const PacketArray<D, K>& facing, const PacketArray<D, K>& t,
@@ -658,8 +671,8 @@ HWY_INLINE void ShadeLitSole(D d, const FrameConstants& f, const SoleShade& sole
   HWY_UNROLL(8)
   for (std::size_t p = 0; p < K; ++p) CheapNormal(d, dirs, p, t.Get(p), i2, oi, nx, ny, nz);
   const RecordMaterial<D> m{s->record};
-  ShadeFromNormals<kRefine, kFacing, K, kOneLight, kGuardH>(d, f, m, dirs, one, facing, t, nx, ny,
-                                                            nz, red, green, blue);
+  ShadeFromNormals<kRefine, kFacing, K, Lights>(d, f, m, dirs, one, facing, t, nx, ny, nz, red,
+                                                green, blue);
 }
 
 // floor(255 c + 0.5) per lane (docs/contract.md "Colour") for c already in [0, 1], in the

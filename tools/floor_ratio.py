@@ -48,7 +48,7 @@ FIELDS = ["date", "commit", "machine", "mode", "threads", "frame_ms", "floor_ms"
           "kernel_ms", "ratio", "kernel_over_floor", "fill_share", "memset_ms", "plain_ms",
           "fills_ms", "streamed_share"]
 # fills_ms (the frame with a kernel that writes nothing) and streamed_share (of the fills'
-# whole rows, over the benchmark) came later: empty in the rows before 2026-12-23.
+# whole rows, over the benchmark) came later: empty in the rows recorded before them.
 # The floor is the fastest of the ways BM_FrameOverFloor writes the frame's bytes. Rows with
 # no plain_ms predate ordinary stores among them (floor = min of memset and streamed, which
 # on this VM is up to ~20% above the ordinary stores' in some phases): the summary and the

@@ -1,8 +1,9 @@
-// One render, request -> result: the interface the CLI, `verify`, the tools and the tests
-// share. A request names the frame (a scene to plan, or a plan already built), the kernel
-// path (a Kernel value: SelectKernel, SimdKernel), where the pixels go and what to record;
-// the result is the plan and path taken, the times and counts, and the profile. Nothing of
-// it is process-wide: renders with different requests can run side by side.
+// One render, request -> result: the interface the CLI, `verify`, the tools, the frame
+// benchmarks and the tests share. A request names the frame (a scene to plan, or a plan
+// already built), the kernel path (a Kernel value: SelectKernel, SimdKernel), where the
+// pixels go and what to record; the result is the plan and path taken, the times and
+// counts, and the profile. Nothing of it is process-wide: renders with different requests
+// can run side by side.
 #pragma once
 
 #include <atomic>

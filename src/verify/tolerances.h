@@ -1,5 +1,6 @@
-// How far the float SIMD kernels may stray from the double-precision scalar path (STYLE.md:
-// relative plus absolute bounds, Highway FAQ). A pixel whose hit or winning index differs is
+// How far the float SIMD kernels may stray from the double-precision scalar path: relative
+// plus absolute bounds, as floats are compared (docs/contract.md "Exactness and the stated
+// precision"). A pixel whose hit or winning index differs is
 // excused only when the long-double oracle (src/verify/oracle.h) puts its ray within these
 // relative distances of a decision; everywhere else colours agree within kMaxLsb.
 #pragma once
