@@ -197,12 +197,6 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
     case TilePath::kGeneral:
       break;
   }
-  // A lit covered tile: every pair's only candidate is the cover, a hit at every pixel (the
-  // t >= 1 test kept all the same), so no scan, no early-exit test and no merge: its roots,
-  // then shading. The cover marks come from kPixel's polynomial (MarkCoveredTiles).
-  // PERF: BM_Frame/avx3/canonical/16384
-  const bool covered = kFormula == Formula::kPixel && path == TilePath::kCovered;
-
   // The tile's candidate rectangles in SoA, a block of kScanBlock list entries at a time:
   // every packet pair scans its tile's list for rectangles that overlap it, and one vector
   // compare tests Lanes(di) of them where a scalar scan branched on each (a crowded list's
@@ -266,8 +260,9 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
 
   // A lit covered tile whose cover is well conditioned: eight rows at a time in an RGB8
   // frame under an axis camera (ShadeCoveredRows); the rows left over, and the other
-  // frames, go to the pair loop.
+  // frames, go to the pair loop (whose scan finds the cover alone).
   int y_pairs = job.y0;  // where the pair loop begins
+  const bool covered = kFormula == Formula::kPixel && path == TilePath::kCovered;
   // An edge tile of a lone ellipsoid (its only candidate, near-only, well conditioned, not
   // covering the tile) goes the same way with the misses masked (kMasked).
   const bool lone = kFormula == Formula::kPixel && lit && path == TilePath::kLone;
@@ -296,8 +291,8 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
       const int x_end = x + int(count);
       // The candidates whose rectangle overlaps this packet pair; none: background.
       std::uint64_t words[kScanWords];
-      const bool any = !covered && scan(0, x, x_end, y, y_last + 1, words);
-      if (!covered && !any && job.num_candidates <= kScanBlock && !job.reference) {
+      const bool any = scan(0, x, x_end, y, y_last + 1, words);
+      if (!any && job.num_candidates <= kScanBlock && !job.reference) {
         for (int row = y; row <= y_last; ++row)
           ClearPixels(job.out, (row - job.out.y_origin) * job.out.row_stride + x * job.out.channels,
                       count);
@@ -356,9 +351,9 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
         disc_a = PixelRowDisc(d, p, u, row_a - p.ye);
         disc_b = PixelRowDisc(d, p, u, row_b - p.ye);
       };
-      // kPixel's candidate roots of candidate id for both rows from their discriminants.
-      const auto pixel_root_pair = [&](std::uint32_t id, V disc_a, V disc_b, V& ta,
-                                       V& tb) HWY_ATTR {
+      // kPixel's candidate roots of candidate id for both rows from their discriminants,
+      // merged.
+      const auto pixel_roots = [&](std::uint32_t id, V disc_a, V disc_b) HWY_ATTR {
         const PixelQuadricF& p = pixel_quadrics[id];
         // A lane may hit it: its shading records, cold in a big scene, on their way while
         // the packet's other candidates are tested (unlit's 4-byte colours gain nothing).
@@ -368,13 +363,8 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
           hwy::Prefetch(&f.shade_geom_f[id]);
         }
         const V u = hn::Sub(lane_x, hn::Set(d, p.xe));
-        ta = PixelRowRoot<kFormula>(d, p, u, row_a - p.ye, ax2, ay2, az2, disc_a);
-        tb = PixelRowRoot<kFormula>(d, p, u, row_b - p.ye, bx2, by2, bz2, disc_b);
-      };
-      const auto pixel_roots = [&](std::uint32_t id, V disc_a, V disc_b) HWY_ATTR {
-        V ta, tb;
-        pixel_root_pair(id, disc_a, disc_b, ta, tb);
-        merge(id, ta, tb);
+        merge(id, PixelRowRoot<kFormula>(d, p, u, row_a - p.ye, ax2, ay2, az2, disc_a),
+              PixelRowRoot<kFormula>(d, p, u, row_b - p.ye, bx2, by2, bz2, disc_b));
       };
       // Unlit kPixel defers the roots of the first candidate that covers a lane when it is
       // near-only (every covered lane a hit): if no other candidate covers a lane of the
@@ -431,16 +421,8 @@ TileCounts TraceTileT(const FrameConstants& f, const TileJob& job) {
         }
         return true;
       };
-      if (covered) {
-        const std::uint32_t id = job.candidates[0];
-        V disc_a, disc_b, ta, tb;
-        pixel_discs(id, disc_a, disc_b);
-        pixel_root_pair(id, disc_a, disc_b, ta, tb);
-        merge(id, ta, tb);
-        tested = 1;
-      }
       // The overlapping entries in list order, block by block (block 0 is scanned above).
-      bool more = !covered;
+      bool more = true;
       for (std::size_t begin = 0; more && begin < job.num_candidates; begin += kScanBlock) {
         if (begin > 0) scan(begin, x, x_end, y, y_last + 1, words);
         for (std::size_t w = 0, used = block_words(begin); more && w < used; ++w)
