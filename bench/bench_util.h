@@ -39,10 +39,7 @@ inline FillPolicy* BenchFills() {
 
 // The benchmarks' random scene: N ellipsoids uniform in the unit box, mean radius ~0.6/sqrt(N).
 inline Scene RandomUnitBox(std::size_t n, std::uint32_t seed = 1) {
-  RandomSceneOptions o;
-  const double mean = 0.6 / std::sqrt(double(n));
-  o.min_radius = mean / 3, o.max_radius = mean * 2;
-  return RandomScene(seed, n, o);
+  return WorkloadScene(SceneFamily::kUniform, seed, n);
 }
 
 // A plan as the CLI builds it for a SIMD kernel (`double_records`: for a scalar path).

@@ -139,12 +139,13 @@ void RenderEmbree(const FramePlan& plan, RTCScene scene, const PixelBuffer& out)
 struct Case {
   std::string name;
   std::size_t count;  // 0: the canonical scene
+  SceneFamily family = SceneFamily::kUniform;
 };
 
 const Scene& SceneFor(const Case& c) {
-  static std::map<std::size_t, std::unique_ptr<Scene>> scenes;
-  auto& s = scenes[c.count];
-  if (!s) s = std::make_unique<Scene>(c.count ? RandomUnitBox(c.count) : Canonical());
+  static std::map<std::pair<SceneFamily, std::size_t>, std::unique_ptr<Scene>> scenes;
+  auto& s = scenes[{c.family, c.count}];
+  if (!s) s = std::make_unique<Scene>(c.count ? WorkloadScene(c.family, 1, c.count) : Canonical());
   return *s;
 }
 
@@ -210,8 +211,17 @@ void BM_Embree(benchmark::State& state, const Case& c, ShadeMode mode, int threa
 int main(int argc, char** argv) {
   using namespace ell::bench;
   benchmark::Initialize(&argc, argv);
-  const Case cases[] = {{"canonical", 0}, {"random10", 10}, {"random1000", 1000},
-                        {"random100000", 100000}, {"random1000000", 1000000}};
+  using ell::SceneFamily;
+  const Case cases[] = {{"canonical", 0},
+                        {"random10", 10},
+                        {"random1000", 1000},
+                        {"random100000", 100000},
+                        {"random1000000", 1000000},
+                        {"deep100", 100, SceneFamily::kDeepOverlap},
+                        {"deep1000", 1000, SceneFamily::kDeepOverlap},
+                        {"deep10000", 10000, SceneFamily::kDeepOverlap},
+                        {"needles10000", 10000, SceneFamily::kNeedles},
+                        {"clustered100000", 100000, SceneFamily::kClustered}};
   for (const Case& c : cases)
     for (ell::ShadeMode mode : {ell::ShadeMode::kLit, ell::ShadeMode::kUnlit})
       for (int threads : {1, 2}) {

@@ -269,6 +269,57 @@ TEST(RandomScene, DrawsInOneOrderWhateverTheCompiler) {
   }
 }
 
+// The workload families are what their names say, and a seed gives one scene: deep overlap
+// is thin discs facing the eye that cover most of the view at their depth, one per depth
+// step; needles are 0.6 long and 0.002 thick along x or y; the cluster sits in a box 0.16
+// across. uniform is the benchmarks' RandomUnitBox.
+TEST(RandomScene, WorkloadFamilies) {
+  const std::size_t n = 500;
+  const Scene deep = WorkloadScene(SceneFamily::kDeepOverlap, 1, n);
+  ASSERT_EQ(deep.ellipsoids.size(), n);
+  std::vector<double> depths;
+  bool shuffled = false;
+  for (std::size_t i = 0; i < n; ++i) {
+    const glm::dvec3 c = deep.ellipsoids.Centre(i), a = deep.ellipsoids.Axes(i);
+    const double distance = c.z + 0.5;  // from the default eye, whose view's half-width it is
+    EXPECT_EQ(a.x, a.y);
+    EXPECT_GE(a.x, 0.8 * distance);
+    EXPECT_LT(a.z, 0.01 * a.x);
+    if (i > 0 && c.z < depths.back()) shuffled = true;
+    depths.push_back(c.z);
+  }
+  EXPECT_TRUE(shuffled);
+  std::sort(depths.begin(), depths.end());
+  for (std::size_t i = 1; i < n; ++i) EXPECT_GT(depths[i], depths[i - 1]);
+
+  const Scene needles = WorkloadScene(SceneFamily::kNeedles, 1, n);
+  std::size_t along_x = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const glm::dvec3 a = needles.ellipsoids.Axes(i);
+    EXPECT_TRUE(a == glm::dvec3(0.3, 0.001, 0.001) || a == glm::dvec3(0.001, 0.3, 0.001));
+    along_x += a.x > a.y;
+  }
+  EXPECT_GT(along_x, n / 4);
+  EXPECT_LT(along_x, 3 * n / 4);
+
+  const Scene cluster = WorkloadScene(SceneFamily::kClustered, 1, n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const glm::dvec3 c = cluster.ellipsoids.Centre(i);
+    EXPECT_TRUE(c.x >= 0.42 && c.x <= 0.58 && c.y >= 0.42 && c.y <= 0.58) << i;
+  }
+
+  const Scene again = WorkloadScene(SceneFamily::kNeedles, 1, n);
+  for (std::size_t i = 0; i < n; ++i)
+    EXPECT_EQ(again.ellipsoids.Centre(i), needles.ellipsoids.Centre(i)) << i;
+  RandomSceneOptions o;
+  o.min_radius = 0.6 / std::sqrt(double(n)) / 3, o.max_radius = 0.6 / std::sqrt(double(n)) * 2;
+  const Scene uniform = WorkloadScene(SceneFamily::kUniform, 3, n), random = RandomScene(3, n, o);
+  for (std::size_t i = 0; i < n; ++i)
+    EXPECT_EQ(uniform.ellipsoids.Axes(i), random.ellipsoids.Axes(i)) << i;
+  EXPECT_THROW(ParseSceneFamily("nope"), std::invalid_argument);
+  EXPECT_EQ(ParseSceneFamily("deep"), SceneFamily::kDeepOverlap);
+}
+
 // The plan's SIMD bound (FillRecords, per light and lane) is ShadeExtremes::AddGeometry's
 // over every ellipsoid: a random scene whose count is no multiple of any vector size, with
 // a second light behind the eye (a bound) or among the ellipsoids (none).

@@ -447,6 +447,21 @@ Scene SpecialScene(std::uint32_t seed) {
   return s;
 }
 
+// Renders `s` with `po` (8-bit, `channels`) by this target, culled and by brute force, and
+// expects the same bytes.
+void ExpectCulledFrameIsBruteForce(const Scene& s, PlanOptions po, int channels,
+                                   const std::string& what) {
+  po.double_records = false;
+  const FramePlan culled = BuildFramePlan(s, po);
+  po.cull = false;
+  const FramePlan brute = BuildFramePlan(s, po);
+  const OutputSpec spec{po.width, po.height, channels, PixelType::kU8};
+  Framebuffer a(spec), b(spec);
+  RenderFrame(culled, SimdKernel(HWY_TARGET), a.View(), nullptr);
+  RenderFrame(brute, SimdKernel(HWY_TARGET), b.View(), nullptr);
+  EXPECT_EQ(std::memcmp(a.data(), b.data(), a.bytes()), 0) << what;
+}
+
 // Culling (screen rectangles, tile lists, depth-ordered early exit) changes no pixel and no
 // winner: the same bytes as brute force, for scenes with every kind of special ellipsoid;
 // also for the SIMD kernels' own plan (no double records), whose lists leave a candidate out
@@ -478,17 +493,28 @@ void TestCulledEqualsBruteForce() {
   RandomSceneOptions o;
   o.min_radius = 0.0063, o.max_radius = 0.038;  // bench_util.h's RandomUnitBox(1000)
   for (const std::uint32_t seed : {5u, 9u, 15u}) {
-    const Scene s = RandomScene(seed, 1000, o);
     PlanOptions po;
-    po.width = 160, po.height = 120, po.tile_size = 8, po.double_records = false;
-    const FramePlan culled = BuildFramePlan(s, po);
-    po.cull = false;
-    const FramePlan brute = BuildFramePlan(s, po);
-    const OutputSpec spec{po.width, po.height, 4, PixelType::kU8};
-    Framebuffer a(spec), b(spec);
-    RenderFrame(culled, SimdKernel(HWY_TARGET), a.View(), nullptr);
-    RenderFrame(brute, SimdKernel(HWY_TARGET), b.View(), nullptr);
-    ASSERT_EQ(std::memcmp(a.data(), b.data(), a.bytes()), 0) << "crowd, seed " << seed;
+    po.width = 160, po.height = 120, po.tile_size = 8;
+    ExpectCulledFrameIsBruteForce(RandomScene(seed, 1000, o), po, 4,
+                                  "crowd, seed " + std::to_string(seed));
+  }
+}
+
+// The benchmarks' workload families (WorkloadScene: deep overlap, needles, clustered), lit
+// and unlit: the culled plan's frame is the brute-force plan's, byte for byte, as the
+// renderer writes them (RGB8, the default tile size).
+void TestWorkloadsCulledEqualBruteForce() {
+  const std::pair<SceneFamily, std::size_t> workloads[] = {
+      {SceneFamily::kDeepOverlap, 200}, {SceneFamily::kNeedles, 1000},
+      {SceneFamily::kClustered, 3000}};
+  for (const auto& [family, count] : workloads) {
+    const Scene s = WorkloadScene(family, 1, count);
+    for (ShadeMode mode : {ShadeMode::kLit, ShadeMode::kUnlit}) {
+      PlanOptions po;
+      po.width = 200, po.height = 150, po.mode = mode;
+      ExpectCulledFrameIsBruteForce(s, po, 3, std::string(SceneFamilyName(family)) +
+                                                  (mode == ShadeMode::kLit ? " lit" : " unlit"));
+    }
   }
 }
 
@@ -965,6 +991,7 @@ HWY_EXPORT_AND_TEST_P(TraceTileTest, TestWritesOnlyItsTile);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestEdgeCases);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestFloatOutputMatchesScalar);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestCulledEqualsBruteForce);
+HWY_EXPORT_AND_TEST_P(TraceTileTest, TestWorkloadsCulledEqualBruteForce);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestListsLongerThanAScanBlock);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestTiesGoToTheLowerSceneIndex);
 HWY_EXPORT_AND_TEST_P(TraceTileTest, TestMissedLanesReadOnlyWinners);

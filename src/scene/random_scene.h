@@ -5,6 +5,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <string>
 
 #include "src/scene/scene.h"
 
@@ -17,5 +18,17 @@ struct RandomSceneOptions {
 };
 
 Scene RandomScene(std::uint32_t seed, std::size_t count, const RandomSceneOptions& options = {});
+
+// The benchmarks' workload families, seeded and in shuffled file order:
+// kUniform, `count` ellipsoids uniform in the unit box with a mean radius of 0.6 / sqrt(count);
+// kDeepOverlap, thin discs facing the eye, each covering most of the frame, at increasing
+// depths; kNeedles, 0.6 long and 0.002 thick, along x or y, at random depths; kClustered,
+// tiny ellipsoids in a few percent of the frame.
+enum class SceneFamily { kUniform, kDeepOverlap, kNeedles, kClustered };
+Scene WorkloadScene(SceneFamily family, std::uint32_t seed, std::size_t count);
+// "uniform", "deep", "needles", "clustered"; ParseSceneFamily throws std::invalid_argument
+// for any other name.
+const char* SceneFamilyName(SceneFamily family);
+SceneFamily ParseSceneFamily(const std::string& name);
 
 }  // namespace ell
