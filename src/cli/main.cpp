@@ -1,7 +1,10 @@
 // The `ellipsoids` program: `render` and `info`. Errors print one line on stderr; exit codes
 // are 0 ok, 1 failure (bad scene, unwritable output, ...), 2 usage.
+#include <pthread.h>
+#include <sys/resource.h>
 #include <signal.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cctype>
 #include <chrono>
@@ -11,12 +14,14 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <CLI/CLI.hpp>
 #include <glm/geometric.hpp>
 #include <tbb/global_control.h>
 #include <tbb/info.h>
+#include <tbb/parallel_for.h>
 
 #include "kernels/trace_tile.h"
 #include "src/cli/options.h"
@@ -103,7 +108,24 @@ class ThreadLimit {
   std::unique_ptr<tbb::global_control> limit_;
 };
 
+// oneTBB starts at a process's first parallel call: it loads its allocator, reads the
+// process's memory map and starts its worker threads, milliseconds a small frame's plan would
+// wait on. Started on a thread of its own as the program begins, that overlaps parsing the
+// command line, loading the scene and opening the output; the destructor waits for it.
+class StartThreads {
+ public:
+  StartThreads()
+      : thread_([] {
+          tbb::parallel_for(0, 2 * tbb::info::default_concurrency(), [](int) {});
+        }) {}
+  ~StartThreads() { thread_.join(); }
+
+ private:
+  std::thread thread_;
+};
+
 int Render(const Options& o) {
+  const ThreadLimit limit(o.threads);
   const auto t_load = Clock::now();
   const Scene scene = LoadAndWarn(o);
   const double load_s = Seconds(t_load);
@@ -124,7 +146,6 @@ int Render(const Options& o) {
                         std::to_string(width) + " pixels");
   }
 
-  const ThreadLimit limit(o.threads);
   const int threads = limit.threads();
 
   PlanOptions plan_options;
@@ -407,6 +428,7 @@ constexpr const char* kCompiler = "an unknown compiler";
 #endif
 
 int Main(int argc, char** argv) {
+  const StartThreads start_threads;
   Options o;
   CLI::App app{"ellipsoids: a SIMD, multithreaded ray caster for axis-aligned ellipsoids.\n"
                "Reads a JSON scene (docs/scene-format.md) and writes an image.\n"
@@ -507,4 +529,32 @@ int Main(int argc, char** argv) {
 
 }  // namespace ell
 
-int main(int argc, char** argv) { return ell::Main(argc, argv); }
+// The command runs on a thread of its own, not the process's main thread: oneTBB asks each
+// thread that first calls it for its stack (pthread_getattr_np), and for the main thread
+// glibc finds it by reading the process's memory map, a millisecond and more with the
+// shared libraries OpenImageIO brings, which a small frame's plan would wait on. The
+// thread's stack is as large as a main thread's usually is (8 MiB), or the limit's if that
+// is larger and finite.
+int main(int argc, char** argv) {
+  struct Command {
+    int argc;
+    char** argv;
+    int status = 1;
+  } command{argc, argv};
+  std::size_t stack = std::size_t(8) << 20;
+  rlimit limit{};
+  if (getrlimit(RLIMIT_STACK, &limit) == 0 && limit.rlim_cur != RLIM_INFINITY)
+    stack = std::max<std::size_t>(stack, limit.rlim_cur);
+  pthread_attr_t attr;
+  pthread_t thread;
+  if (pthread_attr_init(&attr) != 0 || pthread_attr_setstacksize(&attr, stack) != 0 ||
+      pthread_create(&thread, &attr, [](void* p) -> void* {
+        auto* c = static_cast<Command*>(p);
+        c->status = ell::Main(c->argc, c->argv);
+        return nullptr;
+      }, &command) != 0)
+    return ell::Main(argc, argv);  // no thread to be had: the main thread runs it
+  pthread_attr_destroy(&attr);
+  pthread_join(thread, nullptr);
+  return command.status;
+}
