@@ -84,7 +84,7 @@ endif()
 
 # The libFuzzer scene-loader target (clang): everything gets coverage and ASan + UBSan. The
 # kernels are compiled for AVX3 and the portable EMU128 only: the fuzzer runs the best
-# supported target, and every other one instrumented so would cost its build many minutes.
+# supported target, and every other one instrumented so would multiply its build time.
 option(ELLIPSOIDS_FUZZ "Build tests/fuzz/scene_fuzzer (needs clang; see tools/fuzz.sh)" OFF)
 if(ELLIPSOIDS_FUZZ)
   add_compile_options(-fsanitize=fuzzer-no-link ${ELL_ASAN_COMPILE})

@@ -108,9 +108,8 @@ class ThreadLimit {
   std::unique_ptr<tbb::global_control> limit_;
 };
 
-// oneTBB starts at a process's first parallel call: it loads its allocator, reads the
-// process's memory map and starts its worker threads, milliseconds a small frame's plan would
-// wait on. Started on a thread of its own as the program begins, that overlaps parsing the
+// oneTBB starts at a process's first parallel call: it loads its allocator and starts its
+// worker threads, which a small frame's plan would otherwise wait on. Started on a thread of its own as the program begins, that overlaps parsing the
 // command line, loading the scene and opening the output; the destructor waits for it.
 class StartThreads {
  public:
@@ -531,8 +530,8 @@ int Main(int argc, char** argv) {
 
 // The command runs on a thread of its own, not the process's main thread: oneTBB asks each
 // thread that first calls it for its stack (pthread_getattr_np), and for the main thread
-// glibc finds it by reading the process's memory map, a millisecond and more with the
-// shared libraries OpenImageIO brings, which a small frame's plan would wait on. The
+// glibc finds it by reading the process's memory map, which is long with the shared
+// libraries OpenImageIO brings: a small frame's plan would wait on it. The
 // thread's stack is as large as a main thread's usually is (8 MiB), or the limit's if that
 // is larger and finite.
 int main(int argc, char** argv) {
