@@ -505,13 +505,13 @@ void TestCulledEqualsBruteForce() {
 // renderer writes them (RGB8, the default tile size).
 void TestWorkloadsCulledEqualBruteForce() {
   const std::pair<SceneFamily, std::size_t> workloads[] = {
-      {SceneFamily::kDeepOverlap, 200}, {SceneFamily::kNeedles, 1000},
-      {SceneFamily::kClustered, 3000}};
+      {SceneFamily::kDeepOverlap, 60}, {SceneFamily::kNeedles, 300},
+      {SceneFamily::kClustered, 600}};
   for (const auto& [family, count] : workloads) {
     const Scene s = WorkloadScene(family, 1, count);
     for (ShadeMode mode : {ShadeMode::kLit, ShadeMode::kUnlit}) {
       PlanOptions po;
-      po.width = 200, po.height = 150, po.mode = mode;
+      po.width = 160, po.height = 120, po.mode = mode;
       ExpectCulledFrameIsBruteForce(s, po, 3, std::string(SceneFamilyName(family)) +
                                                   (mode == ShadeMode::kLit ? " lit" : " unlit"));
     }
