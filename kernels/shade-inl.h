@@ -676,8 +676,8 @@ HWY_INLINE void ShadeLitSole(D d, const FrameConstants& f, const SoleShade& sole
 }
 
 // floor(255 c + 0.5) per lane (docs/contract.md "Colour") for c already in [0, 1], in the
-// lane's low byte; its other bytes are those of the float 2^23 (0x4B000000: bytes 1 and 2 zero, byte 3
-// 0x4B), which the packing shifts out, leaves unstored or overwrites (StoreLit,
+// lane's low byte; its other bytes are those of the float 2^23 (0x4B000000: bytes 1 and 2
+// zero, byte 3 0x4B), which the packing shifts out, leaves unstored or overwrites (StoreLit,
 // StorePacked8). One FMA and no conversion: c * 255 + 2^23 is in [2^23, 2^23 + 255], where
 // floats are the integers, so the fused sum is 255 c rounded to the nearest integer (ties to
 // even) plus 2^23, and the integer sits in the float's low mantissa bits. That is

@@ -109,8 +109,9 @@ class ThreadLimit {
 };
 
 // oneTBB starts at a process's first parallel call: it loads its allocator and starts its
-// worker threads, which a small frame's plan would otherwise wait on. Started on a thread of its own as the program begins, that overlaps parsing the
-// command line, loading the scene and opening the output; the destructor waits for it.
+// worker threads, which a small frame's plan would otherwise wait on. Started on a thread of
+// its own as the program begins, that overlaps parsing the command line, loading the scene
+// and opening the output; the destructor waits for it.
 class StartThreads {
  public:
   StartThreads()
@@ -124,7 +125,6 @@ class StartThreads {
 };
 
 int Render(const Options& o) {
-  const ThreadLimit limit(o.threads);
   const auto t_load = Clock::now();
   const Scene scene = LoadAndWarn(o);
   const double load_s = Seconds(t_load);
@@ -145,6 +145,7 @@ int Render(const Options& o) {
                         std::to_string(width) + " pixels");
   }
 
+  const ThreadLimit limit(o.threads);
   const int threads = limit.threads();
 
   PlanOptions plan_options;
