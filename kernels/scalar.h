@@ -68,19 +68,26 @@ inline Vec3<T> InvAxes(const FrameConstants& f, std::uint32_t id) {
 // Closest visible hit over the candidates; equal t goes to the lower scene index (docs/contract.md;
 // the plan's numbers are in tile order, CandidateBounds::index is the scene's).
 // Tests every candidate (the reference does not cull); `tests`, if given, counts them.
-template <class T>
+// kDepthOrdered: the candidates are in ascending bounds.t_min order, and the ray stops at the
+// first whose t_min is beyond its hit (strictly: a tie is still tested), as the SIMD kernels
+// do; the double path's rectangles use it.
+template <class T, bool kDepthOrdered = false>
 inline RayHit<T> TraceRay(const FrameConstants& f, const Vec3<T>& dir,
                           const std::uint32_t* candidates, std::size_t num_candidates,
                           std::uint64_t* tests = nullptr) {
   RayHit<T> best;
-  if (tests) *tests += num_candidates;
-  for (std::size_t k = 0; k < num_candidates; ++k) {
+  std::size_t k = 0;
+  for (; k < num_candidates; ++k) {
     const std::uint32_t id = candidates[k];
+    if constexpr (kDepthOrdered) {
+      if (best.t < T(f.bounds[id].t_min)) break;
+    }
     const T t = VisibleRoot(dir * InvAxes<T>(f, id), OPrime<T>(f, id), T(f.c[id]));
     if (t < best.t ||
         (t == best.t && t < kInf<T> && f.bounds[id].index < f.bounds[best.id].index))
       best = {t, static_cast<std::int32_t>(id)};
   }
+  if (tests) *tests += k;
   return best;
 }
 // [/doc:scalar-closest]
@@ -152,8 +159,8 @@ inline void StorePixel(const FrameConstants& f, const PixelBuffer& out, int x, i
   }
 }
 
-// The reference tile kernel.
-template <class T>
+// The reference tile kernel (kDepthOrdered: TraceRay's).
+template <class T, bool kDepthOrdered = false>
 TileCounts TraceTile(const FrameConstants& f, const TileJob& job) {
   // The double constants exist only in plans built with PlanOptions::double_records.
   assert(f.c.size() == f.count() && f.material.size() == f.count());
@@ -161,7 +168,8 @@ TileCounts TraceTile(const FrameConstants& f, const TileJob& job) {
   for (int y = job.y0; y < job.y1; ++y) {
     for (int x = job.x0; x < job.x1; ++x) {
       const Vec3<T> dir = PixelDirection<T>(f, x, y);
-      const RayHit<T> hit = TraceRay(f, dir, job.candidates, job.num_candidates, &counts.tests);
+      const RayHit<T> hit =
+          TraceRay<T, kDepthOrdered>(f, dir, job.candidates, job.num_candidates, &counts.tests);
       counts.hits += hit.hit();
       StorePixel(f, job.out, x, y, dir, hit);
       if (job.aux.id) {

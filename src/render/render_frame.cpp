@@ -37,20 +37,58 @@ TileJob MakeRunJob(const FramePlan& plan, std::size_t k, std::size_t end, const 
 
 std::uint64_t TraceDoublePath(const FramePlan& plan, std::size_t k, const PixelBuffer& out,
                               int y_begin, int y_end, const AuxBuffer& aux) {
-  std::uint64_t tests = 0;
   TileJob tile = MakeTileJob(plan, k, out, y_begin, y_end);
   tile.aux = aux;
   tile.path = TilePath::kGeneral;
-  std::vector<std::uint32_t> near;
+  // The rectangles, within the tile's rows in [y_begin, y_end), and the box about them.
+  std::vector<PixelRect> rects;
+  PixelRect box{tile.x1, tile.y1, tile.x0, tile.y0};
   plan.ForEachDoublePathRect(k, [&](int x0, int x1, int y0, int y1) {
-    TileJob job = tile;
-    job.x0 = x0, job.x1 = x1;
-    job.y0 = std::max(tile.y0, y0), job.y1 = std::min(tile.y1, y1);
-    if (job.x0 >= job.x1 || job.y0 >= job.y1) return;
-    plan.DoublePathCandidates(k, x0, x1, y0, y1, near);
-    job.candidates = near.data(), job.num_candidates = near.size();
-    tests += scalar::TraceTile<double>(plan.frame, job).tests;
+    const PixelRect r{x0, std::max(tile.y0, y0), x1, std::min(tile.y1, y1)};
+    if (r.empty()) return;
+    rects.push_back(r);
+    box = {std::min(box.x0, r.x0), std::min(box.y0, r.y0), std::max(box.x1, r.x1),
+           std::max(box.y1, r.y1)};
   });
+  if (rects.empty()) return 0;
+  // The candidates that meet the box, nearest t_min first: each ray stops once its hit is
+  // nearer than the next one can be. Those that meet the box but not a pixel's rectangle
+  // cannot hit there (their screen rectangles bound their silhouettes), so a pixel's winner
+  // is the one it has in its own rectangles' lists.
+  std::vector<std::uint32_t> near;
+  plan.DoublePathCandidates(k, box.x0, box.x1, box.y0, box.y1, near);
+  const auto& bounds = plan.frame.bounds;
+  std::sort(near.begin(), near.end(), [&](std::uint32_t a, std::uint32_t b) {
+    return bounds[a].t_min < bounds[b].t_min || (bounds[a].t_min == bounds[b].t_min && a < b);
+  });
+  TileJob job = tile;
+  job.candidates = near.data(), job.num_candidates = near.size();
+  std::uint64_t tests = 0;
+  const auto trace = [&](int x0, int x1, int y0, int y1) {
+    job.x0 = x0, job.x1 = x1, job.y0 = y0, job.y1 = y1;
+    tests += scalar::TraceTile<double, true>(plan.frame, job).tests;
+  };
+  // Every pixel once, where rectangles overlap: the box when one rectangle fills it, else
+  // row by row, the runs of columns the row's rectangles cover.
+  for (const PixelRect& r : rects)
+    if (r.x0 == box.x0 && r.x1 == box.x1 && r.y0 == box.y0 && r.y1 == box.y1) {
+      trace(box.x0, box.x1, box.y0, box.y1);
+      return tests;
+    }
+  std::vector<std::pair<int, int>> runs;
+  for (int y = box.y0; y < box.y1; ++y) {
+    runs.clear();
+    for (const PixelRect& r : rects)
+      if (r.y0 <= y && y < r.y1) runs.push_back({r.x0, r.x1});
+    std::sort(runs.begin(), runs.end());
+    for (std::size_t i = 0; i < runs.size();) {
+      int x1 = runs[i].second;
+      std::size_t j = i + 1;
+      for (; j < runs.size() && runs[j].first <= x1; ++j) x1 = std::max(x1, runs[j].second);
+      trace(runs[i].first, x1, y, y + 1);
+      i = j;
+    }
+  }
   return tests;
 }
 
