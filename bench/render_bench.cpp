@@ -283,11 +283,13 @@ void BM_Plan(benchmark::State& state, std::size_t count, ShadeMode mode, int thr
     arena.execute([&] { plan = Plan(*scene, 4096, 4096, mode, threads); });
     benchmark::DoNotOptimize(plan.candidates.data());
     sum.constants_ms += plan.timings.constants_ms, sum.bounds_ms += plan.timings.bounds_ms;
+    sum.occlusion_ms += plan.timings.occlusion_ms;
     sum.lists_ms += plan.timings.lists_ms, sum.sort_ms += plan.timings.sort_ms;
   }
   const double n = double(state.iterations());
   state.counters["constants_ms"] = sum.constants_ms / n;
   state.counters["bounds_ms"] = sum.bounds_ms / n;
+  state.counters["occlusion_ms"] = sum.occlusion_ms / n;
   state.counters["lists_ms"] = sum.lists_ms / n;
   state.counters["sort_ms"] = sum.sort_ms / n;
   state.SetItemsProcessed(state.iterations() * std::int64_t(count));

@@ -4,7 +4,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 
 #include <tbb/task_arena.h>
@@ -98,7 +100,7 @@ TEST(ScreenBounds, RectanglesContainEveryHit) {
 
 // Small scenes bin in one chunk; 70,000 ellipsoids in several (BinIntoTiles cuts chunks of
 // 32768), whose cursors must interleave into the same lists, on 1 thread as on 2.
-TEST(TileBinning, ListsAreSortedAndHoldExactlyTheOverlappingEllipsoids) {
+TEST(TileBinning, ListsAreSortedAndHoldTheOverlappingEllipsoidsNotHidden) {
   struct Case {
     std::size_t count;
     int width, height, tile;
@@ -120,7 +122,7 @@ TEST(TileBinning, ListsAreSortedAndHoldExactlyTheOverlappingEllipsoids) {
       bounds.push_back(ComputeScreenBounds(s.camera.eye, plan.view, s.camera.window_distance,
                                            po.width, po.height, s.ellipsoids.Centre(i),
                                            s.ellipsoids.Axes(i)));
-    std::size_t entries = 0;
+    std::size_t entries = 0, tiles_with_hidden = 0;
     for (std::size_t k = 0; k < plan.tiles.size(); ++k) {
       const Tile t = plan.tiles[k];
       std::vector<std::uint32_t> want;
@@ -145,12 +147,32 @@ TEST(TileBinning, ListsAreSortedAndHoldExactlyTheOverlappingEllipsoids) {
         ASSERT_TRUE(a < b || (a == b && got[j - 1] < got[j])) << c.count << ", tile " << k;
       }
       for (std::size_t j = kernel_end + 1; j < got.size(); ++j) ASSERT_LT(got[j - 1], got[j]);
-      for (std::uint32_t& id : got) id = plan.frame.bounds[id].index;  // in the scene
-      std::sort(got.begin(), got.end());
-      ASSERT_EQ(got, want) << c.count << " ellipsoids, tile " << k;
+      // Those the list leaves out are hidden (occlusion): at every pixel of the tile the
+      // list's nearest hit, in double, is nearer than their t_min can be.
+      float nearest_left_out = std::numeric_limits<float>::infinity();
+      std::vector<std::uint32_t> in_scene(got.size());
+      for (std::size_t j = 0; j < got.size(); ++j) in_scene[j] = plan.frame.bounds[got[j]].index;
+      std::sort(in_scene.begin(), in_scene.end());
+      ASSERT_TRUE(std::includes(want.begin(), want.end(), in_scene.begin(), in_scene.end()))
+          << c.count << " ellipsoids, tile " << k;
+      if (in_scene.size() < want.size()) {
+        ++tiles_with_hidden;
+        for (std::uint32_t id = 0; id < plan.frame.count(); ++id)
+          if (std::binary_search(want.begin(), want.end(), plan.frame.bounds[id].index) &&
+              !std::binary_search(in_scene.begin(), in_scene.end(), plan.frame.bounds[id].index))
+            nearest_left_out = std::min(nearest_left_out, plan.frame.bounds[id].t_min);
+        for (int y = t.y0; y < t.y1; ++y)
+          for (int x = t.x0; x < t.x1; ++x) {
+            const auto hit = scalar::TraceRay(plan.frame, scalar::PixelDirection<double>(plan.frame, x, y),
+                                              got.data(), got.size());
+            ASSERT_TRUE(hit.hit() && hit.t < nearest_left_out)
+                << c.count << " ellipsoids, tile " << k << ", pixel " << x << ", " << y;
+          }
+      }
       entries += got.size();
     }
     EXPECT_GT(entries, c.count / 2) << "most ellipsoids are on screen";
+    if (c.count == 200) EXPECT_GT(tiles_with_hidden, 0u) << "big ellipsoids hide others";
   }
 }
 

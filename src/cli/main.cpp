@@ -241,10 +241,10 @@ int Render(const Options& o) {
                  plan.tiles.size(), plan.tile_size, band_rows, streamed.encode_s * 1e3,
                  streamed.wait_s * 1e3, frame_s * 1e3);
     std::fprintf(stderr,
-                 "stats: plan: constants %.2f ms, screen bounds %.2f ms, tile lists %.2f ms, "
-                 "sorts %.2f ms\n",
-                 plan.timings.constants_ms, plan.timings.bounds_ms, plan.timings.lists_ms,
-                 plan.timings.sort_ms);
+                 "stats: plan: constants %.2f ms, screen bounds %.2f ms, occlusion %.2f ms, "
+                 "tile lists %.2f ms, sorts %.2f ms\n",
+                 plan.timings.constants_ms, plan.timings.bounds_ms, plan.timings.occlusion_ms,
+                 plan.timings.lists_ms, plan.timings.sort_ms);
     std::fputs(rsqrt_note.c_str(), stderr);
     if (kernel.family != KernelFamily::kScalarDouble)
       std::fprintf(stderr,

@@ -12,6 +12,7 @@
 #include <numeric>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 
 #include <glm/exponential.hpp>
 #include <glm/geometric.hpp>
@@ -204,18 +205,6 @@ void BinItems(std::size_t n, std::size_t num_bins, const ForEachBin& for_each_bi
   });
 }
 
-// Calls fn(k, tx, ty) for every tile of plan's grid that rectangle r overlaps: its index and
-// its column and row in the grid.
-template <class Fn>
-void ForEachTile(const FramePlan& plan, const TileDivider& tile, const CandidateBounds& r,
-                 const Fn& fn) {
-  const std::size_t tiles_x = tile.Tiles(plan.frame.width);
-  // Locals: fn's stores may alias r (int and unsigned), which would reload and divide again.
-  const int tx0 = tile(r.x0), tx1 = tile(r.x1 - 1), ty0 = tile(r.y0), ty1 = tile(r.y1 - 1);
-  for (int ty = ty0; ty <= ty1; ++ty)
-    for (int tx = tx0; tx <= tx1; ++tx) fn(std::size_t(ty) * tiles_x + std::size_t(tx), tx, ty);
-}
-
 // The plan's order of a culled frame's ellipsoids: by the tile that holds the top-left
 // corner of their rectangle, in the scene's order within a tile, hidden ones last. A tile's
 // candidates then sit together in the records instead of all over them (the kernels' record
@@ -278,6 +267,12 @@ bool CoversTile(const PixelQuadricF& p, const Tile& t) {
   return true;
 }
 
+// Margin (relative, as kCoverMargin) by which an occluder's polynomial must be positive at a
+// tile's corners, or a routed candidate's negative over a tile to miss it: far beyond the
+// float kernels' error and the float coefficients' rounding, so that the double path, which
+// decides from the exact geometry, hits (misses) there too.
+constexpr double kOccluderMargin = 1e-3;
+
 // Whether candidate p's float polynomial is negative at every pixel of a tile as the kernels
 // evaluate it, so no ray of the tile can hit it (a tile of its rectangle outside its
 // silhouette). For a bounded silhouette (BoundedSilhouette) only: the polynomial's largest
@@ -286,8 +281,9 @@ bool CoversTile(const PixelQuadricF& p, const Tile& t) {
 // formed once, for every tile of its rectangle.
 class SilhouetteMiss {
  public:
-  explicit SilhouetteMiss(const PixelQuadricF& p)
-      : poly_(p), xe_(p.xe), ye_(p.ye), inv_2quu_(0.5 / poly_.quu), inv_2qvv_(0.5 / poly_.qvv) {
+  explicit SilhouetteMiss(const PixelQuadricF& p, double margin = kCoverMargin)
+      : poly_(p), xe_(p.xe), ye_(p.ye), inv_2quu_(0.5 / poly_.quu), inv_2qvv_(0.5 / poly_.qvv),
+        margin_(margin) {
     const double det = 4.0 * poly_.quu * poly_.qvv - poly_.quv * poly_.quv;
     u_peak_ = (poly_.quv * poly_.qv - 2.0 * poly_.qvv * poly_.qu) / det;  // the gradient's zero
     v_peak_ = (poly_.quv * poly_.qu - 2.0 * poly_.quu * poly_.qv) / det;
@@ -307,12 +303,214 @@ class SilhouetteMiss {
     }
     const double size = poly_.Size(std::max(std::abs(u0), std::abs(u1)),
                                    std::max(std::abs(v0), std::abs(v1)));
-    return most < -kCoverMargin * size;
+    return most < -margin_ * size;
   }
 
  private:
   PixelPolynomial poly_;
-  double xe_, ye_, inv_2quu_, inv_2qvv_, u_peak_ = 0, v_peak_ = 0;
+  double xe_, ye_, inv_2quu_, inv_2qvv_, margin_, u_peak_ = 0, v_peak_ = 0;
+};
+
+// An upper bound on the t of every visible hit of an ellipsoid the eye is outside of and
+// that lies wholly beyond the window: a visible point faces the eye, which in the
+// ellipsoid's unit space (y = (X - C) / A, the eye at g) is y.g >= 1, a cap of the unit
+// sphere; the deepest point of the cap along the look direction bounds the hit's depth,
+// and t = depth / window distance (every ray's D has that component along it). Slack of
+// 1e-3 of the depth and of the ellipsoid's depth extent covers the float kernels' t.
+double VisibleHitBound(const glm::dvec3& eye, const glm::dvec3& look, double window_distance,
+                       const glm::dvec3& centre, const glm::dvec3& axes) {
+  const glm::dvec3 g = (eye - centre) / axes, h = look * axes;
+  const double gg = glm::dot(g, g), hh = glm::dot(h, h);
+  if (!(gg > 1.0)) return std::numeric_limits<double>::infinity();
+  const double s = 1.0 / std::sqrt(gg), hn = std::sqrt(hh);
+  const double hg = glm::dot(h, g) * s;  // h along g's direction
+  const double cap = hg >= s * hn ? hn
+                                  : hg * s + std::sqrt(std::max(0.0, hh - hg * hg)) *
+                                                 std::sqrt(std::max(0.0, 1.0 - s * s));
+  const double depth = glm::dot(centre - eye, look) + cap;
+  return (depth * (1.0 + 1e-3) + 2e-3 * hn) / window_distance;
+}
+
+
+// Whether p's polynomial is positive at every pixel of [x0, x1) x [y0, y1) by kOccluderMargin.
+bool OccludesRect(const PixelQuadricF& p, int x0, int y0, int x1, int y1) {
+  const PixelPolynomial poly(p);
+  for (const int x : {x0, x1 - 1})
+    for (const int y : {y0, y1 - 1}) {
+      const double u = double(x) - double(p.xe), v = double(y) - double(p.ye);
+      if (!(poly.At(u, v) > kOccluderMargin * poly.Size(std::abs(u), std::abs(v)))) return false;
+    }
+  return true;
+}
+
+// A float at or above t.
+float UpperBoundF(double t) {
+  float v = float(t);
+  if (double(v) < t) v = std::nextafter(v, std::numeric_limits<float>::infinity());
+  return v;
+}
+
+// Occlusion in the plan. Per tile, a bound on the t of the nearest hit at each of its pixels:
+// the smallest VisibleHitBound of the ellipsoids that lie beyond the window and whose
+// silhouette covers the tile (a bounded silhouette positive at its corners by
+// kOccluderMargin). A candidate whose t_min is at or beyond it is never reached by the
+// kernels' early exit (each lane's hit is nearer), nor by the double path's, so the lists
+// leave it out and the image is the same. Found on two levels, coarse tiles of kCoarse x
+// kCoarse tiles first and then tiles only within coarse tiles that an ellipsoid does not
+// cover and is not hidden in, so the cost follows the silhouettes' edges, not their areas.
+// Whole(k): some routed ellipsoid's double-path rectangle holds tile k, so the double path
+// traces all of it (FramePlan::double_path_whole) and a hidden routed candidate is not
+// needed there for its rectangle either.
+class Occlusion {
+ public:
+  static constexpr int kCoarse = 8;
+
+  Occlusion(const FramePlan& plan, const Scene& scene, const BigVector<std::uint32_t>& order)
+      : size_(plan.tile_size),
+        tile_(plan.tile_size),
+        width_(plan.frame.width),
+        height_(plan.frame.height),
+        tiles_x_(plan.tiles.tiles_x()),
+        tiles_y_(plan.tiles.size() / plan.tiles.tiles_x()),
+        coarse_x_((tiles_x_ + kCoarse - 1) / kCoarse),
+        coarse_y_((tiles_y_ + kCoarse - 1) / kCoarse) {
+    const FrameConstants& f = plan.frame;
+    const std::size_t n = f.bounds.size();
+    const bool routed = plan.double_path_count > 0;
+    constexpr float kInf = std::numeric_limits<float>::infinity();
+    coarse_t_.assign(coarse_x_ * coarse_y_, FloatBits(kInf));
+    fine_t_.assign(plan.tiles.size(), FloatBits(kInf));
+    if (routed) {
+      coarse_whole_.assign(coarse_x_ * coarse_y_, 0);
+      fine_whole_.assign(plan.tiles.size(), 0);
+    }
+    bound_.resize(n);
+    const auto set = [](std::uint8_t& flag) {
+      std::atomic_ref<std::uint8_t>(flag).store(1, std::memory_order_relaxed);
+    };
+    // Pass 1: each ellipsoid's bound, and the coarse tiles it covers or (routed) holds.
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1024), [&](const auto& r) {
+      for (std::size_t i = r.begin(); i != r.end(); ++i) {
+        bound_[i] = FloatBits(kInf);
+        const CandidateBounds& b = f.bounds[i];
+        if (Hidden(b)) continue;
+        if (routed && plan.double_path[i])
+          ForTilesInside(plan.DoublePathBounds(i), true, [](std::size_t) { return false; },
+                         [&](std::size_t c) { set(coarse_whole_[c]); }, nullptr);
+        const PixelQuadricF& p = f.pixel_quadric_f[i];
+        if (p.near_only == 0.0f || b.x1 - b.x0 < size_ || b.y1 - b.y0 < size_ ||
+            !BoundedSilhouette(p))
+          continue;
+        const std::size_t s = order.empty() ? i : order[i];
+        const double t = VisibleHitBound(scene.camera.eye, plan.view.look,
+                                         scene.camera.window_distance,
+                                         scene.ellipsoids.Centre(s), scene.ellipsoids.Axes(s));
+        if (!(t < std::numeric_limits<float>::max())) continue;
+        bound_[i] = FloatBits(UpperBoundF(t));
+        ForTilesInside(b, true, [](std::size_t) { return false; }, [&](std::size_t c) {
+          const Tile cr = CoarseRect(c);
+          if (OccludesRect(p, cr.x0, cr.y0, cr.x1, cr.y1)) AtomicMin(coarse_t_[c], bound_[i]);
+        }, nullptr);
+      }
+    });
+    // Pass 2: the tiles of the coarse tiles the first pass did not decide.
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256), [&](const auto& r) {
+      for (std::size_t i = r.begin(); i != r.end(); ++i) {
+        const CandidateBounds& b = f.bounds[i];
+        if (Hidden(b)) continue;
+        if (routed && plan.double_path[i])
+          ForTilesInside(plan.DoublePathBounds(i), true,
+                         [&](std::size_t c) { return coarse_whole_[c] != 0; }, nullptr,
+                         [&](std::size_t k) { set(fine_whole_[k]); });
+        const std::uint32_t mine = bound_[i];
+        if (mine == FloatBits(kInf)) continue;
+        const PixelQuadricF& p = f.pixel_quadric_f[i];
+        const std::uint32_t t_min = FloatBits(b.t_min);
+        ForTilesInside(
+            b, true,
+            // Covered there by a bound no farther than its own, or hidden there.
+            [&](std::size_t c) { return coarse_t_[c] <= mine || t_min >= coarse_t_[c]; }, nullptr,
+            [&](std::size_t k) {
+              const Tile t = plan.tiles[k];
+              if (OccludesRect(p, t.x0, t.y0, t.x1, t.y1)) AtomicMin(fine_t_[k], mine);
+            });
+      }
+    });
+  }
+
+  // Whether tile k's list leaves out a candidate with this t_min (routed: on the double
+  // path).
+  bool Hides(std::size_t k, float t_min, bool routed) const {
+    return FloatBits(t_min) >= std::min(fine_t_[k], coarse_t_[CoarseOf(k)]) &&
+           (!routed || Whole(k));
+  }
+  // Whether every tile of coarse tile c leaves it out.
+  bool HidesCoarse(std::size_t c, float t_min, bool routed) const {
+    return FloatBits(t_min) >= coarse_t_[c] && (!routed || coarse_whole_[c]);
+  }
+  bool Whole(std::size_t k) const {
+    return !fine_whole_.empty() && (fine_whole_[k] || coarse_whole_[CoarseOf(k)]);
+  }
+  bool CoarseWhole(std::size_t c) const { return !coarse_whole_.empty() && coarse_whole_[c]; }
+  Tile CoarseRect(std::size_t c) const {
+    const int edge = kCoarse * size_;
+    const int x0 = int(c % coarse_x_) * edge, y0 = int(c / coarse_x_) * edge;
+    return {x0, y0, std::min(x0 + edge, width_), std::min(y0 + edge, height_)};
+  }
+  std::size_t CoarseOf(std::size_t k) const {
+    return (k / tiles_x_) / kCoarse * coarse_x_ + (k % tiles_x_) / kCoarse;
+  }
+
+  // For the tiles of rectangle r (`inside`: only those whose pixels all lie in it), a coarse
+  // tile at a time: coarse(c) for a coarse tile wholly among them, else, unless skip(c),
+  // fine(k) for each of them in it. A null coarse or fine takes the other way.
+  template <class Skip, class Coarse, class Fine>
+  void ForTilesInside(const CandidateBounds& r, bool inside, const Skip& skip,
+                      const Coarse& coarse, const Fine& fine) const {
+    int tx0, ty0, tx1, ty1;  // inclusive
+    if (inside) {
+      tx0 = tile_(r.x0 + size_ - 1), ty0 = tile_(r.y0 + size_ - 1);
+      tx1 = (r.x1 >= width_ ? int(tiles_x_) : tile_(r.x1)) - 1;
+      ty1 = (r.y1 >= height_ ? int(tiles_y_) : tile_(r.y1)) - 1;
+    } else {
+      tx0 = tile_(r.x0), ty0 = tile_(r.y0), tx1 = tile_(r.x1 - 1), ty1 = tile_(r.y1 - 1);
+    }
+    if (tx0 > tx1 || ty0 > ty1) return;
+    for (int cy = ty0 / kCoarse; cy <= ty1 / kCoarse; ++cy)
+      for (int cx = tx0 / kCoarse; cx <= tx1 / kCoarse; ++cx) {
+        const std::size_t c = std::size_t(cy) * coarse_x_ + std::size_t(cx);
+        const int y0 = std::max(ty0, cy * kCoarse), x0 = std::max(tx0, cx * kCoarse);
+        const int y1 = std::min({ty1, cy * kCoarse + kCoarse - 1, int(tiles_y_) - 1});
+        const int x1 = std::min({tx1, cx * kCoarse + kCoarse - 1, int(tiles_x_) - 1});
+        const bool all = y0 == cy * kCoarse && x0 == cx * kCoarse &&
+                         y1 == std::min(cy * kCoarse + kCoarse, int(tiles_y_)) - 1 &&
+                         x1 == std::min(cx * kCoarse + kCoarse, int(tiles_x_)) - 1;
+        if constexpr (!std::is_same_v<Coarse, std::nullptr_t>) {
+          if (all) coarse(c);
+          if (all || std::is_same_v<Fine, std::nullptr_t>) continue;
+        }
+        if constexpr (!std::is_same_v<Fine, std::nullptr_t>) {
+          if (skip(c)) continue;
+          for (int ty = y0; ty <= y1; ++ty)
+            for (int tx = x0; tx <= x1; ++tx) fine(std::size_t(ty) * tiles_x_ + std::size_t(tx));
+        }
+      }
+  }
+
+ private:
+  static std::uint32_t FloatBits(float v) { return std::bit_cast<std::uint32_t>(v); }
+  static void AtomicMin(std::uint32_t& slot, std::uint32_t v) {
+    std::atomic_ref<std::uint32_t> a(slot);
+    std::uint32_t now = a.load(std::memory_order_relaxed);
+    while (v < now && !a.compare_exchange_weak(now, v, std::memory_order_relaxed)) {
+    }
+  }
+  int size_;
+  TileDivider tile_;
+  int width_, height_;
+  std::size_t tiles_x_, tiles_y_, coarse_x_, coarse_y_;
+  BigVector<std::uint32_t> coarse_t_, fine_t_, bound_;  // float bits; +inf: none
+  BigVector<std::uint8_t> coarse_whole_, fine_whole_;
 };
 
 // The tiles' candidate lists from the screen bounds (an ellipsoid whose rectangle is empty
@@ -325,34 +523,50 @@ class SilhouetteMiss {
 // `miss_test` (kPixel plans for the SIMD kernels): a tile of an ellipsoid's rectangle that
 // its silhouette misses (SilhouetteMiss: the rectangle's corners) is left out of its list.
 // PERF: BM_CanonicalTiles/avx3/*, BM_Frame/avx3/canonical*/16384
-void BinIntoTiles(FramePlan& plan, bool miss_test) {
+void BinIntoTiles(FramePlan& plan, const Scene& scene, const BigVector<std::uint32_t>& order,
+                  bool miss_test) {
   FrameConstants& f = plan.frame;
   const std::size_t num_tiles = plan.tiles.size();
   const TileDivider tile(plan.tile_size);
-  const int size = plan.tile_size;
   const bool routed = plan.double_path_count > 0;
   constexpr std::uint32_t kRoutedKey = 0x7fffffffu;
   auto clock = std::chrono::steady_clock::now();
+  const Occlusion occlusion(plan, scene, order);
+  plan.timings.occlusion_ms = Ms(clock);
+  clock = std::chrono::steady_clock::now();
   BigVector<std::uint64_t> keys;
   BinItems(
       f.bounds.size(), num_tiles,
       [&](std::size_t i, auto&& emit) {
         const CandidateBounds& b = f.bounds[i];
         if (Hidden(b)) return;
+        const bool on_double_path = routed && plan.double_path[i];
         const PixelQuadricF& p = f.pixel_quadric_f[i];
         // A rectangle one tile wide or high has no tile its silhouette misses (the silhouette
         // spans the rectangle, so it crosses every tile of a single column or row), and one
         // two tiles wide or high few: only rectangles of at least 3 x 3 tiles are tested.
         // PERF: BM_Plan/random1000000
-        if (!miss_test || (routed && plan.double_path[i]) ||
-            tile(b.x1 - 1) - tile(b.x0) < 2 || tile(b.y1 - 1) - tile(b.y0) < 2 ||
-            !BoundedSilhouette(p))
-          return ForEachTile(plan, tile, b, [&](std::size_t k, int, int) { emit(k); });
-        const SilhouetteMiss miss(p);
-        ForEachTile(plan, tile, b, [&](std::size_t k, int tx, int ty) {
-          const Tile t{tx * size, ty * size, std::min(tx * size + size, f.width),
-                       std::min(ty * size + size, f.height)};
-          if (!miss.Misses(t)) emit(k);
+        // A routed one: only where the double path traces the whole tile (its rectangle is not
+        // needed there), by kOccluderMargin (the double path decides from the exact geometry).
+        const bool test_miss = miss_test && tile(b.x1 - 1) - tile(b.x0) >= 2 &&
+                               tile(b.y1 - 1) - tile(b.y0) >= 2 && BoundedSilhouette(p);
+        const auto hidden_coarse = [&](std::size_t c) {
+          return occlusion.HidesCoarse(c, b.t_min, on_double_path);
+        };
+        if (!test_miss)
+          return occlusion.ForTilesInside(b, false, hidden_coarse, nullptr, [&](std::size_t k) {
+            if (!occlusion.Hides(k, b.t_min, on_double_path)) emit(k);
+          });
+        const SilhouetteMiss miss(p, on_double_path ? kOccluderMargin : kCoverMargin);
+        // A coarse tile the silhouette misses is skipped whole.
+        const auto skip_coarse = [&](std::size_t c) {
+          return hidden_coarse(c) ||
+                 ((!on_double_path || occlusion.CoarseWhole(c)) && miss.Misses(occlusion.CoarseRect(c)));
+        };
+        occlusion.ForTilesInside(b, false, skip_coarse, nullptr, [&](std::size_t k) {
+          if (occlusion.Hides(k, b.t_min, on_double_path)) return;
+          if ((!on_double_path || occlusion.Whole(k)) && miss.Misses(plan.tiles[k])) return;
+          emit(k);
         });
       },
       [&](std::size_t i) {
@@ -366,7 +580,10 @@ void BinIntoTiles(FramePlan& plan, bool miss_test) {
   plan.timings.lists_ms = Ms(clock);
   clock = std::chrono::steady_clock::now();
   plan.candidates.resize(keys.size());
-  if (routed) plan.double_path_end.resize(num_tiles);
+  if (routed) {
+    plan.double_path_end.resize(num_tiles);
+    plan.double_path_whole.resize(num_tiles);
+  }
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, num_tiles), [&](const auto& range) {
     for (std::size_t t = range.begin(); t != range.end(); ++t) {
       FramePlan::Range& r = plan.tile_range[t];
@@ -374,6 +591,7 @@ void BinIntoTiles(FramePlan& plan, bool miss_test) {
       for (std::uint32_t k = r.begin; k != r.end; ++k)
         plan.candidates[k] = std::uint32_t(keys[k]);
       if (!routed) continue;
+      plan.double_path_whole[t] = occlusion.Whole(t);
       plan.double_path_end[t] = r.end;
       while (r.end > r.begin && keys[r.end - 1] >> 32 == kRoutedKey) --r.end;
     }
@@ -807,7 +1025,7 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
 
   if (options.cull) {
     const bool simd_pixel = f.formula == Formula::kPixel && !options.double_records;
-    BinIntoTiles(plan, simd_pixel);
+    BinIntoTiles(plan, scene, order, simd_pixel);
     // Only kPixel plans for the SIMD kernels (no double records): the marks come from its
     // float polynomial, and the scalar paths stay the reference that traces every pixel.
     if (simd_pixel) MarkCoveredTiles(plan);
@@ -827,17 +1045,15 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
       for (auto* v : {&f.ox, &f.oy, &f.oz, &f.ix, &f.iy, &f.iz, &f.c}) AdviseOrdinaryPages(*v);
       AdviseOrdinaryPages(f.material);
       needed.assign(n, 0);
-      // The candidates the double path traces (TraceDoublePath): those that meet one of its
-      // rectangles.
-      std::vector<std::uint32_t> traced;
-      for (std::size_t k = 0; k < plan.tiles.size(); ++k) {
-        if (!plan.HasDoublePath(k)) continue;
-        plan.ForEachDoublePathRect(k, [&](int x0, int x1, int y0, int y1) {
-          if (x0 >= x1 || y0 >= y1) return;
-          plan.DoublePathCandidates(k, x0, x1, y0, y1, traced);
-          for (const std::uint32_t id : traced) needed[id] = 1;
-        });
-      }
+      // The candidates the double path may trace (TraceDoublePath takes those of a tile's
+      // list that meet its rectangles): every one in the list of a tile it traces.
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, plan.tiles.size()), [&](const auto& r) {
+        for (std::size_t k = r.begin(); k != r.end(); ++k) {
+          if (!plan.HasDoublePath(k)) continue;
+          const std::uint32_t* c = plan.Candidates(k);
+          for (std::size_t j = 0; j < plan.NumDoublePathCandidates(k); ++j) needed[c[j]] = 1;
+        }
+      });
     }
     job.only = needed.data();
     job.double_records = true;

@@ -97,10 +97,10 @@ struct ViewBasis {
 };
 
 // Where the plan's time went (--stats): per-ellipsoid constants and records, screen bounds
-// with the tile counts and the tile order, the list counts, prefix sum and fill, the
-// per-tile sorts.
+// with the tile counts and the tile order, the tiles' occlusion bounds, the list counts,
+// prefix sum and fill, the per-tile sorts.
 struct PlanTimings {
-  double constants_ms = 0, bounds_ms = 0, lists_ms = 0, sort_ms = 0;
+  double constants_ms = 0, bounds_ms = 0, occlusion_ms = 0, lists_ms = 0, sort_ms = 0;
 };
 
 struct FramePlan {
@@ -126,6 +126,10 @@ struct FramePlan {
   BigVector<Range> tile_range;
   BigVector<std::uint32_t> candidates;
   BigVector<std::uint32_t> double_path_end;  // per tile; empty when none is routed
+  // Per tile, 1 when the screen rectangle of a routed ellipsoid (DoublePathBounds) holds it:
+  // the double path traces all of it, and its list may leave out routed ellipsoids hidden
+  // there (occlusion) whose rectangles it would otherwise trace. Empty when none is routed.
+  BigVector<std::uint8_t> double_path_whole;
   // Culled kPixel plans for the SIMD kernels (no double records): per tile, the plan's
   // number of its only candidate when that one is near-only and its float discriminant
   // polynomial is positive at every pixel of the tile (TileJob::cover: an unlit frame's
@@ -166,6 +170,7 @@ struct FramePlan {
   // Whether the double path traces pixels of the tile: a routed ellipsoid in its list, or
   // one of double_path_rects over it (and a candidate to hit there).
   bool HasDoublePath(std::size_t tile) const {
+    if (!double_path_whole.empty() && double_path_whole[tile]) return true;
     if (!double_path_end.empty() && double_path_end[tile] != tile_range[tile].end) return true;
     if (double_path_rects.empty() || NumCandidates(tile) == 0) return false;
     const Tile t = tiles[tile];
@@ -175,10 +180,12 @@ struct FramePlan {
   }
   bool HasAnyDoublePath() const { return double_path_count > 0 || !double_path_rects.empty(); }
   // fn(x0, x1, y0, y1) for each rectangle the double path traces in tile k, clipped to it
-  // (a routed candidate's, then double_path_rects'); some may be empty.
+  // (the whole tile where double_path_whole says so, else a routed candidate's, then
+  // double_path_rects'); some may be empty.
   template <class Fn>
   void ForEachDoublePathRect(std::size_t k, Fn&& fn) const {
     const Tile t = tiles[k];
+    if (!double_path_whole.empty() && double_path_whole[k]) return fn(t.x0, t.x1, t.y0, t.y1);
     const auto clipped = [&](int x0, int x1, int y0, int y1) {
       fn(std::max(t.x0, x0), std::min(t.x1, x1), std::max(t.y0, y0), std::min(t.y1, y1));
     };
