@@ -17,6 +17,7 @@
 #include <glm/exponential.hpp>
 #include <glm/geometric.hpp>
 #include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
 #include <tbb/task_arena.h>
@@ -205,6 +206,18 @@ void BinItems(std::size_t n, std::size_t num_bins, const ForEachBin& for_each_bi
   });
 }
 
+// Calls fn(k, tx, ty) for every tile of plan's grid that rectangle r overlaps: its index and
+// its column and row in the grid.
+template <class Fn>
+void ForEachTile(const FramePlan& plan, const TileDivider& tile, const CandidateBounds& r,
+                 const Fn& fn) {
+  const std::size_t tiles_x = tile.Tiles(plan.frame.width);
+  // Locals: fn's stores may alias r (int and unsigned), which would reload and divide again.
+  const int tx0 = tile(r.x0), tx1 = tile(r.x1 - 1), ty0 = tile(r.y0), ty1 = tile(r.y1 - 1);
+  for (int ty = ty0; ty <= ty1; ++ty)
+    for (int tx = tx0; tx <= tx1; ++tx) fn(std::size_t(ty) * tiles_x + std::size_t(tx), tx, ty);
+}
+
 // The plan's order of a culled frame's ellipsoids: by the tile that holds the top-left
 // corner of their rectangle, in the scene's order within a tile, hidden ones last. A tile's
 // candidates then sit together in the records instead of all over them (the kernels' record
@@ -384,45 +397,56 @@ class Occlusion {
       coarse_whole_.assign(coarse_x_ * coarse_y_, 0);
       fine_whole_.assign(plan.tiles.size(), 0);
     }
-    bound_.resize(n);
     const auto set = [](std::uint8_t& flag) {
       std::atomic_ref<std::uint8_t>(flag).store(1, std::memory_order_relaxed);
     };
-    // Pass 1: each ellipsoid's bound, and the coarse tiles it covers or (routed) holds.
+    // Pass 1: the coarse tiles each ellipsoid covers or (routed) holds; those the second pass
+    // visits, with their bounds (+inf: routed only), in `next`.
+    struct Next {
+      std::uint32_t id, bound;
+    };
+    tbb::enumerable_thread_specific<std::vector<Next>> next;
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1024), [&](const auto& r) {
+      std::vector<Next>& mine = next.local();
       for (std::size_t i = r.begin(); i != r.end(); ++i) {
-        bound_[i] = FloatBits(kInf);
         const CandidateBounds& b = f.bounds[i];
         if (Hidden(b)) continue;
-        if (routed && plan.double_path[i])
+        const bool on_double_path = routed && plan.double_path[i];
+        if (on_double_path)
           ForTilesInside(plan.DoublePathBounds(i), true, [](std::size_t) { return false; },
                          [&](std::size_t c) { set(coarse_whole_[c]); }, nullptr);
-        const PixelQuadricF& p = f.pixel_quadric_f[i];
-        if (p.near_only == 0.0f || b.x1 - b.x0 < size_ || b.y1 - b.y0 < size_ ||
-            !BoundedSilhouette(p))
-          continue;
-        const std::size_t s = order.empty() ? i : order[i];
-        const double t = VisibleHitBound(scene.camera.eye, plan.view.look,
-                                         scene.camera.window_distance,
-                                         scene.ellipsoids.Centre(s), scene.ellipsoids.Axes(s));
-        if (!(t < std::numeric_limits<float>::max())) continue;
-        bound_[i] = FloatBits(UpperBoundF(t));
-        ForTilesInside(b, true, [](std::size_t) { return false; }, [&](std::size_t c) {
-          const Tile cr = CoarseRect(c);
-          if (OccludesRect(p, cr.x0, cr.y0, cr.x1, cr.y1)) AtomicMin(coarse_t_[c], bound_[i]);
-        }, nullptr);
+        std::uint32_t bound = FloatBits(kInf);
+        if (b.x1 - b.x0 >= size_ && b.y1 - b.y0 >= size_) {
+          const PixelQuadricF& p = f.pixel_quadric_f[i];
+          const std::size_t s = order.empty() ? i : order[i];
+          const double t =
+              p.near_only == 0.0f || !BoundedSilhouette(p)
+                  ? kInf
+                  : VisibleHitBound(scene.camera.eye, plan.view.look, scene.camera.window_distance,
+                                    scene.ellipsoids.Centre(s), scene.ellipsoids.Axes(s));
+          if (t < std::numeric_limits<float>::max()) {
+            bound = FloatBits(UpperBoundF(t));
+            ForTilesInside(b, true, [](std::size_t) { return false; }, [&](std::size_t c) {
+              const Tile cr = CoarseRect(c);
+              if (OccludesRect(p, cr.x0, cr.y0, cr.x1, cr.y1)) AtomicMin(coarse_t_[c], bound);
+            }, nullptr);
+          }
+        }
+        if (on_double_path || bound != FloatBits(kInf)) mine.push_back({std::uint32_t(i), bound});
       }
     });
+    std::vector<Next> visit;
+    for (const std::vector<Next>& v : next) visit.insert(visit.end(), v.begin(), v.end());
     // Pass 2: the tiles of the coarse tiles the first pass did not decide.
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256), [&](const auto& r) {
-      for (std::size_t i = r.begin(); i != r.end(); ++i) {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, visit.size(), 16), [&](const auto& r) {
+      for (std::size_t j = r.begin(); j != r.end(); ++j) {
+        const std::size_t i = visit[j].id;
         const CandidateBounds& b = f.bounds[i];
-        if (Hidden(b)) continue;
         if (routed && plan.double_path[i])
           ForTilesInside(plan.DoublePathBounds(i), true,
                          [&](std::size_t c) { return coarse_whole_[c] != 0; }, nullptr,
-                         [&](std::size_t k) { set(fine_whole_[k]); });
-        const std::uint32_t mine = bound_[i];
+                         [&](std::size_t k, std::size_t) { set(fine_whole_[k]); });
+        const std::uint32_t mine = visit[j].bound;
         if (mine == FloatBits(kInf)) continue;
         const PixelQuadricF& p = f.pixel_quadric_f[i];
         const std::uint32_t t_min = FloatBits(b.t_min);
@@ -430,26 +454,38 @@ class Occlusion {
             b, true,
             // Covered there by a bound no farther than its own, or hidden there.
             [&](std::size_t c) { return coarse_t_[c] <= mine || t_min >= coarse_t_[c]; }, nullptr,
-            [&](std::size_t k) {
+            [&](std::size_t k, std::size_t) {
               const Tile t = plan.tiles[k];
               if (OccludesRect(p, t.x0, t.y0, t.x1, t.y1)) AtomicMin(fine_t_[k], mine);
             });
       }
     });
+    // Per coarse tile, the nearest bound of any of its tiles: a candidate nearer than it is
+    // hidden in none of them, with no test per tile.
+    coarse_min_ = coarse_t_;
+    for (std::size_t k = 0; k < fine_t_.size(); ++k) {
+      const std::size_t c = (k / tiles_x_) / kCoarse * coarse_x_ + (k % tiles_x_) / kCoarse;
+      coarse_min_[c] = std::min(coarse_min_[c], fine_t_[k]);
+    }
+    nearest_ = std::bit_cast<float>(*std::min_element(coarse_min_.begin(), coarse_min_.end()));
   }
 
-  // Whether tile k's list leaves out a candidate with this t_min (routed: on the double
-  // path).
-  bool Hides(std::size_t k, float t_min, bool routed) const {
-    return FloatBits(t_min) >= std::min(fine_t_[k], coarse_t_[CoarseOf(k)]) &&
-           (!routed || Whole(k));
+  // The nearest bound of any tile: a candidate nearer than it is hidden nowhere.
+  float Nearest() const { return nearest_; }
+
+  // Whether tile k (in coarse tile c) leaves out a candidate with this t_min (routed: on the
+  // double path).
+  bool Hides(std::size_t k, std::size_t c, float t_min, bool routed) const {
+    const std::uint32_t t = FloatBits(t_min);
+    return t >= coarse_min_[c] && t >= std::min(fine_t_[k], coarse_t_[c]) &&
+           (!routed || fine_whole_[k] || coarse_whole_[c]);
   }
   // Whether every tile of coarse tile c leaves it out.
   bool HidesCoarse(std::size_t c, float t_min, bool routed) const {
     return FloatBits(t_min) >= coarse_t_[c] && (!routed || coarse_whole_[c]);
   }
-  bool Whole(std::size_t k) const {
-    return !fine_whole_.empty() && (fine_whole_[k] || coarse_whole_[CoarseOf(k)]);
+  bool Whole(std::size_t k, std::size_t c) const {
+    return !fine_whole_.empty() && (fine_whole_[k] || coarse_whole_[c]);
   }
   bool CoarseWhole(std::size_t c) const { return !coarse_whole_.empty() && coarse_whole_[c]; }
   Tile CoarseRect(std::size_t c) const {
@@ -492,7 +528,7 @@ class Occlusion {
         if constexpr (!std::is_same_v<Fine, std::nullptr_t>) {
           if (skip(c)) continue;
           for (int ty = y0; ty <= y1; ++ty)
-            for (int tx = x0; tx <= x1; ++tx) fine(std::size_t(ty) * tiles_x_ + std::size_t(tx));
+            for (int tx = x0; tx <= x1; ++tx) fine(std::size_t(ty) * tiles_x_ + std::size_t(tx), c);
         }
       }
   }
@@ -509,8 +545,9 @@ class Occlusion {
   TileDivider tile_;
   int width_, height_;
   std::size_t tiles_x_, tiles_y_, coarse_x_, coarse_y_;
-  BigVector<std::uint32_t> coarse_t_, fine_t_, bound_;  // float bits; +inf: none
+  BigVector<std::uint32_t> coarse_t_, fine_t_, coarse_min_;  // float bits; +inf: none
   BigVector<std::uint8_t> coarse_whole_, fine_whole_;
+  float nearest_ = std::numeric_limits<float>::infinity();
 };
 
 // The tiles' candidate lists from the screen bounds (an ellipsoid whose rectangle is empty
@@ -528,6 +565,7 @@ void BinIntoTiles(FramePlan& plan, const Scene& scene, const BigVector<std::uint
   FrameConstants& f = plan.frame;
   const std::size_t num_tiles = plan.tiles.size();
   const TileDivider tile(plan.tile_size);
+  const int size = plan.tile_size;
   const bool routed = plan.double_path_count > 0;
   constexpr std::uint32_t kRoutedKey = 0x7fffffffu;
   auto clock = std::chrono::steady_clock::now();
@@ -550,22 +588,36 @@ void BinIntoTiles(FramePlan& plan, const Scene& scene, const BigVector<std::uint
         // needed there), by kOccluderMargin (the double path decides from the exact geometry).
         const bool test_miss = miss_test && tile(b.x1 - 1) - tile(b.x0) >= 2 &&
                                tile(b.y1 - 1) - tile(b.y0) >= 2 && BoundedSilhouette(p);
+        // Nearer than every tile's bound (most small ellipsoids): nothing to hide it, and a
+        // routed one keeps every tile of its rectangle. PERF: BM_Plan/random100000
+        if (b.t_min < occlusion.Nearest()) {
+          if (!test_miss || on_double_path)
+            return ForEachTile(plan, tile, b, [&](std::size_t k, int, int) { emit(k); });
+          const SilhouetteMiss miss(p);
+          return ForEachTile(plan, tile, b, [&](std::size_t k, int tx, int ty) {
+            const Tile t{tx * size, ty * size, std::min(tx * size + size, f.width),
+                         std::min(ty * size + size, f.height)};
+            if (!miss.Misses(t)) emit(k);
+          });
+        }
         const auto hidden_coarse = [&](std::size_t c) {
           return occlusion.HidesCoarse(c, b.t_min, on_double_path);
         };
         if (!test_miss)
-          return occlusion.ForTilesInside(b, false, hidden_coarse, nullptr, [&](std::size_t k) {
-            if (!occlusion.Hides(k, b.t_min, on_double_path)) emit(k);
-          });
+          return occlusion.ForTilesInside(b, false, hidden_coarse, nullptr,
+                                          [&](std::size_t k, std::size_t c) {
+                                            if (!occlusion.Hides(k, c, b.t_min, on_double_path))
+                                              emit(k);
+                                          });
         const SilhouetteMiss miss(p, on_double_path ? kOccluderMargin : kCoverMargin);
         // A coarse tile the silhouette misses is skipped whole.
         const auto skip_coarse = [&](std::size_t c) {
           return hidden_coarse(c) ||
                  ((!on_double_path || occlusion.CoarseWhole(c)) && miss.Misses(occlusion.CoarseRect(c)));
         };
-        occlusion.ForTilesInside(b, false, skip_coarse, nullptr, [&](std::size_t k) {
-          if (occlusion.Hides(k, b.t_min, on_double_path)) return;
-          if ((!on_double_path || occlusion.Whole(k)) && miss.Misses(plan.tiles[k])) return;
+        occlusion.ForTilesInside(b, false, skip_coarse, nullptr, [&](std::size_t k, std::size_t c) {
+          if (occlusion.Hides(k, c, b.t_min, on_double_path)) return;
+          if ((!on_double_path || occlusion.Whole(k, c)) && miss.Misses(plan.tiles[k])) return;
           emit(k);
         });
       },
@@ -591,7 +643,7 @@ void BinIntoTiles(FramePlan& plan, const Scene& scene, const BigVector<std::uint
       for (std::uint32_t k = r.begin; k != r.end; ++k)
         plan.candidates[k] = std::uint32_t(keys[k]);
       if (!routed) continue;
-      plan.double_path_whole[t] = occlusion.Whole(t);
+      plan.double_path_whole[t] = occlusion.Whole(t, occlusion.CoarseOf(t));
       plan.double_path_end[t] = r.end;
       while (r.end > r.begin && keys[r.end - 1] >> 32 == kRoutedKey) --r.end;
     }
@@ -1045,13 +1097,21 @@ FramePlan BuildFramePlan(const Scene& scene, const PlanOptions& options) {
       for (auto* v : {&f.ox, &f.oy, &f.oz, &f.ix, &f.iy, &f.iz, &f.c}) AdviseOrdinaryPages(*v);
       AdviseOrdinaryPages(f.material);
       needed.assign(n, 0);
-      // The candidates the double path may trace (TraceDoublePath takes those of a tile's
-      // list that meet its rectangles): every one in the list of a tile it traces.
+      // The candidates the double path traces (TraceDoublePath): those of a tile's list that
+      // meet the box about its rectangles there.
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, plan.tiles.size()), [&](const auto& r) {
+        std::vector<std::uint32_t> traced;
         for (std::size_t k = r.begin(); k != r.end(); ++k) {
           if (!plan.HasDoublePath(k)) continue;
-          const std::uint32_t* c = plan.Candidates(k);
-          for (std::size_t j = 0; j < plan.NumDoublePathCandidates(k); ++j) needed[c[j]] = 1;
+          PixelRect box{plan.frame.width, plan.frame.height, 0, 0};
+          plan.ForEachDoublePathRect(k, [&](int x0, int x1, int y0, int y1) {
+            if (x0 >= x1 || y0 >= y1) return;
+            box = {std::min(box.x0, x0), std::min(box.y0, y0), std::max(box.x1, x1),
+                   std::max(box.y1, y1)};
+          });
+          if (box.empty()) continue;
+          plan.DoublePathCandidates(k, box.x0, box.x1, box.y0, box.y1, traced);
+          for (const std::uint32_t id : traced) std::atomic_ref<std::uint8_t>(needed[id]).store(1, std::memory_order_relaxed);
         }
       });
     }
