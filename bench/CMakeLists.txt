@@ -47,6 +47,9 @@ find_package(embree 3 QUIET)
 if(embree_FOUND)
   add_executable(embree_bench embree_bench.cpp)
   target_link_libraries(embree_bench PRIVATE ell_bench_util embree)
+  # The baseline's SIMD (Highway's static target) AVX-512 (skylake-avx512: the AVX3 target;
+  # -march=native names AVX3_DL, which this Highway and compiler do not build).
+  target_compile_options(embree_bench PRIVATE -march=skylake-avx512)
   message(STATUS "embree ${embree_VERSION}: building bench/embree_bench")
 else()
   message(STATUS "embree 3 not found: bench/embree_bench not built (apt-get install libembree-dev)")

@@ -17,7 +17,8 @@ import re
 # The same Google Benchmark invocation and medians (tools/ is on sys.path).
 from bench_table import medians as run_medians, run
 
-SCENES = ["canonical", "random10", "random1000", "random100000", "random1000000"]
+SCENES = ["canonical", "random10", "random1000", "random100000", "random1000000", "deep100", "deep1000",
+          "deep10000", "needles10000", "clustered100000"]
 
 
 def medians(data):
