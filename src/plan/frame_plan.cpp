@@ -267,15 +267,16 @@ bool BoundedSilhouette(const PixelQuadricF& p) {
 }
 
 // Whether candidate p's float polynomial is positive at every pixel of tile t as the kernels
-// evaluate it, so each is a hit. Bounded silhouette: its smallest value over the tile's
-// rectangle of pixel centres is at one of the four corner pixels.
-bool CoversTile(const PixelQuadricF& p, const Tile& t) {
+// evaluate it (by `margin` of its terms' magnitudes), so each is a hit. Bounded silhouette:
+// its smallest value over the tile's rectangle of pixel centres is at one of the four corner
+// pixels.
+bool CoversTile(const PixelQuadricF& p, const Tile& t, double margin = kCoverMargin) {
   if (!BoundedSilhouette(p)) return false;
   const PixelPolynomial poly(p);
   for (const int x : {t.x0, t.x1 - 1})
     for (const int y : {t.y0, t.y1 - 1}) {
       const double u = double(x) - double(p.xe), v = double(y) - double(p.ye);
-      if (!(poly.At(u, v) > kCoverMargin * poly.Size(std::abs(u), std::abs(v)))) return false;
+      if (!(poly.At(u, v) > margin * poly.Size(std::abs(u), std::abs(v)))) return false;
     }
   return true;
 }
@@ -344,17 +345,6 @@ double VisibleHitBound(const glm::dvec3& eye, const glm::dvec3& look, double win
   return (depth * (1.0 + 1e-3) + 2e-3 * hn) / window_distance;
 }
 
-
-// Whether p's polynomial is positive at every pixel of [x0, x1) x [y0, y1) by kOccluderMargin.
-bool OccludesRect(const PixelQuadricF& p, int x0, int y0, int x1, int y1) {
-  const PixelPolynomial poly(p);
-  for (const int x : {x0, x1 - 1})
-    for (const int y : {y0, y1 - 1}) {
-      const double u = double(x) - double(p.xe), v = double(y) - double(p.ye);
-      if (!(poly.At(u, v) > kOccluderMargin * poly.Size(std::abs(u), std::abs(v)))) return false;
-    }
-  return true;
-}
 
 // A float at or above t.
 float UpperBoundF(double t) {
@@ -427,8 +417,7 @@ class Occlusion {
           if (t < std::numeric_limits<float>::max()) {
             bound = FloatBits(UpperBoundF(t));
             ForTilesInside(b, true, [](std::size_t) { return false; }, [&](std::size_t c) {
-              const Tile cr = CoarseRect(c);
-              if (OccludesRect(p, cr.x0, cr.y0, cr.x1, cr.y1)) AtomicMin(coarse_t_[c], bound);
+              if (CoversTile(p, CoarseRect(c), kOccluderMargin)) AtomicMin(coarse_t_[c], bound);
             }, nullptr);
           }
         }
@@ -455,23 +444,31 @@ class Occlusion {
             // Covered there by a bound no farther than its own, or hidden there.
             [&](std::size_t c) { return coarse_t_[c] <= mine || t_min >= coarse_t_[c]; }, nullptr,
             [&](std::size_t k, std::size_t) {
-              const Tile t = plan.tiles[k];
-              if (OccludesRect(p, t.x0, t.y0, t.x1, t.y1)) AtomicMin(fine_t_[k], mine);
+              if (CoversTile(p, plan.tiles[k], kOccluderMargin)) AtomicMin(fine_t_[k], mine);
             });
       }
     });
     // Per coarse tile, the nearest bound of any of its tiles: a candidate nearer than it is
     // hidden in none of them, with no test per tile.
     coarse_min_ = coarse_t_;
-    for (std::size_t k = 0; k < fine_t_.size(); ++k) {
-      const std::size_t c = (k / tiles_x_) / kCoarse * coarse_x_ + (k % tiles_x_) / kCoarse;
-      coarse_min_[c] = std::min(coarse_min_[c], fine_t_[k]);
-    }
+    for (std::size_t k = 0; k < fine_t_.size(); ++k)
+      coarse_min_[CoarseOf(k)] = std::min(coarse_min_[CoarseOf(k)], fine_t_[k]);
     nearest_ = std::bit_cast<float>(*std::min_element(coarse_min_.begin(), coarse_min_.end()));
   }
 
-  // The nearest bound of any tile: a candidate nearer than it is hidden nowhere.
-  float Nearest() const { return nearest_; }
+  // Whether a candidate with this t_min is nearer than every bound of the tiles of rectangle
+  // r, so hidden in none of them: from the coarse tiles' nearest bounds when r spans few,
+  // else the frame's.
+  bool HiddenNowhere(const CandidateBounds& r, float t_min) const {
+    const int cx0 = tile_(r.x0) / kCoarse, cx1 = tile_(r.x1 - 1) / kCoarse;
+    const int cy0 = tile_(r.y0) / kCoarse, cy1 = tile_(r.y1 - 1) / kCoarse;
+    if ((cx1 - cx0 + 1) * (cy1 - cy0 + 1) > 4) return t_min < nearest_;
+    const std::uint32_t t = FloatBits(t_min);
+    for (int cy = cy0; cy <= cy1; ++cy)
+      for (int cx = cx0; cx <= cx1; ++cx)
+        if (t >= coarse_min_[std::size_t(cy) * coarse_x_ + std::size_t(cx)]) return false;
+    return true;
+  }
 
   // Whether tile k (in coarse tile c) leaves out a candidate with this t_min (routed: on the
   // double path).
@@ -499,7 +496,7 @@ class Occlusion {
 
   // For the tiles of rectangle r (`inside`: only those whose pixels all lie in it), a coarse
   // tile at a time: coarse(c) for a coarse tile wholly among them, else, unless skip(c),
-  // fine(k) for each of them in it. A null coarse or fine takes the other way.
+  // fine(k, c) for each of them in it. A null coarse or fine takes the other way.
   template <class Skip, class Coarse, class Fine>
   void ForTilesInside(const CandidateBounds& r, bool inside, const Skip& skip,
                       const Coarse& coarse, const Fine& fine) const {
@@ -588,9 +585,9 @@ void BinIntoTiles(FramePlan& plan, const Scene& scene, const BigVector<std::uint
         // needed there), by kOccluderMargin (the double path decides from the exact geometry).
         const bool test_miss = miss_test && tile(b.x1 - 1) - tile(b.x0) >= 2 &&
                                tile(b.y1 - 1) - tile(b.y0) >= 2 && BoundedSilhouette(p);
-        // Nearer than every tile's bound (most small ellipsoids): nothing to hide it, and a
-        // routed one keeps every tile of its rectangle. PERF: BM_Plan/random100000
-        if (b.t_min < occlusion.Nearest()) {
+        // Nearer than every bound of its tiles (most small ellipsoids): nothing hides it, and a
+        // routed one keeps every tile of its rectangle. PERF: BM_Plan/random1000000
+        if (occlusion.HiddenNowhere(b, b.t_min)) {
           if (!test_miss || on_double_path)
             return ForEachTile(plan, tile, b, [&](std::size_t k, int, int) { emit(k); });
           const SilhouetteMiss miss(p);
