@@ -375,16 +375,16 @@ class Occlusion {
         height_(plan.frame.height),
         tiles_x_(plan.tiles.tiles_x()),
         tiles_y_(plan.tiles.size() / plan.tiles.tiles_x()),
-        coarse_x_((tiles_x_ + kCoarse - 1) / kCoarse),
-        coarse_y_((tiles_y_ + kCoarse - 1) / kCoarse) {
+        coarse_(width_, height_, kCoarse * size_),
+        coarse_x_(coarse_.tiles_x()) {
     const FrameConstants& f = plan.frame;
     const std::size_t n = f.bounds.size();
     const bool routed = plan.double_path_count > 0;
     constexpr float kInf = std::numeric_limits<float>::infinity();
-    coarse_t_.assign(coarse_x_ * coarse_y_, FloatBits(kInf));
+    coarse_t_.assign(coarse_.size(), FloatBits(kInf));
     fine_t_.assign(plan.tiles.size(), FloatBits(kInf));
     if (routed) {
-      coarse_whole_.assign(coarse_x_ * coarse_y_, 0);
+      coarse_whole_.assign(coarse_.size(), 0);
       fine_whole_.assign(plan.tiles.size(), 0);
     }
     const auto set = [](std::uint8_t& flag) {
@@ -485,11 +485,7 @@ class Occlusion {
     return !fine_whole_.empty() && (fine_whole_[k] || coarse_whole_[c]);
   }
   bool CoarseWhole(std::size_t c) const { return !coarse_whole_.empty() && coarse_whole_[c]; }
-  Tile CoarseRect(std::size_t c) const {
-    const int edge = kCoarse * size_;
-    const int x0 = int(c % coarse_x_) * edge, y0 = int(c / coarse_x_) * edge;
-    return {x0, y0, std::min(x0 + edge, width_), std::min(y0 + edge, height_)};
-  }
+  Tile CoarseRect(std::size_t c) const { return coarse_[c]; }
   std::size_t CoarseOf(std::size_t k) const {
     return (k / tiles_x_) / kCoarse * coarse_x_ + (k % tiles_x_) / kCoarse;
   }
@@ -541,7 +537,9 @@ class Occlusion {
   int size_;
   TileDivider tile_;
   int width_, height_;
-  std::size_t tiles_x_, tiles_y_, coarse_x_, coarse_y_;
+  std::size_t tiles_x_, tiles_y_;
+  TileGrid coarse_;  // tiles of kCoarse x kCoarse tiles
+  std::size_t coarse_x_;
   BigVector<std::uint32_t> coarse_t_, fine_t_, coarse_min_;  // float bits; +inf: none
   BigVector<std::uint8_t> coarse_whole_, fine_whole_;
   float nearest_ = std::numeric_limits<float>::infinity();
