@@ -24,8 +24,15 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
-option(ELL_BUILD_TESTS "Build the GoogleTest suite" ON)
-option(ELL_BUILD_BENCH "Build the Google Benchmark programs" ON)
+# Tests, benchmarks and the sanitizer copies only when this is the project being built, not
+# one another project takes in (add_subdirectory, FetchContent).
+option(ELL_BUILD_TESTS "Build the GoogleTest suite" ${PROJECT_IS_TOP_LEVEL})
+option(ELL_BUILD_BENCH "Build the Google Benchmark programs" ${PROJECT_IS_TOP_LEVEL})
+option(ELLIPSOIDS_PYTHON "Build the Python module (needs pybind11-dev, python3-dev)" ON)
+# The static libraries go into the shared library and the Python module too. The program is
+# a position-independent executable already, so its code is the same.
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+include(GNUInstallDirs)
 
 find_package(glm REQUIRED)
 find_package(TBB REQUIRED)
@@ -77,7 +84,8 @@ endif()
 # The test suite's sanitizer runs (tests/CMakeLists.txt): the same libraries and program
 # built again as *_asan and *_tsan in this tree, so one ctest runs the whole suite under
 # ASan + UBSan and the threaded tests under TSan beside the plain build.
-option(ELLIPSOIDS_SANITIZER_TESTS "Also build and run the suite under ASan+UBSan and TSan" ON)
+option(ELLIPSOIDS_SANITIZER_TESTS "Also build and run the suite under ASan+UBSan and TSan"
+       ${PROJECT_IS_TOP_LEVEL})
 if(NOT ELLIPSOIDS_SANITIZER STREQUAL "")
   set(ELLIPSOIDS_SANITIZER_TESTS OFF)  # the whole build is already instrumented
 endif()
@@ -138,6 +146,7 @@ function(ell_add_program suffix compile_flags link_flags)
     src/scene/scene_json.cpp
     src/scene/random_scene.cpp
     src/scene/fast_reader.cpp
+    src/scene/camera_path.cpp
     src/plan/frame_plan.cpp
     src/plan/precision.cpp
     src/plan/plan_vectors.cpp
@@ -145,6 +154,7 @@ function(ell_add_program suffix compile_flags link_flags)
     src/plan/tile_sort.cpp
     src/render/fill_policy.cpp
     src/render/frame_setup.cpp
+    src/render/frame_size.cpp
     src/render/progress.cpp
     src/render/render.cpp
     src/render/render_frame.cpp
@@ -155,16 +165,27 @@ function(ell_add_program suffix compile_flags link_flags)
     src/image/image_sink.cpp)
   target_link_libraries(ell_core${suffix} PUBLIC ell_kernels${suffix} nlohmann_json::nlohmann_json
                         TBB::tbb OpenImageIO::OpenImageIO)
+  target_include_directories(ell_core${suffix} PUBLIC ${PROJECT_SOURCE_DIR}/include
+                             ${PROJECT_BINARY_DIR}/include)
+
+  # The public interface (include/ellipsoids/ellipsoids.h) over the core.
+  add_library(ell_api${suffix} STATIC src/api/ellipsoids.cpp)
+  target_link_libraries(ell_api${suffix} PUBLIC ell_core${suffix})
 
   add_executable(ellipsoids${suffix} src/cli/main.cpp)
-  target_link_libraries(ellipsoids${suffix} PRIVATE ell_core${suffix} CLI11::CLI11)
+  target_link_libraries(ellipsoids${suffix} PRIVATE ell_api${suffix} CLI11::CLI11)
   target_compile_definitions(ellipsoids${suffix} PRIVATE ELL_VERSION="${PROJECT_VERSION}")
 endfunction()
 
 # The plan's records are formed in double, one SIMD target or another: no FMA contraction,
 # so every target forms the same bits (src/plan/plan_vectors.h).
 set_source_files_properties(src/plan/plan_vectors.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+configure_file(include/ellipsoids/version.h.in include/ellipsoids/version.h @ONLY)
 ell_add_program("" "" "")
+include(cmake/package.cmake)  # the shared library, install rules, CMake and pkg-config files
+if(ELLIPSOIDS_PYTHON)
+  include(cmake/python.cmake)
+endif()
 if(ELL_BUILD_TESTS AND ELLIPSOIDS_SANITIZER_TESTS)
   ell_add_program(_asan "${ELL_ASAN_COMPILE}" "${ELL_ASAN_LINK}")
   ell_add_program(_tsan "${ELL_TSAN_COMPILE}" "${ELL_TSAN_LINK}")

@@ -15,7 +15,8 @@ set(ELL_TEST_SOURCES
   fill_policy_test.cpp
   fast_reader_test.cpp
   accuracy_test.cpp
-  contract_test.cpp)
+  contract_test.cpp
+  api_test.cpp)
 
 # The suite (or the SOURCES given) against one build of the program (ell_add_program's
 # SUFFIX); ctest names its tests PREFIX + the gtest name, and runs those FILTER selects.
@@ -25,7 +26,7 @@ function(ell_add_tests suffix prefix filter)
     set(arg_SOURCES ${ELL_TEST_SOURCES})
   endif()
   add_executable(ell_tests${suffix} ${arg_SOURCES})
-  target_link_libraries(ell_tests${suffix} PRIVATE ell_core${suffix} hwy::hwy_test GTest::gtest_main)
+  target_link_libraries(ell_tests${suffix} PRIVATE ell_api${suffix} hwy::hwy_test GTest::gtest_main)
   target_compile_definitions(ell_tests${suffix} PRIVATE
     ELL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     ELL_BINARY="$<TARGET_FILE:ellipsoids${suffix}>")
@@ -77,3 +78,18 @@ add_test(NAME floor_ratio_since_empty
                  --csv ${PROJECT_SOURCE_DIR}/docs/benchmarks/frame_over_floor.csv
                  --png ${CMAKE_CURRENT_BINARY_DIR}/frame_over_floor_empty.png)
 set_tests_properties(floor_ratio_since_empty PROPERTIES WILL_FAIL TRUE)
+
+# The installed package: examples/consumer built against a fresh `cmake --install` with
+# find_package and with pkg-config, run, its image the installed program's.
+add_test(NAME install_consumer
+         COMMAND ${CMAKE_COMMAND} -E env CXX=${CMAKE_CXX_COMPILER}
+                 ${CMAKE_CURRENT_SOURCE_DIR}/consumer_test.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+
+# The Python module, with pytest (cmake/python.cmake builds it when pybind11 is found).
+if(TARGET ellipsoids_python)
+  add_test(NAME python_module
+           COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider
+                   ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  set_tests_properties(python_module PROPERTIES ENVIRONMENT
+    "PYTHONPATH=${ELL_PYTHON_MODULE_DIR};ELL_BINARY=$<TARGET_FILE:ellipsoids>;ELL_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+endif()

@@ -494,5 +494,84 @@ TEST_F(Cli, UnknownKeysWarnButRender) {
   EXPECT_EQ(r.out, scene + ": warning: fog: unknown key ignored\n");
 }
 
+// A batch: several scenes in one process, each file the one a single render writes; a scene
+// that fails is one line and no file, the others are written, and the exit code is 1.
+TEST_F(Cli, BatchRendersEachSceneAsAloneAndGoesOnPastFailures) {
+  const std::string random = test::SourceDir() + "/scenes/random1000.json";
+  const std::string bad = Write("bad.json", "[{\"x\": 1}]");
+  fs::create_directories(Path("out"));
+  RunResult r = Ellipsoids("render " + Canonical() + " " + bad + " " + random +
+                           " --width 200 --height 150 -o '" + Path("out/{stem}.png") + "'");
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("bad.json: ellipsoids[0].y: missing required field\n"), std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("Wrote 2 of 3 frames"), std::string::npos) << r.out;
+  ExpectNoOutput(Path("out/bad.png"));
+  for (const std::string& scene : {Canonical(), random}) {
+    const std::string stem = fs::path(scene).stem().string();
+    ASSERT_EQ(Ellipsoids("render " + scene + " -q --width 200 --height 150 -o " +
+                         Path(stem + ".png")).code, 0);
+    EXPECT_EQ(Bytes(Path("out/" + stem + ".png")), Bytes(Path(stem + ".png"))) << stem;
+  }
+  // Every scene good: exit 0.
+  EXPECT_EQ(Ellipsoids("render " + Canonical() + " " + random + " -q -o '" +
+                       Path("out/{stem}.tif") + "'").code, 0);
+  EXPECT_TRUE(fs::exists(Path("out/random1000.tif")));
+}
+
+// Two frames of a batch may not write one file: refused before any work, as usage.
+TEST_F(Cli, BatchOutputsMustDiffer) {
+  RunResult r = Ellipsoids("render " + Canonical() + " " + Canonical() + " -o " + Path("x.png"));
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("{stem}"), std::string::npos) << r.out;
+  ExpectNoOutput(Path("x.png"));
+  const std::string path = Write("path.json", R"({"ellipsoids": [], "camera_path": [{}, {}]})");
+  r = Ellipsoids("render " + path + " --frames 3 -o " + Path("f.png"));
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("{frame}"), std::string::npos) << r.out;
+}
+
+// --frames N: the camera path's frames, numbered from 0000; the first and last are the
+// scene rendered from the first and last keyframes. A frame whose interpolated camera is
+// invalid fails alone.
+TEST_F(Cli, FramesFollowTheCameraPath) {
+  const std::string ellipsoids = R"([{"x": 0, "y": 0, "z": 0, "a": 1, "b": 0.5, "c": 0.7,
+      "ambient": [0.1, 0.1, 0.1], "diffuse": [0.7, 0.2, 0.2], "specular": [0.5, 0.5, 0.5],
+      "n": 20}, {"x": 1, "y": 0.5, "z": 1, "a": 0.4, "b": 0.4, "c": 0.4,
+      "ambient": [0.1, 0.1, 0.1], "diffuse": [0.2, 0.7, 0.2], "specular": [0, 0, 0], "n": 1}])";
+  const std::string key0 = R"({"eye": [0, 0, -5], "lookat": [0, 0, 1], "up": [0, 1, 0]})";
+  const std::string key1 = R"({"eye": [4, 1, -3], "lookat": [-0.8, -0.2, 0.6], "up": [0, 1, 0]})";
+  const std::string path = Write("path.json", "{\"ellipsoids\": " + ellipsoids +
+                                                  ", \"camera_path\": [" + key0 + ", " + key1 + "]}");
+  RunResult r = Ellipsoids("render " + path + " -q --frames 5 --width 64 --height 48 -o '" +
+                           Path("f{frame}.png") + "'");
+  ASSERT_EQ(r.code, 0) << r.out;
+  for (int i = 0; i < 5; ++i) EXPECT_TRUE(fs::exists(Path("f000" + std::to_string(i) + ".png")));
+  EXPECT_NE(Bytes(Path("f0001.png")), Bytes(Path("f0002.png")));
+  const std::string first = Write("first.json", "{\"ellipsoids\": " + ellipsoids +
+                                                    ", \"camera\": " + key0 + "}");
+  const std::string last = Write("last.json", "{\"ellipsoids\": " + ellipsoids +
+                                                  ", \"camera\": " + key1 + "}");
+  ASSERT_EQ(Ellipsoids("render " + first + " -q --width 64 --height 48 -o " + Path("a.png")).code, 0);
+  ASSERT_EQ(Ellipsoids("render " + last + " -q --width 64 --height 48 -o " + Path("b.png")).code, 0);
+  EXPECT_EQ(Bytes(Path("f0000.png")), Bytes(Path("a.png")));
+  EXPECT_EQ(Bytes(Path("f0004.png")), Bytes(Path("b.png")));
+
+  // Up turns through lookat at the middle frame.
+  const std::string turn = Write("turn.json", R"({"ellipsoids": [], "camera_path": [
+      {"lookat": [0, 0, 1], "up": [1, 0, 1]}, {"lookat": [0, 0, 1], "up": [-1, 0, 1]}]})");
+  r = Ellipsoids("render " + turn + " -q --frames 3 -o '" + Path("t{frame}.png") + "'");
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_EQ(r.out, turn + ": camera_path, frame 1 of 3: the interpolated up is parallel to "
+                         "lookat\n");
+  EXPECT_TRUE(fs::exists(Path("t0000.png")));
+  ExpectNoOutput(Path("t0001.png"));
+  EXPECT_TRUE(fs::exists(Path("t0002.png")));
+  // A scene without a path cannot give frames.
+  r = Ellipsoids("render " + Canonical() + " -q --frames 2 -o '" + Path("c{frame}.png") + "'");
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("has no camera_path"), std::string::npos) << r.out;
+}
+
 }  // namespace
 }  // namespace ell

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The program's layers: every `#include "..."` of the project in src/ and kernels/ goes
+"""The program's layers: every `#include "..."` of the project in src/, kernels/ and include/ goes
 down the order below, never up or sideways. Data flows one way, scene -> plan -> kernels ->
 render -> image; base is the leaf everything may use.
 
@@ -27,6 +27,12 @@ ALLOWED = {
                    "src/render"},
     "src/cli": {"src/base", "src/scene", "src/plan", "kernels", "src/image", "src/profile",
                 "src/render", "src/verify"},
+    # The public interface includes nothing of the project's; the library implements it
+    # over the layers, and the Python module sees only it.
+    "include/ellipsoids": set(),
+    "src/api": {"include/ellipsoids", "src/base", "src/scene", "src/plan", "kernels",
+                "src/image", "src/profile", "src/render"},
+    "src/python": {"include/ellipsoids"},
 }
 INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"', re.M)
 
@@ -41,7 +47,7 @@ def module_of(path):
 
 def main():
     bad, checked = [], 0
-    for top in ("src", "kernels"):
+    for top in ("src", "kernels", "include"):
         for dirpath, _, names in os.walk(os.path.join(ROOT, top)):
             for name in sorted(names):
                 if not name.endswith((".h", ".cpp", ".cc")):
@@ -55,6 +61,8 @@ def main():
                 for target in INCLUDE.findall(text):
                     if target.startswith("hwy/"):  # Highway's, included by path
                         continue
+                    if target.startswith("ellipsoids/"):  # the public headers' own root
+                        target = "include/" + target
                     there = module_of(os.path.dirname(target))
                     if there is None:
                         # Not a project path: only a Highway re-include of the file itself.

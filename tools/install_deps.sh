@@ -7,6 +7,8 @@ packages=(
   libglm-dev libtbb-dev nlohmann-json3-dev libopenimageio-dev openimageio-tools
   libgtest-dev libgmock-dev libbenchmark-dev libhwy-dev libcli11-dev
   fonts-dejavu-core python3-matplotlib
+  # The Python module: its build, and its tests (which read images back through OIIO's).
+  pybind11-dev python3-dev python3-numpy python3-pytest python3-openimageio
   # Imath's CMake config (found through OpenImageIO's) lists its Python module among its
   # targets and warns on every configure when the module is not installed.
   python3-imath

@@ -12,6 +12,7 @@
 #include <exception>
 #include <map>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -31,6 +32,9 @@
 #include "src/render/progress.h"
 #include "src/render/render.h"
 #include "src/render/stream_frame.h"
+#include "src/render/fill_policy.h"
+#include "src/render/frame_size.h"
+#include "src/scene/camera_path.h"
 #include "src/scene/scene_json.h"
 #include "src/verify/verify.h"
 
@@ -70,24 +74,16 @@ double Seconds(Clock::time_point since) {
   return std::chrono::duration<double>(Clock::now() - since).count();
 }
 
-Scene LoadAndWarn(const Options& o) {
-  Scene scene = LoadScene(o.scene);
+Scene LoadAndWarn(const std::string& path) {
+  Scene scene = LoadScene(path);
   for (const std::string& w : scene.warnings) std::fprintf(stderr, "%s\n", w.c_str());
   return scene;
 }
 
 // Image size: the command line overrides the scene's "image", which overrides 512x512.
 void ImageSize(const Options& o, const Scene& scene, int& width, int& height) {
-  width = o.width.value_or(scene.width.value_or(kDefaultImageSize));
-  height = o.height.value_or(scene.height.value_or(kDefaultImageSize));
-  if (width > kMaxImageSide || height > kMaxImageSide)
-    throw ImageError(scene.source + ": image " + std::to_string(width) + "x" +
-                     std::to_string(height) + " exceeds the largest side, " +
-                     std::to_string(kMaxImageSide));
-  if (static_cast<long long>(width) * height > kMaxPixels)
-    throw ImageError("a " + std::to_string(width) + "x" + std::to_string(height) +
-                     " frame exceeds the largest frame, " + std::to_string(kMaxPixels) +
-                     " pixels (see --help)");
+  const FrameSize size = ResolveFrameSize(o.width, o.height, scene);
+  width = size.width, height = size.height;
 }
 
 // --threads for the rest of a command: oneTBB's parallelism limited to `threads` (0: every
@@ -124,19 +120,27 @@ class StartThreads {
   std::thread thread_;
 };
 
-int Render(const Options& o) {
-  const auto t_load = Clock::now();
-  const Scene scene = LoadAndWarn(o);
-  const double load_s = Seconds(t_load);
+// What every frame of a render command shares: the options checked once, the thread limit,
+// the kernel, and the fill policy kept across the frames (a batch's frames share threads
+// and fill timings).
+struct RenderContext {
+  const Options& o;
+  int threads;
+  bool batch;  // more than one frame: no per-frame start line or bar
+  Kernel kernel{};
+  FillPolicy fills{};
+};
 
-  int width, height;
-  ImageSize(o, scene, width, height);
-  if (o.output.empty() && !o.no_write) throw UsageError("render: -o OUT is required (or --no-write)");
+// One frame: `scene` (its camera that of the frame) to `output` (empty: --no-write),
+// the profile to `profile_prefix`. Throws what the plan, the render or the sink throws.
+void RenderFrameTo(RenderContext& ctx, const Scene& scene, double load_s,
+                   const std::string& output, const std::string& profile_prefix) {
+  const Options& o = ctx.o;
+  const FrameSize size = ResolveFrameSize(o.width, o.height, scene);
+  const int width = size.width, height = size.height;
   const OutputSpec spec = o.no_write ? OutputSpec{width, height, o.alpha ? 4 : 3,
                                             o.want_float ? PixelType::kF32 : PixelType::kU8}
-                               : ChooseOutputSpec(o.output, width, height, o.alpha, o.want_float);
-  if (o.rsqrt == RsqrtMode::kApprox && o.formula != Formula::kPixel)
-    throw UsageError("--rsqrt approx goes with --formula pixel only");
+                               : ChooseOutputSpec(output, width, height, o.alpha, o.want_float);
   // The two band buffers the render holds (the default bands are tens of megabytes).
   if (o.band_rows > 0) {
     const int rows = std::min(o.band_rows, height);
@@ -144,44 +148,37 @@ int Render(const Options& o) {
                     "two bands of " + std::to_string(rows) + " rows of " +
                         std::to_string(width) + " pixels");
   }
+  const int threads = ctx.threads;
+  const Kernel& kernel = ctx.kernel;
 
-  const ThreadLimit limit(o.threads);
-  const int threads = limit.threads();
-
-  PlanOptions plan_options;
-  plan_options.width = width, plan_options.height = height;
-  plan_options.mode = o.mode;
-  plan_options.tile_size = o.tile;
-  plan_options.threads = threads;
-  plan_options.cull = o.cull;
-  plan_options.formula = o.formula;
-  plan_options.rsqrt = o.rsqrt;
   RenderRequest request;
   request.scene = &scene;
-  request.plan_options = plan_options;
-  try {
-    request.kernel = SelectKernel(o.simd);
-  } catch (const std::invalid_argument& e) {
-    throw UsageError(e.what());
-  }
-  const Kernel& kernel = request.kernel;
+  request.plan_options.width = width, request.plan_options.height = height;
+  request.plan_options.mode = o.mode;
+  request.plan_options.tile_size = o.tile;
+  request.plan_options.threads = threads;
+  request.plan_options.cull = o.cull;
+  request.plan_options.formula = o.formula;
+  request.plan_options.rsqrt = o.rsqrt;
+  request.kernel = kernel;
+  request.fills = &ctx.fills;
 
   // Creates the temporary now: a bad path fails before rendering.
   std::unique_ptr<ImageSink> sink;
-  if (!o.no_write) sink = std::make_unique<ImageSink>(o.output, spec, o.compression);
-  if (!o.quiet)
+  if (!o.no_write) sink = std::make_unique<ImageSink>(output, spec, o.compression);
+  if (!o.quiet && !ctx.batch)
     std::fprintf(stderr, "Rendering %dx%d, %zu ellipsoids, %d threads, target %s\n", width,
                  height, scene.ellipsoids.size(), threads, kernel.name.c_str());
   request.sink = sink.get();
   request.spec = spec;
   request.band_rows = o.band_rows;
-  request.profile = !o.profile.empty();
+  request.profile = !profile_prefix.empty();
   request.cancel = &g_cancel;
   const auto t_frame = Clock::now();
   RenderResult result;
   {
     Progress progress(std::uint64_t(height), std::uint64_t(width) * height,
-                      o.progress || (!o.quiet && StderrIsTerminal()));
+                      !ctx.batch && (o.progress || (!o.quiet && StderrIsTerminal())));
     request.progress = &progress;
     result = Render(request);
   }
@@ -231,6 +228,7 @@ int Render(const Options& o) {
   }
 
   if (o.stats) {
+    if (ctx.batch) std::fprintf(stderr, "stats: frame %s\n", output.empty() ? scene.source.c_str() : output.c_str());
     const double pixels = double(width) * height;
     std::fprintf(stderr,
                  "stats: load %.2f ms, plan %.2f ms, render %.2f ms (%.1f Mpixel/s, %s, %d "
@@ -269,17 +267,127 @@ int Render(const Options& o) {
                    double(fill_bytes) * 1e-6,
                    100.0 * double(streamed.fill_streamed_bytes) / double(fill_bytes));
   }
-  if (!o.quiet && sink) std::fprintf(stderr, "Wrote %s\n", o.output.c_str());
+  if (!o.quiet && sink && !ctx.batch) std::fprintf(stderr, "Wrote %s\n", output.c_str());
   if (const TileProfiler* profile = result.profile.get()) {
-    WriteTilesCsv(*profile, o.profile + ".tiles.csv");
-    WriteTrace(*profile, o.profile + ".trace.json");
-    WriteHeatmap(*profile, o.profile + ".heatmap.png");
+    const std::string& prefix = profile_prefix;
+    WriteTilesCsv(*profile, prefix + ".tiles.csv");
+    WriteTrace(*profile, prefix + ".trace.json");
+    WriteHeatmap(*profile, prefix + ".heatmap.png");
     std::fputs(FormatSummary(*profile, Summarize(*profile)).c_str(), stderr);
-    if (!o.quiet)
+    if (!o.quiet && !ctx.batch)
       std::fprintf(stderr, "Wrote %s.tiles.csv, %s.trace.json, %s.heatmap.png\n",
-                   o.profile.c_str(), o.profile.c_str(), o.profile.c_str());
+                   prefix.c_str(), prefix.c_str(), prefix.c_str());
   }
-  return 0;
+}
+
+// A batch's output name: `pattern` with {stem} (the scene file's name without its
+// extension; "stdin" for -) and {frame} (zero-padded to 4 digits, more for 10,000 frames
+// or more) replaced.
+std::string ExpandPattern(const std::string& pattern, const std::string& scene_path, int frame,
+                          int frames) {
+  std::string stem = scene_path == "-" ? "stdin" : scene_path;
+  if (const std::size_t slash = stem.find_last_of('/'); slash != std::string::npos)
+    stem = stem.substr(slash + 1);
+  if (const std::size_t dot = stem.find_last_of('.'); dot != std::string::npos && dot > 0)
+    stem = stem.substr(0, dot);
+  const int digits = std::max<int>(4, int(std::to_string(std::max(0, frames - 1)).size()));
+  std::string number = std::to_string(frame);
+  number.insert(0, std::size_t(std::max<int>(0, digits - int(number.size()))), '0');
+  std::string out;
+  for (std::size_t i = 0; i < pattern.size();) {
+    if (pattern.compare(i, 6, "{stem}") == 0) {
+      out += stem, i += 6;
+    } else if (pattern.compare(i, 7, "{frame}") == 0) {
+      out += number, i += 7;
+    } else {
+      out += pattern[i++];
+    }
+  }
+  return out;
+}
+
+// `render`: one frame, or a batch (several scenes, --frames N of each scene's camera path)
+// in one process. A batch's frame that fails is reported on its own line and leaves no file;
+// the others go on, and the exit code is 1 if any failed.
+int Render(const Options& o) {
+  if (o.output.empty() && !o.no_write) throw UsageError("render: -o OUT is required (or --no-write)");
+  if (o.rsqrt == RsqrtMode::kApprox && o.formula != Formula::kPixel)
+    throw UsageError("--rsqrt approx goes with --formula pixel only");
+  const int frames = std::max(1, o.frames);
+  const bool batch = o.scenes.size() > 1 || o.frames > 0;
+  // Every frame's output, and its profile prefix, before any work: two frames may not
+  // share a file.
+  struct Job {
+    std::size_t scene;
+    int frame;
+    std::string output, profile;
+  };
+  std::vector<Job> jobs;
+  std::map<std::string, std::size_t> outputs;
+  for (std::size_t i = 0; i < o.scenes.size(); ++i)
+    for (int f = 0; f < frames; ++f) {
+      Job job{i, f, o.no_write ? "" : ExpandPattern(o.output, o.scenes[i], f, frames),
+              o.profile.empty() ? "" : ExpandPattern(o.profile, o.scenes[i], f, frames)};
+      for (const std::string* name : {&job.output, &job.profile})
+        if (!name->empty() && !outputs.emplace(*name, jobs.size()).second)
+          throw UsageError("render: frames " + std::to_string(outputs[*name] + 1) + " and " +
+                           std::to_string(jobs.size() + 1) + " would both write '" + *name +
+                           "': give -o (and --profile) a pattern with {stem} for several "
+                           "scenes and {frame} for --frames");
+      jobs.push_back(std::move(job));
+    }
+
+  const ThreadLimit limit(o.threads);
+  RenderContext ctx{o, limit.threads(), batch};
+  try {
+    ctx.kernel = SelectKernel(o.simd);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  }
+  if (!batch) {
+    const auto t_load = Clock::now();
+    const Scene scene = LoadAndWarn(o.scenes[0]);
+    RenderFrameTo(ctx, scene, Seconds(t_load), jobs[0].output, jobs[0].profile);
+    return 0;
+  }
+
+  if (!o.quiet)
+    std::fprintf(stderr, "Rendering %zu frames (%zu scenes x %d), %d threads, target %s\n",
+                 jobs.size(), o.scenes.size(), frames, ctx.threads, ctx.kernel.name.c_str());
+  std::size_t failed = 0, written = 0;
+  {
+    Progress progress(jobs.size(), 0, o.progress || (!o.quiet && StderrIsTerminal()));
+    std::optional<Scene> scene;
+    double load_s = 0;
+    for (const Job& job : jobs) {
+      if (g_cancel.load(std::memory_order_relaxed)) throw Interrupted();
+      try {
+        if (job.frame == 0) {
+          scene.reset();
+          const auto t_load = Clock::now();
+          scene.emplace(LoadAndWarn(o.scenes[job.scene]));
+          load_s = Seconds(t_load);
+        }
+        if (!scene) throw std::runtime_error("skipped: the scene did not load");
+        if (o.frames > 0) scene->camera = CameraAt(*scene, job.frame, frames);
+        RenderFrameTo(ctx, *scene, load_s, job.output, job.profile);
+        ++written;
+      } catch (const Interrupted&) {
+        throw;
+      } catch (const SceneError& e) {
+        std::fprintf(stderr, "%s\n", e.what());
+        ++failed;
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "ellipsoids: %s\n", e.what());  // names the file
+        ++failed;
+      }
+      progress.Add(1);
+    }
+  }
+  if (!o.quiet)
+    std::fprintf(stderr, "%s %zu of %zu frames%s%s\n", o.no_write ? "Rendered" : "Wrote",
+                 written, jobs.size(), o.no_write ? "" : " to ", o.no_write ? "" : o.output.c_str());
+  return failed > 0 ? kExitFailure : 0;
 }
 
 std::string Vec(const glm::dvec3& v) {
@@ -296,7 +404,7 @@ std::string IndexList(const Scene& scene, bool (*pred)(const Scene&, std::size_t
 }
 
 int Info(const Options& o) {
-  const Scene scene = LoadAndWarn(o);
+  const Scene scene = LoadAndWarn(o.scene);
   int width, height;
   ImageSize(o, scene, width, height);
   const Ellipsoids& e = scene.ellipsoids;
@@ -339,7 +447,7 @@ int Info(const Options& o) {
 // `verify`: the scene by each path against the long-double oracle; exit 1 when any pixel
 // falls outside the stated precision.
 int Verify(const Options& o) {
-  const Scene scene = LoadAndWarn(o);
+  const Scene scene = LoadAndWarn(o.scene);
   int width, height;
   ImageSize(o, scene, width, height);
   std::vector<std::string> paths;
@@ -402,14 +510,18 @@ void AddEnumOption(CLI::App& app, const std::string& name, E& target,
       ->type_name(type);
 }
 
-void AddSceneOption(CLI::App& cmd, Options& o) {
-  cmd.add_option("scene", o.scene,
-                 "Scene file (JSON, class or extended format); - reads it from standard input")
-      ->required();
+void AddSizeOptions(CLI::App& cmd, Options& o) {
   cmd.add_option("--width", o.width, "Image width in pixels (overrides the scene's image)")
       ->check(CLI::Range(1, kMaxImageSide));
   cmd.add_option("--height", o.height, "Image height in pixels (overrides the scene's image)")
       ->check(CLI::Range(1, kMaxImageSide));
+}
+
+void AddSceneOption(CLI::App& cmd, Options& o) {
+  cmd.add_option("scene", o.scene,
+                 "Scene file (JSON, class or extended format); - reads it from standard input")
+      ->required();
+  AddSizeOptions(cmd, o);
 }
 
 }  // namespace
@@ -439,9 +551,20 @@ int Main(int argc, char** argv) {
   app.require_subcommand(1);
 
   CLI::App* render = app.add_subcommand("render", "Render a scene to an image file");
-  AddSceneOption(*render, o);
+  render->add_option("scenes", o.scenes,
+                     "Scene files (JSON, class or extended format); - reads one from standard "
+                     "input. Several: a batch in one process")
+      ->required();
+  AddSizeOptions(*render, o);
   render->add_option("-o,--output", o.output,
-                     "Output image; the extension picks the format (png, jpg, tif, exr, ppm)");
+                     "Output image; the extension picks the format (png, jpg, tif, exr, ppm). "
+                     "For a batch a pattern: {stem} is the scene file's name without its "
+                     "extension, {frame} the frame number (0000, 0001, ...)")
+      ->type_name("OUT");
+  render->add_option("--frames", o.frames,
+                     "Render N frames along the scene's camera_path (docs/scene-format.md)")
+      ->check(CLI::Range(1, 1000000))
+      ->type_name("N");
   AddEnumOption<ShadeMode>(*render, "--mode", o.mode,
                            {{"lit", ShadeMode::kLit}, {"unlit", ShadeMode::kUnlit}},
                            "lit (Blinn-Phong, the default) or unlit (diffuse colour)");
@@ -468,7 +591,8 @@ int Main(int argc, char** argv) {
   render->add_flag("!--no-cull", o.cull,
                    "Test every ellipsoid at every pixel (brute force, for comparison)");
   render->add_option("--profile", o.profile,
-                     "Per-tile profile: PREFIX.tiles.csv, .trace.json and .heatmap.png")
+                     "Per-tile profile: PREFIX.tiles.csv, .trace.json and .heatmap.png (a "
+                     "pattern as -o's for a batch)")
       ->type_name("PREFIX");
   render->add_option("--compression", o.compression,
                      "The format's compression (png zip:0..9, default zip:1; tif; exr)");

@@ -6,17 +6,15 @@
 #include <vector>
 
 #include "src/plan/frame_constants.h"
+#include "src/render/frame_size.h"
 
 namespace ell {
 
-// Largest image side accepted on the command line or in a scene file, and the largest
-// frame (pixels): 2^34 pixels is 48 GiB of 8-bit RGB in the file, streamed in bands.
-inline constexpr int kMaxImageSide = 1 << 20;
-inline constexpr long long kMaxPixels = 1ll << 34;
-
 struct Options {
-  std::string scene;
-  std::string output;
+  std::string scene;                // info, verify
+  std::vector<std::string> scenes;  // render: one or more (a batch)
+  std::string output;               // render: a path, or a pattern with {stem} and {frame}
+  int frames = 0;                   // render --frames N: the scene's camera_path over N frames
   std::optional<int> width, height;  // override the scene's "image"
   ShadeMode mode = ShadeMode::kLit;
   int threads = 0;  // 0: every core

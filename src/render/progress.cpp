@@ -4,14 +4,15 @@
 
 #include <chrono>
 #include <cstdio>
+#include <utility>
 
 namespace ell {
 
 bool StderrIsTerminal() { return isatty(STDERR_FILENO) == 1; }
 
-Progress::Progress(std::uint64_t total, std::uint64_t pixels, bool draw)
-    : total_(total), pixels_(pixels), draw_(draw) {
-  if (draw_) reporter_ = std::thread([this] { Run(); });
+Progress::Progress(std::uint64_t total, std::uint64_t pixels, bool draw, Report report)
+    : total_(total), pixels_(pixels), draw_(draw), report_(std::move(report)) {
+  if (draw_ || report_) reporter_ = std::thread([this] { Run(); });
 }
 
 Progress::~Progress() {
@@ -27,17 +28,22 @@ Progress::~Progress() {
 void Progress::Run() {
   using Clock = std::chrono::steady_clock;
   const auto start = Clock::now();
+  auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
   bool drawn = false;
   std::unique_lock<std::mutex> lock(mutex_);
-  // Frames shorter than a second never show a bar.
-  if (!wake_.wait_for(lock, std::chrono::seconds(1), [this] { return stop_; })) {
-    do {
-      Draw(std::chrono::duration<double>(Clock::now() - start).count());
-      drawn = true;
-    } while (!wake_.wait_for(lock, std::chrono::milliseconds(250), [this] { return stop_; }));
+  while (!wake_.wait_for(lock, std::chrono::milliseconds(250), [this] { return stop_; })) {
+    if (report_) {
+      lock.unlock();  // the caller's code: the destructor may stop us meanwhile
+      report_(done(), total_);
+      lock.lock();
+    }
+    // Frames shorter than a second never show a bar.
+    if (draw_ && elapsed() >= 1.0) Draw(elapsed()), drawn = true;
   }
+  lock.unlock();
+  if (report_) report_(done(), total_);
   if (drawn) {
-    Draw(std::chrono::duration<double>(Clock::now() - start).count());
+    Draw(elapsed());
     std::fputc('\n', stderr);
   }
 }

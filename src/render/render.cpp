@@ -1,5 +1,6 @@
 #include "src/render/render.h"
 
+#include <algorithm>
 #include <chrono>
 #include <stdexcept>
 #include <utility>
@@ -42,8 +43,23 @@ RenderResult Render(const RenderRequest& request) {
     FillPolicy own;
     FillPolicy& fills = request.fills ? *request.fills : own;
     const std::uint64_t streamed = fills.streamed_bytes(), plain = fills.plain_bytes();
-    r.stats.counts = RenderFrame(plan, r.kernel, request.buffer, request.progress,
-                                 r.profile.get(), &fills);
+    if (!request.cancel) {
+      r.stats.counts = RenderFrame(plan, r.kernel, request.buffer, request.progress,
+                                   r.profile.get(), &fills);
+    } else {
+      // In bands of whole tiles, the cancel flag read before each (the same pixels).
+      const OutputSpec spec{plan.frame.width, plan.frame.height, request.buffer.channels,
+                            request.buffer.type};
+      const int ts = plan.tile_size;
+      const int rows = (ChooseBandRows(spec, ts) + ts - 1) / ts * ts;
+      if (r.profile) r.profile->StartFrame();
+      for (int y0 = 0; y0 < plan.frame.height; y0 += rows) {
+        if (request.cancel->load(std::memory_order_relaxed)) throw Interrupted();
+        r.stats.counts += RenderRows(plan, r.kernel, request.buffer, y0,
+                                     std::min(plan.frame.height, y0 + rows), request.progress,
+                                     r.profile.get(), &fills);
+      }
+    }
     r.stats.render_s = Since(t);
     r.stats.fill_streamed_bytes = fills.streamed_bytes() - streamed;
     r.stats.fill_plain_bytes = fills.plain_bytes() - plain;

@@ -41,7 +41,9 @@ struct RenderRequest {
   int band_rows = 0;
   bool profile = false;  // record the per-tile profile (RenderResult::profile)
   Progress* progress = nullptr;
-  const std::atomic<bool>* cancel = nullptr;  // streamed renders: set, they throw Interrupted
+  // Set: the render throws Interrupted before its next band (a buffer's render then runs in
+  // bands of about 32 MiB, whole tiles).
+  const std::atomic<bool>* cancel = nullptr;
   FillPolicy* fills = nullptr;  // the caller's, kept across frames; null: the frame's own
 };
 

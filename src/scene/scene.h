@@ -60,10 +60,16 @@ struct Camera {
   std::optional<double> window_height;  // absent: derived from the image aspect
 };
 
+// A keyframe of an animation's camera path (the extended format's "camera_path").
+struct CameraKey {
+  glm::dvec3 eye, lookat, up;
+};
+
 struct Scene {
   std::string source;  // file name used in messages
   Ellipsoids ellipsoids;
   Camera camera;
+  std::vector<CameraKey> camera_path;  // empty: no animation
   std::vector<PointLight> lights = std::vector<PointLight>(1);  // absent key: one default light
   std::optional<int> width, height;              // the scene's "image", if given
   std::vector<std::string> warnings;             // unknown keys, one line each

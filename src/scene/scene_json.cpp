@@ -149,6 +149,16 @@ std::string Number(double v) {
   return os.str();
 }
 
+}  // namespace
+
+bool UpAcrossLook(const glm::dvec3& lookat, const glm::dvec3& up) {
+  // Relative to the vectors' lengths, so it does not depend on their scale.
+  const double cross = glm::length(glm::cross(lookat, up));
+  return cross > 1e-12 * glm::length(lookat) * glm::length(up);
+}
+
+namespace {
+
 class Reader {
  public:
   Reader(std::string file, Scene& scene) : file_(std::move(file)), scene_(scene) {}
@@ -312,12 +322,30 @@ class Reader {
       cam.window_width = Positive(c["window_width"], "camera.window_width");
     if (c.contains("window_height"))
       cam.window_height = Positive(c["window_height"], "camera.window_height");
-    // Parallel test relative to the vectors' lengths, so it does not depend on their scale.
-    const double cross = glm::length(glm::cross(cam.lookat, cam.up));
-    if (!(cross > 1e-12 * glm::length(cam.lookat) * glm::length(cam.up)))
+    if (!UpAcrossLook(cam.lookat, cam.up))
       Fail("camera.up", "must not be parallel to camera.lookat");
     WarnUnknown(c, "camera",
                 {"eye", "lookat", "up", "window_distance", "window_width", "window_height"});
+  }
+
+  // Keyframes: each key's absent eye, lookat or up is the camera's (read before it).
+  void ReadCameraPath(const json& list) {
+    if (!list.is_array() || list.empty())
+      Fail("camera_path", "must be a non-empty array of keyframes, got " + Shown(list));
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      const std::string p = "camera_path[" + std::to_string(i) + "]";
+      const json& k = list[i];
+      RequireObject(k, p);
+      const Camera& cam = scene_.camera;
+      CameraKey key{cam.eye, cam.lookat, cam.up};
+      if (k.contains("eye")) key.eye = Position(k["eye"], Child(p, "eye"));
+      if (k.contains("lookat")) key.lookat = NonZero(k["lookat"], Child(p, "lookat"));
+      if (k.contains("up")) key.up = NonZero(k["up"], Child(p, "up"));
+      if (!UpAcrossLook(key.lookat, key.up))
+        Fail(Child(p, "up"), "must not be parallel to " + p + ".lookat");
+      WarnUnknown(k, p, {"eye", "lookat", "up"});
+      scene_.camera_path.push_back(key);
+    }
   }
 
   int ImageSize(const json& v, const std::string& path) const {
@@ -343,9 +371,10 @@ class Reader {
                    Shown(root));
     ReadEllipsoids(Require(root, "", "ellipsoids"), "ellipsoids");
     if (root.contains("camera")) ReadCamera(root["camera"]);
+    if (root.contains("camera_path")) ReadCameraPath(root["camera_path"]);
     if (root.contains("lights")) ReadLights(root["lights"]);
     if (root.contains("image")) ReadImage(root["image"]);
-    WarnUnknown(root, "", {"ellipsoids", "camera", "lights", "image"});
+    WarnUnknown(root, "", {"ellipsoids", "camera", "camera_path", "lights", "image"});
   }
 
  private:
@@ -400,6 +429,10 @@ Scene ParseSceneDom(std::string_view text, const std::string& source) {
     if (auto pos = msg.find("] "); pos != std::string::npos) msg = msg.substr(pos + 2);
     throw SceneError(source, "", msg + " (numbers must be finite)");
   }
+  return ReadSceneJson(root, source);
+}
+
+Scene ReadSceneJson(const json& root, const std::string& source) {
   Scene scene;
   scene.source = source;
   Reader(source, scene).Read(root);
@@ -425,11 +458,12 @@ class MappedFile {
  public:
   explicit MappedFile(const std::string& path) {
     const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-    if (fd < 0) throw SceneError(path, "", std::string("cannot read: ") + std::strerror(errno));
+    if (fd < 0)
+      throw SceneReadError(path, "", std::string("cannot read: ") + std::strerror(errno));
     struct stat st {};
     if (fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
       ::close(fd);
-      throw SceneError(path, "", "cannot read: not a regular file");
+      throw SceneReadError(path, "", "cannot read: not a regular file");
     }
     size_ = std::size_t(st.st_size);
     if (size_ > 0) {
@@ -437,7 +471,7 @@ class MappedFile {
       if (p == MAP_FAILED) {
         const int err = errno;
         ::close(fd);
-        throw SceneError(path, "", std::string("cannot read: ") + std::strerror(err));
+        throw SceneReadError(path, "", std::string("cannot read: ") + std::strerror(err));
       }
       data_ = static_cast<const char*>(p);
     }
@@ -463,7 +497,7 @@ Scene LoadScene(const std::string& path) {
     char buf[1 << 16];
     while (std::size_t n = std::fread(buf, 1, sizeof buf, stdin)) text.append(buf, n);
     if (std::ferror(stdin))
-      throw SceneError(kStdinName, "", std::string("cannot read: ") + std::strerror(errno));
+      throw SceneReadError(kStdinName, "", std::string("cannot read: ") + std::strerror(errno));
     return ParseScene(text, kStdinName);
   }
   const MappedFile file(path);

@@ -5,6 +5,8 @@
 #include <string>
 #include <string_view>
 
+#include <nlohmann/json_fwd.hpp>
+
 #include "src/scene/scene.h"
 
 namespace ell {
@@ -23,6 +25,13 @@ class SceneError : public std::runtime_error {
   std::string file_, path_, message_;
 };
 
+// A scene file or standard input that could not be read (as opposed to one whose content
+// is wrong): the library reports it as an I/O error.
+class SceneReadError : public SceneError {
+ public:
+  using SceneError::SceneError;
+};
+
 // Parses scene text; `source` names it in messages. Throws SceneError. A valid class-format
 // scene goes through the fast reader (src/scene/fast_reader.h); anything it does not accept
 // (the extended format, an error, an unknown key) is parsed by the nlohmann reader
@@ -31,6 +40,14 @@ Scene ParseScene(std::string_view text, const std::string& source);
 
 // The nlohmann DOM reader alone (for tests comparing the two paths).
 Scene ParseSceneDom(std::string_view text, const std::string& source);
+
+// A scene held as a JSON value (built in code: the library's SceneDescription), read and
+// checked as a file's text is by the general reader. Throws SceneError.
+Scene ReadSceneJson(const nlohmann::json& root, const std::string& source);
+
+// Whether `up` is far enough from parallel to `lookat` for a camera basis (relative to their
+// lengths). The loader refuses a camera or keyframe without it.
+bool UpAcrossLook(const glm::dvec3& lookat, const glm::dvec3& up);
 
 // Throws SceneError when `count` ellipsoids exceed kMaxEllipsoids (the DOM reader calls it
 // before storing any, the fast reader once it has read the file; a longer array never
