@@ -228,7 +228,7 @@ TEST_F(Api, StatsAndProfile) {
 // A camera path's ends are its keyframes; frames between move the camera.
 TEST_F(Api, CameraPathEndsAtItsKeyframes) {
   const std::string text = R"({"ellipsoids": [], "camera_path": [
-      {"eye": [0, 0, -5], "lookat": [0, 0, 1], "up": [0, 1, 0]},
+      {"eye": [0, 0, -5], "lookat": [0, 0, 1], "up": [0, -1, 0]},
       {"eye": [1, 2, -4], "lookat": [0, 1, 1]},
       {"eye": [3, 0, -3], "up": [1, 1, 0]}]})";
   const ellipsoids::Scene scene = ellipsoids::Scene::Parse(text);

@@ -32,6 +32,8 @@ Camera CameraAt(const Scene& scene, int frame, int frames) {
                             std::to_string(frames);
   if (camera.lookat == glm::dvec3(0.0))
     throw SceneError(scene.source, where, "the interpolated lookat is zero");
+  if (camera.up == glm::dvec3(0.0))
+    throw SceneError(scene.source, where, "the interpolated up is zero");
   if (!UpAcrossLook(camera.lookat, camera.up))
     throw SceneError(scene.source, where, "the interpolated up is parallel to lookat");
   return camera;

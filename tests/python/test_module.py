@@ -23,6 +23,8 @@ def program(*args):
 
 
 def program_image(tmp_path, scene, *args, name="cli.png"):
+    # A fresh name each time: ImageBuf caches what it read by file name.
+    name = f"{len(list(tmp_path.iterdir()))}-{name}"
     out = str(tmp_path / name)
     result = program("render", scene, "-q", "-o", out, *args)
     assert result.returncode == 0, result.stderr
