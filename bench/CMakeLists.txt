@@ -13,6 +13,10 @@ foreach(name kernels render image)
   target_link_libraries(${name}_bench PRIVATE ell_bench_util)
 endforeach()
 
+add_executable(api_bench api_bench.cpp)
+target_link_libraries(api_bench PRIVATE ell_api benchmark::benchmark)
+target_compile_definitions(api_bench PRIVATE ELL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
 # CI smoke pass: every benchmark body runs once, on the small cases (no timing asserted).
 if(ELL_BUILD_TESTS)
   add_test(NAME bench_smoke_kernels
@@ -20,6 +24,8 @@ if(ELL_BUILD_TESTS)
   add_test(NAME bench_smoke_render
            COMMAND render_bench --benchmark_min_time=0.01
                    "--benchmark_filter=/512/|BM_FrameOverFloor/canonical-unlit/16384/threads:2|BM_StoreOverlap/stream")
+  add_test(NAME bench_smoke_api
+           COMMAND api_bench --benchmark_min_time=0.01 --benchmark_filter=/512)
   add_test(NAME bench_smoke_image
            COMMAND image_bench --benchmark_min_time=0.01 --benchmark_filter=/1024)
   # tools/floor_ratio.py's run path on one case, into the build tree: it reads

@@ -9,7 +9,8 @@
 // OSError (a file not read or written) with the program's one-line messages.
 #include <chrono>
 #include <exception>
-#include <future>
+#include <optional>
+#include <signal.h>
 #include <map>
 #include <memory>
 #include <string>
@@ -116,39 +117,52 @@ RenderOptions MakeOptions(Call& call, const py::object& width, const py::object&
   return o;
 }
 
-// Runs `render` with the GIL released, on a thread of its own, while this thread checks for
-// Ctrl-C (Python runs signal handlers on its main thread only) and stops the frame on it.
+// Ctrl-C during a render. Python runs its signal handlers on the main thread only, between
+// bytecodes, which a render with the GIL released never reaches; so while the main thread
+// renders, SIGINT sets the frame's cancel flag instead, and Python's handler is back before
+// the call returns.
+std::atomic<std::atomic<bool>*> g_sigint_cancel{nullptr};
+std::atomic<bool> g_sigint_seen{false};
+extern "C" void OnSigint(int) {
+  g_sigint_seen.store(true, std::memory_order_relaxed);
+  if (std::atomic<bool>* cancel = g_sigint_cancel.load(std::memory_order_relaxed))
+    cancel->store(true, std::memory_order_relaxed);
+}
+unsigned long g_main_thread = 0;  // Python's main thread (PyThread_get_thread_ident)
+
+// Runs `render` with the GIL released; the caller's progress callable's error, if any,
+// is raised in its place.
 template <class F>
 auto WithoutGil(Call& call, F&& render) -> decltype(render()) {
-  std::future<decltype(render())> result;
+  const bool main_thread = PyThread_get_thread_ident() == g_main_thread;
+  struct sigaction python_handler {};
+  if (main_thread) {
+    struct sigaction ours {};
+    ours.sa_handler = OnSigint;
+    sigemptyset(&ours.sa_mask);
+    g_sigint_seen = false;
+    g_sigint_cancel = &call.cancel;
+    sigaction(SIGINT, &ours, &python_handler);
+  }
+  std::exception_ptr error;
+  std::optional<decltype(render())> result;
   {
     py::gil_scoped_release release;
-    result = std::async(std::launch::async, std::forward<F>(render));
-    while (result.wait_for(std::chrono::milliseconds(50)) != std::future_status::ready) {
-      py::gil_scoped_acquire gil;
-      if (PyErr_CheckSignals() != 0) {
-        call.cancel = true;
-        py::gil_scoped_release again;
-        result.wait();
-        break;
-      }
-    }
-  }
-  if (PyErr_Occurred()) {  // the signal handler's exception (KeyboardInterrupt)
     try {
-      result.get();
+      result.emplace(render());
     } catch (...) {
+      error = std::current_exception();
     }
-    throw py::error_already_set();
   }
-  if (call.progress_error) {
-    try {
-      result.get();
-    } catch (...) {
-    }
-    std::rethrow_exception(call.progress_error);
+  if (main_thread) {
+    sigaction(SIGINT, &python_handler, nullptr);
+    g_sigint_cancel = nullptr;
+    // A Ctrl-C the render finished before noticing still interrupts the program.
+    if (g_sigint_seen && !error) PyErr_SetInterrupt();
   }
-  return result.get();
+  if (call.progress_error) std::rethrow_exception(call.progress_error);
+  if (error) std::rethrow_exception(error);
+  return std::move(*result);
 }
 
 py::dict StatsDict(const Stats& s) {
@@ -205,6 +219,10 @@ Scene FrameScene(const py::handle& scene_arg, const py::object& frame, const py:
 PYBIND11_MODULE(ellipsoids, m) {
   m.doc() = "A SIMD, multithreaded ray caster for axis-aligned ellipsoids (docs/python.md).";
   m.attr("__version__") = Version();
+  {
+    py::object main = py::module_::import("threading").attr("main_thread")();
+    g_main_thread = main.attr("ident").cast<unsigned long>();
+  }
 
   py::register_exception_translator([](std::exception_ptr p) {
     try {

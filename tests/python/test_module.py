@@ -155,3 +155,16 @@ def test_camera_path_frames(tmp_path):
     assert ellipsoids.Scene(scene).camera_at(2, 3)["eye"] == [0.6, 0.4, -0.7]
     with pytest.raises(ValueError):
         ellipsoids.render(scene, frame=3, frames=3)
+
+
+def test_ctrl_c_stops_the_frame_and_writes_nothing(tmp_path):
+    import signal
+
+    def interrupt(done, total):
+        os.kill(os.getpid(), signal.SIGINT)
+    with pytest.raises(KeyboardInterrupt):
+        ellipsoids.render_to_file(CANONICAL, tmp_path / "big.png", width=16384, height=16384,
+                                  progress=interrupt)
+    assert list(tmp_path.iterdir()) == []
+    # Python's own handler is back.
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
