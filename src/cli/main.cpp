@@ -352,8 +352,9 @@ int Render(const Options& o) {
   }
 
   if (!o.quiet)
-    std::fprintf(stderr, "Rendering %zu frames (%zu scenes x %d), %d threads, target %s\n",
-                 jobs.size(), o.scenes.size(), frames, ctx.threads, ctx.kernel.name.c_str());
+    std::fprintf(stderr, "Rendering %zu frames (%zu scene%s x %d), %d threads, target %s\n",
+                 jobs.size(), o.scenes.size(), o.scenes.size() == 1 ? "" : "s", frames,
+                 ctx.threads, ctx.kernel.name.c_str());
   std::size_t failed = 0, written = 0;
   {
     Progress progress(jobs.size(), 0, o.progress || (!o.quiet && StderrIsTerminal()));
