@@ -65,7 +65,9 @@ add_compile_options(-Wall -Wextra)
 set(ELL_ASAN_COMPILE -fsanitize=address,undefined -fno-sanitize-recover=undefined
     -fno-omit-frame-pointer)
 set(ELL_ASAN_LINK -fsanitize=address,undefined)
-set(ELL_TSAN_COMPILE -fsanitize=thread -fno-omit-frame-pointer)
+# TSan's reports name inlined frames only with line tables: oneTBB's task objects are built
+# in our functions from its headers, and tests/tsan.supp matches them by their tbb:: names.
+set(ELL_TSAN_COMPILE -fsanitize=thread -fno-omit-frame-pointer -gline-tables-only)
 set(ELL_TSAN_LINK -fsanitize=thread)
 
 # A whole build under one sanitizer (for the fuzzer, or by hand):

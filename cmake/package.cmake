@@ -20,6 +20,7 @@ set_target_properties(ellipsoids_lib PROPERTIES
   OUTPUT_NAME ellipsoids EXPORT_NAME ellipsoids
   VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
 set_target_properties(ellipsoids PROPERTIES EXPORT_NAME program)
+add_executable(ellipsoids::program ALIAS ellipsoids)  # as the installed package names it
 
 install(TARGETS ellipsoids_lib ellipsoids EXPORT ellipsoidsTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}

@@ -567,6 +567,11 @@ TEST_F(Cli, FramesFollowTheCameraPath) {
   EXPECT_TRUE(fs::exists(Path("t0000.png")));
   ExpectNoOutput(Path("t0001.png"));
   EXPECT_TRUE(fs::exists(Path("t0002.png")));
+  // A scene that does not load is one line for all of its frames.
+  const std::string bad = Write("bad.json", "[{\"x\": 1}]");
+  r = Ellipsoids("render " + bad + " " + turn + " -q --frames 3 -o '" + Path("{stem}{frame}.png") + "'");
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_EQ(Lines(r.out), 2) << r.out;
   // A scene without a path cannot give frames.
   r = Ellipsoids("render " + Canonical() + " -q --frames 2 -o '" + Path("c{frame}.png") + "'");
   EXPECT_EQ(r.code, 1) << r.out;

@@ -33,4 +33,14 @@ cat > "$work/scene.json" <<'JSON'
 JSON
 "$prefix/bin/ellipsoids" render "$work/scene.json" --width 320 --height 240 -q -o "$work/cli.png"
 cmp "$work/cmake.png" "$work/cli.png"
-echo "consumer: built with find_package and with pkg-config; both images are the program's"
+# Taken in as source: configures, with none of the project's tests or benchmarks.
+cmake -S "$src/examples/consumer" -B "$work/sub" -G Ninja -DELLIPSOIDS_SOURCE_DIR="$src" \
+  -DCMAKE_CXX_COMPILER="${CXX:-c++}" >/dev/null
+targets=$(ninja -C "$work/sub" -t targets all)
+grep -q "consumer" <<<"$targets"
+if grep -Eq "ell_tests|kernels_bench|_asan" <<<"$targets"; then
+  echo "consumer: add_subdirectory builds the project's tests or benchmarks" >&2
+  exit 1
+fi
+echo "consumer: built with find_package and with pkg-config, both images the program's;" \
+  "configured with add_subdirectory, without tests or benchmarks"

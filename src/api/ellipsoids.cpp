@@ -45,12 +45,15 @@ auto Translated(F&& f) -> decltype(f()) {
     throw Error(ErrorKind::kScene, e.what());
   } catch (const ell::Interrupted&) {
     throw Error(ErrorKind::kInterrupted, "interrupted; no output written");
-  } catch (const std::invalid_argument& e) {
+  } catch (const ell::ImageError& e) {
+    throw Error(ErrorKind::kIo, e.what());  // the image writer's
+  } catch (const std::logic_error& e) {
+    // An unknown or unsupported kernel path, a frame whose tile lists would be too long.
     throw Error(ErrorKind::kOptions, e.what());
   } catch (const std::bad_alloc&) {
     throw;
   } catch (const std::exception& e) {
-    throw Error(ErrorKind::kIo, e.what());  // the image writer's (ImageError)
+    throw Error(ErrorKind::kIo, e.what());
   }
 }
 

@@ -358,30 +358,43 @@ int Render(const Options& o) {
   std::size_t failed = 0, written = 0;
   {
     Progress progress(jobs.size(), 0, o.progress || (!o.quiet && StderrIsTerminal()));
-    std::optional<Scene> scene;
-    double load_s = 0;
-    for (const Job& job : jobs) {
-      if (g_cancel.load(std::memory_order_relaxed)) throw Interrupted();
+    // Runs `f`; an error is the frame's (or the scene's): one line, counted.
+    auto attempt = [&](auto&& f) {
       try {
-        if (job.frame == 0) {
-          scene.reset();
-          const auto t_load = Clock::now();
-          scene.emplace(LoadAndWarn(o.scenes[job.scene]));
-          load_s = Seconds(t_load);
-        }
-        if (!scene) throw std::runtime_error("skipped: the scene did not load");
-        if (o.frames > 0) scene->camera = CameraAt(*scene, job.frame, frames);
-        RenderFrameTo(ctx, *scene, load_s, job.output, job.profile);
-        ++written;
+        f();
+        return true;
       } catch (const Interrupted&) {
         throw;
       } catch (const SceneError& e) {
         std::fprintf(stderr, "%s\n", e.what());
-        ++failed;
       } catch (const std::exception& e) {
         std::fprintf(stderr, "ellipsoids: %s\n", e.what());  // names the file
-        ++failed;
       }
+      return false;
+    };
+    std::optional<Scene> scene;
+    double load_s = 0;
+    for (std::size_t j = 0; j < jobs.size(); ++j) {
+      const Job& job = jobs[j];
+      if (g_cancel.load(std::memory_order_relaxed)) throw Interrupted();
+      if (job.frame == 0 && !attempt([&] {
+            scene.reset();
+            const auto t_load = Clock::now();
+            scene.emplace(LoadAndWarn(o.scenes[job.scene]));
+            load_s = Seconds(t_load);
+          })) {
+        // A scene that does not load: one line for all of its frames.
+        failed += std::size_t(frames), j += std::size_t(frames) - 1;
+        progress.Add(std::uint64_t(frames));
+        continue;
+      }
+      if (attempt([&] {
+            if (o.frames > 0) scene->camera = CameraAt(*scene, job.frame, frames);
+            RenderFrameTo(ctx, *scene, load_s, job.output, job.profile);
+          }))
+        ++written;
+      else
+        ++failed;
       progress.Add(1);
     }
   }
