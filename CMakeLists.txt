@@ -56,6 +56,7 @@ foreach(target OpenImageIO::OpenImageIO OpenImageIO::OpenImageIO_Util)
   endif()
 endforeach()
 find_package(hwy REQUIRED)
+find_package(ZLIB REQUIRED)
 find_package(CLI11 REQUIRED)
 
 add_compile_options(-Wall -Wextra)
@@ -164,9 +165,10 @@ function(ell_add_program suffix compile_flags link_flags)
     src/profile/tile_profile.cpp
     src/verify/verify.cpp
     src/verify/stress_scene.cpp
-    src/image/image_sink.cpp)
+    src/image/image_sink.cpp
+    src/image/png_writer.cpp)
   target_link_libraries(ell_core${suffix} PUBLIC ell_kernels${suffix} nlohmann_json::nlohmann_json
-                        TBB::tbb OpenImageIO::OpenImageIO)
+                        TBB::tbb OpenImageIO::OpenImageIO ZLIB::ZLIB)
   target_include_directories(ell_core${suffix} PUBLIC ${PROJECT_SOURCE_DIR}/include
                              ${PROJECT_BINARY_DIR}/include)
 

@@ -179,6 +179,98 @@ TEST_F(ImageSinkTest, ConcurrentWritersToOneTargetLeaveOneWholeImage) {
   EXPECT_EQ(std::count(got.begin(), got.end(), got[0]), std::ptrdiff_t(got.size()));
 }
 
+// The project's PNG writer (src/image/png_writer.h): rows given in bands of any height, or
+// whole, read back by OpenImageIO as the pixels written, RGB and RGBA, at every level; the
+// rendered canonical frame's file about the size OpenImageIO's own writer makes.
+TEST_F(ImageSinkTest, PngWriterReadsBackAsWrittenInAnyBands) {
+  for (const int channels : {3, 4})
+    for (const char* compression : {"", "zip:0", "zip:1", "zip:9"}) {
+      SCOPED_TRACE(std::to_string(channels) + " channels, '" + compression + "'");
+      // Wide enough that a band is several of the writer's pieces.
+      const OutputSpec spec{700, 530, channels, PixelType::kU8};
+      const Framebuffer frame = Pattern(spec);
+      const auto* px = static_cast<const std::uint8_t*>(frame.data());
+      const std::size_t row = std::size_t(spec.width) * channels;
+      for (const int band : {1, 7, 333, 530}) {
+        const std::string target = Path("b" + std::to_string(band) + ".png");
+        ImageSink sink(target, spec, compression);
+        for (int y0 = 0; y0 < spec.height; y0 += band)
+          sink.WriteRows(y0, std::min(spec.height, y0 + band), px + std::size_t(y0) * row);
+        sink.Commit();
+        OIIO::ImageSpec config;
+        config.attribute("oiio:UnassociatedAlpha", 1);
+        auto in = OIIO::ImageInput::open(target, &config);
+        ASSERT_TRUE(in) << OIIO::geterror();
+        EXPECT_EQ(in->spec().get_string_attribute("oiio:ColorSpace"), "Linear");
+        std::vector<std::uint8_t> got(row * spec.height);
+        ASSERT_TRUE(in->read_image(0, 0, 0, channels, OIIO::TypeDesc::UINT8, got.data()))
+            << in->geterror();
+        EXPECT_TRUE(std::equal(got.begin(), got.end(), px)) << "bands of " << band;
+      }
+    }
+
+  // A rendered frame: within 10% of the size OpenImageIO's writer gives (its zlib default
+  // level, the "sub" filter), the same pixels.
+  const Scene scene = test::Canonical();
+  const OutputSpec spec{1024, 1024, 3, PixelType::kU8};
+  Framebuffer frame(spec);
+  RenderRequest request;
+  request.scene = &scene;
+  request.plan_options.width = request.plan_options.height = 1024;
+  request.buffer = frame.View();
+  Render(request);
+  {
+    ImageSink sink(Path("ours.png"), spec);
+    sink.Write(frame);
+  }
+  auto out = OIIO::ImageOutput::create(Path("oiio.png"));
+  OIIO::ImageSpec oiio_spec(1024, 1024, 3, OIIO::TypeDesc::UINT8);
+  oiio_spec.attribute("png:filter", 16);
+  ASSERT_TRUE(out->open(Path("oiio.png"), oiio_spec));
+  ASSERT_TRUE(out->write_image(OIIO::TypeDesc::UINT8, frame.data()));
+  out->close();
+  const auto ours = fs::file_size(Path("ours.png")), theirs = fs::file_size(Path("oiio.png"));
+  EXPECT_LE(double(ours), 1.1 * double(theirs)) << ours << " against " << theirs;
+  auto in = OIIO::ImageInput::open(Path("ours.png"));
+  std::vector<std::uint8_t> got(1024 * 1024 * 3);
+  ASSERT_TRUE(in->read_image(0, 0, 0, 3, OIIO::TypeDesc::UINT8, got.data()));
+  EXPECT_TRUE(std::equal(got.begin(), got.end(), static_cast<const std::uint8_t*>(frame.data())));
+}
+
+// The PNG writer's failures: rows out of order, a file that cannot grow, an image left
+// incomplete; each leaves no file.
+TEST_F(ImageSinkTest, PngWriterFailuresLeaveNoFile) {
+  const OutputSpec spec{256, 256, 3, PixelType::kU8};
+  const Framebuffer frame = Pattern(spec);
+  const auto* px = static_cast<const std::uint8_t*>(frame.data());
+  {
+    ImageSink sink(Path("order.png"), spec);
+    EXPECT_THROW(sink.WriteRows(10, 20, px), ImageError);
+  }
+  EXPECT_TRUE(test::Temporaries(Path("order.png")).empty());
+  {
+    ImageSink sink(Path("short.png"), spec);
+    sink.WriteRows(0, 100, px);
+    EXPECT_THROW(sink.Commit(), ImageError);
+  }
+  EXPECT_FALSE(fs::exists(Path("short.png")));
+  EXPECT_TRUE(test::Temporaries(Path("short.png")).empty());
+
+  const std::string target = Path("full.png");
+  ImageSink sink(target, spec, "zip:0");  // stored: the file is bigger than the limit
+  rlimit old{};
+  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &old), 0);
+  const auto old_handler = std::signal(SIGXFSZ, SIG_IGN);
+  rlimit small = old;
+  small.rlim_cur = 1024;
+  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &small), 0);
+  EXPECT_THROW(sink.Write(frame), ImageError);
+  setrlimit(RLIMIT_FSIZE, &old);
+  std::signal(SIGXFSZ, old_handler);
+  EXPECT_FALSE(fs::exists(target));
+  EXPECT_TRUE(test::Temporaries(target).empty());
+}
+
 TEST(FrameLimits, BuffersBeyondMemoryAreRefusedBeforeAllocation) {
   try {
     CheckMemoryFits(std::uint64_t(1) << 50, "a petabyte of bands");

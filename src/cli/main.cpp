@@ -609,7 +609,7 @@ int Main(int argc, char** argv) {
                      "pattern as -o's for a batch)")
       ->type_name("PREFIX");
   render->add_option("--compression", o.compression,
-                     "The format's compression (png zip:0..9, default zip:1; tif; exr)");
+                     "The format's compression (png zip:0..9, default zip:4; tif; exr)");
   render->add_option("--band-rows", o.band_rows,
                      "Rows rendered and written per band (default: about 32 MiB)")
       ->check(CLI::Range(1, kMaxImageSide));

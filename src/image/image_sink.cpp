@@ -11,6 +11,8 @@
 
 #include <OpenImageIO/imageio.h>
 
+#include "src/image/png_writer.h"
+
 namespace ell {
 namespace {
 
@@ -25,17 +27,9 @@ OIIO::TypeDesc TypeOf(PixelType t) {
   return t == PixelType::kF32 ? OIIO::TypeDesc::FLOAT : OIIO::TypeDesc::UINT8;
 }
 
-OIIO::ImageSpec MakeSpec(const OutputSpec& s, const std::string& ext,
-                         const std::string& compression) {
+OIIO::ImageSpec MakeSpec(const OutputSpec& s, const std::string& compression) {
   OIIO::ImageSpec spec(s.width, s.height, s.channels, TypeOf(s.type));
-  if (!compression.empty()) {
-    spec.attribute("compression", compression);
-  } else if (ext == "png") {
-    // zlib level 1 and a fixed filter: big frames encode several times faster than with
-    // zlib's default level and adaptive filters. PERF: BM_Encode (bench/image_bench.cpp)
-    spec.attribute("compression", "zip:1");
-    spec.attribute("png:filter", 16);  // PNG_FILTER_SUB only: no per-row filter search
-  }
+  if (!compression.empty()) spec.attribute("compression", compression);
   if (s.channels == 4) spec.alpha_channel = 3;
   // Linear values (contract: no gamma); 8-bit files still carry them as they are.
   spec.attribute("oiio:ColorSpace", "Linear");
@@ -125,46 +119,87 @@ PixelBuffer Framebuffer::View() {
 ImageSink::ImageSink(const std::string& path, const OutputSpec& spec,
                      const std::string& compression)
     : path_(path), spec_(spec) {
-  out_ = OIIO::ImageOutput::create(path);
-  if (!out_) Fail("unknown image format");
-  OIIO::ImageSpec oiio_spec = MakeSpec(spec, Extension(path), compression);
+  const std::string ext = Extension(path);
+  int png_level = 0;
+  const bool own_png = ext == "png";
+  if (own_png && !PngWriterLevel(compression, png_level))
+    Fail("png's compression is zip:0 to zip:9 (or zip, the default level), got '" +
+         compression + "'");
+  if (!own_png) {
+    out_ = OIIO::ImageOutput::create(path);
+    if (!out_) Fail("unknown image format");
+  }
   std::error_code ec;
   const auto parent = std::filesystem::path(path).parent_path();
   if (!parent.empty() && !std::filesystem::is_directory(parent, ec))
     Fail("directory '" + parent.string() + "' does not exist");
   temp_path_ = CreateTemporary(path);
-  if (!out_->open(temp_path_, oiio_spec)) Fail(out_->geterror());
+  if (own_png) {
+    try {
+      png_ = std::make_unique<PngWriter>(temp_path_, spec, png_level);
+    } catch (const ImageError&) {
+      Discard();
+      throw;
+    }
+    return;
+  }
+  if (!out_->open(temp_path_, MakeSpec(spec, compression))) Fail(out_->geterror());
 }
 
 ImageSink::~ImageSink() {
-  if (committed_) return;
-  if (out_) out_->close();
-  std::error_code ec;
-  std::filesystem::remove(temp_path_, ec);
+  if (!committed_) Discard();
 }
 
-void ImageSink::Fail(const std::string& what) {
+void ImageSink::Discard() noexcept {
+  png_.reset();
   if (out_) {
     out_->close();
     out_.reset();
   }
   std::error_code ec;
-  std::filesystem::remove(temp_path_, ec);
+  if (!temp_path_.empty()) std::filesystem::remove(temp_path_, ec);
+}
+
+void ImageSink::Fail(const std::string& what) {
+  Discard();
   throw ImageError("cannot write '" + path_ + "': " + (what.empty() ? "unknown error" : what));
 }
 
 void ImageSink::Write(const Framebuffer& frame) {
-  if (!out_->write_image(TypeOf(spec_.type), frame.data())) Fail(out_->geterror());
+  if (png_) {
+    WriteRows(0, spec_.height, frame.data());
+  } else if (!out_->write_image(TypeOf(spec_.type), frame.data())) {
+    Fail(out_->geterror());
+  }
   Commit();
 }
 
 void ImageSink::WriteRows(int y0, int y1, const void* rows) {
+  if (png_) {
+    try {
+      png_->WriteRows(y0, y1, rows);
+    } catch (const ImageError&) {
+      Discard();
+      throw;
+    }
+    return;
+  }
   if (!out_->write_scanlines(y0, y1, 0, TypeOf(spec_.type), rows)) Fail(out_->geterror());
 }
 
 void ImageSink::Commit() {
-  if (!out_->close()) Fail(out_->geterror());
-  out_.reset();
+  if (png_) {
+    try {
+      png_->Close();
+    } catch (const ImageError&) {
+      Discard();
+      throw;
+    }
+    png_.reset();
+  } else {
+    if (!out_->close()) Fail(out_->geterror());
+    out_.reset();
+  }
   std::error_code ec;
   std::filesystem::rename(temp_path_, path_, ec);
   if (ec) Fail(ec.message());

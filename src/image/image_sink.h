@@ -20,6 +20,8 @@ namespace OIIO_NAMESPACE { class ImageOutput; }
 
 namespace ell {
 
+class PngWriter;
+
 class ImageError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
@@ -70,9 +72,10 @@ void CheckMemoryFits(std::uint64_t bytes, const std::string& what);
 // removes the temporary.
 class ImageSink {
  public:
-  // `compression`: OpenImageIO's "compression" (png: zip:0..zip:9; tif: none, lzw, zip,
-  // packbits; exr: none, zip, zips, piz, rle, pxr24, b44, dwaa, dwab); empty: the format's
-  // default here (png zip:1 with the fixed "sub" filter, which is what big frames need).
+  // `compression`: png zip:0 .. zip:9 (PngWriter's zlib level; empty or zip: its default);
+  // else OpenImageIO's "compression" (tif: none, lzw, zip, packbits; exr: none, zip, zips,
+  // piz, rle, pxr24, b44, dwaa, dwab), empty: the format's default. PNG files are the
+  // project's own PngWriter's (every core compresses); every other format is OpenImageIO's.
   ImageSink(const std::string& path, const OutputSpec& spec,
             const std::string& compression = "");
   ~ImageSink();
@@ -87,10 +90,12 @@ class ImageSink {
 
  private:
   [[noreturn]] void Fail(const std::string& what);
+  void Discard() noexcept;  // closes the writer and removes the temporary
 
   std::string path_, temp_path_;
   OutputSpec spec_;
-  std::unique_ptr<OIIO::ImageOutput> out_;
+  std::unique_ptr<OIIO::ImageOutput> out_;  // or
+  std::unique_ptr<PngWriter> png_;
   bool committed_ = false;
 };
 
