@@ -124,12 +124,10 @@ TEST_F(ImageSinkTest, AbandonedSinkLeavesExistingTargetUntouched) {
 }
 
 // A full disk: a file size limit (RLIMIT_FSIZE, with SIGXFSZ ignored) fails every write
-// past the first bytes with EFBIG, as ENOSPC would.
-TEST_F(ImageSinkTest, WriteFailureReportsAndLeavesNoFile) {
-  const std::string target = Path("full.ppm");
-  const OutputSpec spec = ChooseOutputSpec(target, 256, 256, false, false);
-  const Framebuffer frame = Pattern(spec);
-  ImageSink sink(target, spec);
+// past the first bytes with EFBIG, as ENOSPC would. Writing `frame` through `sink` throws,
+// and nothing is left of `target`.
+void ExpectFullDiskLeavesNoFile(ImageSink& sink, const Framebuffer& frame,
+                                const std::string& target) {
   rlimit old{};
   ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &old), 0);
   const auto old_handler = std::signal(SIGXFSZ, SIG_IGN);
@@ -141,6 +139,14 @@ TEST_F(ImageSinkTest, WriteFailureReportsAndLeavesNoFile) {
   std::signal(SIGXFSZ, old_handler);
   EXPECT_FALSE(fs::exists(target));
   EXPECT_TRUE(test::Temporaries(target).empty());
+}
+
+TEST_F(ImageSinkTest, WriteFailureReportsAndLeavesNoFile) {
+  const std::string target = Path("full.ppm");
+  const OutputSpec spec = ChooseOutputSpec(target, 256, 256, false, false);
+  const Framebuffer frame = Pattern(spec);
+  ImageSink sink(target, spec);
+  ExpectFullDiskLeavesNoFile(sink, frame, target);
 }
 
 // Several renders to one target at once: each writes a temporary of its own, so all of them
@@ -256,19 +262,10 @@ TEST_F(ImageSinkTest, PngWriterFailuresLeaveNoFile) {
   EXPECT_FALSE(fs::exists(Path("short.png")));
   EXPECT_TRUE(test::Temporaries(Path("short.png")).empty());
 
-  const std::string target = Path("full.png");
-  ImageSink sink(target, spec, "zip:0");  // stored: the file is bigger than the limit
-  rlimit old{};
-  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &old), 0);
-  const auto old_handler = std::signal(SIGXFSZ, SIG_IGN);
-  rlimit small = old;
-  small.rlim_cur = 1024;
-  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &small), 0);
-  EXPECT_THROW(sink.Write(frame), ImageError);
-  setrlimit(RLIMIT_FSIZE, &old);
-  std::signal(SIGXFSZ, old_handler);
-  EXPECT_FALSE(fs::exists(target));
-  EXPECT_TRUE(test::Temporaries(target).empty());
+  ImageSink sink(Path("full.png"), spec, "zip:0");  // stored: bigger than the limit
+  ExpectFullDiskLeavesNoFile(sink, frame, Path("full.png"));
+  EXPECT_THROW(ImageSink(Path("x.png"), spec, "lzw"), ImageError);
+  EXPECT_TRUE(test::Temporaries(Path("x.png")).empty());
 }
 
 TEST(FrameLimits, BuffersBeyondMemoryAreRefusedBeforeAllocation) {
