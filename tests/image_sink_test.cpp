@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <Imath/half.h>
 #include <OpenImageIO/imageio.h>
 #include <sys/resource.h>
 
@@ -183,6 +184,39 @@ TEST_F(ImageSinkTest, ConcurrentWritersToOneTargetLeaveOneWholeImage) {
   ASSERT_TRUE(in->read_image(0, 0, 0, 3, OIIO::TypeDesc::UINT8, got.data())) << in->geterror();
   EXPECT_EQ(got[0] % 20, 0);
   EXPECT_EQ(std::count(got.begin(), got.end(), got[0]), std::ptrdiff_t(got.size()));
+}
+
+// exr --half: float pixels stored as 16-bit floats, read back as the nearest halves (ties
+// to even), whole frames and bands alike; other formats refuse it.
+TEST_F(ImageSinkTest, HalfExrHoldsTheNearestHalves) {
+  const OutputSpec spec = ChooseOutputSpec(Path("h.exr"), 300, 70, true, false, true);
+  EXPECT_EQ(spec.type, PixelType::kF32);
+  EXPECT_TRUE(spec.file_half);
+  Framebuffer frame(spec);
+  float* px = static_cast<float*>(frame.View().data);
+  const std::size_t n = std::size_t(spec.width) * spec.height * spec.channels;
+  for (std::size_t i = 0; i < n; ++i) px[i] = float(i % 4099) / 3001.0f + 1e-4f * float(i % 7);
+  for (const int band : {0, 9}) {
+    const std::string target = Path("h" + std::to_string(band) + ".exr");
+    ImageSink sink(target, spec);
+    if (band == 0) {
+      sink.Write(frame);
+    } else {
+      for (int y0 = 0; y0 < spec.height; y0 += band)
+        sink.WriteRows(y0, std::min(spec.height, y0 + band),
+                       px + std::size_t(y0) * spec.width * spec.channels);
+      sink.Commit();
+    }
+    auto in = OIIO::ImageInput::open(target);
+    ASSERT_TRUE(in) << OIIO::geterror();
+    EXPECT_EQ(in->spec().format, OIIO::TypeDesc::HALF);
+    std::vector<float> got(n);
+    ASSERT_TRUE(in->read_image(0, 0, 0, spec.channels, OIIO::TypeDesc::FLOAT, got.data()));
+    for (std::size_t i = 0; i < n; ++i)
+      ASSERT_EQ(got[i], float(Imath::half(px[i]))) << "element " << i << ", bands of " << band;
+  }
+  EXPECT_THROW(ChooseOutputSpec(Path("h.png"), 4, 4, false, false, true), ImageError);
+  EXPECT_THROW(ChooseOutputSpec(Path("h.tif"), 4, 4, false, true, true), ImageError);
 }
 
 // The project's PNG writer (src/image/png_writer.h): rows given in bands of any height, or

@@ -135,6 +135,7 @@ struct RenderOptions {
   int tile = 0;               // tile edge in pixels; 0: chosen from the frame
   bool alpha = false;         // a fourth channel: coverage (1 on hits, 0 elsewhere)
   bool float_pixels = false;  // float32 pixels (files: tif; exr and hdr are always float)
+  bool half = false;          // exr files: 16-bit float channels
   bool cull = true;           // false: brute force (every ellipsoid at every pixel)
   std::string compression;    // files: the format's compression (png zip:0..9, tif, exr)
   bool profile = false;       // record the per-tile profile (Stats::tiles)

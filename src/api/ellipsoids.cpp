@@ -176,7 +176,8 @@ Stats RenderOne(Renderer::State& state, int threads, const Scene& scene,
                          o.float_pixels ? ell::PixelType::kF32 : ell::PixelType::kU8};
     if (path) {
       try {
-        spec = ell::ChooseOutputSpec(*path, size.width, size.height, o.alpha, o.float_pixels);
+        spec = ell::ChooseOutputSpec(*path, size.width, size.height, o.alpha, o.float_pixels,
+                                     o.half);
       } catch (const ell::ImageError& e) {
         throw Error(ErrorKind::kOptions, e.what());
       }

@@ -140,7 +140,8 @@ void RenderFrameTo(RenderContext& ctx, const Scene& scene, double load_s,
   const int width = size.width, height = size.height;
   const OutputSpec spec = o.no_write ? OutputSpec{width, height, o.alpha ? 4 : 3,
                                             o.want_float ? PixelType::kF32 : PixelType::kU8}
-                               : ChooseOutputSpec(output, width, height, o.alpha, o.want_float);
+                               : ChooseOutputSpec(output, width, height, o.alpha, o.want_float,
+                                                  o.half);
   // The two band buffers the render holds (the default bands are tens of megabytes).
   if (o.band_rows > 0) {
     const int rows = std::min(o.band_rows, height);
@@ -589,6 +590,8 @@ int Main(int argc, char** argv) {
   render->add_flag("--alpha", o.alpha, "Add a coverage channel (1 on hits, 0 elsewhere)");
   render->add_flag("--float", o.want_float,
                    "Float pixels (tif; exr is always float, other formats 8-bit)");
+  render->add_flag("--half", o.half,
+                   "exr: 16-bit float channels (half the file and the writing of float)");
   std::string simd_help = "Kernel path: auto (default), scalar, scalar-float or";
   for (const std::string& n : CompiledTargetNames()) simd_help += " " + n;
   render->add_option("--simd", o.simd, simd_help);

@@ -21,6 +21,7 @@ struct Options {
   int tile = 0;     // 0: chosen from the frame size
   bool alpha = false;
   bool want_float = false;
+  bool half = false;  // exr: 16-bit float channels
   bool stats = false;
   bool quiet = false;
   std::string simd = "auto";

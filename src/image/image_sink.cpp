@@ -6,10 +6,16 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <algorithm>
 #include <filesystem>
+#include <mutex>
 #include <system_error>
+#include <thread>
 
+#include <Imath/half.h>
 #include <OpenImageIO/imageio.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 
 #include "src/image/png_writer.h"
 
@@ -27,9 +33,19 @@ OIIO::TypeDesc TypeOf(PixelType t) {
   return t == PixelType::kF32 ? OIIO::TypeDesc::FLOAT : OIIO::TypeDesc::UINT8;
 }
 
-OIIO::ImageSpec MakeSpec(const OutputSpec& s, const std::string& compression) {
+// TIFF's compression when none is asked for: zip (deflate, OpenImageIO's default for tif)
+// at zlib level 5, whose files are within a tenth of level 6's for rendered frames, in
+// about 0.85 of the time. PERF: tools/output_bench.py, tif rows
+constexpr const char* kTiffDefaultCompression = "zip:5";
+
+OIIO::ImageSpec MakeSpec(const OutputSpec& s, const std::string& ext,
+                         const std::string& compression) {
   OIIO::ImageSpec spec(s.width, s.height, s.channels, TypeOf(s.type));
-  if (!compression.empty()) spec.attribute("compression", compression);
+  if (!compression.empty())
+    spec.attribute("compression", compression);
+  else if (ext == "tif" || ext == "tiff")
+    spec.attribute("compression", kTiffDefaultCompression);
+  if (s.file_half) spec.set_format(OIIO::TypeDesc::HALF);  // converted from float on write
   if (s.channels == 4) spec.alpha_channel = 3;
   // Linear values (contract: no gamma); 8-bit files still carry them as they are.
   spec.attribute("oiio:ColorSpace", "Linear");
@@ -37,6 +53,19 @@ OIIO::ImageSpec MakeSpec(const OutputSpec& s, const std::string& compression) {
   // un-premultiply it on the way out.
   spec.attribute("oiio:UnassociatedAlpha", 1);
   return spec;
+}
+
+// OpenImageIO compresses a band's TIFF strips in its thread pool only when the pool has
+// two threads or more, and it sizes the pool one less than its "threads" setting, which is
+// the core count by default: on a 2-core machine, never. Raised once to two more than the
+// cores (unless the process chose a count of its own).
+void LetOiioCompressInParallel() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    const int cores = int(std::max(1u, std::thread::hardware_concurrency()));
+    const int threads = OIIO::get_int_attribute("threads");
+    if (threads == 0 || threads == cores) OIIO::attribute("threads", cores + 2);
+  });
 }
 
 // Creates a new, empty file beside `path`, named `path` + ".XXXXXX.tmp" with a random part
@@ -56,7 +85,7 @@ std::string CreateTemporary(const std::string& path) {
 }  // namespace
 
 OutputSpec ChooseOutputSpec(const std::string& path, int width, int height, bool alpha,
-                            bool want_float) {
+                            bool want_float, bool half) {
   const std::string ext = Extension(path);
   auto probe = OIIO::ImageOutput::create(path);
   if (!probe) {
@@ -72,6 +101,10 @@ OutputSpec ChooseOutputSpec(const std::string& path, int width, int height, bool
     throw ImageError("cannot write '" + path + "': ." + ext +
                      " holds 8-bit pixels only; --float needs tif or exr");
   if (float_native || want_float) spec.type = PixelType::kF32;
+  if (half && ext != "exr")
+    throw ImageError("cannot write '" + path + "': --half is for exr files (16-bit float "
+                     "channels), not ." + ext);
+  spec.file_half = half;
   if (alpha && !probe->supports("alpha"))
     throw ImageError("cannot write '" + path + "': ." + ext +
                      " cannot store an alpha channel (--alpha); use png, tif or exr");
@@ -143,7 +176,8 @@ ImageSink::ImageSink(const std::string& path, const OutputSpec& spec,
     }
     return;
   }
-  if (!out_->open(temp_path_, MakeSpec(spec, compression))) Fail(out_->geterror());
+  LetOiioCompressInParallel();
+  if (!out_->open(temp_path_, MakeSpec(spec, ext, compression))) Fail(out_->geterror());
 }
 
 ImageSink::~ImageSink() {
@@ -166,7 +200,7 @@ void ImageSink::Fail(const std::string& what) {
 }
 
 void ImageSink::Write(const Framebuffer& frame) {
-  if (png_) {
+  if (png_ || spec_.file_half) {
     WriteRows(0, spec_.height, frame.data());
   } else if (!out_->write_image(TypeOf(spec_.type), frame.data())) {
     Fail(out_->geterror());
@@ -182,6 +216,22 @@ void ImageSink::WriteRows(int y0, int y1, const void* rows) {
       Discard();
       throw;
     }
+    return;
+  }
+  if (spec_.file_half) {
+    // To 16-bit floats here, on every core: OpenImageIO would convert the band on the one
+    // writing thread before OpenEXR's threads compress it. Imath rounds to nearest, ties to
+    // even, as OpenImageIO's own conversion does.
+    const std::size_t row = std::size_t(spec_.width) * std::size_t(spec_.channels);
+    half_rows_.resize(row * std::size_t(y1 - y0));
+    const float* in = static_cast<const float*>(rows);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, half_rows_.size(), row),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
+                        for (std::size_t i = r.begin(); i != r.end(); ++i)
+                          half_rows_[i] = imath_float_to_half(in[i]);
+                      });
+    if (!out_->write_scanlines(y0, y1, 0, OIIO::TypeDesc::HALF, half_rows_.data()))
+      Fail(out_->geterror());
     return;
   }
   if (!out_->write_scanlines(y0, y1, 0, TypeOf(spec_.type), rows)) Fail(out_->geterror());

@@ -10,6 +10,7 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "src/base/big_vector.h"
 #include "src/base/pixel_buffer.h"
@@ -31,13 +32,17 @@ struct OutputSpec {
   int width = 0, height = 0;
   int channels = 3;  // 3 = RGB, 4 = RGB + coverage alpha
   PixelType type = PixelType::kU8;
+  // Float pixels stored as 16-bit floats in the file (exr --half): the render's pixels
+  // stay float, OpenImageIO converts them as it writes.
+  bool file_half = false;
 };
 
 // Pixel type for `path`: float for formats that hold linear float pixels by nature (exr,
 // hdr), or when `want_float` asks for it and the format takes float (tif); 8-bit otherwise.
-// Throws ImageError for an unknown extension or a combination the format cannot store.
+// `half`: exr's channels 16-bit floats. Throws ImageError for an unknown extension or a
+// combination the format cannot store.
 OutputSpec ChooseOutputSpec(const std::string& path, int width, int height, bool alpha,
-                            bool want_float);
+                            bool want_float, bool half = false);
 
 // A frame's pixels in memory, interleaved, rows top to bottom. Not zero-filled: the
 // renderer writes every pixel.
@@ -96,6 +101,7 @@ class ImageSink {
   OutputSpec spec_;
   std::unique_ptr<OIIO::ImageOutput> out_;  // or
   std::unique_ptr<PngWriter> png_;
+  std::vector<std::uint16_t> half_rows_;  // file_half: a band as 16-bit floats
   bool committed_ = false;
 };
 

@@ -322,7 +322,8 @@ and dtype to render into (and return) instead of a new one.)");
       "render_to_file",
       [](const py::object& scene_arg, const py::object& path, const py::object& width,
          const py::object& height, const std::string& mode, const std::string& simd, int threads,
-         int tile, bool alpha, bool float_pixels, const std::string& compression, bool cull,
+         int tile, bool alpha, bool float_pixels, bool half, const std::string& compression,
+         bool cull,
          const py::object& frame, const py::object& frames, bool profile,
          const py::object& progress) {
         const Scene scene = FrameScene(scene_arg, frame, frames);
@@ -332,6 +333,7 @@ and dtype to render into (and return) instead of a new one.)");
         RenderOptions options = MakeOptions(call, width, height, mode, simd, tile, alpha,
                                             float_pixels, cull, profile);
         options.compression = compression;
+        options.half = half;
         Renderer& renderer = RendererFor(threads);
         return StatsDict(
             WithoutGil(call, [&] { return renderer.RenderToFile(scene, options, out); }));
@@ -339,7 +341,8 @@ and dtype to render into (and return) instead of a new one.)");
       py::arg("scene"), py::arg("path"), py::arg("width") = py::none(),
       py::arg("height") = py::none(), py::arg("mode") = "lit", py::arg("simd") = "auto",
       py::arg("threads") = 0, py::arg("tile") = 0, py::arg("alpha") = false,
-      py::arg("float") = false, py::arg("compression") = "", py::arg("cull") = true,
+      py::arg("float") = false, py::arg("half") = false, py::arg("compression") = "",
+      py::arg("cull") = true,
       py::arg("frame") = py::none(), py::arg("frames") = py::none(), py::arg("profile") = false,
       py::arg("progress") = py::none(),
       "Renders a scene to an image file (the format from the extension; written whole or not "
