@@ -3,6 +3,7 @@
 #include <zlib.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
 #include <cstring>
 
@@ -119,7 +120,7 @@ void PngWriter::WriteRows(int y0, int y1, const void* rows) {
   std::vector<std::uint32_t> adlers(n);
   std::vector<std::size_t> lengths(n);
   auto& deflaters = compressors_->per_thread;
-  bool failed = false;
+  std::atomic<bool> failed{false};  // set by any piece
   tbb::parallel_for(0, count, [&](int i) {
     std::unique_ptr<Deflater>& d = deflaters.local();
     if (!d) d = std::make_unique<Deflater>(level_);
