@@ -34,8 +34,8 @@ OIIO::TypeDesc TypeOf(PixelType t) {
 }
 
 // TIFF's compression when none is asked for: zip (deflate, OpenImageIO's default for tif)
-// at zlib level 5, whose files are within a tenth of level 6's for rendered frames, in
-// about 0.85 of the time. PERF: tools/output_bench.py, tif rows
+// at zlib level 5, whose files of rendered frames are near level 6's, in less time.
+// PERF: tools/output_bench.py, tif rows
 constexpr const char* kTiffDefaultCompression = "zip:5";
 
 OIIO::ImageSpec MakeSpec(const OutputSpec& s, const std::string& ext,

@@ -19,7 +19,7 @@ namespace ell {
 
 // The zlib level when none is asked for. With the "up" filter it makes files of rendered
 // frames about the size OpenImageIO's writer made (zlib's default level, the "sub" filter)
-// at half the work. PERF: tools/output_bench.py, png rows
+// for less work. PERF: tools/output_bench.py, png rows
 inline constexpr int kPngDefaultLevel = 4;
 
 class PngWriter {
