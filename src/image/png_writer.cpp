@@ -34,7 +34,7 @@ struct Deflater {
   Deflater& operator=(const Deflater&) = delete;
   z_stream z{};
   bool ok = true;
-  std::vector<std::uint8_t> filtered;
+  PngWriter::Bytes filtered;  // the piece's rows, filtered
 };
 
 }  // namespace
@@ -121,17 +121,17 @@ void PngWriter::WriteRows(int y0, int y1, const void* rows) {
   std::vector<std::size_t> lengths(n);
   auto& deflaters = compressors_->per_thread;
   std::atomic<bool> failed{false};  // set by any piece
-  tbb::parallel_for(0, count, [&](int i) {
+  auto compress = [&](int i) {
     std::unique_ptr<Deflater>& d = deflaters.local();
     if (!d) d = std::make_unique<Deflater>(level_);
     const int r0 = y0 + i * piece_rows, r1 = std::min(y1, r0 + piece_rows);
     // "up": each byte less the one above it (the row above the image is zeros).
     const std::size_t filtered_bytes = std::size_t(r1 - r0) * (row_bytes + 1);
-    d->filtered.resize(filtered_bytes);
+    d->filtered.Reserve(filtered_bytes);
     for (int y = r0; y < r1; ++y) {
       const std::uint8_t* src = static_cast<const std::uint8_t*>(rows) + std::size_t(y - y0) * row_bytes;
       const std::uint8_t* above = y > y0 ? src - row_bytes : y > 0 ? last_row_.data() : nullptr;
-      std::uint8_t* dst = d->filtered.data() + std::size_t(y - r0) * (row_bytes + 1);
+      std::uint8_t* dst = d->filtered.data.get() + std::size_t(y - r0) * (row_bytes + 1);
       dst[0] = 2;
       if (above) {
         for (std::size_t k = 0; k < row_bytes; ++k) dst[1 + k] = std::uint8_t(src[k] - above[k]);
@@ -139,22 +139,27 @@ void PngWriter::WriteRows(int y0, int y1, const void* rows) {
         std::memcpy(dst + 1, src, row_bytes);
       }
     }
-    std::vector<std::uint8_t>& out = pieces_[std::size_t(i)];
+    Bytes& out = pieces_[std::size_t(i)];
     z_stream& z = d->z;
     if (!d->ok || deflateReset(&z) != Z_OK) {
       failed = true;
       return;
     }
-    out.resize(deflateBound(&z, uLong(filtered_bytes)) + 16);
-    z.next_in = d->filtered.data();
+    out.Reserve(deflateBound(&z, uLong(filtered_bytes)) + 16);
+    z.next_in = d->filtered.data.get();
     z.avail_in = uInt(filtered_bytes);
-    z.next_out = out.data();
-    z.avail_out = uInt(out.size());
+    z.next_out = out.data.get();
+    z.avail_out = uInt(out.size);
     // A sync flush: the piece ends on a byte boundary, with no final block.
     if (deflate(&z, Z_SYNC_FLUSH) != Z_OK || z.avail_in != 0) failed = true;
-    lengths[std::size_t(i)] = out.size() - z.avail_out;
-    adlers[std::size_t(i)] = std::uint32_t(adler32_z(1, d->filtered.data(), filtered_bytes));
-  });
+    lengths[std::size_t(i)] = out.size - z.avail_out;
+    adlers[std::size_t(i)] = std::uint32_t(adler32_z(1, d->filtered.data.get(), filtered_bytes));
+  };
+  // One piece (a small frame's band) on this thread: no oneTBB work to set up for it.
+  if (count == 1)
+    compress(0);
+  else
+    tbb::parallel_for(0, count, compress);
   if (failed) Fail("zlib could not compress the rows");
   // The band's last row, above the next band's first.
   if (y1 > y0) {
@@ -165,7 +170,7 @@ void PngWriter::WriteRows(int y0, int y1, const void* rows) {
     const int r0 = y0 + i * piece_rows, r1 = std::min(y1, r0 + piece_rows);
     const z_off_t filtered_bytes = z_off_t(r1 - r0) * z_off_t(row_bytes + 1);
     adler_ = std::uint32_t(adler32_combine(adler_, adlers[std::size_t(i)], filtered_bytes));
-    Chunk("IDAT", pieces_[std::size_t(i)].data(), lengths[std::size_t(i)]);
+    Chunk("IDAT", pieces_[std::size_t(i)].data.get(), lengths[std::size_t(i)]);
   }
 }
 

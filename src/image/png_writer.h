@@ -36,6 +36,17 @@ class PngWriter {
   // The stream's end and IEND; flushes and closes the file. Throws ImageError.
   void Close();
 
+  // Bytes not zero-filled: a piece's output buffer is as large as its input may grow to,
+  // and only the compressed bytes at its start are ever written (a cleared buffer would
+  // touch every page of it, each frame).
+  struct Bytes {
+    std::unique_ptr<std::uint8_t[]> data;
+    std::size_t size = 0;
+    void Reserve(std::size_t n) {
+      if (n > size) data.reset(new std::uint8_t[n]), size = n;
+    }
+  };
+
  private:
   void Chunk(const char type[4], const void* data, std::size_t bytes);
   [[noreturn]] void Fail(const std::string& what);
@@ -47,7 +58,7 @@ class PngWriter {
   int next_row_ = 0;
   std::uint32_t adler_ = 1;  // of every filtered byte so far
   std::vector<std::uint8_t> last_row_;  // the previous band's last row
-  std::vector<std::vector<std::uint8_t>> pieces_;  // a band's compressed pieces, reused
+  std::vector<Bytes> pieces_;  // a band's compressed pieces, reused
   struct Compressors;
   std::unique_ptr<Compressors> compressors_;
 };
