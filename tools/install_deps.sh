@@ -5,6 +5,7 @@ set -euo pipefail
 packages=(
   build-essential cmake ninja-build pkg-config clang-14 libclang-rt-14-dev
   libglm-dev libtbb-dev nlohmann-json3-dev libopenimageio-dev openimageio-tools
+  zlib1g-dev libimath-dev  # the PNG writer's deflate, exr --half's conversion
   libgtest-dev libgmock-dev libbenchmark-dev libhwy-dev libcli11-dev
   fonts-dejavu-core python3-matplotlib
   # The Python module: its build, and its tests (which read images back through OIIO's).
