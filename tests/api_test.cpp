@@ -1,7 +1,6 @@
 // The public interface (include/ellipsoids/ellipsoids.h): its images are the program's, byte
 // for byte, on every kernel path; its errors are the program's lines, with a kind.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
 #include <atomic>
 #include <cstdio>
@@ -23,22 +22,14 @@ using ellipsoids::ErrorKind;
 
 std::string Scenes(const std::string& name) { return ell::test::SourceDir() + "/scenes/" + name; }
 
-// Runs the program; its exit code and stderr + stdout.
+// Runs the program; its exit code, and its stderr + stdout in `out`.
 int Program(const std::string& args, std::string* out = nullptr) {
-  const std::string cmd = std::string(ELL_BINARY) + " " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string text;
-  char buf[4096];
-  while (std::size_t n = std::fread(buf, 1, sizeof buf, p)) text.append(buf, n);
-  const int status = pclose(p);
-  if (out) *out = text;
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  const ell::test::RunResult r = ell::test::RunProgram(args);
+  if (out) *out = r.out;
+  return r.code;
 }
 
-std::string Bytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
+std::string Bytes(const std::string& path) { return ell::test::FileBytes(path); }
 
 // An image file's pixels, 8-bit.
 std::vector<std::uint8_t> Pixels(const std::string& path, int& w, int& h, int& c) {

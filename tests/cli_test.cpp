@@ -22,20 +22,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct RunResult {
-  int code;
-  std::string out;  // stdout and stderr together
-};
-
-RunResult Ellipsoids(const std::string& args) {
-  const std::string cmd = std::string(ELL_BINARY) + " " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  char buf[4096];
-  while (std::size_t n = std::fread(buf, 1, sizeof buf, p)) out.append(buf, n);
-  const int status = pclose(p);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
+using test::RunResult;
+RunResult Ellipsoids(const std::string& args) { return test::RunProgram(args); }
 
 class Cli : public test::TempDirTest {
  protected:
@@ -53,11 +41,7 @@ class Cli : public test::TempDirTest {
 
 int Lines(const std::string& s) { return int(std::count(s.begin(), s.end(), '\n')); }
 
-// The file's whole contents.
-std::string Bytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
+std::string Bytes(const std::string& path) { return test::FileBytes(path); }
 
 // Every scene of scenes/examples/ loads and renders at its own size, lit and unlit, with no
 // warning.

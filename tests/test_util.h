@@ -2,11 +2,15 @@
 #pragma once
 
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <string>
 #include <vector>
 
@@ -21,6 +25,28 @@
 namespace ell::test {
 
 inline std::string SourceDir() { return ELL_SOURCE_DIR; }
+
+struct RunResult {
+  int code;
+  std::string out;  // stdout and stderr together
+};
+
+// Runs the program under test (ELL_BINARY) with `args`, words of a shell command line.
+inline RunResult RunProgram(const std::string& args) {
+  const std::string cmd = std::string(ELL_BINARY) + " " + args + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  std::string out;
+  char buf[4096];
+  while (std::size_t n = std::fread(buf, 1, sizeof buf, p)) out.append(buf, n);
+  const int status = pclose(p);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+// A file's whole contents.
+inline std::string FileBytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
 
 // A fixture with a fresh directory per test, removed afterwards.
 class TempDirTest : public testing::Test {

@@ -116,9 +116,9 @@ void PngWriter::WriteRows(int y0, int y1, const void* rows) {
   const int piece_rows = int(std::max<std::size_t>(1, kPieceBytes / (row_bytes + 1)));
   const int count = (y1 - y0 + piece_rows - 1) / piece_rows;
   if (pieces_.size() < std::size_t(count)) pieces_.resize(std::size_t(count));
-  const std::size_t n = std::size_t(count);
-  std::vector<std::uint32_t> adlers(n);
-  std::vector<std::size_t> lengths(n);
+  // Per piece: the Adler-32 and length of its filtered rows, the length compressed.
+  std::vector<std::uint32_t> adlers(std::size_t(count), 0);
+  std::vector<std::size_t> inputs(std::size_t(count), 0), lengths(std::size_t(count), 0);
   auto& deflaters = compressors_->per_thread;
   std::atomic<bool> failed{false};  // set by any piece
   auto compress = [&](int i) {
@@ -152,6 +152,7 @@ void PngWriter::WriteRows(int y0, int y1, const void* rows) {
     z.avail_out = uInt(out.size);
     // A sync flush: the piece ends on a byte boundary, with no final block.
     if (deflate(&z, Z_SYNC_FLUSH) != Z_OK || z.avail_in != 0) failed = true;
+    inputs[std::size_t(i)] = filtered_bytes;
     lengths[std::size_t(i)] = out.size - z.avail_out;
     adlers[std::size_t(i)] = std::uint32_t(adler32_z(1, d->filtered.data.get(), filtered_bytes));
   };
@@ -167,9 +168,8 @@ void PngWriter::WriteRows(int y0, int y1, const void* rows) {
     last_row_.assign(last, last + row_bytes);
   }
   for (int i = 0; i < count; ++i) {
-    const int r0 = y0 + i * piece_rows, r1 = std::min(y1, r0 + piece_rows);
-    const z_off_t filtered_bytes = z_off_t(r1 - r0) * z_off_t(row_bytes + 1);
-    adler_ = std::uint32_t(adler32_combine(adler_, adlers[std::size_t(i)], filtered_bytes));
+    adler_ = std::uint32_t(
+        adler32_combine(adler_, adlers[std::size_t(i)], z_off_t(inputs[std::size_t(i)])));
     Chunk("IDAT", pieces_[std::size_t(i)].data.get(), lengths[std::size_t(i)]);
   }
 }
