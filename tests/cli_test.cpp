@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include <Imath/half.h>
 #include <OpenImageIO/imageio.h>
 
 #include "kernels/trace_tile.h"
@@ -560,6 +561,29 @@ TEST_F(Cli, FramesFollowTheCameraPath) {
   r = Ellipsoids("render " + Canonical() + " -q --frames 2 -o '" + Path("c{frame}.png") + "'");
   EXPECT_EQ(r.code, 1) << r.out;
   EXPECT_NE(r.out.find("has no camera_path"), std::string::npos) << r.out;
+}
+
+// --half writes exr's channels as 16-bit floats, the nearest halves of the float frame's;
+// other formats refuse it.
+TEST_F(Cli, HalfWritesSixteenBitExr) {
+  ASSERT_EQ(Ellipsoids("render " + Canonical() + " -q --width 64 --height 48 --half -o " +
+                       Path("h.exr")).code, 0);
+  ASSERT_EQ(Ellipsoids("render " + Canonical() + " -q --width 64 --height 48 -o " +
+                       Path("f.exr")).code, 0);
+  auto half = OIIO::ImageInput::open(Path("h.exr"));
+  auto full = OIIO::ImageInput::open(Path("f.exr"));
+  ASSERT_TRUE(half && full);
+  EXPECT_EQ(half->spec().format, OIIO::TypeDesc::HALF);
+  EXPECT_EQ(full->spec().format, OIIO::TypeDesc::FLOAT);
+  std::vector<float> h(64 * 48 * 3), f(64 * 48 * 3);
+  ASSERT_TRUE(half->read_image(0, 0, 0, 3, OIIO::TypeDesc::FLOAT, h.data()));
+  ASSERT_TRUE(full->read_image(0, 0, 0, 3, OIIO::TypeDesc::FLOAT, f.data()));
+  for (float& x : f) x = float(Imath::half(x));  // the nearest half, ties to even
+  EXPECT_EQ(h, f);
+  const RunResult r = Ellipsoids("render " + Canonical() + " --half -o " + Path("h.png"));
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("--half is for exr"), std::string::npos) << r.out;
+  ExpectNoOutput(Path("h.png"));
 }
 
 }  // namespace
